@@ -1,0 +1,72 @@
+"""Names and version of the on-disk formats the project writes (see datasets/FORMAT.md), in one place.
+
+Writers and readers both import from here, so a path is spelled once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+FORMAT_VERSION = 1
+
+MANIFEST = "dataset.json"  # written last: a folder without it is not (yet) a dataset
+SHARDS_DIR = "shards"
+SHARD_META = "shard.json"
+LABELS = "labels.npz"
+RGB_DIR = "rgb"
+MASK_DIR = "mask"
+PREVIEW = "preview.png"
+
+KIND_ROBOT_FRAMES = "robot_frames"
+
+
+def shard_name(index: int) -> str:
+    return f"shard_{index:05d}"
+
+
+def frame_name(index: int) -> str:
+    return f"{index:06d}.png"
+
+
+class DatasetFormatError(ValueError):
+    """A dataset folder that cannot be read: says what was expected, what was found, and where."""
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON to a temporary file in the same folder, then rename it over `path`."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2, sort_keys=True)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_json(path: Path, what: str) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetFormatError(f"{path}: expected the {what} file, found nothing")
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DatasetFormatError(f"{path}: the {what} is not valid JSON ({exc})") from exc
+    if not isinstance(data, dict):
+        raise DatasetFormatError(f"{path}: expected a JSON object, found {type(data).__name__}")
+    return data
+
+
+def check_version(data: dict, path: Path) -> None:
+    found = data.get("format_version")
+    if found != FORMAT_VERSION:
+        raise DatasetFormatError(
+            f"{path}: written with format_version {found!r}, this version of the project reads "
+            f"format_version {FORMAT_VERSION}; re-render the dataset or use the matching project version"
+        )

@@ -1,0 +1,129 @@
+"""Reader of the joint-labelled robot dataset written by `python -m render robot` (datasets/FORMAT.md).
+
+    ds = RobotFrames("data/robot")
+    item = ds[0]  # {"image": [3,H,W] float in [0,1], "joints": [dof] float in [0,1], "mask": [1,H,W], "meta": {...}}
+
+Everything is validated when it is read: the manifest (kind, format version, completeness), each shard's
+labels (array names, lengths, joint count, NaN, range) and each image (readable, expected size). Errors name
+the file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from datasets import format as fmt
+
+_REQUIRED = ("frame_index", "episode", "frame_in_episode", "env_setting", "joints_rad", "joints_norm",
+             "ee_position", "ee_quaternion_xyzw")
+
+
+def read_image(path: Path, size: tuple[int, int] | None = None, grayscale: bool = False) -> np.ndarray:
+    """An image file as uint8 [H, W, 3] RGB (or [H, W] when grayscale); clear errors for anything else."""
+    if not path.is_file():
+        raise fmt.DatasetFormatError(f"{path}: expected an image file, found nothing")
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR)
+    if img is None:
+        raise fmt.DatasetFormatError(f"{path}: not a readable image (expected PNG/JPEG)")
+    if size is not None and img.shape[:2] != tuple(size):
+        raise fmt.DatasetFormatError(
+            f"{path}: expected a {size[1]}x{size[0]} image, found {img.shape[1]}x{img.shape[0]}")
+    return img if grayscale else img[:, :, ::-1]
+
+
+class RobotFrames(Dataset):
+    def __init__(self, root: str | Path, expected_joints: list[str] | None = None, load_masks: bool = True):
+        self.root = Path(root)
+        manifest_path = self.root / fmt.MANIFEST
+        self.manifest = fmt.read_json(manifest_path, "manifest")
+        fmt.check_version(self.manifest, manifest_path)
+        if self.manifest.get("kind") != fmt.KIND_ROBOT_FRAMES:
+            raise fmt.DatasetFormatError(
+                f"{manifest_path}: expected kind '{fmt.KIND_ROBOT_FRAMES}', found {self.manifest.get('kind')!r}")
+        if not self.manifest.get("complete"):
+            raise fmt.DatasetFormatError(
+                f"{manifest_path}: the dataset is incomplete ({len(self.manifest.get('shards', []))}/"
+                f"{self.manifest.get('num_shards')} shards); finish rendering or run `python -m render merge`")
+        self.joint_names = list(self.manifest["joints"]["names"])
+        if expected_joints is not None and list(expected_joints) != self.joint_names:
+            raise fmt.DatasetFormatError(
+                f"{manifest_path}: expected {len(expected_joints)} joints {list(expected_joints)}, "
+                f"the dataset has {len(self.joint_names)}: {self.joint_names}")
+        self.size = tuple(self.manifest["image_size"])[::-1]  # (H, W)
+        self.load_masks = load_masks
+        self._files: list[tuple[Path, Path]] = []
+        parts = {k: [] for k in _REQUIRED}
+        for shard in self.manifest["shards"]:
+            self._read_shard(self.root / fmt.SHARDS_DIR / shard, parts)
+        self.labels = {k: np.concatenate(v) for k, v in parts.items()}
+        if len(self._files) != self.manifest["frames"]:
+            raise fmt.DatasetFormatError(
+                f"{manifest_path}: expected {self.manifest['frames']} frames, the shards hold {len(self._files)}")
+
+    def _read_shard(self, shard_dir: Path, parts: dict) -> None:
+        path = shard_dir / fmt.LABELS
+        if not path.is_file():
+            raise fmt.DatasetFormatError(f"{path}: expected the shard's labels, found nothing")
+        try:
+            with np.load(path) as z:
+                arrays = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as exc:
+            raise fmt.DatasetFormatError(f"{path}: not a readable .npz file ({exc})") from exc
+        missing = [k for k in _REQUIRED if k not in arrays]
+        if missing:
+            raise fmt.DatasetFormatError(f"{path}: missing arrays {missing}")
+        n = len(arrays["frame_index"])
+        dof = len(self.joint_names)
+        for key in ("joints_rad", "joints_norm"):
+            a = arrays[key]
+            if a.ndim != 2 or a.shape != (n, dof):
+                raise fmt.DatasetFormatError(
+                    f"{path}: '{key}' should be [{n}, {dof}] ({dof} joints), found {list(a.shape)}")
+            if not np.isfinite(a).all():
+                bad = int(np.argwhere(~np.isfinite(a))[0][0])
+                raise fmt.DatasetFormatError(f"{path}: '{key}' holds NaN/inf (frame {int(arrays['frame_index'][bad])})")
+        u = arrays["joints_norm"]
+        if (u < -1e-6).any() or (u > 1 + 1e-6).any():
+            raise fmt.DatasetFormatError(f"{path}: 'joints_norm' outside [0, 1] (min {u.min():.4f}, max {u.max():.4f})")
+        for k in _REQUIRED:
+            if len(arrays[k]) != n:
+                raise fmt.DatasetFormatError(f"{path}: '{k}' has {len(arrays[k])} rows, expected {n}")
+            parts[k].append(arrays[k])
+        for idx in arrays["frame_index"]:
+            name = fmt.frame_name(int(idx))
+            self._files.append((shard_dir / fmt.RGB_DIR / name, shard_dir / fmt.MASK_DIR / name))
+
+    def __len__(self) -> int:
+        return len(self._files)
+
+    @property
+    def joint_bank(self) -> np.ndarray:
+        """Every recorded normalised joint vector [N, dof]: the set J_Ag of L_real (paper Eq. 7)."""
+        return self.labels["joints_norm"].astype(np.float32)
+
+    def __getitem__(self, i: int) -> dict:
+        rgb_path, mask_path = self._files[i]
+        img = read_image(rgb_path, self.size)
+        item = {
+            "image": torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float() / 255.0,
+            "joints": torch.from_numpy(self.labels["joints_norm"][i].astype(np.float32)),
+            "meta": {
+                "frame_index": int(self.labels["frame_index"][i]),
+                "episode": int(self.labels["episode"][i]),
+                "frame_in_episode": int(self.labels["frame_in_episode"][i]),
+                "env_setting": int(self.labels["env_setting"][i]),
+                "joints_rad": torch.from_numpy(self.labels["joints_rad"][i].astype(np.float32)),
+                "ee_position": torch.from_numpy(self.labels["ee_position"][i].astype(np.float32)),
+                "ee_quaternion_xyzw": torch.from_numpy(self.labels["ee_quaternion_xyzw"][i].astype(np.float32)),
+                "path": str(rgb_path),
+            },
+        }
+        if self.load_masks:
+            mask = read_image(mask_path, self.size, grayscale=True)
+            item["mask"] = torch.from_numpy(mask > 127).unsqueeze(0).float()
+        return item

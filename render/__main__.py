@@ -1,0 +1,95 @@
+"""Command line of the renderers.
+
+    python -m render robot --out DIR --frames N --size PX --workers K --seed S [--shard I/N]
+                           [--config configs/render/default.yaml] [--set section.key=value ...]
+    python -m render merge DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "render" / "default.yaml"
+
+
+def _shard(text: str) -> tuple[int, int]:
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected I/N such as 0/4, found '{text}'") from exc
+    if not 0 <= i < n:
+        raise argparse.ArgumentTypeError(f"expected 0 <= I < N in I/N, found '{text}'")
+    return i, n
+
+
+def _summary(manifest: dict, out: Path) -> str:
+    run = manifest.get("run", {})
+    lines = [
+        f"robot dataset: {out}",
+        f"  {manifest['frames']} frames of {manifest['robot']} at {manifest['image_size'][0]}x"
+        f"{manifest['image_size'][1]}, {manifest['frames'] // manifest['episode_frames']} episodes of "
+        f"{manifest['episode_frames']} frames, {len(manifest['env_settings'])} environment settings",
+        f"  joints: {', '.join(manifest['joints']['names'])}",
+        f"  shards present: {len(manifest['shards'])}/{manifest['num_shards']}"
+        + ("" if manifest["complete"] else "  (incomplete: render the other --shard parts, then `merge`)"),
+    ]
+    if run:
+        fps = run["rendered_frames"] / run["seconds"] if run["seconds"] > 0 else 0.0
+        lines.append(f"  this run: {run['rendered_frames']} frames in {run['seconds']:.1f} s ({fps:.1f} frames/s, "
+                     f"{run['workers']} worker(s), peak {run['peak_rss_mb_per_worker']:.0f} MB per worker)")
+    if manifest["complete"]:
+        lines.append(f"  preview: {out / 'preview.png'}   format: datasets/FORMAT.md")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m render", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    robot = sub.add_parser("robot", help="render joint-labelled UR10 random-motion frames")
+    robot.add_argument("--out", required=True, type=Path, help="dataset folder (created; resumable)")
+    robot.add_argument("--frames", type=int, default=12000, help="number of frames (the paper used 12,000)")
+    robot.add_argument("--size", type=int, default=None, help="image side in pixels (default: the config's)")
+    robot.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="render processes")
+    robot.add_argument("--seed", type=int, default=0)
+    robot.add_argument("--shard", type=_shard, default=(0, 1), metavar="I/N",
+                       help="render only the I-th of N disjoint parts (merge them with `merge`)")
+    robot.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
+    robot.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                       help="config overrides, e.g. randomize.camera_position=0.03")
+    robot.add_argument("--quiet", action="store_true", help="no progress bar")
+    merge = sub.add_parser("merge", help="write the manifest of a folder assembled from --shard parts")
+    merge.add_argument("dir", type=Path)
+    args = parser.parse_args(argv)
+
+    from datasets.format import DatasetFormatError
+    from render.config import RenderConfig
+    from render.motion import UnsatisfiableMotionError
+    from render.robot_assets import RobotAssetError
+    from typed_config import ConfigError, load
+
+    try:
+        if args.command == "merge":
+            from render.robot_dataset import merge as merge_parts
+
+            print(_summary(merge_parts(args.dir), args.dir))
+            return 0
+        overrides = list(args.set) + ([f"size={args.size}"] if args.size is not None else [])
+        cfg = load(RenderConfig, args.config, overrides)
+        from render.robot_dataset import render_dataset
+
+        manifest = render_dataset(cfg, args.out, args.frames, args.seed, args.workers, args.shard,
+                                  progress=not args.quiet)
+        print(_summary(manifest, args.out))
+        return 0
+    except (ConfigError, RobotAssetError, UnsatisfiableMotionError, DatasetFormatError, PermissionError,
+            ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

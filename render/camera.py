@@ -1,0 +1,74 @@
+"""A pinhole camera for PyBullet: view/projection matrices plus the intrinsics and extrinsics they imply."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from render.config import CameraConfig
+
+
+@dataclass(frozen=True)
+class Camera:
+    eye: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float]
+    fov_deg: float
+    near: float
+    far: float
+    width: int
+    height: int
+
+    @classmethod
+    def from_config(cls, cfg: CameraConfig, size: int, rng: np.random.Generator | None = None,
+                    position_std: float = 0.0, target_std: float = 0.0) -> Camera:
+        eye, target = np.array(cfg.eye, float), np.array(cfg.target, float)
+        if rng is not None:
+            eye = eye + rng.normal(0.0, position_std, 3) if position_std > 0 else eye
+            target = target + rng.normal(0.0, target_std, 3) if target_std > 0 else target
+        return cls(tuple(eye), tuple(target), tuple(cfg.up), cfg.fov_deg, cfg.near, cfg.far, size, size)
+
+    def view_matrix(self) -> list[float]:
+        import pybullet as p
+
+        return p.computeViewMatrix(self.eye, self.target, self.up)
+
+    def projection_matrix(self) -> list[float]:
+        import pybullet as p
+
+        return p.computeProjectionMatrixFOV(self.fov_deg, self.width / self.height, self.near, self.far)
+
+    def intrinsics(self) -> np.ndarray:
+        """K for pixel coordinates with the origin at the top-left pixel's corner, v pointing down."""
+        fy = 0.5 * self.height / math.tan(math.radians(self.fov_deg) / 2)
+        fx = fy  # square pixels; PyBullet's FOV is vertical
+        return np.array([[fx, 0, self.width / 2], [0, fy, self.height / 2], [0, 0, 1.0]])
+
+    def extrinsics(self) -> np.ndarray:
+        """camera_T_world in the OpenCV convention (x right, y down, z forward)."""
+        eye, target, up = (np.array(v, float) for v in (self.eye, self.target, self.up))
+        z = target - eye
+        z /= np.linalg.norm(z)
+        x = np.cross(z, up)
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        R = np.stack([x, y, z])
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, -R @ eye
+        return T
+
+    def project(self, points_world: np.ndarray) -> np.ndarray:
+        """Pixel coordinates (u, v) [N, 2] of world points [N, 3]."""
+        pts = np.asarray(points_world, float).reshape(-1, 3)
+        cam = (self.extrinsics() @ np.c_[pts, np.ones(len(pts))].T)[:3]
+        uv = (self.intrinsics() @ cam)[:2] / cam[2]
+        return uv.T
+
+    def sees(self, point_world) -> bool:
+        """Whether a world point projects inside the image and lies in front of the camera."""
+        pts = np.asarray(point_world, float).reshape(1, 3)
+        depth = (self.extrinsics() @ np.r_[pts[0], 1.0])[2]
+        u, v = self.project(pts)[0]
+        return bool(depth > self.near and 0 <= u < self.width and 0 <= v < self.height)

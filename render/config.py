@@ -1,0 +1,125 @@
+"""Settings of the PyBullet scenes: robot, table and block, camera, light, randomisation, motion.
+
+Loaded from `configs/render/*.yaml` with `typed_config.load(RenderConfig, path, overrides)`. World frame:
+z up, metres; the robot (or the person) stands at the origin facing +x, the table is in front of it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+RGB = tuple[float, float, float]
+
+
+def _ur10_task_limits() -> list[Vec2]:
+    # Task-space joint ranges of the UR10 (radians), inside its URDF limits (+-2pi, elbow +-pi). They are both
+    # the sampling box of random motion and the [0, 1] normalisation of every joint (the paper's linear
+    # transform "of each joint's limits"): +-2pi would squeeze the useful poses into a quarter of [0, 1].
+    return [
+        (-1.4, 1.4),  # shoulder_pan: +-80 deg around the table direction (+x)
+        (-2.6, 0.0),  # shoulder_lift: from leaning back, through vertical, to horizontal forward
+        (-2.6, 2.6),  # elbow
+        (-math.pi, math.pi),  # wrist_1
+        (-math.pi, math.pi),  # wrist_2
+        (-math.pi, math.pi),  # wrist_3
+    ]
+
+
+@dataclass
+class RobotConfig:
+    name: str = "ur10"  # key of render.robot_assets.ROBOTS
+    urdf: str | None = None  # a URDF of your own for that robot; None = the one in example-robot-data
+    # Fraction of COLLADA triangles kept. 0.1 renders 4x faster than 1.0 with no visible change at 128-256 px
+    # (measured in bench/render_speed.py; the small parts are never decimated).
+    mesh_detail: float = 0.1
+    base_position: Vec3 = (0.0, 0.0, 0.72)  # on a pedestal, flush with the table top
+    base_yaw: float = 0.0
+    joint_limits: list[Vec2] = field(default_factory=_ur10_task_limits)
+
+
+@dataclass
+class SceneConfig:
+    table_center: Vec2 = (0.78, 0.0)
+    table_size: Vec2 = (0.8, 1.3)  # x (depth), y (width)
+    table_height: float = 0.72
+    block_size: float = 0.05
+    # Six environment settings, each a different block start location on the table (the paper used six).
+    block_locations: list[Vec2] = field(
+        default_factory=lambda: [(0.55, -0.35), (0.55, 0.0), (0.55, 0.35), (0.85, -0.35), (0.85, 0.0), (0.85, 0.35)]
+    )
+    block_color: RGB = (0.85, 0.15, 0.1)
+    table_color: RGB = (0.62, 0.45, 0.3)
+    floor_color: RGB = (0.55, 0.55, 0.58)
+    background_color: RGB = (0.82, 0.84, 0.88)
+    pedestal_color: RGB = (0.3, 0.3, 0.32)
+
+
+@dataclass
+class CameraConfig:
+    # Third person, across the table and to the side, about where one would film a person at the table.
+    eye: Vec3 = (2.1, -1.8, 1.9)
+    target: Vec3 = (0.4, 0.0, 1.0)
+    up: Vec3 = (0.0, 0.0, 1.0)
+    fov_deg: float = 55.0  # vertical field of view
+    near: float = 0.1
+    far: float = 8.0
+
+
+@dataclass
+class LightConfig:
+    direction: Vec3 = (1.0, -0.6, 2.0)  # towards the light, world frame
+    color: RGB = (1.0, 1.0, 1.0)
+    distance: float = 4.0
+    ambient: float = 0.55
+    diffuse: float = 0.55
+    specular: float = 0.15
+    shadow: bool = False  # TinyRenderer shadows double the render time
+
+
+@dataclass
+class RandomizeConfig:
+    """Domain randomisation, drawn once per episode. Zero turns a term off."""
+
+    light_direction_deg: float = 0.0  # std of the light direction's rotation
+    light_color: float = 0.0  # std of each channel's gain
+    table_color: float = 0.0  # std per channel
+    background_color: float = 0.0  # std per channel (background and floor)
+    camera_position: float = 0.0  # std of the eye's offset, metres
+    camera_target: float = 0.0  # std of the target's offset, metres
+
+
+@dataclass
+class MotionConfig:
+    episode_frames: int = 40  # frames per random-motion sequence
+    fps: float = 15.0  # frames are sampled along the trajectory at this rate
+    max_joint_speed: float = 0.9  # rad/s peak of any joint on a segment
+    max_step: float = 1.2  # rad, largest change of a joint between two waypoints
+    min_segment_s: float = 0.6
+    clearance: float = 0.01  # metres kept from the table, floor and pedestal
+    max_tries: int = 400  # rejected samples before the config is declared unsatisfiable
+
+
+@dataclass
+class RenderConfig:
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    light: LightConfig = field(default_factory=LightConfig)
+    randomize: RandomizeConfig = field(default_factory=RandomizeConfig)
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    size: int = 128  # square images, pixels
+    shard_frames: int = 200  # frames per shard (a multiple of motion.episode_frames): the unit of resume
+
+    def __post_init__(self) -> None:
+        if self.size < 16:
+            raise ValueError(f"size must be at least 16 px, found {self.size}")
+        if self.shard_frames % self.motion.episode_frames:
+            raise ValueError(
+                f"shard_frames ({self.shard_frames}) must be a multiple of motion.episode_frames "
+                f"({self.motion.episode_frames})"
+            )
+        if len(self.scene.block_locations) < 1:
+            raise ValueError("scene.block_locations: expected at least one environment setting")

@@ -1,0 +1,150 @@
+"""The robot in the task scene: one PyBullet DIRECT client, a loaded URDF, collision checks, and rendering.
+
+A RobotScene owns its client (one per process, as TinyRenderer needs) and closes it in `close()` or at the
+end of a `with` block.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as p
+
+from render.camera import Camera
+from render.config import RenderConfig
+from render.joint_space import JointSpace
+from render.robot_assets import RobotAssetError, prepare_urdf, robot_spec, source_urdf
+from render.scene import Light, TableScene, render_image
+
+
+class RobotScene:
+    def __init__(self, cfg: RenderConfig):
+        self.cfg = cfg
+        self.spec = robot_spec(cfg.robot.name)
+        urdf = prepare_urdf(self.spec, cfg.robot.mesh_detail, cfg.robot.urdf)
+        self.client = p.connect(p.DIRECT)
+        try:
+            self._load(urdf)
+        except Exception:
+            p.disconnect(self.client)
+            raise
+
+    def _load(self, urdf) -> None:
+        c = self.client
+        self.scene = TableScene(c, self.cfg.scene, pedestal_height=self.cfg.robot.base_position[2])
+        orn = p.getQuaternionFromEuler([0, 0, self.cfg.robot.base_yaw])
+        try:
+            self.robot = p.loadURDF(str(urdf), basePosition=self.cfg.robot.base_position, baseOrientation=orn,
+                                    useFixedBase=True,
+                                    physicsClientId=c)
+        except p.error as exc:
+            raise RobotAssetError(f"PyBullet could not load {urdf}: {exc}") from exc
+        n_joints = p.getNumJoints(self.robot, physicsClientId=c)
+        info = [p.getJointInfo(self.robot, j, physicsClientId=c) for j in range(n_joints)]
+        by_joint = {i[1].decode(): i[0] for i in info}
+        self.links = {i[12].decode(): i[0] for i in info}
+        self.joint_ids = [by_joint[n] for n in self.spec.joint_names]
+        urdf_limits = [(info[j][8], info[j][9]) for j in self.joint_ids]
+        self.joint_space = JointSpace.from_limits(self.spec.joint_names, self.cfg.robot.joint_limits)
+        for n, (lo, hi), ulo, uhi in zip(self.spec.joint_names, zip(self.joint_space.lower, self.joint_space.upper,
+                                         strict=True), *zip(*urdf_limits, strict=True), strict=True):
+            if lo < ulo - 1e-6 or hi > uhi + 1e-6:
+                raise ValueError(
+                    f"robot.joint_limits: joint '{n}' range [{lo:.3f}, {hi:.3f}] lies outside the URDF's "
+                    f"limits [{ulo:.3f}, {uhi:.3f}] ({source_urdf(self.spec, self.cfg.robot.urdf)})"
+                )
+        self.flange = self.links[self.spec.flange_link]
+        self.tcp = self.links["tcp"]
+        self._self_pairs = self._collision_pairs()
+
+    # -- state -----------------------------------------------------------------------------------------------
+    def set_joints(self, q: np.ndarray) -> None:
+        for j, v in zip(self.joint_ids, q, strict=True):
+            p.resetJointState(self.robot, j, float(v), physicsClientId=self.client)
+
+    def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        s = p.getLinkState(self.robot, link, computeForwardKinematics=True, physicsClientId=self.client)
+        return np.array(s[4]), np.array(s[5])
+
+    def base_pose_matrix(self) -> np.ndarray:
+        pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        T = np.eye(4)
+        T[:3, :3] = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        T[:3, 3] = pos
+        return T
+
+    # -- collisions ------------------------------------------------------------------------------------------
+    def _links_with_collision(self) -> list[int]:
+        ids = [-1]
+        for j in range(p.getNumJoints(self.robot, physicsClientId=self.client)):
+            if p.getCollisionShapeData(self.robot, j, physicsClientId=self.client):
+                ids.append(j)
+        return ids
+
+    def _parent(self, link: int) -> int:
+        return -2 if link == -1 else p.getJointInfo(self.robot, link, physicsClientId=self.client)[16]
+
+    def _collision_pairs(self) -> list[tuple[int, int]]:
+        """Link pairs that can collide: not parent/child, and not touching in the zero pose (hull overlap)."""
+        links = self._links_with_collision()
+        self.set_joints(np.zeros(len(self.joint_ids)))
+        pairs = []
+        for a_i, a in enumerate(links):
+            for b in links[a_i + 1:]:
+                if self._parent(a) == b or self._parent(b) == a:
+                    continue
+                # Links joined by a fixed joint move as one; skip them and any pair touching at q = 0.
+                if self._parent(b) >= -1 and self._parent(self._parent(b)) == a and abs(b - a) <= 2:
+                    continue
+                if p.getClosestPoints(self.robot, self.robot, 0.0, a, b, physicsClientId=self.client):
+                    continue
+                pairs.append((a, b))
+        return pairs
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """Self-collision, or closer than motion.clearance to the table, floor or pedestal."""
+        self.set_joints(q)
+        c, r, margin = self.client, self.robot, self.cfg.motion.clearance
+        for body in self.scene.obstacles:
+            if body == self.scene.pedestal:
+                # The base stands on the pedestal; only the moving links from the upper arm on can hit it.
+                for link in self._links_with_collision():
+                    if link >= self.joint_ids[1] and p.getClosestPoints(r, body, margin, link, -1, physicsClientId=c):
+                        return True
+            elif p.getClosestPoints(r, body, margin, physicsClientId=c):
+                return True
+        for a, b in self._self_pairs:
+            if p.getClosestPoints(r, r, 0.0, a, b, physicsClientId=c):
+                return True
+        return False
+
+    # -- rendering -------------------------------------------------------------------------------------------
+    def render(self, camera: Camera, light: Light, view=None, proj=None) -> tuple[np.ndarray, np.ndarray]:
+        """RGB [H, W, 3] uint8 and the robot mask [H, W] bool."""
+        rgb, seg = render_image(self.client, camera, light, view, proj)
+        # With the default flags seg holds the body unique id (no link bits), so equality is the robot mask.
+        return rgb, seg == self.robot
+
+    def close(self) -> None:
+        if self.client is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None
+
+    def __enter__(self) -> RobotScene:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def rotate_direction(direction, rng: np.random.Generator, std_deg: float) -> tuple[float, float, float]:
+    """A light direction turned by a random small rotation (std in degrees)."""
+    d = np.asarray(direction, float)
+    d = d / np.linalg.norm(d)
+    axis = rng.normal(size=3)
+    axis -= axis.dot(d) * d
+    axis /= np.linalg.norm(axis) + 1e-12
+    angle = math.radians(rng.normal(0.0, std_deg))
+    rotated = d * math.cos(angle) + np.cross(axis, d) * math.sin(angle)
+    return tuple(float(v) for v in rotated * np.linalg.norm(direction))

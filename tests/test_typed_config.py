@@ -1,0 +1,28 @@
+import pytest
+
+from render.config import RenderConfig
+from typed_config import ConfigError, load
+
+
+def test_defaults_and_overrides(tmp_path):
+    cfg = load(RenderConfig, None, ["--motion.fps=30", "size=64", "camera.eye=[1, 2, 3]"])
+    assert cfg.motion.fps == 30.0 and cfg.size == 64 and cfg.camera.eye == (1.0, 2.0, 3.0)
+
+
+def test_unknown_key_names_the_closest(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("motion:\n  episode_frame: 10\n")
+    with pytest.raises(ConfigError, match=r"c.yaml.motion: unknown key 'episode_frame' \(closest valid key: "
+                                          r"'episode_frames'\)"):
+        load(RenderConfig, path)
+    with pytest.raises(ConfigError, match="unknown key 'szie'.*'size'"):
+        load(RenderConfig, None, ["szie=3"])
+
+
+def test_wrong_types_are_errors(tmp_path):
+    with pytest.raises(ConfigError, match="motion.fps: expected a number, found str"):
+        load(RenderConfig, None, ["motion.fps=fast"])
+    with pytest.raises(ConfigError, match=r"camera.eye: expected 3 values, found 2"):
+        load(RenderConfig, None, ["camera.eye=[1, 2]"])
+    with pytest.raises(ConfigError, match="shard_frames .* multiple of motion.episode_frames"):
+        load(RenderConfig, None, ["shard_frames=30"])
