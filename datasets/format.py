@@ -18,7 +18,7 @@ SHARDS_DIR = "shards"
 SHARD_META = "shard.json"
 LABELS = "labels.npz"
 RGB_DIR = "rgb"
-MASK_DIR = "mask"
+MASKS = "masks.npz"  # robot masks of a shard, bit-packed: one file instead of one per frame
 PREVIEW = "preview.png"
 
 KIND_ROBOT_FRAMES = "robot_frames"
@@ -30,6 +30,21 @@ def shard_name(index: int) -> str:
 
 def frame_name(index: int) -> str:
     return f"{index:06d}.png"
+
+
+def pack_masks(masks) -> dict:
+    """Boolean masks [N, H, W] -> arrays for masks.npz (bits packed along W)."""
+    import numpy as np
+
+    masks = np.asarray(masks, dtype=bool)
+    return {"bits": np.packbits(masks, axis=-1), "shape": np.array(masks.shape)}
+
+
+def unpack_masks(arrays) -> "np.ndarray":  # noqa: F821
+    import numpy as np
+
+    n, h, w = (int(v) for v in arrays["shape"])
+    return np.unpackbits(arrays["bits"], axis=-1, count=w).astype(bool).reshape(n, h, w)
 
 
 class DatasetFormatError(ValueError):

@@ -56,7 +56,8 @@ class RobotFrames(Dataset):
                 f"the dataset has {len(self.joint_names)}: {self.joint_names}")
         self.size = tuple(self.manifest["image_size"])[::-1]  # (H, W)
         self.load_masks = load_masks
-        self._files: list[tuple[Path, Path]] = []
+        self._files: list[Path] = []
+        self._masks: list[np.ndarray] = []
         parts = {k: [] for k in _REQUIRED}
         for shard in self.manifest["shards"]:
             self._read_shard(self.root / fmt.SHARDS_DIR / shard, parts)
@@ -94,9 +95,21 @@ class RobotFrames(Dataset):
             if len(arrays[k]) != n:
                 raise fmt.DatasetFormatError(f"{path}: '{k}' has {len(arrays[k])} rows, expected {n}")
             parts[k].append(arrays[k])
+        if self.load_masks:
+            mpath = shard_dir / fmt.MASKS
+            if not mpath.is_file():
+                raise fmt.DatasetFormatError(f"{mpath}: expected the shard's robot masks, found nothing")
+            try:
+                with np.load(mpath) as z:
+                    masks = fmt.unpack_masks(z)
+            except (OSError, ValueError, KeyError) as exc:
+                raise fmt.DatasetFormatError(f"{mpath}: not a readable masks file ({exc})") from exc
+            if masks.shape != (n, *self.size):
+                raise fmt.DatasetFormatError(
+                    f"{mpath}: expected masks of shape {[n, *self.size]}, found {list(masks.shape)}")
+            self._masks.extend(masks)
         for idx in arrays["frame_index"]:
-            name = fmt.frame_name(int(idx))
-            self._files.append((shard_dir / fmt.RGB_DIR / name, shard_dir / fmt.MASK_DIR / name))
+            self._files.append(shard_dir / fmt.RGB_DIR / fmt.frame_name(int(idx)))
 
     def __len__(self) -> int:
         return len(self._files)
@@ -107,7 +120,7 @@ class RobotFrames(Dataset):
         return self.labels["joints_norm"].astype(np.float32)
 
     def __getitem__(self, i: int) -> dict:
-        rgb_path, mask_path = self._files[i]
+        rgb_path = self._files[i]
         img = read_image(rgb_path, self.size)
         item = {
             "image": torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float() / 255.0,
@@ -124,6 +137,5 @@ class RobotFrames(Dataset):
             },
         }
         if self.load_masks:
-            mask = read_image(mask_path, self.size, grayscale=True)
-            item["mask"] = torch.from_numpy(mask > 127).unsqueeze(0).float()
+            item["mask"] = torch.from_numpy(self._masks[i]).unsqueeze(0).float()
         return item

@@ -2,8 +2,7 @@
 
 A trajectory is a chain of waypoints joined by minimum-jerk segments (zero velocity and acceleration at each
 waypoint, so motion starts and stops like a person's or a controller's would). Frames are sampled at a fixed
-rate along the whole chain. Every sampled configuration (and the segment's midpoints between samples) is
-collision-checked; a waypoint whose segment collides is drawn again. The start is drawn uniformly within the
+rate along the whole chain. Every sampled configuration and every waypoint is collision-checked; a waypoint whose segment collides is drawn again. The start is drawn uniformly within the
 limits until one is collision-free.
 """
 
@@ -66,8 +65,10 @@ def random_trajectory(
         target = np.clip(q + rng.uniform(-cfg.max_step, cfg.max_step, q.shape), lo, hi)
         T = _segment_duration(q, target, cfg)
         times = np.arange(t_next, T + 1e-9, dt)
-        # Check halfway between samples too, so a fast joint cannot pass through the table between two frames.
-        check = minimum_jerk(q, target, np.linspace(0.0, 1.0, max(2, 2 * len(times) + 2))[1:])
+        # Check every frame and the waypoint. Between two frames a joint moves at most max_joint_speed / fps
+        # (0.06 rad by default, a few cm at the gripper), which motion.clearance is there to cover.
+        # The waypoint goes first: most rejected segments end in the table, and one check then rejects them.
+        check = minimum_jerk(q, target, np.r_[1.0, times / T])
         if any(in_collision(c) for c in check):
             fail("random motion segment")
             continue

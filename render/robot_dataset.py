@@ -81,6 +81,14 @@ def _episode_settings(cfg: RenderConfig, rng: np.random.Generator, episode: int)
     }
 
 
+def _write_png(path: Path, image: np.ndarray) -> None:
+    # imencode + one write is about twice as fast as cv2.imwrite here (it reopens the file per call).
+    ok, buf = cv2.imencode(".png", image)
+    if not ok:
+        raise OSError(f"could not encode {path}")
+    path.write_bytes(buf.tobytes())
+
+
 def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> dict:
     """Render one shard into `out_dir/shards/shard_XXXXX` (via a temporary folder). Returns its metadata."""
     cfg = plan.cfg
@@ -88,7 +96,6 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
     tmp = out_dir / fmt.SHARDS_DIR / f".{fmt.shard_name(shard)}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / fmt.RGB_DIR).mkdir(parents=True)
-    (tmp / fmt.MASK_DIR).mkdir()
 
     indices = plan.shard_range(shard)
     n = len(indices)
@@ -109,6 +116,7 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
         "light_direction": np.zeros((n, 3)),
         "light_color": np.zeros((n, 3)),
     }
+    masks = np.zeros((n, cfg.size, cfg.size), bool)
     i = 0
     first_episode = indices.start // plan.episode_frames
     last_episode = (indices.stop - 1) // plan.episode_frames
@@ -130,8 +138,8 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
             scene.set_joints(q)
             rgb, mask = scene.render(camera, light, view, proj)
             name = fmt.frame_name(index)
-            cv2.imwrite(str(tmp / fmt.RGB_DIR / name), rgb[:, :, ::-1])
-            cv2.imwrite(str(tmp / fmt.MASK_DIR / name), mask.astype(np.uint8) * 255)
+            _write_png(tmp / fmt.RGB_DIR / name, rgb[:, :, ::-1])
+            masks[i] = mask
             pos, quat = scene.link_pose(scene.flange)
             labels["frame_index"][i], labels["episode"][i], labels["frame_in_episode"][i] = index, episode, k
             labels["env_setting"][i] = settings["env_setting"]
@@ -145,6 +153,7 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
             i += 1
     assert i == n, (i, n)
     np.savez(tmp / fmt.LABELS, **labels)
+    np.savez(tmp / fmt.MASKS, **fmt.pack_masks(masks))
     meta = {"format_version": fmt.FORMAT_VERSION, "shard": shard, "frames": n, "first_frame": indices.start,
             "config_hash": plan.config_hash()}
     fmt.write_json_atomic(tmp / fmt.SHARD_META, meta)

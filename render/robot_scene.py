@@ -76,26 +76,32 @@ class RobotScene:
 
     # -- collisions ------------------------------------------------------------------------------------------
     def _links_with_collision(self) -> list[int]:
-        ids = [-1]
-        for j in range(p.getNumJoints(self.robot, physicsClientId=self.client)):
-            if p.getCollisionShapeData(self.robot, j, physicsClientId=self.client):
-                ids.append(j)
-        return ids
+        c = self.client
+        return [j for j in range(-1, p.getNumJoints(self.robot, physicsClientId=c))
+                if p.getCollisionShapeData(self.robot, j, physicsClientId=c)]
 
-    def _parent(self, link: int) -> int:
-        return -2 if link == -1 else p.getJointInfo(self.robot, link, physicsClientId=self.client)[16]
+    def _rigid_group(self) -> dict[int, int]:
+        """Link -> the first link of the rigid body it belongs to (links joined by fixed joints move as one)."""
+        c = self.client
+        group = {-1: -1}
+        for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
+            info = p.getJointInfo(self.robot, j, physicsClientId=c)
+            group[j] = group[info[16]] if info[2] == p.JOINT_FIXED else j
+        return group
 
     def _collision_pairs(self) -> list[tuple[int, int]]:
-        """Link pairs that can collide: not parent/child, and not touching in the zero pose (hull overlap)."""
+        """Link pairs that can collide: on different rigid bodies, not neighbours across one joint, and not
+        touching in the zero pose (their convex hulls overlap there by construction)."""
         links = self._links_with_collision()
+        group = self._rigid_group()
+        parent_group = {g: group[p.getJointInfo(self.robot, g, physicsClientId=self.client)[16]]
+                        for g in set(group.values()) if g >= 0}
         self.set_joints(np.zeros(len(self.joint_ids)))
         pairs = []
         for a_i, a in enumerate(links):
             for b in links[a_i + 1:]:
-                if self._parent(a) == b or self._parent(b) == a:
-                    continue
-                # Links joined by a fixed joint move as one; skip them and any pair touching at q = 0.
-                if self._parent(b) >= -1 and self._parent(self._parent(b)) == a and abs(b - a) <= 2:
+                ga, gb = group[a], group[b]
+                if ga == gb or parent_group.get(ga) == gb or parent_group.get(gb) == ga:
                     continue
                 if p.getClosestPoints(self.robot, self.robot, 0.0, a, b, physicsClientId=self.client):
                     continue
@@ -107,12 +113,11 @@ class RobotScene:
         self.set_joints(q)
         c, r, margin = self.client, self.robot, self.cfg.motion.clearance
         for body in self.scene.obstacles:
+            hits = p.getClosestPoints(r, body, margin, physicsClientId=c)
             if body == self.scene.pedestal:
-                # The base stands on the pedestal; only the moving links from the upper arm on can hit it.
-                for link in self._links_with_collision():
-                    if link >= self.joint_ids[1] and p.getClosestPoints(r, body, margin, link, -1, physicsClientId=c):
-                        return True
-            elif p.getClosestPoints(r, body, margin, physicsClientId=c):
+                # The base stands on the pedestal: only the links from the upper arm on can hit it.
+                hits = [h for h in hits if h[3] >= self.joint_ids[1]]
+            if hits:
                 return True
         for a, b in self._self_pairs:
             if p.getClosestPoints(r, r, 0.0, a, b, physicsClientId=c):

@@ -1,7 +1,6 @@
 import numpy as np
 import pybullet as p
 
-from datasets.robot_frames import read_image
 from render.camera import Camera
 from render.robot_scene import RobotScene
 from render.scene import Light
@@ -29,7 +28,13 @@ def test_mask_covers_the_robot_and_nothing_else():
             assert (changed & mask).sum() >= 0.95 * mask.sum(), "mask pixels that are not robot"
 
 
-def test_written_mask_matches_images(tiny_dataset):
-    shard = tiny_dataset / "shards" / "shard_00000"
-    mask = read_image(shard / "mask" / "000000.png", grayscale=True)
-    assert set(np.unique(mask)) <= {0, 255} and (mask == 255).any()
+def test_written_masks_round_trip_and_match_the_robot(tiny_dataset):
+    from datasets import format as fmt
+
+    with np.load(tiny_dataset / "shards" / "shard_00000" / fmt.MASKS) as z:
+        masks = fmt.unpack_masks(z)
+    assert masks.shape == (20, 32, 32) and masks.dtype == bool
+    assert masks.reshape(20, -1).any(axis=1).all()  # the robot is in view in every frame
+    rng = np.random.default_rng(0)
+    m = rng.random((3, 5, 13)) > 0.5
+    assert (fmt.unpack_masks(fmt.pack_masks(m)) == m).all()
