@@ -82,7 +82,8 @@ def main() -> None:
     raw, default_imgs = raw_rate(cfg, poses)
     full_cfg = load(RenderConfig, CONFIG, ["size=128", "robot.mesh_detail=1.0"])
     raw_full, full_imgs = raw_rate(full_cfg, poses[:100])
-    pixel_diff = float(np.mean([np.abs(a.astype(int) - b.astype(int)).mean() for a, b in zip(default_imgs, full_imgs)]))
+    pairs = zip(default_imgs[:100], full_imgs, strict=True)
+    pixel_diff = float(np.mean([np.abs(a.astype(int) - b.astype(int)).mean() for a, b in pairs]))
 
     one = pipeline(cfg, args.pipeline_frames, 1)
     two = pipeline(cfg, args.pipeline_frames, 2)

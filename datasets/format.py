@@ -40,7 +40,8 @@ def pack_masks(masks) -> dict:
     return {"bits": np.packbits(masks, axis=-1), "shape": np.array(masks.shape)}
 
 
-def unpack_masks(arrays) -> "np.ndarray":  # noqa: F821
+def unpack_masks(arrays):
+    """masks.npz arrays -> boolean masks [N, H, W]."""
     import numpy as np
 
     n, h, w = (int(v) for v in arrays["shape"])

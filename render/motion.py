@@ -2,8 +2,8 @@
 
 A trajectory is a chain of waypoints joined by minimum-jerk segments (zero velocity and acceleration at each
 waypoint, so motion starts and stops like a person's or a controller's would). Frames are sampled at a fixed
-rate along the whole chain. Every sampled configuration and every waypoint is collision-checked; a waypoint whose segment collides is drawn again. The start is drawn uniformly within the
-limits until one is collision-free.
+rate along the whole chain. Every sampled configuration and every waypoint is collision-checked; a waypoint
+whose segment collides is drawn again. The start is drawn uniformly within the limits until one is free.
 """
 
 from __future__ import annotations
