@@ -1,4 +1,3 @@
-import filecmp
 import json
 import shutil
 from pathlib import Path
@@ -70,4 +69,3 @@ def test_manifest_describes_the_dataset(tiny_dataset):
     assert list(labels["frame_index"]) == list(range(20, 40))
     assert set(labels["env_setting"]) == {2, 3}  # episodes 2 and 3 -> settings 2 and 3
     assert (tiny_dataset / fmt.PREVIEW).is_file()
-    assert filecmp.cmp(tiny_dataset / fmt.MANIFEST, tiny_dataset / fmt.MANIFEST)
