@@ -157,7 +157,10 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
     meta = {"format_version": fmt.FORMAT_VERSION, "shard": shard, "frames": n, "first_frame": indices.start,
             "config_hash": plan.config_hash()}
     fmt.write_json_atomic(tmp / fmt.SHARD_META, meta)
-    os.replace(tmp, final) if not final.exists() else shutil.rmtree(tmp)
+    if final.exists():  # another process finished the same shard first; its copy is identical
+        shutil.rmtree(tmp)
+    else:
+        os.replace(tmp, final)
     return meta
 
 
@@ -244,26 +247,27 @@ def render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, wor
         raise ValueError(f"--shard {part}/{parts}: expected I/N with 0 <= I < N")
     out_dir = Path(out_dir)
     plan = Plan(frames, seed, cfg)
-    # Build the scene once here first: a bad robot, URDF or joint limit fails before anything is written.
-    with RobotScene(cfg) as probe:
-        joint_space = probe.joint_space.to_dict()
-        random_trajectory(probe.joint_space, 2, cfg.motion, np.random.default_rng([seed, 0]), probe.in_collision)
-    prepare_output(out_dir)
-    finished = _finished_shards(out_dir, plan)
-    todo = [s for s in range(plan.num_shards) if s % parts == part and s not in finished]
-    total = sum(len(plan.shard_range(s)) for s in todo)
-    start = time.perf_counter()
-    peak_mb = 0.0
-    bar = tqdm(total=total, unit="frame", desc=f"render robot -> {out_dir}", disable=not progress)
-    if workers <= 1:
-        import resource
+    # The scene is built before anything is written, so a bad robot, URDF or joint limit fails first; a
+    # single-worker run then renders with it, and a multi-worker run closes it before starting the pool.
+    with RobotScene(cfg) as scene:
+        joint_space = scene.joint_space.to_dict()
+        random_trajectory(scene.joint_space, 2, cfg.motion, np.random.default_rng([seed, 0]), scene.in_collision)
+        prepare_output(out_dir)
+        finished = _finished_shards(out_dir, plan)
+        todo = [s for s in range(plan.num_shards) if s % parts == part and s not in finished]
+        total = sum(len(plan.shard_range(s)) for s in todo)
+        start = time.perf_counter()
+        peak_mb = 0.0
+        bar = tqdm(total=total, unit="frame", desc=f"render robot -> {out_dir}", disable=not progress)
+        if workers <= 1:
+            import resource
 
-        with RobotScene(cfg) as scene:
             for s in todo:
                 render_shard(scene, plan, s, out_dir)
                 bar.update(len(plan.shard_range(s)))
-        peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    elif todo:
+            peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        scene.close()
+    if workers > 1 and todo:
         with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init_worker,
                                  initargs=(cfg,)) as pool:
             futures = [pool.submit(_work, plan, s, str(out_dir)) for s in todo]
