@@ -17,15 +17,18 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The main job on the built-in default data. For now: render a joint-labelled UR10 dataset (resumable, cached).
+# The main job on the built-in default data: a joint-labelled UR10 dataset and the synthetic human
+# demonstrations with their ground truth (both resumable: a second run reuses what is already rendered).
 demo: $(STAMP)
 	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers 2 --seed 0
+	$(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers 2 --seed 0
 
 test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
 	$(PY) bench/render_speed.py --out bench/results/render_speed.json
+	$(PY) bench/human_demo_speed.py --out bench/results/human_demo_speed.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -22,6 +22,16 @@ MASKS = "masks.npz"  # robot masks of a shard, bit-packed: one file instead of o
 PREVIEW = "preview.png"
 
 KIND_ROBOT_FRAMES = "robot_frames"
+KIND_HUMAN_DEMOS = "human_demos"
+
+# Human demonstrations: one folder per sequence (demo or random-motion sequence).
+DEMOS_DIR = "demos"
+RANDOM_DIR = "random"
+SEQUENCE_META = "sequence.json"
+TRUTH = "truth.npz"  # ground truth: for evaluation; training readers do not load it unless asked
+VIDEO = "video.mp4"
+REFERENCE_DIR = "reference"  # the UR10 at the reference configuration of every frame: the ideal translation
+REFERENCE_VIDEO = "reference.mp4"
 
 
 def shard_name(index: int) -> str:

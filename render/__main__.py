@@ -2,6 +2,8 @@
 
     python -m render robot --out DIR --frames N --size PX --workers K --seed S [--shard I/N]
                            [--config configs/render/default.yaml] [--set section.key=value ...]
+    python -m render human-demos --out DIR --demos N --size PX --seed S [--random-frames M] [--workers K]
+                                 [--no-reference] [--config ...] [--set section.key=value ...]
     python -m render merge DIR
 """
 
@@ -45,6 +47,27 @@ def _summary(manifest: dict, out: Path) -> str:
     return "\n".join(lines)
 
 
+def _human_summary(manifest: dict, out: Path) -> str:
+    run = manifest.get("run", {})
+    demos = manifest["demos"]
+    lines = [
+        f"human demonstrations: {out}",
+        f"  {len(demos)} pick-and-place demos ({manifest['demo_frames']} frames at {manifest['fps']:g} fps, "
+        f"{manifest['image_size'][0]}x{manifest['image_size'][1]}): {len(manifest['splits']['train'])} train, "
+        f"{len(manifest['splits']['test'])} test",
+        f"  {manifest['random_frames']} frames of random human motion",
+        f"  reference UR10: {manifest['unreachable_frames']} of {manifest['demo_frames']} frames unreachable; "
+        f"largest joint step between frames {manifest['max_reference_step_rad']:.3f} rad; hand IK error at most "
+        f"{manifest['max_human_reach_error_m'] * 1000:.1f} mm",
+    ]
+    if run and run["seconds"] > 0:
+        lines.append(f"  this run: {run['sequences']} sequences, {run['frames']} frames in {run['seconds']:.1f} s "
+                     f"({run['frames'] / run['seconds']:.1f} frames/s, {run['workers']} worker(s))")
+    if manifest.get("reference_renders", True):
+        lines.append(f"  preview: {out / 'preview.png'}   format: datasets/FORMAT.md")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m render", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -61,12 +84,28 @@ def main(argv: list[str] | None = None) -> int:
     robot.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                        help="config overrides, e.g. randomize.camera_position=0.03")
     robot.add_argument("--quiet", action="store_true", help="no progress bar")
+    human = sub.add_parser("human-demos", help="render pick-and-place demos by a synthetic person, with ground truth")
+    human.add_argument("--out", required=True, type=Path, help="dataset folder (created; resumable)")
+    human.add_argument("--demos", type=int, default=20, help="pick-and-place demonstrations (the paper: 20)")
+    human.add_argument("--random-frames", type=int, default=500,
+                       help="frames of random human motion for the human image domain (the paper: 500)")
+    human.add_argument("--size", type=int, default=None, help="image side in pixels (default: the config's)")
+    human.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="render processes")
+    human.add_argument("--seed", type=int, default=0)
+    human.add_argument("--no-reference", action="store_true",
+                       help="skip the reference UR10 renders (the reference joints are still computed)")
+    human.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
+    human.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                       help="config overrides, e.g. human.randomize_appearance=false")
+    human.add_argument("--quiet", action="store_true", help="no progress bar")
     merge = sub.add_parser("merge", help="write the manifest of a folder assembled from --shard parts")
     merge.add_argument("dir", type=Path)
     args = parser.parse_args(argv)
 
     from datasets.format import DatasetFormatError
+    from datasets.video import VideoError
     from render.config import RenderConfig
+    from render.human_demos import DemoConfigError
     from render.motion import UnsatisfiableMotionError
     from render.robot_assets import RobotAssetError
     from typed_config import ConfigError, load
@@ -79,6 +118,13 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         overrides = list(args.set) + ([f"size={args.size}"] if args.size is not None else [])
         cfg = load(RenderConfig, args.config, overrides)
+        if args.command == "human-demos":
+            from render.human_demos import render_human_demos
+
+            manifest = render_human_demos(cfg, args.out, args.demos, args.random_frames, args.seed, args.workers,
+                                          progress=not args.quiet, reference=not args.no_reference)
+            print(_human_summary(manifest, args.out))
+            return 0
         from render.robot_dataset import render_dataset
 
         manifest = render_dataset(cfg, args.out, args.frames, args.seed, args.workers, args.shard,
@@ -86,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         print(_summary(manifest, args.out))
         return 0
     except (ConfigError, RobotAssetError, UnsatisfiableMotionError, DatasetFormatError, PermissionError,
-            ValueError) as exc:
+            DemoConfigError, VideoError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

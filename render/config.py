@@ -103,6 +103,35 @@ class MotionConfig:
 
 
 @dataclass
+class HumanConfig:
+    """The synthetic demonstrator (render/human.py) and its pick-and-place demonstrations."""
+
+    mesh_detail: float = 0.3  # fraction of the STL triangles kept
+    stand_position: Vec2 = (0.0, 0.0)  # where the person stands (x, y): the robot base's place by default
+    height_range: Vec2 = (1.60, 1.88)  # body height in metres, drawn per demo (equal bounds: no variation)
+    randomize_appearance: bool = True  # skin, shirt, trousers, shoes, sleeves drawn per demo
+    ready_position: Vec3 = (0.42, -0.30, 0.95)  # the right hand before and after the task, above the table edge
+    goal_x: Vec2 = (0.50, 0.95)  # goal region on the table (world x, y ranges), drawn per demo
+    goal_y: Vec2 = (-0.45, 0.45)
+    min_goal_distance: float = 0.2  # metres between the block's start and its goal
+    approach_height: float = 0.10  # the hand comes down onto the block (and the goal) from this high above it
+    carry_height: float = 0.15  # the block is lifted this high to be carried
+    hand_speed: float = 1.1  # m/s, peak speed of the minimum-jerk hand path
+    # Person-to-person variation, drawn per demo: ready position offset (std, metres) and speed factor range.
+    ready_jitter: float = 0.03
+    speed_range: Vec2 = (0.85, 1.15)
+    min_segment_s: float = 0.3
+    grasp_s: float = 0.27  # pause while the hand closes on the block
+    release_s: float = 0.2
+    fps: float = 15.0
+    test_every: int = 5  # demo i is held out for testing when i % test_every == test_every - 1 (20%)
+    random_episode_frames: int = 20  # random human motion: frames per sequence
+    # Random motion draws hand targets in this box (x, y, z ranges) in front of the person.
+    random_box: list[Vec2] = field(default_factory=lambda: [(0.15, 0.85), (-0.6, 0.35), (0.8, 1.45)])
+    max_reference_step: float = 0.2  # rad: bound on any reference joint's change between consecutive frames
+
+
+@dataclass
 class RenderConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -110,6 +139,7 @@ class RenderConfig:
     light: LightConfig = field(default_factory=LightConfig)
     randomize: RandomizeConfig = field(default_factory=RandomizeConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
+    human: HumanConfig = field(default_factory=HumanConfig)
     size: int = 128  # square images, pixels
     shard_frames: int = 200  # frames per shard (a multiple of motion.episode_frames): the unit of resume
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 # Bump when the prepared URDF changes shape, so stale caches are not reused.
-_PREPARE_VERSION = "5"
+_PREPARE_VERSION = "6"
 
 
 @dataclass(frozen=True)
@@ -179,24 +179,49 @@ def _cache_root() -> Path:
     return Path(base) / "h2r" / "robots"
 
 
+def _build_cached(name: str, key_material: bytes, build) -> Path:
+    """Build `name`.urdf once into a cache folder keyed by `key_material`; `build(work, final_dir)` writes it.
+
+    The build happens in a temporary folder renamed into place, so parallel workers can share the cache: the
+    first rename wins and the others drop their identical copies.
+    """
+    key = hashlib.sha256(key_material + f"|{_PREPARE_VERSION}".encode()).hexdigest()[:16]
+    out_dir = _cache_root() / f"{name}-{key}"
+    target = out_dir / f"{name}.urdf"
+    if target.is_file():
+        return target
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=out_dir.parent))
+    import shutil
+
+    try:
+        build(work, out_dir)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    try:
+        os.rename(work, out_dir)
+    except OSError:
+        shutil.rmtree(work, ignore_errors=True)
+    if not target.is_file():
+        raise RobotAssetError(f"could not prepare the URDF of '{name}' in {out_dir}")
+    return target
+
+
+def _parse_urdf(src: Path, text: bytes) -> ET.Element:
+    try:
+        return ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise RobotAssetError(f"{src}: not a readable URDF: {exc}") from exc
+
+
 def prepare_urdf(spec: RobotSpec, mesh_detail: float = 1.0, urdf_path: str | Path | None = None) -> Path:
     """Return the path of a PyBullet-ready URDF for `spec` (built once, then cached)."""
     if not 0.0 < mesh_detail <= 1.0:
         raise RobotAssetError(f"mesh_detail must be in (0, 1], found {mesh_detail}")
     src = source_urdf(spec, urdf_path)
     text = src.read_bytes()
-    key = hashlib.sha256(text + f"|{mesh_detail}|{_PREPARE_VERSION}|{src}".encode()).hexdigest()[:16]
-    out_dir = _cache_root() / f"{spec.name}-{key}"
-    target = out_dir / f"{spec.name}.urdf"
-    if target.is_file():
-        return target
-
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{spec.name}-", dir=out_dir.parent))
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise RobotAssetError(f"{src}: not a readable URDF: {exc}") from exc
+    root = _parse_urdf(src, text)
     link_names = {link.get("name") for link in root.iter("link")}
     if spec.flange_link not in link_names:
         raise RobotAssetError(f"{src}: expected a link named '{spec.flange_link}' (the tool flange); not found")
@@ -205,39 +230,73 @@ def prepare_urdf(spec: RobotSpec, mesh_detail: float = 1.0, urdf_path: str | Pat
     if missing:
         raise RobotAssetError(f"{src}: joints {missing} of robot '{spec.name}' are not in this URDF")
 
-    for link in root.iter("link"):
-        for tag in ("collision", "visual"):
-            for n, elem in enumerate(list(link.findall(tag))):
-                mesh = elem.find("geometry/mesh")
-                if mesh is None:
-                    continue
-                mesh_file = resolve_mesh_path(mesh.get("filename", ""), src)
-                if tag == "visual" and mesh_file.suffix.lower() == ".dae":
-                    parts = _split_collada(mesh_file, work, f"{link.get('name')}_{n}", mesh_detail)
-                    index = list(link).index(elem)
-                    link.remove(elem)
-                    for k, (obj, rgba) in enumerate(parts):
-                        vis = ET.Element("visual")
-                        if elem.find("origin") is not None:
-                            vis.append(elem.find("origin"))
-                        geom = ET.SubElement(vis, "geometry")
-                        ET.SubElement(geom, "mesh", {"filename": str(out_dir / obj.name), **(
-                            {"scale": mesh.get("scale")} if mesh.get("scale") else {})})
-                        mat = ET.SubElement(vis, "material", {"name": f"{link.get('name')}_{n}_{k}"})
-                        ET.SubElement(mat, "color", {"rgba": " ".join(f"{c:.4f}" for c in rgba)})
-                        link.insert(index + k, vis)
-                else:
-                    mesh.set("filename", str(mesh_file))
-    for elem in _gripper_xml(spec.flange_link, spec.gripper_length):
-        root.append(elem)
-    (work / target.name).write_bytes(ET.tostring(root))
-    try:
-        os.rename(work, out_dir)
-    except OSError:
-        # Another worker finished first; its copy is identical. Keep it and drop ours.
-        import shutil
+    def build(work: Path, out_dir: Path) -> None:
+        for link in root.iter("link"):
+            for tag in ("collision", "visual"):
+                for n, elem in enumerate(list(link.findall(tag))):
+                    mesh = elem.find("geometry/mesh")
+                    if mesh is None:
+                        continue
+                    mesh_file = resolve_mesh_path(mesh.get("filename", ""), src)
+                    if tag == "visual" and mesh_file.suffix.lower() == ".dae":
+                        parts = _split_collada(mesh_file, work, f"{link.get('name')}_{n}", mesh_detail)
+                        index = list(link).index(elem)
+                        link.remove(elem)
+                        for k, (obj, rgba) in enumerate(parts):
+                            vis = ET.Element("visual")
+                            if elem.find("origin") is not None:
+                                vis.append(elem.find("origin"))
+                            geom = ET.SubElement(vis, "geometry")
+                            ET.SubElement(geom, "mesh", {"filename": str(out_dir / obj.name), **(
+                                {"scale": mesh.get("scale")} if mesh.get("scale") else {})})
+                            mat = ET.SubElement(vis, "material", {"name": f"{link.get('name')}_{n}_{k}"})
+                            ET.SubElement(mat, "color", {"rgba": " ".join(f"{c:.4f}" for c in rgba)})
+                            link.insert(index + k, vis)
+                    else:
+                        mesh.set("filename", str(mesh_file))
+        for elem in _gripper_xml(spec.flange_link, spec.gripper_length):
+            root.append(elem)
+        (work / f"{spec.name}.urdf").write_bytes(ET.tostring(root))
 
-        shutil.rmtree(work, ignore_errors=True)
-    if not target.is_file():
-        raise RobotAssetError(f"could not prepare the URDF of '{spec.name}' in {out_dir}")
-    return target
+    return _build_cached(spec.name, text + f"|{mesh_detail}|{src}".encode(), build)
+
+
+HUMAN_URDF = "robots/human_description/robots/human.urdf"
+
+
+def prepare_human_urdf(mesh_detail: float = 0.3) -> Path:
+    """A PyBullet-ready copy of example-robot-data's human model: absolute mesh paths, STL meshes welded,
+    decimated to `mesh_detail` of their triangles and smooth-shaded (OBJ), and no inertia warnings."""
+    if not 0.0 < mesh_detail <= 1.0:
+        raise RobotAssetError(f"mesh_detail must be in (0, 1], found {mesh_detail}")
+    src = example_robot_data_share() / HUMAN_URDF
+    if not src.is_file():
+        raise RobotAssetError(f"the human model is missing from example-robot-data: expected {src}")
+    text = src.read_bytes()
+    root = _parse_urdf(src, text)
+
+    def build(work: Path, out_dir: Path) -> None:
+        import fast_simplification
+        import trimesh
+
+        done: dict[Path, str] = {}
+        for link in root.iter("link"):
+            if link.find("inertial") is None:  # the model's virtual links: PyBullet warns and invents inertia
+                link.append(ET.fromstring('<inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" '
+                                          'iyy="1e-6" iyz="0" izz="1e-6"/></inertial>'))
+            for mesh in link.iter("mesh"):
+                mesh_file = resolve_mesh_path(mesh.get("filename", ""), src)
+                if mesh_file not in done:
+                    m = trimesh.load(mesh_file, force="mesh")
+                    v, f = np.asarray(m.vertices), np.asarray(m.faces)
+                    if mesh_detail < 1.0:
+                        v, f = fast_simplification.simplify(v, f, target_reduction=1.0 - mesh_detail)
+                    shaded = trimesh.Trimesh(v, f, process=True).smooth_shaded
+                    obj = work / (mesh_file.stem + ".obj")
+                    _write_obj(obj, np.asarray(shaded.vertices), np.asarray(shaded.faces),
+                               np.asarray(shaded.vertex_normals))
+                    done[mesh_file] = str(out_dir / obj.name)
+                mesh.set("filename", done[mesh_file])
+        (work / "human.urdf").write_bytes(ET.tostring(root))
+
+    return _build_cached("human", text + f"|{mesh_detail}|{src}".encode(), build)

@@ -52,7 +52,8 @@ class Plan:
         return range(start, min(self.frames, start + self.cfg.shard_frames))
 
     def config_hash(self) -> str:
-        blob = json.dumps({"cfg": to_dict(self.cfg), "seed": self.seed, "frames": self.frames,
+        cfg = {k: v for k, v in to_dict(self.cfg).items() if k != "human"}  # robot frames do not use it
+        blob = json.dumps({"cfg": cfg, "seed": self.seed, "frames": self.frames,
                            "format_version": fmt.FORMAT_VERSION}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

@@ -32,3 +32,20 @@ def tiny_dataset(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("robot") / "ds"
     render_dataset(tiny_config(), out, frames=40, seed=3, workers=1, progress=False)
     return out
+
+
+# Human demos for tests: 64 px so that keypoints can be checked against the mask, short random sequences.
+TINY_HUMAN = {"size": 64, "human": {"random_episode_frames": 6, "test_every": 2}}
+
+
+def tiny_human_config(**human) -> RenderConfig:
+    return from_dict(RenderConfig, {**TINY_HUMAN, "human": {**TINY_HUMAN["human"], **human}})
+
+
+@pytest.fixture(scope="session")
+def tiny_demos(tmp_path_factory) -> Path:
+    from render.human_demos import render_human_demos
+
+    out = tmp_path_factory.mktemp("human") / "demos"
+    render_human_demos(tiny_human_config(), out, demos=2, random_frames=6, seed=5, workers=1, progress=False)
+    return out
