@@ -29,6 +29,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/render_speed.py --out bench/results/render_speed.json
 	$(PY) bench/human_demo_speed.py --out bench/results/human_demo_speed.json
+	$(PY) evaluate.py cycleae --out bench/results/cycleae --repeats 40
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

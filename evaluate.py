@@ -1,0 +1,154 @@
+"""Evaluation commands.
+
+    python evaluate.py cycleae --out DIR [--repeats 40] [--epochs 200] [--data PAIRS.npz|.csv] [--noise 0.1]
+                               [--pairs 788] [--demos data/demo/human]
+
+`cycleae` runs the CycleAutoencoder paper's protocol (translation/motion_protocol.py): accuracy and robustness
+over five test sizes with `--repeats` repeats each, for the CycleAutoencoder, ReDa and Direct, and writes
+DIR/tables.md (the paper's Tables I and II, and the convergence epochs), DIR/results.json and DIR/loss_curves.png.
+With `--demos` (a folder from `python -m render human-demos`), a CycleAutoencoder trained on all pairs maps the
+test demos' keypoints to UR10 trajectories, scored with the trajectory metrics (DIR/demo_trajectories.json, .png).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    import os
+
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def cycleae_on_demos(data, demos_dir: Path, settings, seed: int) -> dict:
+    """Train one CycleAutoencoder on all pairs; map each test demo's keypoints to joints; score them."""
+    import numpy as np
+    import torch
+
+    from datasets.human_demos import load_truth, read_manifest
+    from evaluation.trajectory import trajectory_metrics
+    from render.config import RenderConfig
+    from render.joint_space import JointSpace
+    from render.robot_assets import ROBOTS
+    from translation.motion_protocol import train_batched
+    from translation.pose_data import human_features, robot_angles
+    from typed_config import from_dict
+
+    manifest = read_manifest(demos_dir)
+    if manifest["robot"] != "ur10" or data.robot.shape[1] != 24:
+        raise ValueError(f"{demos_dir}: the demos are for '{manifest['robot']}' and the pairs map to "
+                         f"{data.robot.shape[1]} robot values; the demo route needs UR10 pairs (24 values)")
+    n = len(data)
+    idx = np.arange(n)[None]
+    model = train_batched("cycleae", data.human, data.robot, idx, idx[:, : max(1, n // 10)], settings, seed)["model"]
+    cfg = from_dict(RenderConfig, manifest["config"])
+    space = JointSpace(tuple(manifest["joints"]["names"]), tuple(manifest["joints"]["lower"]),
+                       tuple(manifest["joints"]["upper"]))
+    base = np.eye(4)
+    base[:3, 3] = cfg.robot.base_position
+    out = {}
+    for name in manifest["splits"]["test"] or [d["name"] for d in manifest["demos"]]:
+        truth = load_truth(demos_dir, name)
+        feats, _ = human_features(truth["keypoints_3d"])
+        with torch.no_grad():
+            pred = model.a_to_b(torch.as_tensor(feats, dtype=torch.float32)[None])[0].numpy()
+        q = np.unwrap(robot_angles(pred), axis=0)
+        out[name] = {"metrics": trajectory_metrics(q, truth["hand_position"], truth["robot_joints_rad"], space, base,
+                                                   ROBOTS["ur10"].gripper_length, manifest["fps"]),
+                     "joints": q, "reference": truth["robot_joints_rad"], "names": list(space.names)}
+    return out
+
+
+def plot_demo_trajectories(demos: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    name, d = next(iter(demos.items()))
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+    for j, ax in enumerate(axes.flat):
+        ax.plot(np.degrees(d["reference"][:, j]), "k-", label="reference")
+        ax.plot(np.degrees(d["joints"][:, j]), "tab:blue", label="CycleAutoencoder")
+        ax.set_title(d["names"][j], fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_ylabel("degrees")
+    fig.suptitle(f"{name}: UR10 joints from the person's keypoints")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def cmd_cycleae(args) -> int:
+    import numpy as np
+
+    from translation.motion_protocol import TrainSettings, plot_curves, results_json, run_protocol, tables_markdown
+    from translation.pose_data import load_pairs, make_paired_dataset
+
+    start = time.perf_counter()
+    data = load_pairs(args.data) if args.data else make_paired_dataset(args.pairs, args.noise, args.seed)
+    settings = TrainSettings(epochs=args.epochs)
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    results = run_protocol(data, args.repeats, settings, args.seed, progress=not args.quiet)
+    tables = tables_markdown(results, data, args.repeats)
+    report = {"source": data.source, "pairs": len(data), "repeats": args.repeats, "epochs": args.epochs,
+              "seconds": time.perf_counter() - start, "results": results_json(results)}
+    if args.demos:
+        demos = cycleae_on_demos(data, args.demos, settings, args.seed)
+        report["demos"] = {k: v["metrics"] for k, v in demos.items()}
+        mean = {k: float(np.mean([v["metrics"][k] for v in demos.values()])) for k in next(iter(demos.values()))[
+            "metrics"]}
+        report["demos_mean"] = mean
+        tables += ("\n## Pipeline: the test demos' keypoints -> UR10 trajectories (CycleAutoencoder on all pairs)\n\n"
+                   "| demos | EE error cm (mean / median / p90) | joint RMSE deg | within limits |\n|---|---|---|---|\n"
+                   f"| {len(demos)} | {mean['ee_error_cm_mean']:.1f} / {mean['ee_error_cm_median']:.1f} / "
+                   f"{mean['ee_error_cm_p90']:.1f} | {mean['joint_rmse_deg']:.1f} | {mean['within_limits']:.2f} |\n")
+        plot_demo_trajectories(demos, out / "demo_trajectories.png")
+    plot_curves(results, out / "loss_curves.png")
+    _write_text_atomic(out / "tables.md", tables)
+    _write_text_atomic(out / "results.json", json.dumps(report, indent=2) + "\n")
+    print(tables)
+    print(f"wrote {out / 'tables.md'}, {out / 'results.json'}, {out / 'loss_curves.png'} "
+          f"in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python evaluate.py", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("cycleae", help="the CycleAutoencoder / ReDa / Direct protocol (accuracy, robustness, "
+                                       "efficiency)")
+    c.add_argument("--out", type=Path, required=True, help="folder for tables.md, results.json and plots")
+    c.add_argument("--repeats", type=int, default=40, help="repeats per test size and criterion (the paper: 40)")
+    c.add_argument("--epochs", type=int, default=200)
+    c.add_argument("--data", type=Path, default=None, help="paired data of your own (.npz or .csv)")
+    c.add_argument("--pairs", type=int, default=788, help="size of the built-in paired set (the paper: 788)")
+    c.add_argument("--noise", type=float, default=0.0, help="Kinect-like keypoint noise, metres (e.g. 0.1)")
+    c.add_argument("--demos", type=Path, default=None, help="human demos to convert with the trained model")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--quiet", action="store_true")
+    args = parser.parse_args(argv)
+
+    from datasets.format import DatasetFormatError
+    from translation.motion_protocol import ProtocolError
+
+    try:
+        return cmd_cycleae(args)
+    except (DatasetFormatError, ProtocolError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

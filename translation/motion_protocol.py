@@ -1,0 +1,212 @@
+"""The CycleAutoencoder paper's evaluation protocol: accuracy, robustness and efficiency.
+
+- Accuracy: random splits with 10, 15, 20, 25 and 30% of the pairs held out for testing.
+- Robustness: the pairs sorted by how far the hand reaches from the torso; train on the near part, test on the
+  far part, at the same percentages.
+- Each (criterion, test size) is repeated `repeats` times (40 by default). The repeats of one setting train
+  together as one batched model (translation/mlp.py stacks independent weights along a repeats axis), each with its
+  own split (accuracy), initialisation and minibatch order.
+- Error: RMSE over all joints of the mapped representation (unit vectors for the human, quaternions for the
+  robot), mean and standard deviation over the repeats, for Human->Robot and Robot->Human (CycleAutoencoder and
+  ReDa) and Human->Robot (Direct). The Human->Robot joint-angle RMSE in degrees is reported as well.
+- Efficiency: training and validation (test) loss per epoch of each method, and the epoch at which each
+  converges: the first epoch whose validation loss is within `converge_tol` (5%) of the run's best.
+
+Training: Adam (lr 3e-3), minibatches of 64, 200 epochs, inputs as they are (they are already in [-1, 1]).
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from translation.motion_mapping import MOTION_MODELS
+from translation.pose_data import PairedPoses, robot_angles
+
+TEST_FRACTIONS = (0.10, 0.15, 0.20, 0.25, 0.30)
+CRITERIA = ("accuracy", "robustness")
+METHODS = ("cycleae", "reda", "direct")
+METHOD_NAMES = {"cycleae": "CycleAutoencoder", "reda": "ReDa", "direct": "Direct"}
+
+
+@dataclass
+class TrainSettings:
+    epochs: int = 200
+    lr: float = 3e-3
+    batch: int = 64
+    converge_tol: float = 0.05
+
+
+class ProtocolError(ValueError):
+    """A split or a setting that leaves nothing to train or test on."""
+
+
+def splits(data: PairedPoses, criterion: str, test_fraction: float, repeats: int, seed: int
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Train and test row indices [R, n_train], [R, n_test] for each repeat."""
+    n = len(data)
+    n_test = int(round(test_fraction * n))
+    if n_test < 1 or n - n_test < 1:
+        raise ProtocolError(f"a {test_fraction:.0%} test split of {n} pairs leaves {n - n_test} for training and "
+                            f"{n_test} for testing; both need at least one pair")
+    if criterion == "accuracy":
+        rng = np.random.default_rng([seed, int(test_fraction * 1000)])
+        perms = np.stack([rng.permutation(n) for _ in range(repeats)])
+        return perms[:, n_test:], perms[:, :n_test]
+    if criterion == "robustness":
+        order = np.argsort(data.reach, kind="stable")  # near first
+        return np.tile(order[: n - n_test], (repeats, 1)), np.tile(order[n - n_test:], (repeats, 1))
+    raise ProtocolError(f"criterion must be one of {CRITERIA}, found '{criterion}'")
+
+
+def _rmse(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    return ((x - y) ** 2).mean(dim=(-2, -1)).sqrt()
+
+
+def train_batched(method: str, a: np.ndarray, b: np.ndarray, train_idx: np.ndarray, test_idx: np.ndarray,
+                  settings: TrainSettings, seed: int) -> dict:
+    """Train `repeats` independent models at once; returns curves [R, epochs] and test errors [R]."""
+    torch.manual_seed(seed)
+    R, n_train = train_idx.shape
+    A, B = torch.as_tensor(a, dtype=torch.float32), torch.as_tensor(b, dtype=torch.float32)
+    a_tr, b_tr = A[torch.as_tensor(train_idx)], B[torch.as_tensor(train_idx)]  # [R, n, F]
+    a_te, b_te = A[torch.as_tensor(test_idx)], B[torch.as_tensor(test_idx)]
+    model = MOTION_MODELS[method](a.shape[1], b.shape[1], repeats=R)
+    opt = torch.optim.Adam(model.parameters(), lr=settings.lr)
+    gen = torch.Generator().manual_seed(seed)
+    train_curve, val_curve = np.zeros((R, settings.epochs)), np.zeros((R, settings.epochs))
+    rows = torch.arange(R)[:, None]
+    for epoch in range(settings.epochs):
+        order = torch.argsort(torch.rand(R, n_train, generator=gen), dim=1)  # own minibatch order per repeat
+        total, batches = torch.zeros(R), 0
+        for start in range(0, n_train, settings.batch):
+            idx = order[:, start:start + settings.batch]
+            losses = model.losses(a_tr[rows, idx], b_tr[rows, idx])
+            loss = sum(losses.values())  # [R]
+            opt.zero_grad(set_to_none=True)
+            loss.sum().backward()  # repeats are independent: the sum's gradient is each repeat's own
+            opt.step()
+            total += loss.detach()
+            batches += 1
+        train_curve[:, epoch] = (total / batches).numpy()
+        with torch.no_grad():
+            val_curve[:, epoch] = sum(model.losses(a_te, b_te).values()).numpy()
+    with torch.no_grad():
+        out = {"train_curve": train_curve, "val_curve": val_curve,
+               "converged_epoch": convergence_epoch(val_curve, settings.converge_tol)}
+        b_hat = model.a_to_b(a_te)
+        out["rmse_h2r"] = _rmse(b_hat, b_te).numpy()
+        ang = robot_angles(b_hat.numpy()) - robot_angles(b_te.numpy())
+        ang = np.angle(np.exp(1j * ang))
+        out["rmse_h2r_deg"] = np.degrees(np.sqrt((ang ** 2).mean(axis=(1, 2))))
+        if hasattr(model, "b_to_a"):
+            out["rmse_r2h"] = _rmse(model.b_to_a(b_te), a_te).numpy()
+    out["model"] = model
+    return out
+
+
+def convergence_epoch(val_curve: np.ndarray, tol: float) -> np.ndarray:
+    """Per repeat, the first epoch (1-based) whose validation loss is within tol of that repeat's best."""
+    best = val_curve.min(axis=1, keepdims=True)
+    return np.argmax(val_curve <= best * (1 + tol), axis=1) + 1
+
+
+def run_protocol(data: PairedPoses, repeats: int = 40, settings: TrainSettings | None = None, seed: int = 0,
+                 fractions=TEST_FRACTIONS, methods=METHODS, progress: bool = True) -> dict:
+    """All methods x criteria x test sizes x repeats. Returns nested results (numpy arrays per repeat)."""
+    from tqdm import tqdm
+
+    settings = settings or TrainSettings()
+    if repeats < 1:
+        raise ProtocolError(f"--repeats must be at least 1, found {repeats}")
+    for f in fractions:
+        splits(data, "accuracy", f, 1, seed)  # fail before any training on a split that cannot work
+    results: dict = {}
+    jobs = [(c, f, m) for c in CRITERIA for f in fractions for m in methods]
+    bar = tqdm(jobs, desc=f"CycleAutoencoder protocol ({repeats} repeats each)", unit="setting", disable=not progress)
+    for criterion, fraction, method in bar:
+        train_idx, test_idx = splits(data, criterion, fraction, repeats, seed)
+        r = train_batched(method, data.human, data.robot, train_idx, test_idx, settings,
+                          seed=zlib.crc32(f"{seed}/{criterion}/{method}/{fraction:.3f}".encode()))
+        r.pop("model")
+        results.setdefault(criterion, {}).setdefault(f"{round(fraction * 100)}", {})[method] = r
+    return results
+
+
+def _ms(v: np.ndarray) -> str:
+    return f"{np.mean(v):.4f} ± {np.std(v):.4f}"
+
+
+COLUMNS = (("cycleae", "rmse_h2r", "CycleAE H→R"), ("cycleae", "rmse_r2h", "CycleAE R→H"),
+           ("reda", "rmse_h2r", "ReDa H→R"), ("reda", "rmse_r2h", "ReDa R→H"), ("direct", "rmse_h2r", "Direct H→R"))
+
+
+def tables_markdown(results: dict, data: PairedPoses, repeats: int) -> str:
+    lines = [f"# CycleAutoencoder protocol on {data.source}", "",
+             f"{len(data)} pairs, human {data.human.shape[1]} values, robot {data.robot.shape[1]} values; "
+             f"{repeats} repeats per cell; RMSE over all joints of the mapped representation, mean ± std.", ""]
+    for number, criterion in ((1, "accuracy"), (2, "robustness")):
+        title = "random splits" if criterion == "accuracy" else "train on near reaches, test on far ones"
+        lines += [f"## Table {'I' * number}: {criterion} ({title})", "",
+                  "| test % | " + " | ".join(c[2] for c in COLUMNS if c[0] in next(iter(results[criterion].values())))
+                  + " | Direct H→R (deg) | CycleAE H→R (deg) |",
+                  "|---" * (2 + sum(c[0] in next(iter(results[criterion].values())) for c in COLUMNS) + 1) + "|"]
+        for frac, cell in results[criterion].items():
+            row = [_ms(cell[m][k]) for m, k, _ in COLUMNS if m in cell]
+            deg = [f"{np.mean(cell[m]['rmse_h2r_deg']):.2f} ± {np.std(cell[m]['rmse_h2r_deg']):.2f}"
+                   if m in cell else "-" for m in ("direct", "cycleae")]
+            lines.append(f"| {frac} | " + " | ".join(row + deg) + " |")
+        lines.append("")
+    lines += ["## Efficiency: epoch of convergence (validation loss within 5% of its best)", "",
+              "| criterion | test % | " + " | ".join(METHOD_NAMES[m] for m in METHODS if m in
+                                                     next(iter(results["accuracy"].values()))) + " |",
+              "|---|---|" + "---|" * sum(m in next(iter(results["accuracy"].values())) for m in METHODS)]
+    for criterion in CRITERIA:
+        for frac, cell in results[criterion].items():
+            lines.append(f"| {criterion} | {frac} | " + " | ".join(
+                f"{np.mean(cell[m]['converged_epoch']):.0f} ± {np.std(cell[m]['converged_epoch']):.0f}"
+                for m in METHODS if m in cell) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def results_json(results: dict) -> dict:
+    out: dict = {}
+    for criterion, by_frac in results.items():
+        for frac, cell in by_frac.items():
+            for method, r in cell.items():
+                entry = {k: {"mean": float(np.mean(v)), "std": float(np.std(v)), "per_repeat": np.asarray(v).tolist()}
+                         for k, v in r.items() if k.startswith("rmse") or k == "converged_epoch"}
+                entry["train_curve_mean"] = r["train_curve"].mean(axis=0).tolist()
+                entry["val_curve_mean"] = r["val_curve"].mean(axis=0).tolist()
+                out.setdefault(criterion, {}).setdefault(frac, {})[method] = entry
+    return out
+
+
+def plot_curves(results: dict, path) -> None:
+    """Training (dashed) and validation (solid) loss per epoch, mean over repeats, per method and criterion."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    colors = {"cycleae": "tab:blue", "reda": "tab:orange", "direct": "tab:green"}
+    for ax, criterion in zip(axes, CRITERIA, strict=True):
+        frac = "20" if "20" in results[criterion] else next(iter(results[criterion]))
+        for method, r in results[criterion][frac].items():
+            epochs = np.arange(1, r["val_curve"].shape[1] + 1)
+            ax.plot(epochs, r["train_curve"].mean(0), "--", color=colors[method], alpha=0.7)
+            ax.plot(epochs, r["val_curve"].mean(0), "-", color=colors[method],
+                    label=f"{METHOD_NAMES[method]} (converged at {np.mean(r['converged_epoch']):.0f})")
+        ax.set_yscale("log")
+        ax.set_title(f"{criterion}, {frac}% test")
+        ax.set_xlabel("epoch")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("sum of the method's L1 losses (dashed: train, solid: validation)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,190 @@
+"""Paired human-pose <-> robot-joint data for the CycleAutoencoder (Stanley, Tao, Zhang), built or read.
+
+Representations (the paper's):
+- human (agent A): the shoulders, elbows and hands of both arms as unit vectors from the torso: 6 x 3 = 18 values;
+- robot (agent B): each joint angle as a unit quaternion of the rotation about that joint's own axis,
+  (w, x, y, z) = (cos q/2, 0, 0, sin q/2): 4 values per joint, 24 for the UR10.
+
+The built-in set is made the paper's way, from the project's own kinematics: the UR10 follows a predefined path
+(a slow Lissajous curve through the workspace above the table, continuous IK, tool pointing down), and the
+synthetic person imitates by reaching with the right hand to where the gripper is, while the left arm idles
+(it carries no information, as a person's idle arm would not). `noise` adds Kinect-like noise to the 3D
+keypoints before they become unit vectors.
+
+Why the UR10 and not a two-armed robot: it is the robot of this project, so a trained model plugs straight into
+the pipeline (a demo's keypoints -> a UR10 trajectory, scored like the image route). Inputs of other sizes
+(`load_pairs`) get networks of the same tapered pattern.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from datasets.format import DatasetFormatError
+from render.human import KEYPOINTS
+
+ARM_POINTS = ("left_shoulder", "left_elbow", "left_hand", "right_shoulder", "right_elbow", "right_hand")
+
+
+@dataclass
+class PairedPoses:
+    human: np.ndarray  # [N, Dh]
+    robot: np.ndarray  # [N, Dr]
+    reach: np.ndarray  # [N] distance of the (right) hand from the torso, metres (or any "how far" measure)
+    source: str
+
+    def __post_init__(self) -> None:
+        validate(self.human, self.robot, self.reach, self.source)
+
+    def __len__(self) -> int:
+        return len(self.human)
+
+
+def validate(human: np.ndarray, robot: np.ndarray, reach: np.ndarray, source: str) -> None:
+    if human.ndim != 2 or robot.ndim != 2:
+        raise DatasetFormatError(f"{source}: expected 2-D arrays [rows, values], found human {human.shape}, "
+                                 f"robot {robot.shape}")
+    if len(human) != len(robot) or len(reach) != len(human):
+        raise DatasetFormatError(f"{source}: expected one robot row per human row, found {len(human)} human rows "
+                                 f"and {len(robot)} robot rows" + (f" and {len(reach)} reach values"
+                                                                   if len(reach) != len(human) else ""))
+    for name, arr in (("human", human), ("robot", robot), ("reach", reach.reshape(-1, 1))):
+        bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+        if len(bad):
+            raise DatasetFormatError(f"{source}: {len(bad)} {name} rows hold NaN or infinite values "
+                                     f"(first: row {int(bad[0])})")
+    if len(human) < 2:
+        raise DatasetFormatError(f"{source}: expected at least 2 pairs, found {len(human)}")
+
+
+def human_features(keypoints_3d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Keypoints [..., len(KEYPOINTS), 3] -> (unit vectors from the torso [..., 18], right-hand reach [...])."""
+    kp = np.asarray(keypoints_3d, float)
+    torso = kp[..., KEYPOINTS.index("torso"), :]
+    vec = np.stack([kp[..., KEYPOINTS.index(k), :] - torso for k in ARM_POINTS], axis=-2)
+    unit = vec / np.linalg.norm(vec, axis=-1, keepdims=True)
+    reach = np.linalg.norm(vec[..., ARM_POINTS.index("right_hand"), :], axis=-1)
+    return unit.reshape(*kp.shape[:-2], 3 * len(ARM_POINTS)), reach
+
+
+def robot_features(q: np.ndarray) -> np.ndarray:
+    """Joint angles [..., D] -> a unit quaternion (w, x, y, z) per joint about its own z axis [..., 4D]."""
+    q = np.asarray(q, float)
+    quat = np.zeros(q.shape + (4,))
+    quat[..., 0], quat[..., 3] = np.cos(q / 2), np.sin(q / 2)
+    return quat.reshape(*q.shape[:-1], 4 * q.shape[-1])
+
+
+def robot_angles(features: np.ndarray) -> np.ndarray:
+    """Inverse of robot_features for (possibly unnormalised) network outputs: [..., 4D] -> [..., D] radians."""
+    f = np.asarray(features, float).reshape(*np.shape(features)[:-1], -1, 4)
+    return 2 * np.arctan2(f[..., 3], f[..., 0])
+
+
+def predefined_path(n: int) -> np.ndarray:
+    """World TCP positions [n, 3]: a Lissajous curve through the space above the table (x 0.45-0.95 m,
+    y -0.45-0.45 m, z 0.80-1.15 m), slow enough that consecutive pairs are close."""
+    t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    x = 0.70 + 0.25 * np.sin(3 * t + 0.4)
+    y = 0.00 + 0.45 * np.sin(2 * t)
+    z = 0.975 + 0.175 * np.sin(5 * t + 1.0)
+    return np.stack([x, y, z], axis=1)
+
+
+def make_paired_dataset(n: int = 788, noise: float = 0.0, seed: int = 0) -> PairedPoses:
+    """The built-in set: the UR10 follows `predefined_path(n)`, the person imitates (render/human.py IK).
+
+    `noise` is the typical size (metres) of Kinect-like keypoint noise: each keypoint moves by a Gaussian of
+    per-axis std noise / sqrt(3), so its mean displacement is about `noise`."""
+    import pybullet as p
+
+    from render.config import RenderConfig
+    from render.human import HumanBody, random_appearance
+    from render.robot_scene import RobotScene
+    from render.ur_ik import follow_path
+
+    if n < 2:
+        raise ValueError(f"expected at least 2 pairs, found {n}")
+    cfg = RenderConfig()
+    rng = np.random.default_rng(seed)
+    path = predefined_path(n)
+    with RobotScene(cfg) as robot:
+        ik = follow_path(path, robot.base_pose_matrix(), robot.joint_space, robot.spec.gripper_length,
+                         robot.in_collision)
+        body = HumanBody(robot.client, random_appearance(rng, randomize=False), cfg.human.stand_position,
+                         mesh_detail=cfg.human.mesh_detail)
+        relaxed = body.relaxed()
+        idle = [body.joint_names.index(j) for j in ("left_shoulder_Z", "left_shoulder_X", "left_elbow_Z")]
+        phase = rng.uniform(0, 2 * np.pi, len(idle))
+        kp = np.zeros((n, len(KEYPOINTS), 3))
+        t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        for i in range(n):
+            q = body.q.copy()
+            q[idle] = relaxed[idle] + 0.25 * np.sin(7 * t[i] + phase)  # the idle arm sways a little
+            body.set_pose(np.clip(q, body.lower, body.upper))
+            body.reach(path[i], iterations=80 if i == 0 else 30)
+            kp[i] = body.keypoints()
+        p.removeBody(body.body, physicsClientId=robot.client)
+    if not ik.reachable.all():
+        raise RuntimeError(f"the predefined path has {int((~ik.reachable).sum())} unreachable points")
+    if noise > 0:
+        kp = kp + rng.normal(0.0, noise / np.sqrt(3), kp.shape)
+    human, reach = human_features(kp)
+    return PairedPoses(human, robot_features(ik.joints), reach, f"built-in ({n} pairs, noise {noise} m)")
+
+
+def save_pairs(path: Path, data: PairedPoses) -> None:
+    import os
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}.npz")
+    np.savez(tmp, human=data.human, robot=data.robot, reach=data.reach)
+    os.replace(tmp, path)
+
+
+def load_pairs(path: str | Path) -> PairedPoses:
+    """A user's paired data: NPZ with arrays `human` [N, Dh] and `robot` [N, Dr] (optional `reach` [N]), or CSV
+    with one row per pair and columns named human_* and robot_* (optional `reach`). Without `reach`, the
+    robustness split uses the norm of the human vector as its "how far" measure."""
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetFormatError(f"{path}: expected a paired-data file (.npz or .csv), found nothing")
+    if path.suffix.lower() == ".npz":
+        try:
+            with np.load(path) as z:
+                arrays = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as exc:
+            raise DatasetFormatError(f"{path}: not a readable .npz file ({exc})") from exc
+        missing = [k for k in ("human", "robot") if k not in arrays]
+        if missing:
+            raise DatasetFormatError(f"{path}: expected arrays 'human' and 'robot', missing {missing} "
+                                     f"(found {sorted(arrays)})")
+        human, robot = arrays["human"].astype(float), arrays["robot"].astype(float)
+        reach = arrays["reach"].astype(float) if "reach" in arrays else None
+    elif path.suffix.lower() == ".csv":
+        with path.open(newline="") as f:
+            rows = list(csv.reader(f))
+        if not rows:
+            raise DatasetFormatError(f"{path}: the file is empty; expected a header row of human_*/robot_* columns")
+        header = rows[0]
+        hcols = [i for i, c in enumerate(header) if c.startswith("human")]
+        rcols = [i for i, c in enumerate(header) if c.startswith("robot")]
+        if not hcols or not rcols:
+            raise DatasetFormatError(f"{path}: expected columns named human_* and robot_*, found {header}")
+        try:
+            values = np.array([[float(v) if v.strip() else np.nan for v in r] for r in rows[1:]], float)
+        except ValueError as exc:
+            raise DatasetFormatError(f"{path}: a value is not a number ({exc})") from exc
+        if values.ndim != 2 or values.shape[1] != len(header):
+            raise DatasetFormatError(f"{path}: every row must have {len(header)} values like the header")
+        human, robot = values[:, hcols], values[:, rcols]
+        reach = values[:, header.index("reach")] if "reach" in header else None
+    else:
+        raise DatasetFormatError(f"{path}: expected a .npz or .csv file, found '{path.suffix}'")
+    if reach is None and human.ndim == 2:
+        reach = np.linalg.norm(human, axis=1)
+    return PairedPoses(human, robot, reach, str(path))
