@@ -89,6 +89,24 @@ def read_json(path: Path, what: str) -> dict:
     return data
 
 
+def read_npz(path: Path, what: str, required=()) -> dict:
+    """All arrays of an .npz file, with errors that name the file: missing, unreadable, or lacking `required`."""
+    import numpy as np
+
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetFormatError(f"{path}: expected {what}, found nothing")
+    try:
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise DatasetFormatError(f"{path}: not a readable .npz file ({exc})") from exc
+    missing = [k for k in required if k not in arrays]
+    if missing:
+        raise DatasetFormatError(f"{path}: missing arrays {missing}")
+    return arrays
+
+
 def check_version(data: dict, path: Path) -> None:
     found = data.get("format_version")
     if found != FORMAT_VERSION:

@@ -42,17 +42,8 @@ def sequence_dir(root: Path, name: str) -> Path:
 def load_truth(root: str | Path, name: str) -> dict[str, np.ndarray]:
     """The ground-truth arrays of one sequence (validated: names, lengths, finite values)."""
     path = sequence_dir(Path(root), name) / fmt.TRUTH
-    if not path.is_file():
-        raise fmt.DatasetFormatError(f"{path}: expected the ground truth of '{name}', found nothing")
-    try:
-        with np.load(path) as z:
-            truth = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise fmt.DatasetFormatError(f"{path}: not a readable .npz file ({exc})") from exc
     required = _TRUTH_REQUIRED + (_DEMO_TRUTH_REQUIRED if name.startswith("demo_") else ())
-    missing = [k for k in required if k not in truth]
-    if missing:
-        raise fmt.DatasetFormatError(f"{path}: missing arrays {missing}")
+    truth = fmt.read_npz(path, f"the ground truth of '{name}'", required)
     n = len(truth["phase"])
     for k, v in truth.items():
         if len(v) != n:

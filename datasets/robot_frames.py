@@ -68,16 +68,7 @@ class RobotFrames(Dataset):
 
     def _read_shard(self, shard_dir: Path, parts: dict) -> None:
         path = shard_dir / fmt.LABELS
-        if not path.is_file():
-            raise fmt.DatasetFormatError(f"{path}: expected the shard's labels, found nothing")
-        try:
-            with np.load(path) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise fmt.DatasetFormatError(f"{path}: not a readable .npz file ({exc})") from exc
-        missing = [k for k in _REQUIRED if k not in arrays]
-        if missing:
-            raise fmt.DatasetFormatError(f"{path}: missing arrays {missing}")
+        arrays = fmt.read_npz(path, "the shard's labels", _REQUIRED)
         n = len(arrays["frame_index"])
         dof = len(self.joint_names)
         for key in ("joints_rad", "joints_norm"):
