@@ -120,7 +120,6 @@ class HumanBody:
         self.q = self.relaxed()
         self.set_pose(self.q)
         self.set_appearance(appearance)
-        self._hidden = False
 
     # -- pose ------------------------------------------------------------------------------------------------
     def relaxed(self) -> np.ndarray:
@@ -215,11 +214,9 @@ class HumanBody:
     def hide(self) -> None:
         """Move the body far below the floor (out of every view) without losing its pose."""
         p.resetBasePositionAndOrientation(self.body, [0, 0, -50], self.orientation, physicsClientId=self.client)
-        self._hidden = True
 
     def show(self) -> None:
         p.resetBasePositionAndOrientation(self.body, self.stand, self.orientation, physicsClientId=self.client)
-        self._hidden = False
 
 
 SKIN_TONES = ((0.96, 0.80, 0.69), (0.92, 0.72, 0.58), (0.80, 0.60, 0.45), (0.63, 0.45, 0.32),

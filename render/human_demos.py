@@ -44,6 +44,7 @@ from render.config import RenderConfig
 from render.human import KEYPOINTS, Appearance, HumanBody, random_appearance
 from render.robot_dataset import _episode_settings, _write_png
 from render.robot_scene import RobotScene
+from render.scene import render_image
 from render.ur_ik import follow_path, tcp_position
 from typed_config import to_dict
 
@@ -310,7 +311,7 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
     for i in range(n):
         body.set_pose(joints[i])
         p.resetBasePositionAndOrientation(sc.block, block[i], [0, 0, 0, 1], physicsClientId=scene.client)
-        rgb, seg = _render(scene, camera, light, view, proj)
+        rgb, seg = render_image(scene.client, camera, light, view, proj)
         masks[i] = seg == body.body
         grown = cv2.dilate(masks[i].astype(np.uint8), kernel).astype(bool)
         uv = np.floor(kp2[i]).astype(int)
@@ -356,12 +357,6 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
     else:
         os.replace(tmp, final)
     return meta
-
-
-def _render(scene: DemoScene, camera, light, view, proj):
-    from render.scene import render_image
-
-    return render_image(scene.client, camera, light, view, proj)
 
 
 # -- the whole dataset -------------------------------------------------------------------------------------------
