@@ -19,14 +19,6 @@ import time
 from pathlib import Path
 
 
-def _write_text_atomic(path: Path, text: str) -> None:
-    import os
-
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def cycleae_on_demos(data, demos_dir: Path, settings, seed: int) -> dict:
     """Train one CycleAutoencoder on all pairs; map each test demo's keypoints to joints; score them."""
     import numpy as np
@@ -73,6 +65,8 @@ def plot_demo_trajectories(demos: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from datasets.format import save_figure_atomic
+
     name, d = next(iter(demos.items()))
     fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
     for j, ax in enumerate(axes.flat):
@@ -84,13 +78,14 @@ def plot_demo_trajectories(demos: dict, path: Path) -> None:
     axes[0, 0].set_ylabel("degrees")
     fig.suptitle(f"{name}: UR10 joints from the person's keypoints")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)
 
 
 def cmd_cycleae(args) -> int:
     import numpy as np
 
+    from datasets.format import write_text_atomic
     from translation.motion_protocol import TrainSettings, plot_curves, results_json, run_protocol, tables_markdown
     from translation.pose_data import load_pairs, make_paired_dataset
 
@@ -115,8 +110,8 @@ def cmd_cycleae(args) -> int:
                    f"{mean['ee_error_cm_p90']:.1f} | {mean['joint_rmse_deg']:.1f} | {mean['within_limits']:.2f} |\n")
         plot_demo_trajectories(demos, out / "demo_trajectories.png")
     plot_curves(results, out / "loss_curves.png")
-    _write_text_atomic(out / "tables.md", tables)
-    _write_text_atomic(out / "results.json", json.dumps(report, indent=2) + "\n")
+    write_text_atomic(out / "tables.md", tables)
+    write_text_atomic(out / "results.json", json.dumps(report, indent=2) + "\n")
     print(tables)
     print(f"wrote {out / 'tables.md'}, {out / 'results.json'}, {out / 'loss_curves.png'} "
           f"in {time.perf_counter() - start:.0f} s")

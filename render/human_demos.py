@@ -28,9 +28,7 @@ import math
 import os
 import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 import cv2
@@ -42,6 +40,7 @@ from datasets.video import write_video
 from render.camera import Camera
 from render.config import RenderConfig
 from render.human import KEYPOINTS, Appearance, HumanBody, random_appearance
+from render.parallel import in_workers
 from render.robot_dataset import _episode_settings, _write_png
 from render.robot_scene import RobotScene
 from render.scene import render_image
@@ -200,13 +199,6 @@ def check_setup(scene: DemoScene, cfg: RenderConfig) -> None:
     z = block_height(cfg)
     sx, sy = cfg.scene.table_size
     cx, cy = cfg.scene.table_center
-    for name, (x, y) in [(f"block location {tuple(loc)}", loc) for loc in cfg.scene.block_locations]:
-        if not camera.sees((x, y, z)):
-            raise DemoConfigError(
-                f"the camera (eye {tuple(cfg.camera.eye)}, target {tuple(cfg.camera.target)}, fov "
-                f"{cfg.camera.fov_deg} deg) does not see the table: {name} projects outside the image; "
-                "point camera.target at the table"
-            )
     corners = [(gx, gy) for gx in h.goal_x for gy in h.goal_y]
     places = [(f"block location {tuple(loc)}", tuple(loc)) for loc in cfg.scene.block_locations]
     places += [(f"goal region corner {c} (human.goal_x/goal_y)", c) for c in corners]
@@ -216,7 +208,11 @@ def check_setup(scene: DemoScene, cfg: RenderConfig) -> None:
             raise DemoConfigError(f"{name} is off the table (centre {cfg.scene.table_center}, size "
                                   f"{cfg.scene.table_size})")
         if not camera.sees((x, y, z)):
-            raise DemoConfigError(f"the camera does not see {name}: it projects outside the image")
+            raise DemoConfigError(
+                f"the camera (eye {tuple(cfg.camera.eye)}, target {tuple(cfg.camera.target)}, fov "
+                f"{cfg.camera.fov_deg} deg) does not see the table: {name} projects outside the image; "
+                "point camera.target at the table"
+            )
         for height in (0.0, h.carry_height):
             target = (x, y, z + height)
             body.set_pose(body.relaxed())
@@ -371,18 +367,6 @@ def config_hash(cfg: RenderConfig, seed: int) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-_WORKER: DemoScene | None = None
-
-
-def _init_worker(cfg: RenderConfig) -> None:
-    global _WORKER
-    _WORKER = DemoScene(cfg)
-
-
-def _work(cfg, seed, kind, index, out_dir, chash, split, reference, length):
-    return render_sequence(_WORKER, cfg, seed, kind, index, Path(out_dir), chash, split, reference, length)
-
-
 def _existing(out_dir: Path, kind: str, index: int, chash: str, length: int | None) -> dict | None:
     folder = out_dir / (fmt.DEMOS_DIR if kind == "demo" else fmt.RANDOM_DIR) / f"{kind}_{index:05d}"
     meta_path = folder / fmt.SEQUENCE_META
@@ -443,13 +427,10 @@ def render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fram
     finally:
         scene.close()
     if workers > 1 and todo:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init_worker,
-                                 initargs=(cfg,)) as pool:
-            futures = {pool.submit(_work, cfg, seed, kind, i, str(out_dir), chash, *job_args(kind, i)): (kind, i)
-                       for kind, i in todo}
-            for fut in as_completed(futures):
-                metas[futures[fut]] = fut.result()
-                bar.update(1)
+        jobs = {(kind, i): (cfg, seed, kind, i, out_dir, chash, *job_args(kind, i)) for kind, i in todo}
+        for job, meta, _ in in_workers(DemoScene, cfg, render_sequence, jobs, workers):
+            metas[job] = meta
+            bar.update(1)
     bar.close()
     elapsed = time.perf_counter() - start
     demo_metas = [metas[("demo", d)] for d in range(demos)]

@@ -16,9 +16,7 @@ import json
 import os
 import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 import cv2
@@ -28,6 +26,7 @@ from datasets import format as fmt
 from render.camera import Camera
 from render.config import RenderConfig
 from render.motion import random_trajectory
+from render.parallel import in_workers
 from render.robot_scene import RobotScene, rotate_direction
 from render.scene import Light
 from typed_config import to_dict
@@ -165,23 +164,6 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
     return meta
 
 
-# Worker processes: each holds its own RobotScene (its own PyBullet DIRECT client) for its whole life.
-_WORKER_SCENE: RobotScene | None = None
-
-
-def _init_worker(cfg: RenderConfig) -> None:
-    global _WORKER_SCENE
-    _WORKER_SCENE = RobotScene(cfg)
-
-
-def _work(plan: Plan, shard: int, out_dir: str) -> dict:
-    import resource
-
-    meta = render_shard(_WORKER_SCENE, plan, shard, Path(out_dir))
-    meta["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return meta
-
-
 def _finished_shards(out_dir: Path, plan: Plan) -> set[int]:
     done = set()
     shards_dir = out_dir / fmt.SHARDS_DIR
@@ -269,13 +251,10 @@ def render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, wor
             peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         scene.close()
     if workers > 1 and todo:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init_worker,
-                                 initargs=(cfg,)) as pool:
-            futures = [pool.submit(_work, plan, s, str(out_dir)) for s in todo]
-            for fut in as_completed(futures):
-                meta = fut.result()
-                peak_mb = max(peak_mb, meta["peak_rss_mb"])
-                bar.update(meta["frames"])
+        jobs = {s: (plan, s, out_dir) for s in todo}
+        for _, meta, worker_mb in in_workers(RobotScene, cfg, render_shard, jobs, workers):
+            peak_mb = max(peak_mb, worker_mb)
+            bar.update(meta["frames"])
     bar.close()
     elapsed = time.perf_counter() - start
     manifest = write_manifest(out_dir, plan, joint_space)

@@ -30,7 +30,7 @@ def _dh_matrix(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
     return np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1]])
 
 
-def ik_flange(T: np.ndarray, dh: DHParams = UR10_DH, tol: float = 1e-6) -> np.ndarray:
+def ik_flange(T: np.ndarray, dh: DHParams = UR10_DH, tol: float = 1e-5) -> np.ndarray:
     """All joint solutions [K, 6] (K <= 8, angles in (-pi, pi]) for the flange pose T in the DH base frame."""
     d1, _, _, d4, d5, d6 = dh.d
     _, a2, a3, _, _, _ = dh.a
@@ -74,7 +74,7 @@ def ik_flange(T: np.ndarray, dh: DHParams = UR10_DH, tol: float = 1e-6) -> np.nd
         return np.zeros((0, 6))
     q = np.angle(np.exp(1j * np.asarray(out)))  # wrap to (-pi, pi]
     fk = dh_chain(q, dh)[:, -1]
-    good = np.linalg.norm(fk - T, axis=(1, 2)) < max(tol, 1e-6) * 10
+    good = np.linalg.norm(fk - T, axis=(1, 2)) < tol  # drops the spurious branches the clipping let through
     return q[good]
 
 

@@ -192,6 +192,8 @@ def plot_curves(results: dict, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from datasets.format import save_figure_atomic
+
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     colors = {"cycleae": "tab:blue", "reda": "tab:orange", "direct": "tab:green"}
     for ax, criterion in zip(axes, CRITERIA, strict=True):
@@ -208,5 +210,5 @@ def plot_curves(results: dict, path) -> None:
         ax.legend(fontsize=8)
     axes[0].set_ylabel("sum of the method's L1 losses (dashed: train, solid: validation)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from datasets.format import DatasetFormatError
+from datasets.format import DatasetFormatError, read_npz
 from render.human import KEYPOINTS
 
 ARM_POINTS = ("left_shoulder", "left_elbow", "left_hand", "right_shoulder", "right_elbow", "right_hand")
@@ -154,15 +154,7 @@ def load_pairs(path: str | Path) -> PairedPoses:
     if not path.is_file():
         raise DatasetFormatError(f"{path}: expected a paired-data file (.npz or .csv), found nothing")
     if path.suffix.lower() == ".npz":
-        try:
-            with np.load(path) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise DatasetFormatError(f"{path}: not a readable .npz file ({exc})") from exc
-        missing = [k for k in ("human", "robot") if k not in arrays]
-        if missing:
-            raise DatasetFormatError(f"{path}: expected arrays 'human' and 'robot', missing {missing} "
-                                     f"(found {sorted(arrays)})")
+        arrays = read_npz(path, "paired data", ("human", "robot"))
         human, robot = arrays["human"].astype(float), arrays["robot"].astype(float)
         reach = arrays["reach"].astype(float) if "reach" in arrays else None
     elif path.suffix.lower() == ".csv":

@@ -54,3 +54,4 @@ def test_unreadable_and_truncated(tmp_path):
         list(read_video(cut))
     with pytest.raises(VideoError, match="expected a video file, found nothing"):
         list(read_video(tmp_path / "missing.mp4"))
+

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from datasets import format as fmt
-from datasets.human_demos import HumanDemos, load_truth, read_manifest
+from datasets.human_demos import HumanDemos, load_truth, read_manifest, sequence_dir
 from render.human import KEYPOINTS
 from render.human_demos import PHASES, render_human_demos
 from render.robot_scene import RobotScene
@@ -72,9 +72,7 @@ def test_keypoints_are_in_the_image_and_on_the_person(tiny_demos):
         t = load_truth(tiny_demos, d["name"])
         kp = t["keypoints_2d"]
         assert ((kp >= 0) & (kp < size)).all()
-        with np.load(tiny_demos / fmt.DEMOS_DIR / d["name"] / fmt.MASKS) if d["name"].startswith("demo") else \
-                np.load(tiny_demos / fmt.RANDOM_DIR / d["name"] / fmt.MASKS) as z:
-            masks = fmt.unpack_masks(z)
+        masks = fmt.unpack_masks(fmt.read_npz(sequence_dir(tiny_demos, d["name"]) / fmt.MASKS, "masks"))
         uv = np.floor(kp).astype(int)
         on = masks[np.arange(len(kp))[:, None], uv[..., 1], uv[..., 0]]
         near = t["keypoints_visible"]  # on the mask grown by one pixel
