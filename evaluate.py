@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -94,7 +95,7 @@ def cmd_cycleae(args) -> int:
     settings = TrainSettings(epochs=args.epochs)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    results = run_protocol(data, args.repeats, settings, args.seed, progress=not args.quiet)
+    results = run_protocol(data, args.repeats, settings, args.seed, progress=not args.quiet, workers=args.workers)
     tables = tables_markdown(results, data, args.repeats)
     report = {"source": data.source, "pairs": len(data), "repeats": args.repeats, "epochs": args.epochs,
               "seconds": time.perf_counter() - start, "results": results_json(results)}
@@ -132,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--noise", type=float, default=0.0, help="Kinect-like keypoint noise, metres (e.g. 0.1)")
     c.add_argument("--demos", type=Path, default=None, help="human demos to convert with the trained model")
     c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                   help="processes training settings in parallel (results do not depend on it)")
     c.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
 

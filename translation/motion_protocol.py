@@ -75,7 +75,7 @@ def train_batched(method: str, a: np.ndarray, b: np.ndarray, train_idx: np.ndarr
     a_tr, b_tr = A[torch.as_tensor(train_idx)], B[torch.as_tensor(train_idx)]  # [R, n, F]
     a_te, b_te = A[torch.as_tensor(test_idx)], B[torch.as_tensor(test_idx)]
     model = MOTION_MODELS[method](a.shape[1], b.shape[1], repeats=R)
-    opt = torch.optim.Adam(model.parameters(), lr=settings.lr)
+    opt = torch.optim.Adam(model.parameters(), lr=settings.lr, fused=True)  # one kernel for all tensors
     gen = torch.Generator().manual_seed(seed)
     train_curve, val_curve = np.zeros((R, settings.epochs)), np.zeros((R, settings.epochs))
     rows = torch.arange(R)[:, None]
@@ -114,9 +114,30 @@ def convergence_epoch(val_curve: np.ndarray, tol: float) -> np.ndarray:
     return np.argmax(val_curve <= best * (1 + tol), axis=1) + 1
 
 
+def _setting_seed(seed: int, criterion: str, method: str, fraction: float) -> int:
+    return zlib.crc32(f"{seed}/{criterion}/{method}/{fraction:.3f}".encode())
+
+
+def _run_setting(data: PairedPoses, criterion: str, fraction: float, method: str, repeats: int,
+                 settings: TrainSettings, seed: int) -> dict:
+    train_idx, test_idx = splits(data, criterion, fraction, repeats, seed)
+    r = train_batched(method, data.human, data.robot, train_idx, test_idx, settings,
+                      _setting_seed(seed, criterion, method, fraction))
+    r.pop("model")
+    return r
+
+
+def _single_thread() -> None:
+    torch.set_num_threads(1)
+
+
 def run_protocol(data: PairedPoses, repeats: int = 40, settings: TrainSettings | None = None, seed: int = 0,
-                 fractions=TEST_FRACTIONS, methods=METHODS, progress: bool = True) -> dict:
-    """All methods x criteria x test sizes x repeats. Returns nested results (numpy arrays per repeat)."""
+                 fractions=TEST_FRACTIONS, methods=METHODS, progress: bool = True, workers: int = 1) -> dict:
+    """All methods x criteria x test sizes x repeats. Returns nested results (numpy arrays per repeat).
+
+    With workers > 1 the settings run in that many spawned processes with one thread each: the batched models
+    are small, so two single-threaded processes do about twice the work of one process with two threads.
+    Every setting has its own seed, so the results do not depend on the number of workers."""
     from tqdm import tqdm
 
     settings = settings or TrainSettings()
@@ -124,15 +145,32 @@ def run_protocol(data: PairedPoses, repeats: int = 40, settings: TrainSettings |
         raise ProtocolError(f"--repeats must be at least 1, found {repeats}")
     for f in fractions:
         splits(data, "accuracy", f, 1, seed)  # fail before any training on a split that cannot work
+    # The CycleAutoencoder settings cost most: start them first so that the workers finish together.
+    jobs = sorted(((c, f, m) for c in CRITERIA for f in fractions for m in methods),
+                  key=lambda job: job[2] != "cycleae")
+    found: dict = {}
+    bar = tqdm(total=len(jobs), desc=f"CycleAutoencoder protocol ({repeats} repeats each)", unit="setting",
+               disable=not progress)
+    if workers <= 1:
+        for job in jobs:
+            found[job] = _run_setting(data, *job, repeats, settings, seed)
+            bar.update(1)
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from multiprocessing import get_context
+
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_single_thread) as pool:
+            futures = {pool.submit(_run_setting, data, *job, repeats, settings, seed): job for job in jobs}
+            for fut in as_completed(futures):
+                found[futures[fut]] = fut.result()
+                bar.update(1)
+    bar.close()
     results: dict = {}
-    jobs = [(c, f, m) for c in CRITERIA for f in fractions for m in methods]
-    bar = tqdm(jobs, desc=f"CycleAutoencoder protocol ({repeats} repeats each)", unit="setting", disable=not progress)
-    for criterion, fraction, method in bar:
-        train_idx, test_idx = splits(data, criterion, fraction, repeats, seed)
-        r = train_batched(method, data.human, data.robot, train_idx, test_idx, settings,
-                          seed=zlib.crc32(f"{seed}/{criterion}/{method}/{fraction:.3f}".encode()))
-        r.pop("model")
-        results.setdefault(criterion, {}).setdefault(f"{round(fraction * 100)}", {})[method] = r
+    for criterion in CRITERIA:  # a fixed order, whatever order the settings finished in
+        for fraction in fractions:
+            for method in methods:
+                cell = results.setdefault(criterion, {}).setdefault(f"{round(fraction * 100)}", {})
+                cell[method] = found[(criterion, fraction, method)]
     return results
 
 

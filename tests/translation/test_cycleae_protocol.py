@@ -137,3 +137,16 @@ def test_human_features_from_demo_keypoints(tiny_demos):
     truth = load_truth(tiny_demos, "demo_00000")
     feats, reach = human_features(truth["keypoints_3d"])
     assert feats.shape == (len(truth["phase"]), 18) and np.isfinite(feats).all() and (reach > 0.2).all()
+
+
+def test_results_do_not_depend_on_the_number_of_workers(pairs):
+    from translation.motion_protocol import run_protocol
+
+    kw = dict(repeats=2, settings=TrainSettings(epochs=2), fractions=(0.2,), methods=("cycleae", "direct"),
+              progress=False)
+    one, two = run_protocol(pairs, workers=1, **kw), run_protocol(pairs, workers=2, **kw)
+    for criterion in ("accuracy", "robustness"):
+        for method in ("cycleae", "direct"):
+            a, b = one[criterion]["20"][method], two[criterion]["20"][method]
+            np.testing.assert_allclose(a["val_curve"], b["val_curve"], rtol=1e-5)
+            np.testing.assert_allclose(a["rmse_h2r"], b["rmse_h2r"], rtol=1e-5)
