@@ -18,10 +18,25 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 # The main job on the built-in default data: a joint-labelled UR10 dataset and the synthetic human
-# demonstrations with their ground truth (both resumable: a second run reuses what is already rendered).
-demo: $(STAMP)
+# demonstrations with their ground truth (both resumable: a second run reuses what is already rendered), then
+# the full method's quick config: J_D pre-training, then CycleGAN + joint branch. A finished training run is
+# kept (its final.pt is the target); delete runs/ to train again.
+RUNS ?= runs
+demo: $(STAMP) $(RUNS)/quick_joint/checkpoints/final.pt
+	@echo "checkpoint: $(RUNS)/quick_joint/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
+
+$(DEMO_DIR)/robot/dataset.json: | $(STAMP)
 	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers 2 --seed 0
+
+$(DEMO_DIR)/human/dataset.json: | $(STAMP)
 	$(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers 2 --seed 0
+
+$(RUNS)/quick_joint_decoder/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.json
+	$(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder
+
+$(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoints/final.pt $(DEMO_DIR)/human/dataset.json
+	$(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint \
+		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -30,9 +45,10 @@ bench: $(STAMP)
 	$(PY) bench/render_speed.py --out bench/results/render_speed.json
 	$(PY) bench/human_demo_speed.py --out bench/results/human_demo_speed.json
 	$(PY) evaluate.py cycleae --out bench/results/cycleae --repeats 40
+	$(PY) bench/train_speed.py --out bench/results/train_speed.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 clean:
-	rm -rf $(VENV) data/demo .pytest_cache
+	rm -rf $(VENV) data/demo runs .pytest_cache

@@ -110,9 +110,13 @@ class RobotFrames(Dataset):
         """Every recorded normalised joint vector [N, dof]: the set J_Ag of L_real (paper Eq. 7)."""
         return self.labels["joints_norm"].astype(np.float32)
 
+    def rgb(self, i: int) -> np.ndarray:
+        """Frame i as uint8 RGB [H, W, 3]."""
+        return read_image(self._files[i], self.size)
+
     def __getitem__(self, i: int) -> dict:
         rgb_path = self._files[i]
-        img = read_image(rgb_path, self.size)
+        img = self.rgb(i)
         item = {
             "image": torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float() / 255.0,
             "joints": torch.from_numpy(self.labels["joints_norm"][i].astype(np.float32)),

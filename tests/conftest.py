@@ -49,3 +49,29 @@ def tiny_demos(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("human") / "demos"
     render_human_demos(tiny_human_config(), out, demos=2, random_frames=6, seed=5, workers=1, progress=False)
     return out
+
+
+def tiny_train_config(robot: Path, human: Path | None = None, mode: str = "cyclegan", **sections):
+    """A TrainConfig small enough to run a step in well under a second on a CPU (32 px, 8 filters)."""
+    from translation.train_config import TrainConfig
+
+    data = {"data": {"robot": str(robot), "human": str(human or ""), "load_size": 32, "crop_size": 32},
+            "model": {"mode": mode, "ngf": 4, "n_blocks": 1, "ndf": 4, "n_layers_d": 2, "joint_ngf": 4,
+                      "joint_max_channels": 16, "encoder_hidden": [16], "decoder_hidden": [16]},
+            "optim": {"steps": 6, "decay_steps": 3, "batch_size": 2},
+            "loss": {"pool_size": 2},
+            "log": {"every": 1, "image_every": 3, "checkpoint_every": 3, "val_every": 2, "val_batches": 1,
+                    "progress": False, "tensorboard": False}}
+    for name, values in sections.items():
+        data.setdefault(name, {}).update(values)
+    return from_dict(TrainConfig, data)
+
+
+@pytest.fixture(scope="session")
+def tiny_decoder(tmp_path_factory, tiny_dataset) -> Path:
+    """A J_D checkpoint (a few joint_decoder steps on the tiny robot dataset)."""
+    from translation.trainer import Trainer
+
+    out = tmp_path_factory.mktemp("jd")
+    trainer = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder"), out)
+    return trainer.run()

@@ -1,0 +1,23 @@
+# The CycleGAN baseline on the built-in data, at the same size and schedule as configs/quick_joint.yaml, so that
+# the two compare on the same footing (evaluate.py report).
+data:
+  robot: data/demo/robot
+  human: data/demo/human
+  load_size: 64
+  crop_size: 64
+model:
+  mode: cyclegan
+  ngf: 32
+  n_blocks: 6
+  ndf: 32
+optim:
+  steps: 2400
+  decay_steps: 1200
+  batch_size: 1
+log:
+  every: 25
+  image_every: 200
+  checkpoint_every: 500
+runtime:
+  bf16: true
+  channels_last: true

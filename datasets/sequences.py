@@ -1,0 +1,100 @@
+"""Human frames for training and conversion: demo datasets, videos, and folders of frames.
+
+    seqs = open_sequences("data/demo/human")        # a rendered human-demos dataset: train split + random frames
+    seqs = open_sequences("my_videos/")            # a folder of videos and/or of frame folders, one sequence each
+    seqs = open_sequences("demo.mp4")              # one video
+    seqs = open_sequences("frames/")               # one folder of frames (sorted by name)
+    seqs[0].frame(3)                               # uint8 RGB [H, W, 3]
+
+Every sequence is a run of consecutive frames, so pairs (t, t+1) for L_seq come from any of them. A frame folder
+holding files that are not images is an error naming them: a stray file in a folder of frames is more likely
+a mistake than something to skip silently.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from datasets import format as fmt
+from datasets.robot_frames import read_image
+from datasets.video import VIDEO_SUFFIXES, VideoError, read_video
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff")
+_IGNORED = (".ds_store", "thumbs.db")
+
+
+class Sequence:
+    """Consecutive frames from a video file (decoded into memory on first use) or a folder of images."""
+
+    def __init__(self, name: str, source: Path, files: list[Path] | None = None):
+        self.name, self.source = name, Path(source)
+        self._files = files
+        self._frames: list[np.ndarray] | None = None
+        if files is None:  # a video: decode now, so that a broken file fails here and not mid-training
+            self._frames = list(read_video(self.source))
+
+    def __len__(self) -> int:
+        return len(self._files) if self._files is not None else len(self._frames)
+
+    def frame(self, i: int) -> np.ndarray:
+        if self._frames is not None:
+            return self._frames[i]
+        return read_image(self._files[i])
+
+
+def image_files(folder: Path) -> list[Path]:
+    """The images of a frame folder, sorted by name; any other file is an error that names it."""
+    files, others = [], []
+    for p in sorted(Path(folder).iterdir()):
+        if p.is_dir() or p.name.startswith(".") or p.name.lower() in _IGNORED:
+            continue
+        (files if p.suffix.lower() in IMAGE_SUFFIXES else others).append(p)
+    if others:
+        shown = ", ".join(p.name for p in others[:3]) + (" ..." if len(others) > 3 else "")
+        raise fmt.DatasetFormatError(
+            f"{folder}: expected only image files ({', '.join(IMAGE_SUFFIXES)}), found {len(others)} other "
+            f"file(s): {shown}")
+    return files
+
+
+def _demo_sequences(root: Path, split: str, random_frames: bool) -> list[Sequence]:
+    from datasets.human_demos import read_manifest, sequence_dir
+
+    manifest = read_manifest(root)
+    names = list(manifest["splits"][split]) if split != "all" else [d["name"] for d in manifest["demos"]]
+    if random_frames:
+        names += [r["name"] for r in manifest["random"]]
+    out = []
+    for name in names:
+        d = sequence_dir(root, name) / fmt.RGB_DIR
+        if not d.is_dir():
+            raise fmt.DatasetFormatError(f"{d}: listed in {root / fmt.MANIFEST} but missing")
+        out.append(Sequence(name, d, image_files(d)))
+    return out
+
+
+def open_sequences(path: str | Path, split: str = "train", random_frames: bool = True) -> list[Sequence]:
+    """The human sequences under `path` (see the module docstring); `split`/`random_frames` apply to datasets."""
+    path = Path(path)
+    if not path.exists():
+        raise fmt.DatasetFormatError(f"{path}: expected human frames (a demos dataset, videos or frame folders), "
+                                     "found nothing")
+    if path.is_file():
+        if path.suffix.lower() not in VIDEO_SUFFIXES:
+            raise VideoError(f"{path}: expected a video ({', '.join(VIDEO_SUFFIXES)}), found '{path.suffix}'")
+        return [Sequence(path.stem, path)]
+    if (path / fmt.MANIFEST).is_file():
+        return _demo_sequences(path, split, random_frames)
+    videos = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES)
+    folders = sorted(p for p in path.iterdir() if p.is_dir() and not p.name.startswith("."))
+    if videos or folders:
+        seqs = [Sequence(p.stem, p) for p in videos]
+        seqs += [Sequence(p.name, p, image_files(p)) for p in folders]
+    else:
+        seqs = [Sequence(path.name, path, image_files(path))]
+    empty = [s.source for s in seqs if len(s) == 0]
+    if empty or not seqs:
+        raise fmt.DatasetFormatError(f"{empty[0] if empty else path}: expected frames, found none")
+    return seqs

@@ -1,0 +1,55 @@
+"""The one image preprocessing used for training and for conversion, so that a checkpoint sees at inference
+exactly what it saw in training.
+
+A frame (uint8 RGB [H, W, 3], any size) is centre-cropped to a square, resized to `load_size` with area
+interpolation, optionally cropped to `crop_size` (random in training, centred otherwise) and flipped, then
+scaled to [-1, 1] as the reference CycleGAN does (mean 0.5, std 0.5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+
+
+@dataclass(frozen=True)
+class Preprocess:
+    load_size: int
+    crop_size: int
+
+    def __post_init__(self):
+        if self.crop_size > self.load_size or self.crop_size < 1:
+            raise ValueError(f"crop_size must be in [1, load_size={self.load_size}], found {self.crop_size}")
+
+    def to_dict(self) -> dict:
+        return {"load_size": self.load_size, "crop_size": self.crop_size, "square": "center_crop",
+                "interpolation": "area", "range": [-1, 1]}
+
+    def __call__(self, frame: np.ndarray, rng: np.random.Generator | None = None, flip: bool = False) -> torch.Tensor:
+        """uint8 [H, W, 3] -> float [3, crop, crop] in [-1, 1]; `rng` draws the crop and (if `flip`) the flip."""
+        if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+            raise ValueError(f"expected an RGB uint8 frame [H, W, 3], found {frame.dtype} {list(frame.shape)}")
+        h, w = frame.shape[:2]
+        side = min(h, w)
+        top, left = (h - side) // 2, (w - side) // 2
+        img = np.ascontiguousarray(frame[top:top + side, left:left + side])
+        if side != self.load_size:
+            interp = cv2.INTER_AREA if side > self.load_size else cv2.INTER_LINEAR
+            img = cv2.resize(img, (self.load_size, self.load_size), interpolation=interp)
+        margin = self.load_size - self.crop_size
+        if margin:
+            dy, dx = (rng.integers(0, margin + 1, 2) if rng is not None else (margin // 2, margin // 2))
+            img = img[dy:dy + self.crop_size, dx:dx + self.crop_size]
+        if flip and rng is not None and rng.random() < 0.5:
+            img = img[:, ::-1]
+        t = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float()
+        return t / 127.5 - 1.0
+
+
+def to_uint8(images: torch.Tensor) -> np.ndarray:
+    """[N, 3, H, W] (or [3, H, W]) in [-1, 1] -> uint8 [N, H, W, 3] (or [H, W, 3])."""
+    x = ((images.detach().float().clamp(-1, 1) + 1) * 127.5).round().to(torch.uint8)
+    return x.movedim(-3, -1).cpu().numpy()

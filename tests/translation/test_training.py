@@ -1,0 +1,104 @@
+"""Training end to end on tiny rendered data: every mode steps, resumes exactly, and fails clearly."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from tests.conftest import tiny_train_config
+from translation import checkpoint as ckpt_io
+from translation.trainer import Trainer
+
+
+def joint_config(robot, human, decoder, **sections):
+    return tiny_train_config(robot, human, "joint", model={"joint_decoder": str(decoder)}, **sections)
+
+
+def run_recording(trainer: Trainer, until=None) -> dict[int, dict[str, float]]:
+    seen = {}
+    trainer.run(until=until, on_step=lambda step, losses: seen.__setitem__(step, losses))
+    return seen
+
+
+@pytest.mark.parametrize("mode", ["cyclegan", "joint_decoder", "joint"])
+def test_every_mode_trains_and_writes_its_outputs(mode, tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    extra = {"model": {"joint_decoder": str(tiny_decoder)}} if mode == "joint" else {}
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, mode, log={"tensorboard": True}, **extra)
+    seen = run_recording(trainer := Trainer(cfg, tmp_path / "run"))
+    trainer.close()
+    assert sorted(seen) == list(range(1, 7))
+    expected = {"cyclegan": {"G_gan", "cycle_human", "cycle_robot", "idt_robot", "D_X", "D_Y"},
+                "joint_decoder": {"l2"},
+                "joint": {"G_gan", "cycle_human", "diff", "real", "seq", "plain_real", "D_Y"}}[mode]
+    assert expected <= set(seen[6])
+    ckpt = ckpt_io.load(tmp_path / "run" / "checkpoints" / "final.pt")
+    assert ckpt["step"] == 6 and ckpt["mode"] == mode
+    assert ckpt["joints"]["names"][0] == "shoulder_pan_joint" and len(ckpt["joints"]["lower"]) == 6
+    assert ckpt["joint_bank"].shape == (40, 6)
+    for name in ("loss_curves.png", "samples/latest.png", "metrics.jsonl", "config.yaml"):
+        assert (tmp_path / "run" / name).is_file(), name
+    assert list((tmp_path / "run" / "tb").glob("events.out.tfevents.*"))
+
+
+def test_resume_continues_exactly(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    cfg = joint_config(tiny_dataset, tiny_demos, tiny_decoder, optim={"steps": 8, "decay_steps": 4})
+    straight = run_recording(Trainer(cfg, tmp_path / "a"))
+    first = Trainer(cfg, tmp_path / "b")
+    path = first.run(until=4)
+    assert path == ckpt_io.step_path(tmp_path / "b" / "checkpoints", 4)
+    del first
+    resumed = run_recording(Trainer(cfg, tmp_path / "b", resume=path))
+    assert sorted(resumed) == [5, 6, 7, 8]
+    for step in resumed:
+        for k, v in straight[step].items():
+            assert resumed[step][k] == pytest.approx(v, abs=1e-6), (step, k)
+    a = ckpt_io.load(tmp_path / "a" / "checkpoints" / "final.pt")["networks"]
+    b = ckpt_io.load(tmp_path / "b" / "checkpoints" / "final.pt")["networks"]
+    for net in a:
+        for k in a[net]:
+            assert torch.allclose(a[net][k], b[net][k], atol=1e-6), (net, k)
+
+
+def test_gradients_flow_where_documented(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """L_JE reaches J_E only; L_diff reaches G and J_E; the pre-trained J_D stays frozen."""
+    def one_step(**loss):
+        plain = {"lambda_identity": 0.0, "real_tolerance": 0.0, "seq_tolerance": 0.0}  # no hinges: every loss bites
+        t = Trainer(joint_config(tiny_dataset, tiny_demos, tiny_decoder, loss={**plain, **loss}),
+                    tmp_path / str(sorted(loss.items())))
+        before = {k: {n: p.detach().clone() for n, p in v.named_parameters()} for k, v in t.model.nets.items()}
+        t.run(until=1)
+        return before, {k: dict(v.named_parameters()) for k, v in t.model.nets.items()}
+
+    def changed(pair, net):
+        before, after = pair
+        return any(not torch.equal(before[net][n], after[net][n]) for n in before[net])
+
+    base = one_step()
+    assert changed(base, "J_E") and changed(base, "G") and not changed(base, "J_D")
+    no_je = one_step(lambda_real=0.0, lambda_seq=0.0)
+    no_diff = one_step(lambda_diff=0.0)
+    for n in base[1]["G"]:  # L_JE does not touch G: G's step is the same with or without it
+        assert torch.equal(base[1]["G"][n], no_je[1]["G"][n])
+    assert any(not torch.equal(base[1]["G"][n], no_diff[1]["G"][n]) for n in base[1]["G"])  # L_diff does
+    assert any(not torch.equal(base[1]["J_E"][n], no_je[1]["J_E"][n]) for n in base[1]["J_E"])
+
+
+def test_bf16_and_channels_last_train_with_fp32_weights(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    cfg = joint_config(tiny_dataset, tiny_demos, tiny_decoder, runtime={"bf16": True, "channels_last": True},
+                       optim={"steps": 2, "decay_steps": 1})
+    t = Trainer(cfg, tmp_path / "bf16")
+    seen = run_recording(t)
+    assert all(v == v and abs(v) < 1e4 for losses in seen.values() for v in losses.values())
+    assert all(p.dtype == torch.float32 for p in t.model.nets.parameters())
+
+
+def test_batches_are_a_function_of_seed_rank_and_step(tiny_dataset, tiny_demos):
+    from translation.train_data import TrainingData
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "cyclegan")
+    a, b, other_rank = TrainingData(cfg), TrainingData(cfg), TrainingData(cfg, rank=1)
+    assert torch.equal(a.batch(5)["human"], b.batch(5)["human"])
+    assert not torch.equal(a.batch(5)["human"], a.batch(6)["human"])
+    assert not torch.equal(a.batch(5)["robot"], other_rank.batch(5)["robot"])
+    # Test-split demos never reach training.
+    assert {s.name for s in a.human}.isdisjoint(set(a.robot.manifest.get("splits", {}).get("test", [])))

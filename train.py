@@ -1,0 +1,76 @@
+"""Train a translation model from a YAML config.
+
+    python train.py --config configs/quick_joint_decoder.yaml --out runs/quick_joint_decoder
+    python train.py --config configs/quick_joint.yaml --out runs/quick_joint [--loss.lambda_seq=0 ...]
+    python train.py --resume runs/quick_joint/checkpoints/step_0001000.pt --out runs/quick_joint
+    torchrun --nproc_per_node 2 train.py --config ...        # data-parallel (gloo on CPU, NCCL on GPU)
+
+Modes (`model.mode`): `cyclegan` (the baseline), `joint_decoder` (J_D pre-training), `joint` (the full method).
+Prints the path of the last checkpoint at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import typed_config
+from datasets.format import DatasetFormatError
+from datasets.video import VideoError
+from translation import checkpoint as ckpt_io
+from translation import distributed
+from translation.train_config import TrainConfig
+from translation.train_data import DataError
+from translation.trainer import Trainer, changed_keys
+
+
+def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", type=Path, help="YAML config (configs/*.yaml); defaults to the resumed run's config")
+    p.add_argument("--out", type=Path, help="run folder (default: runs/<config name>)")
+    p.add_argument("--resume", help="checkpoint to continue from, or 'auto' for the newest one in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p.parse_known_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, overrides = parse(sys.argv[1:] if argv is None else argv)
+    ctx = None
+    try:
+        bad = [o for o in overrides if "=" not in o]
+        if bad:
+            raise typed_config.ConfigError(f"unrecognised argument {bad[0]!r}: overrides are --section.key=value")
+        out = args.out or Path("runs") / (args.config.stem if args.config else "run")
+        resume = args.resume
+        if resume == "auto":
+            resume = ckpt_io.latest(out / "checkpoints")
+        if args.config is None and resume is None:
+            raise typed_config.ConfigError("give --config FILE (or --resume CHECKPOINT)")
+        if args.config is not None:
+            cfg = typed_config.load(TrainConfig, args.config, overrides)
+        else:
+            saved = ckpt_io.load(resume)["config"]
+            cfg = typed_config.from_dict(TrainConfig, typed_config.apply_overrides(saved, overrides, TrainConfig),
+                                         f"{resume} (its config)")
+        ctx = distributed.setup(cfg.runtime.device)
+        if ctx.main:
+            print(f"mode {cfg.model.mode} on {ctx.device} x{ctx.world}; changed from the defaults: "
+                  f"{', '.join(changed_keys(cfg)) or 'nothing'}", file=sys.stderr)
+            if resume:
+                print(f"resuming from {resume}", file=sys.stderr)
+        trainer = Trainer(cfg, out, resume=resume, ctx=ctx)
+        path = trainer.run(progress=not args.quiet)
+        trainer.close()
+    except (typed_config.ConfigError, DataError, DatasetFormatError, VideoError, ckpt_io.CheckpointError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        distributed.shutdown()
+    if ctx is None or ctx.main:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,405 @@
+"""The three training modes, selected by `model.mode`: `cyclegan`, `joint_decoder`, `joint` (see `MODELS`).
+
+Names map to the paper (unpaired demo translation with joint grounding) and the reference CycleGAN:
+G (reference G_A): human X -> robot Y;  F (G_B): Y -> X;  D_Y (D_A) judges robot images, D_X (D_B) human ones;
+J_E: human image -> normalised joints;  J_D: joints -> robot image;  J = J_D . J_E.
+
+Where each gradient flows in `joint` mode (one training step):
+- L_full = L_CYC + L_diff (Eq. 9) is back-propagated once. L_CYC (GAN terms with D frozen, cycle and identity
+  terms) reaches G and F. L_diff = ||G(x) - J(x)|| (Eq. 6) reaches G through G(x) and J_E through J(x) = J_D(J_E(x));
+  J_D is frozen at its pre-trained weights unless `model.finetune_decoder`, so it stays a faithful renderer.
+- L_JE = L_real + L_seq (Eq. 10) is back-propagated separately; its graph holds only J_E, so it reaches J_E alone.
+  J_E's Adam steps on the sum of what L_diff and L_JE gave it; G and F step on L_full's gradient.
+- The discriminators then step on their own loss (Eq. 1-2) against pooled fakes, with the fakes detached.
+
+A model's `train_step(batch)` returns its losses as a dict of floats; the trainer logs whatever comes back.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+from translation import losses as L
+from translation.discriminator import PatchDiscriminator
+from translation.generator import ResnetGenerator
+from translation.image_pool import ImagePool
+from translation.joint_branch import JointDecoder, JointEncoder
+from translation.schedule import linear_decay
+from translation.train_config import TrainConfig
+
+GradSync = Callable[[list[nn.Parameter]], None]
+
+
+def _requires_grad(nets: list[nn.Module], flag: bool) -> None:
+    for net in nets:
+        for p in net.parameters():
+            p.requires_grad_(flag)
+
+
+def _floats(terms: dict[str, torch.Tensor]) -> dict[str, float]:
+    return {k: float(v.detach()) for k, v in terms.items()}
+
+
+def _params(*nets: nn.Module) -> list[nn.Parameter]:
+    return [p for p in itertools.chain(*(n.parameters() for n in nets)) if p.requires_grad]
+
+
+class TranslationModel:
+    """Networks, optimisers, schedulers and image pools of one mode, and its training step."""
+
+    mode = ""
+
+    def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0):
+        self.cfg, self.dof, self.device = cfg, dof, device
+        self.nets = nn.ModuleDict(self.build_networks(cfg, dof))
+        self.nets.to(device)
+        if cfg.runtime.channels_last:
+            self.nets.to(memory_format=torch.channels_last)
+        self.optimizers: dict[str, torch.optim.Optimizer] = {}
+        self.pools: dict[str, ImagePool] = {}
+        self.grad_sync: GradSync | None = None  # set by the trainer under torchrun: averages gradients over ranks
+        self.rank = rank
+
+    # -- construction ---------------------------------------------------------------------------------------
+    def build_networks(self, cfg: TrainConfig, dof: int) -> dict[str, nn.Module]:
+        raise NotImplementedError
+
+    def _generator(self) -> ResnetGenerator:
+        m = self.cfg.model
+        return ResnetGenerator(ngf=m.ngf, n_blocks=m.n_blocks, norm=m.norm, dropout=m.dropout)
+
+    def _discriminator(self) -> PatchDiscriminator:
+        m = self.cfg.model
+        return PatchDiscriminator(ndf=m.ndf, n_layers=m.n_layers_d, norm=m.norm)
+
+    def _encoder(self) -> JointEncoder:
+        m = self.cfg.model
+        return JointEncoder(self.dof, self.cfg.data.crop_size, ngf=m.joint_ngf,
+                            max_channels=m.joint_max_channels, hidden=tuple(m.encoder_hidden))
+
+    def _decoder(self, dof: int) -> JointDecoder:
+        m = self.cfg.model
+        return JointDecoder(dof, self.cfg.data.crop_size, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
+                            hidden=tuple(m.decoder_hidden))
+
+    def _adam(self, params, lr: float | None = None) -> torch.optim.Adam:
+        o = self.cfg.optim
+        return torch.optim.Adam(params, lr=lr or o.lr, betas=(o.beta1, o.beta2))
+
+    def _finish_optimizers(self) -> None:
+        o = self.cfg.optim
+        self.schedulers = {k: linear_decay(opt, o.steps, o.decay_steps) for k, opt in self.optimizers.items()}
+
+    # -- one step -------------------------------------------------------------------------------------------
+    def autocast(self):
+        if not self.cfg.runtime.bf16:
+            return contextlib.nullcontext()
+        return torch.autocast(self.device.type, dtype=torch.bfloat16)
+
+    def _images(self, x: torch.Tensor) -> torch.Tensor:
+        x = x.to(self.device, non_blocking=True)
+        return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
+
+    def _step(self, name: str, params: list[nn.Parameter]) -> None:
+        if self.grad_sync is not None:
+            self.grad_sync(params)
+        self.optimizers[name].step()
+
+    def train_step(self, batch: dict) -> dict[str, float]:
+        raise NotImplementedError
+
+    def end_step(self) -> None:
+        for s in self.schedulers.values():
+            s.step()
+
+    @torch.no_grad()
+    def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
+        """Named image batches in [-1, 1] for the TensorBoard grid."""
+        raise NotImplementedError
+
+    def learning_rates(self) -> dict[str, float]:
+        return {k: opt.param_groups[0]["lr"] for k, opt in self.optimizers.items()}
+
+    # -- state ----------------------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {"networks": {k: v.state_dict() for k, v in self.nets.items()},
+                "optimizers": {k: v.state_dict() for k, v in self.optimizers.items()},
+                "schedulers": {k: v.state_dict() for k, v in self.schedulers.items()},
+                "pools": {k: v.state_dict() for k, v in self.pools.items()}}
+
+    def load_state_dict(self, state: dict) -> None:
+        for k, net in self.nets.items():
+            net.load_state_dict(state["networks"][k])
+        for k, opt in self.optimizers.items():
+            opt.load_state_dict(state["optimizers"][k])
+        o = self.cfg.optim
+        for k, sched in self.schedulers.items():
+            sched.load_state_dict(state["schedulers"][k])
+            # The schedule is the current config's (a resumed run may be given more steps); the position in it
+            # is the checkpoint's.
+            for fn, group, base in zip(sched.lr_lambdas, sched.optimizer.param_groups, sched.base_lrs, strict=True):
+                fn.steps, fn.decay_steps = o.steps, o.decay_steps
+                group["lr"] = base * fn(sched.last_epoch)
+        for k, pool in self.pools.items():
+            pool.load_state_dict(state["pools"][k], self.device)
+
+
+class CycleGAN(TranslationModel):
+    """The baseline: L_CYC (Eq. 4) with the reference's LSGAN, identity loss and image pools."""
+
+    mode = "cyclegan"
+
+    def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0):
+        super().__init__(cfg, dof, device, rank)
+        seed = cfg.runtime.seed * 1000 + rank  # each rank's pools draw differently, like its data
+        self.pools = {"fake_robot": ImagePool(cfg.loss.pool_size, seed),
+                      "fake_human": ImagePool(cfg.loss.pool_size, seed + 500)}
+        self._add_optimizers()
+        self._finish_optimizers()
+
+    def _add_optimizers(self) -> None:
+        self.optimizers["G"] = self._adam(_params(*self._generators()))
+        self.optimizers["D"] = self._adam(_params(self.nets["D_X"], self.nets["D_Y"]))
+
+    def build_networks(self, cfg, dof):
+        return {"G": self._generator(), "F": self._generator(), "D_X": self._discriminator(),
+                "D_Y": self._discriminator()}
+
+    def _generators(self) -> list[nn.Module]:
+        return [self.nets["G"], self.nets["F"]]
+
+    def _translate(self, x: torch.Tensor, y: torch.Tensor) -> dict[str, torch.Tensor]:
+        G, F = self.nets["G"], self.nets["F"]
+        fake_y = G(x)
+        fake_x = F(y)
+        return {"fake_robot": fake_y, "rec_human": F(fake_y), "fake_human": fake_x, "rec_robot": G(fake_x)}
+
+    def _cycle_losses(self, x, y, out) -> dict[str, torch.Tensor]:
+        c, n = self.cfg.loss, self.nets
+        terms = {
+            "G_gan": L.gan_loss(n["D_Y"](out["fake_robot"]), True, c.gan_mode),  # Eq. 1, generator side
+            "F_gan": L.gan_loss(n["D_X"](out["fake_human"]), True, c.gan_mode),  # Eq. 2
+            "cycle_human": c.lambda_cycle * L.reconstruction_loss(out["rec_human"], x),  # Eq. 3, x -> G -> F
+            "cycle_robot": c.lambda_cycle * L.reconstruction_loss(out["rec_robot"], y),  # y -> F -> G
+        }
+        if c.lambda_identity > 0:
+            w = c.lambda_identity * c.lambda_cycle
+            terms["idt_robot"] = w * L.reconstruction_loss(n["G"](y), y)
+            terms["idt_human"] = w * L.reconstruction_loss(n["F"](x), x)
+        return terms
+
+    def _discriminator_step(self, x, y, out) -> dict[str, float]:
+        c, n = self.cfg.loss, self.nets
+        _requires_grad([n["D_X"], n["D_Y"]], True)
+        self.optimizers["D"].zero_grad(set_to_none=True)
+        with self.autocast():
+            fake_y = self.pools["fake_robot"].query(out["fake_robot"])
+            fake_x = self.pools["fake_human"].query(out["fake_human"])
+            d_y = 0.5 * (L.gan_loss(n["D_Y"](y), True, c.gan_mode) + L.gan_loss(n["D_Y"](fake_y), False, c.gan_mode))
+            d_x = 0.5 * (L.gan_loss(n["D_X"](x), True, c.gan_mode) + L.gan_loss(n["D_X"](fake_x), False, c.gan_mode))
+        (d_y + d_x).backward()
+        self._step("D", _params(n["D_X"], n["D_Y"]))
+        return {"D_Y": float(d_y.detach()), "D_X": float(d_x.detach())}
+
+    def _generator_terms(self, batch, x, y, out) -> dict[str, torch.Tensor]:
+        return self._cycle_losses(x, y, out)
+
+    def train_step(self, batch: dict) -> dict[str, float]:
+        x, y = self._images(batch["human"]), self._images(batch["robot"])
+        n = self.nets
+        _requires_grad([n["D_X"], n["D_Y"]], False)  # the generators' step does not train the discriminators
+        for name in self._generator_optimizers():
+            self.optimizers[name].zero_grad(set_to_none=True)
+        with self.autocast():
+            out = self._translate(x, y)
+            terms = self._generator_terms(batch, x, y, out)
+        sum(terms.values()).backward()
+        logged = _floats(terms)
+        logged.update(self._monitor(batch, out))
+        self._step("G", _params(*self._generators()))
+        self._extra_steps()
+        logged.update(self._discriminator_step(x, y, out))
+        return logged
+
+    def _generator_optimizers(self) -> list[str]:
+        return ["G"]
+
+    def _extra_steps(self) -> None:
+        pass
+
+    def _monitor(self, batch: dict, out: dict) -> dict[str, float]:
+        return {}
+
+    @torch.no_grad()
+    def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
+        x, y = self._images(batch["human"]), self._images(batch["robot"])
+        with self.autocast():
+            out = self._translate(x, y)
+            vis = {"human": x, "G(x)": out["fake_robot"]}
+            vis.update(self._extra_visuals(x))
+            vis.update({"F(G(x))": out["rec_human"], "robot": y, "F(robot)": out["fake_human"]})
+        return {k: v.float() for k, v in vis.items()}
+
+    def _extra_visuals(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        return {}
+
+
+class JointDecoderPretrain(TranslationModel):
+    """J_D pre-training (Eq. 5): render joints to the robot image, supervised by the robot frames' labels,
+    optionally with D_Y's adversarial loss (Eq. 1) as the paper did."""
+
+    mode = "joint_decoder"
+
+    def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0):
+        super().__init__(cfg, dof, device, rank)
+        self.optimizers["J_D"] = self._adam(_params(self.nets["J_D"]))
+        if "D_Y" in self.nets:
+            self.optimizers["D"] = self._adam(_params(self.nets["D_Y"]))
+        self._finish_optimizers()
+
+    def build_networks(self, cfg, dof):
+        nets = {"J_D": self._decoder(dof)}
+        if cfg.loss.decoder_gan > 0:
+            nets["D_Y"] = self._discriminator()
+        return nets
+
+    def train_step(self, batch: dict) -> dict[str, float]:
+        y, j = self._images(batch["robot"]), batch["joints"].to(self.device)
+        c, n = self.cfg.loss, self.nets
+        gan = "D_Y" in n
+        if gan:
+            _requires_grad([n["D_Y"]], False)
+        self.optimizers["J_D"].zero_grad(set_to_none=True)
+        with self.autocast():
+            fake = n["J_D"](j)
+            terms = {"l2": L.image_l2(fake, y)}
+            if gan:
+                terms["gan"] = c.decoder_gan * L.gan_loss(n["D_Y"](fake), True, c.gan_mode)
+        sum(terms.values()).backward()
+        self._step("J_D", _params(n["J_D"]))
+        logged = _floats(terms)
+        if gan:
+            _requires_grad([n["D_Y"]], True)
+            self.optimizers["D"].zero_grad(set_to_none=True)
+            with self.autocast():
+                d = 0.5 * (L.gan_loss(n["D_Y"](y), True, c.gan_mode)
+                           + L.gan_loss(n["D_Y"](fake.detach()), False, c.gan_mode))
+            d.backward()
+            self._step("D", _params(n["D_Y"]))
+            logged["D_Y"] = float(d.detach())
+        return logged
+
+    @torch.no_grad()
+    def validate(self, batch: dict) -> dict[str, float]:
+        with self.autocast():
+            fake = self.nets["J_D"](batch["joints"].to(self.device))
+            return {"l2": float(L.image_l2(fake.float(), self._images(batch["robot"])))}
+
+    @torch.no_grad()
+    def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
+        with self.autocast():
+            fake = self.nets["J_D"](batch["joints"].to(self.device))
+        return {"robot": self._images(batch["robot"]).float(), "J_D(j)": fake.float()}
+
+
+class JointCycleGAN(CycleGAN):
+    """The full method: CycleGAN plus J = J_D . J_E with L_diff, L_real and L_seq (Eq. 6-10).
+
+    `bank` is the set J_Ag of recorded normalised robot joint vectors [M, dof] (Eq. 7), `bank_groups` the
+    episode of each. `real_tolerance` is in units of the bank's resolution (`losses.bank_spacing`: the median
+    distance between vectors of different episodes), so that L_real is zero for encodings as close to the bank
+    as its own trajectories are to each other, and penalises only those farther out.
+    """
+
+    mode = "joint"
+
+    def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0,
+                 bank: torch.Tensor | None = None, bank_groups: torch.Tensor | None = None):
+        if bank is None or bank.ndim != 2 or bank.shape[1] != dof:
+            raise ValueError(f"joint mode needs a joint bank [M, {dof}], found "
+                             f"{None if bank is None else list(bank.shape)}")
+        self.bank = bank.float().to(device)
+        c = cfg.loss
+        self.spacing = L.bank_spacing(bank.float().cpu(), c.squared_joint_distance, bank_groups)
+        self.tolerance = c.real_tolerance * self.spacing
+        # How far the robot moves per frame (90th percentile): a demo frame step up to that is not penalised.
+        self.step_scale = L.bank_step(bank.float().cpu(), bank_groups, c.squared_joint_distance) \
+            if bank_groups is not None else 0.0
+        self.seq_tolerance = c.seq_tolerance * self.step_scale
+        super().__init__(cfg, dof, device, rank)
+
+    def _add_optimizers(self) -> None:
+        _requires_grad([self.nets["J_D"]], self.cfg.model.finetune_decoder)
+        super()._add_optimizers()
+        self.optimizers["J_E"] = self._adam(_params(self.nets["J_E"]), self.cfg.optim.encoder_lr)
+
+    def build_networks(self, cfg, dof):
+        nets = super().build_networks(cfg, dof)
+        nets["J_E"] = self._encoder()
+        nets["J_D"] = self._decoder(dof)
+        return nets
+
+    def _generators(self) -> list[nn.Module]:
+        nets = [self.nets["G"], self.nets["F"]]
+        return nets + ([self.nets["J_D"]] if self.cfg.model.finetune_decoder else [])
+
+    def _translate(self, x, y):
+        out = super()._translate(x, y)
+        out["joints"] = self.nets["J_E"](x)  # J_E(x)
+        out["J(x)"] = self.nets["J_D"](out["joints"])  # J(x) = J_D(J_E(x))
+        return out
+
+    def _generator_terms(self, batch, x, y, out):
+        """L_full (Eq. 9) and L_JE (Eq. 10) as one dict; they are back-propagated in one call. L_JE's graph holds
+        only J_E, so G and F get exactly L_full's gradient and J_E the sum of L_diff's and L_JE's: the same as two
+        separate backward passes, at the cost of one."""
+        c = self.cfg.loss
+        terms = self._cycle_losses(x, y, out)
+        if c.lambda_diff > 0:
+            g = out["fake_robot"] if c.diff_into == "both" else out["fake_robot"].detach()
+            terms["diff"] = c.lambda_diff * L.image_l2(g, out["J(x)"])  # Eq. 6
+        if c.lambda_joint_cycle > 0:
+            # x -> J -> F should come back to x. J(x) can only carry the 6 joint values J_E chose (J_D renders
+            # nothing else), so this cannot be met by a constant encoding: it keeps J_E from collapsing.
+            terms["cycle_joint"] = c.lambda_joint_cycle * L.reconstruction_loss(self.nets["F"](out["J(x)"]), x)
+        z = out["joints"].float()
+        out["joints_next"] = z_next = self.nets["J_E"](self._images(batch["human_next"])).float()
+        if c.lambda_real > 0:  # Eq. 7, on both frames of the pair
+            sq, tol = c.squared_joint_distance, self.tolerance
+            terms["real"] = c.lambda_real * 0.5 * (L.l_real(z, self.bank, sq, tol) + L.l_real(z_next, self.bank, sq,
+                                                                                              tol))
+        if c.lambda_seq > 0:  # Eq. 8
+            terms["seq"] = c.lambda_seq * L.l_seq(z, z_next, c.squared_joint_distance, self.seq_tolerance)
+        return terms
+
+    def _generator_optimizers(self) -> list[str]:
+        return ["G", "J_E"]
+
+    def _extra_steps(self) -> None:
+        self._step("J_E", _params(self.nets["J_E"]))
+
+    @torch.no_grad()
+    def _monitor(self, batch: dict, out: dict) -> dict[str, float]:
+        """The paper's plain quantities (L2 norms, unweighted, no tolerance), for watching convergence."""
+        z, z_next = out["joints"].detach().float(), out["joints_next"].detach().float()
+        nearest = self.bank[L.nearest_in_bank(z, self.bank)]
+        return {"plain_real": float(L.joint_distance(z, nearest, False).mean()),
+                "plain_seq": float(L.joint_distance(z, z_next, False).mean())}
+
+    def _extra_visuals(self, x):
+        return {"J(x)": self.nets["J_D"](self.nets["J_E"](x))}
+
+    def load_decoder(self, state: dict) -> None:
+        self.nets["J_D"].load_state_dict(state)
+
+
+MODELS: dict[str, type[TranslationModel]] = {
+    "cyclegan": CycleGAN,
+    "joint_decoder": JointDecoderPretrain,
+    "joint": JointCycleGAN,
+}

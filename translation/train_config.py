@@ -1,0 +1,116 @@
+"""The training config: nested dataclasses read from `configs/*.yaml` with `--section.key=value` overrides.
+
+Defaults are the reference CycleGAN's (junyanz/pytorch-CycleGAN-and-pix2pix) where it has one, and the
+paper's (unpaired demo translation with joint grounding) for the joint branch. Every size is configurable, so
+that small configs run on a CPU in minutes; `configs/` holds quick and paper-scale files for each mode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+MODES = ("cyclegan", "joint_decoder", "joint")
+
+
+@dataclass
+class DataConfig:
+    robot: str = "data/demo/robot"  # joint-labelled robot frames (`python -m render robot`): domain Y + joint bank
+    human: str = "data/demo/human"  # domain X: a human-demos dataset, a video, or a folder of videos/frame folders
+    random_human: bool = True  # add a demos dataset's random-motion frames to X (the paper's 500 random images)
+    folder_a: str = ""  # plain CycleGAN: any image folder as X (the reference's trainA/); overrides `human`
+    folder_b: str = ""  # plain CycleGAN: any image folder as Y (trainB/); overrides `robot`
+    load_size: int = 128  # frames are centre-cropped square and resized to this
+    crop_size: int = 128  # then cropped to this (random crop in training when smaller than load_size)
+    flip_human: bool = False  # random horizontal flips of X; off by default: a mirrored scene is not the robot's
+    flip_robot: bool = False  # allowed only for unlabelled Y (cyclegan on folders): a flip breaks joint labels
+    val_fraction: float = 0.2  # joint_decoder: share of robot frames held out (the paper's 80/20 split)
+
+
+@dataclass
+class ModelConfig:
+    mode: Literal["cyclegan", "joint_decoder", "joint"] = "cyclegan"  # the reference; configs/ pick the mode
+    ngf: int = 64  # generator filters in the first layer
+    n_blocks: int = 9  # residual blocks in each generator (the reference's resnet_9blocks)
+    ndf: int = 64  # discriminator filters in the first layer
+    n_layers_d: int = 3  # PatchGAN layers: 3 gives 70x70 patches
+    norm: Literal["instance", "batch", "none"] = "instance"
+    dropout: float = 0.0  # in the generators' residual blocks (the reference's default: none)
+    joint_ngf: int = 32  # J_E / J_D filters at full resolution (doubling per halving, capped below)
+    joint_max_channels: int = 256
+    encoder_hidden: list[int] = field(default_factory=lambda: [256, 64])  # J_E's fully connected head
+    decoder_hidden: list[int] = field(default_factory=lambda: [64, 256])  # J_D's fully connected stem
+    joint_decoder: str = ""  # joint mode: checkpoint of a `joint_decoder` run that provides the pre-trained J_D
+    finetune_decoder: bool = False  # joint mode: let L_diff update J_D too (the paper keeps it as pre-trained)
+
+
+@dataclass
+class LossConfig:
+    gan_mode: Literal["lsgan", "vanilla"] = "lsgan"
+    lambda_cycle: float = 10.0  # per direction (the reference's lambda_A = lambda_B = 10)
+    lambda_identity: float = 0.5  # times lambda_cycle, as in the reference
+    lambda_diff: float = 1.0  # L_diff (Eq. 6) in the generators' loss L_full (Eq. 9)
+    lambda_joint_cycle: float = 0.0  # |F(J(x)) - x|: the cycle of Eq. 3 through J instead of G (our addition)
+    diff_into: Literal["both", "encoder"] = "both"  # L_diff's gradient: G and J_E, or J_E only (G as the teacher)
+    lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
+    lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
+    squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm
+    real_tolerance: float = 1.0  # L_real is zero within this many bank spacings of the bank (0: the plain minimum)
+    seq_tolerance: float = 1.0  # L_seq is zero for steps up to this many robot frame steps (0: the plain distance)
+    decoder_gan: float = 0.0  # joint_decoder: weight of D_Y's adversarial loss on J_D(j) (the paper's Eq. 1 option)
+    pool_size: int = 50  # image pool of each discriminator (0: no pool)
+
+
+@dataclass
+class OptimConfig:
+    steps: int = 200_000  # total training steps (the reference: 200 epochs of its datasets)
+    decay_steps: int = 100_000  # the learning rate decays linearly to 0 over the last this-many steps
+    batch_size: int = 1
+    lr: float = 2e-4
+    beta1: float = 0.5
+    beta2: float = 0.999
+    encoder_lr: float = 2e-4  # J_E's own Adam (L_JE is back-propagated separately into J_E)
+
+
+@dataclass
+class LogConfig:
+    every: int = 50  # scalars to TensorBoard (and the progress bar) every this-many steps
+    image_every: int = 1000  # image grids every this-many steps
+    checkpoint_every: int = 5000
+    keep_checkpoints: int = 3  # older step checkpoints are deleted; `final.pt` is kept
+    val_every: int = 500  # joint_decoder: held-out L2 every this-many steps
+    val_batches: int = 8
+    tensorboard: bool = True
+    progress: bool = True
+
+
+@dataclass
+class RuntimeConfig:
+    device: str = "auto"  # auto: CUDA when available, else CPU
+    bf16: bool = False  # bf16 autocast (CPU and CUDA); weights and optimiser state stay fp32
+    channels_last: bool = False  # NHWC memory format for the convolutions
+    seed: int = 0
+    threads: int = 0  # torch intra-op threads on CPU (0: torch's default)
+
+
+@dataclass
+class TrainConfig:
+    data: DataConfig = field(default_factory=DataConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    log: LogConfig = field(default_factory=LogConfig)
+    runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
+
+    def __post_init__(self):
+        if self.data.crop_size > self.data.load_size:
+            raise ValueError(f"data.crop_size ({self.data.crop_size}) must not exceed data.load_size "
+                             f"({self.data.load_size})")
+        if self.optim.decay_steps > self.optim.steps:
+            raise ValueError(f"optim.decay_steps ({self.optim.decay_steps}) must not exceed optim.steps "
+                             f"({self.optim.steps})")
+        if self.model.mode == "joint" and not self.model.joint_decoder:
+            raise ValueError("model.joint_decoder: joint mode needs the checkpoint of a joint_decoder run "
+                             "(train one with configs/quick_joint_decoder.yaml)")
+        if self.data.flip_robot and self.model.mode != "cyclegan":
+            raise ValueError("data.flip_robot: flipping joint-labelled robot images would break their labels")

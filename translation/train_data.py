@@ -1,0 +1,152 @@
+"""What each training step sees: batches drawn reproducibly from the human and robot domains.
+
+Batch `step` on rank `r` is a pure function of (seed, r, step): indices are drawn with replacement and crops
+and flips from a generator seeded by those three numbers. A resumed run therefore sees exactly the batches an
+uninterrupted one would, with no sampler state to save, and ranks never see the same draw.
+
+Domains (DataConfig):
+- X, human: `data.human` as sequences (`datasets.sequences`): a demos dataset's train split (plus its random
+  frames), videos, or frame folders. Each draw is a frame x_t and its successor x_{t+1} (for L_seq). Or, for
+  plain CycleGAN, any image folder `data.folder_a`.
+- Y, robot: the joint-labelled frames of `data.robot` (their normalised joints feed J_D and the bank of L_real),
+  or any image folder `data.folder_b` for plain CycleGAN.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from datasets import format as fmt
+from datasets.robot_frames import RobotFrames
+from datasets.sequences import Sequence, image_files, open_sequences
+from datasets.transforms import Preprocess
+from translation.train_config import TrainConfig
+
+
+class DataError(ValueError):
+    """Training data that is missing or does not fit the config."""
+
+
+def _folder_sequence(path: str, what: str) -> Sequence:
+    p = Path(path)
+    if not p.is_dir():
+        raise DataError(f"{what}: expected a folder of images, found nothing at {p}")
+    files = image_files(p)
+    if not files:
+        raise DataError(f"{what}: expected images in {p}, found none")
+    return Sequence(p.name, p, files)
+
+
+class TrainingData:
+    def __init__(self, cfg: TrainConfig, rank: int = 0, expected_joints: list[str] | None = None):
+        self.cfg, self.rank = cfg, rank
+        d = cfg.data
+        self.preprocess = Preprocess(d.load_size, d.crop_size)
+        mode = cfg.model.mode
+        self.robot: RobotFrames | None = None
+        self.robot_folder: Sequence | None = None
+        if d.folder_b and mode == "cyclegan":
+            self.robot_folder = _folder_sequence(d.folder_b, "data.folder_b")
+        else:
+            root = Path(d.robot)
+            if not (root / fmt.MANIFEST).is_file():
+                raise DataError(f"data.robot: expected a robot dataset (render it with `python -m render robot --out "
+                                f"{root}`), found no {fmt.MANIFEST} in {root}")
+            self.robot = RobotFrames(root, expected_joints=expected_joints, load_masks=False)
+        self.human: list[Sequence] = []
+        if mode != "joint_decoder":
+            if d.folder_a and mode == "cyclegan":
+                self.human = [_folder_sequence(d.folder_a, "data.folder_a")]
+            else:
+                try:
+                    self.human = open_sequences(d.human, split="train", random_frames=d.random_human)
+                except (fmt.DatasetFormatError, ValueError) as exc:
+                    raise DataError(f"data.human: {exc}") from exc
+        # (sequence, t) for every frame that has a successor; single-frame sequences pair a frame with itself.
+        self.pairs = [(s, t) for s, seq in enumerate(self.human) for t in range(max(1, len(seq) - 1))]
+        n_robot = len(self.robot) if self.robot is not None else len(self.robot_folder)
+        order = np.random.default_rng(cfg.runtime.seed).permutation(n_robot)
+        n_val = int(round(d.val_fraction * n_robot)) if mode == "joint_decoder" else 0
+        self.robot_val, self.robot_train = np.sort(order[:n_val]), np.sort(order[n_val:])
+
+    @property
+    def joint_names(self) -> list[str]:
+        return self.robot.joint_names if self.robot is not None else []
+
+    @property
+    def joint_limits(self) -> tuple[list[float], list[float]]:
+        j = self.robot.manifest["joints"]
+        return list(j["lower"]), list(j["upper"])
+
+    @property
+    def bank(self) -> torch.Tensor:
+        """J_Ag: every recorded normalised joint vector of the robot dataset (all frames, train and val)."""
+        return torch.from_numpy(self.robot.joint_bank)
+
+    @property
+    def bank_groups(self) -> torch.Tensor:
+        """The episode of each bank vector (the bank is a set of trajectories)."""
+        return torch.from_numpy(self.robot.labels["episode"].astype(np.int64))
+
+    def _robot(self, i: int, rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor | None]:
+        if self.robot is None:
+            return self.preprocess(self.robot_folder.frame(i), rng, self.cfg.data.flip_robot), None
+        img = self.preprocess(self.robot.rgb(i), rng, flip=False)  # never flip joint-labelled frames
+        return img, torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32))
+
+    def batch(self, step: int, size: int | None = None) -> dict[str, torch.Tensor]:
+        size = size or self.cfg.optim.batch_size
+        rng = np.random.default_rng([self.cfg.runtime.seed, self.rank, step])
+        out: dict[str, list] = {"robot": [], "joints": [], "human": [], "human_next": []}
+        for i in rng.choice(self.robot_train, size):
+            img, j = self._robot(int(i), rng)
+            out["robot"].append(img)
+            if j is not None:
+                out["joints"].append(j)
+        flip = self.cfg.data.flip_human
+        for k in (rng.integers(len(self.pairs), size=size) if self.pairs else []):
+            s, t = self.pairs[k]
+            seq = self.human[s]
+            # One draw for both frames of a pair: the same crop and flip, so L_seq compares like with like.
+            state = rng.bit_generator.state
+            out["human"].append(self.preprocess(seq.frame(t), rng, flip))
+            rng.bit_generator.state = state
+            out["human_next"].append(self.preprocess(seq.frame(min(t + 1, len(seq) - 1)), rng, flip))
+        return {k: torch.stack(v) for k, v in out.items() if v}
+
+    def held_out_pairs(self, count: int = 64) -> dict[str, torch.Tensor] | None:
+        """joint mode's monitor: `count` consecutive-frame pairs spread over the test-split demos of a demos
+        dataset, with their reference joints (ground truth, read for this monitor only; training never sees it).
+        None when `data.human` is not a demos dataset with test demos."""
+        from datasets.human_demos import load_truth
+
+        root = Path(self.cfg.data.human)
+        if self.cfg.model.mode != "joint" or not (root / fmt.MANIFEST).is_file():
+            return None
+        seqs = [s for s in open_sequences(root, split="test", random_frames=False) if len(s) > 1]
+        if not seqs:
+            return None
+        pairs = [(s, t) for s in seqs for t in range(len(s) - 1)]
+        pick = np.linspace(0, len(pairs) - 1, min(count, len(pairs))).round().astype(int)
+        out: dict[str, list] = {"human": [], "human_next": [], "reference": []}
+        truths = {}
+        for k in pick:
+            seq, t = pairs[k]
+            out["human"].append(self.preprocess(seq.frame(t)))
+            out["human_next"].append(self.preprocess(seq.frame(t + 1)))
+            if seq.name not in truths:
+                truths[seq.name] = load_truth(root, seq.name)["robot_joints_norm"]
+            out["reference"].append(torch.as_tensor(truths[seq.name][t], dtype=torch.float32))
+        return {k: torch.stack(v) for k, v in out.items()}
+
+    def validation_batches(self, count: int, size: int) -> list[dict[str, torch.Tensor]]:
+        """Held-out robot frames (joint_decoder), centre-cropped, unflipped: fixed across the run."""
+        batches = []
+        idx = self.robot_val[: count * size]
+        for start in range(0, len(idx), size):
+            items = [self._robot(int(i), None) for i in idx[start:start + size]]
+            batches.append({"robot": torch.stack([a for a, _ in items]), "joints": torch.stack([b for _, b in items])})
+        return batches

@@ -1,0 +1,243 @@
+"""The training loop behind `train.py`: build data and model from a config, step, log, checkpoint, resume.
+
+Output folder layout (`--out DIR`):
+    config.yaml          the full config of the run (changed-from-default keys marked in the console)
+    checkpoints/         step_NNNNNNN.pt every `log.checkpoint_every` steps (the newest `log.keep_checkpoints`
+                         kept) and final.pt; all written atomically
+    metrics.jsonl        one line per logged step: mean losses over the window, learning rates
+    loss_curves.png      those metrics, plotted at the end of the run
+    samples/latest.png   the newest image grid (also in TensorBoard)
+    tb/                  TensorBoard events: losses, learning rates, image grids
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+import typed_config
+from datasets import format as fmt
+from translation import checkpoint as ckpt_io
+from translation import distributed
+from translation.models import MODELS, TranslationModel
+from translation.train_config import TrainConfig
+from translation.train_data import TrainingData
+
+StepCallback = Callable[[int, dict[str, float]], None]
+
+
+def changed_keys(cfg: TrainConfig) -> list[str]:
+    """Dotted keys whose value differs from the default, for the start-of-run summary."""
+    ref = typed_config.to_dict(TrainConfig())
+    ours = typed_config.to_dict(cfg)
+    return [f"{s}.{k}" for s in ours for k in ours[s] if ours[s][k] != ref[s][k]]
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig, out: str | Path, resume: str | Path | None = None,
+                 ctx: distributed.Context | None = None):
+        self.cfg, self.out = cfg, Path(out)
+        self.ctx = ctx or distributed.setup(cfg.runtime.device)
+        if cfg.runtime.threads > 0:
+            torch.set_num_threads(cfg.runtime.threads)
+        torch.manual_seed(cfg.runtime.seed)
+        mode = cfg.model.mode
+        resumed = ckpt_io.load(resume, "cpu") if resume else None
+        if resumed is not None and resumed["mode"] != mode:
+            raise ckpt_io.CheckpointError(f"{resume}: a '{resumed['mode']}' checkpoint cannot resume a '{mode}' run")
+        decoder = ckpt_io.load(cfg.model.joint_decoder, "cpu") if mode == "joint" else None
+        if decoder is not None and decoder["mode"] != "joint_decoder":
+            raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: model.joint_decoder must be a joint_decoder "
+                                          f"checkpoint, found a '{decoder['mode']}' one")
+        self.data = TrainingData(cfg, self.ctx.rank)
+        names = self.data.joint_names
+        for other, path in ((resumed, resume), (decoder, cfg.model.joint_decoder)):
+            if other is not None and mode != "cyclegan":
+                ckpt_io.check_joints(other, names, path, f"the robot dataset {cfg.data.robot}")
+        if decoder is not None:
+            size = decoder["config"]["data"]["crop_size"]
+            if size != cfg.data.crop_size:
+                raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained at {size} px, this run "
+                                              f"uses data.crop_size={cfg.data.crop_size}")
+        extra = {"bank": self.data.bank, "bank_groups": self.data.bank_groups} if mode == "joint" else {}
+        self.model: TranslationModel = MODELS[mode](cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
+        if decoder is not None:
+            self.model.load_decoder(decoder["networks"]["J_D"])
+        if self.ctx.world > 1:
+            for net in self.model.nets.values():
+                distributed.broadcast_parameters(net)
+            self.model.grad_sync = distributed.average_gradients
+        self.step = 0
+        if resumed is not None:
+            self.model.load_state_dict(resumed)
+            self.step = int(resumed["step"])
+            torch.set_rng_state(resumed["rng"]["torch"])
+            if torch.cuda.is_available() and resumed["rng"].get("cuda"):
+                torch.cuda.set_rng_state_all(resumed["rng"]["cuda"])
+        self.ckpt_dir = self.out / "checkpoints"
+        self.writer = None
+        if self.ctx.main:
+            self.out.mkdir(parents=True, exist_ok=True)
+            self.ckpt_dir.mkdir(exist_ok=True)
+            fmt.write_text_atomic(self.out / "config.yaml", yaml.safe_dump(typed_config.to_dict(cfg), sort_keys=False))
+            self._trim_metrics()
+            if cfg.log.tensorboard:
+                from torch.utils.tensorboard import SummaryWriter
+
+                self.writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
+        self._val = (self.data.validation_batches(cfg.log.val_batches, 8) if mode == "joint_decoder" else [])
+        self._held_out = self.data.held_out_pairs() if mode == "joint" else None
+        self._preview = self.data.batch(2**40, size=min(4, max(1, len(self.data.robot_train))))
+
+    # -- checkpoints ----------------------------------------------------------------------------------------
+    def payload(self) -> dict:
+        d = self.data
+        out = {"mode": self.cfg.model.mode, "step": self.step, "config": typed_config.to_dict(self.cfg),
+               "world_size": self.ctx.world, "preprocess": d.preprocess.to_dict(),
+               "rng": {"torch": torch.get_rng_state(),
+                       "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else []},
+               **self.model.state_dict()}
+        if d.robot is not None:
+            lower, upper = d.joint_limits
+            out["robot"] = d.robot.manifest.get("robot", "")
+            out["joints"] = {"names": d.joint_names, "lower": lower, "upper": upper}
+            out["joint_bank"] = d.bank
+        return out
+
+    def save(self, path: Path) -> Path:
+        return ckpt_io.save(path, self.payload())
+
+    # -- logging --------------------------------------------------------------------------------------------
+    def _trim_metrics(self) -> None:
+        """On resume, drop logged lines past the resumed step so that the file matches one uninterrupted run."""
+        path = self.out / "metrics.jsonl"
+        if path.is_file():
+            keep = [ln for ln in path.read_text().splitlines() if ln and json.loads(ln)["step"] <= self.step]
+            fmt.write_text_atomic(path, "".join(ln + "\n" for ln in keep))
+
+    def _log(self, window: list[dict[str, float]]) -> dict[str, float]:
+        means = {k: float(np.mean([w[k] for w in window if k in w])) for k in window[-1]}
+        rates = self.model.learning_rates()
+        line = {"step": self.step, **{f"loss/{k}": v for k, v in means.items()}, **{f"lr/{k}": v for k, v in
+                                                                                    rates.items()}}
+        due = self.step % self.cfg.log.val_every == 0 or self.step == self.cfg.optim.steps
+        if self._val and due:  # joint_decoder: held-out robot frames
+            val = [self.model.validate(b) for b in self._val]
+            line["val/l2"] = float(np.mean([v["l2"] for v in val]))
+        if self._held_out is not None and due:  # joint: held-out demo pairs
+            line.update(self._monitor_encoder())
+        with open(self.out / "metrics.jsonl", "a") as f:
+            f.write(json.dumps(line) + "\n")
+        if self.writer is not None:
+            for k, v in line.items():
+                if k != "step":
+                    self.writer.add_scalar(k, v, self.step)
+        return means
+
+    @torch.no_grad()
+    def _monitor_encoder(self) -> dict[str, float]:
+        """J_E on held-out demo pairs: is it tracking the person (spread, error against the reference joints) while
+        L_real and L_seq stay low? A collapsed encoder would have both losses near zero and no spread."""
+        h = self._held_out
+        enc = self.model.nets["J_E"]
+        enc.eval()
+        with self.model.autocast():
+            z = enc(self.model._images(h["human"])).float().cpu()
+            z_next = enc(self.model._images(h["human_next"])).float().cpu()
+        enc.train()
+        from translation import losses as L
+
+        bank = self.data.bank
+        lower, upper = (torch.tensor(v) for v in self.data.joint_limits)
+        err = (z - h["reference"]) * (upper - lower)
+        return {"val/plain_real": float(L.joint_distance(z, bank[L.nearest_in_bank(z, bank)], False).mean()),
+                "val/plain_seq": float(L.joint_distance(z, z_next, False).mean()),
+                "val/spread": float(z.std(0).mean()),
+                "val/joint_rmse_rad": float(err.pow(2).mean().sqrt())}
+
+    def _images(self) -> None:
+        import torchvision
+
+        self.model.nets.eval()  # no batch-norm statistics updated by a picture: the run stays exactly resumable
+        vis = self.model.visuals(self._preview)
+        self.model.nets.train()
+        n = next(iter(vis.values())).shape[0]
+        tiles = torch.stack([vis[k][i].cpu() for i in range(n) for k in vis])
+        grid = torchvision.utils.make_grid((tiles + 1) / 2, nrow=len(vis), padding=2, pad_value=1.0)
+        if self.writer is not None:
+            self.writer.add_image(" | ".join(vis), grid, self.step)
+        samples = self.out / "samples"
+        samples.mkdir(exist_ok=True)
+        tmp = samples / f".latest.tmp-{id(self)}.png"
+        torchvision.utils.save_image(grid, tmp)
+        tmp.replace(samples / "latest.png")
+
+    # -- the loop -------------------------------------------------------------------------------------------
+    def run(self, until: int | None = None, on_step: StepCallback | None = None, progress: bool | None = None) -> Path:
+        """Train to `until` (default: optim.steps); returns the path of the last checkpoint written."""
+        cfg, log = self.cfg, self.cfg.log
+        until = cfg.optim.steps if until is None else min(until, cfg.optim.steps)
+        show = (log.progress if progress is None else progress) and self.ctx.main
+        bar = None
+        if show:
+            from tqdm import tqdm
+
+            bar = tqdm(total=until, initial=self.step, desc=cfg.model.mode, unit="step", dynamic_ncols=True,
+                       file=sys.stderr)
+        window: list[dict[str, float]] = []
+        last, saved_at = None, -1
+        started = time.perf_counter()
+        while self.step < until:
+            batch = self.data.batch(self.step)
+            self.model.nets.train()
+            losses = self.model.train_step(batch)
+            self.model.end_step()
+            bad = [k for k, v in losses.items() if not math.isfinite(v)]
+            if bad:
+                raise FloatingPointError(f"step {self.step}: loss {bad} is not finite; the last good checkpoint is in "
+                                         f"{self.ckpt_dir}")
+            self.step += 1
+            window.append(losses)
+            if on_step is not None:
+                on_step(self.step, losses)
+            if self.ctx.main:
+                if self.step % log.every == 0 or self.step == until:
+                    means = self._log(window)
+                    window = []
+                    if bar is not None:
+                        bar.set_postfix({k: f"{v:.3g}" for k, v in list(means.items())[:5]}, refresh=False)
+                if self.step % log.image_every == 0 or self.step == until:
+                    self._images()
+                if self.step % log.checkpoint_every == 0:
+                    last = self.save(ckpt_io.step_path(self.ckpt_dir, self.step))
+                    saved_at = self.step
+                    ckpt_io.prune(self.ckpt_dir, log.keep_checkpoints)
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+        if self.ctx.main:
+            if self.step == cfg.optim.steps:
+                last = self.save(self.ckpt_dir / "final.pt")
+                from translation.curves import plot_metrics
+
+                plot_metrics(self.out / "metrics.jsonl", self.out / "loss_curves.png", cfg.model.mode)
+            elif saved_at != self.step:  # stopped early (`until`): keep where it stopped
+                last = self.save(ckpt_io.step_path(self.ckpt_dir, self.step))
+            if self.writer is not None:
+                self.writer.flush()
+        distributed.barrier()
+        self.elapsed = time.perf_counter() - started
+        return last if last is not None else self.ckpt_dir / "final.pt"
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
