@@ -7,7 +7,9 @@ Reads the metrics.jsonl of finished `joint` runs and plots, per run: the plain L
 norms, no weights, no tolerance) on training batches and on held-out demo pairs, L_diff, the cycle losses, and
 two checks the losses alone cannot give: the spread of J_E over held-out frames (a collapsed, constant encoder
 has none, and makes L_real and L_seq trivially small) and J_E's joint error against the reference joints.
-Prints a table of the first and last logged values and writes it as JSON.
+Prints a table of the first and last logged values and writes it as JSON. With `--checkpoint` and `--demos`, also
+J_E's per-joint error on every frame of the held-out demos, next to two constant predictors (the bank's mean
+pose, and the best constant: the mean of the reference itself).
 """
 
 from __future__ import annotations
@@ -34,11 +36,50 @@ def smooth(values: list[float], k: int = 4) -> list[float]:
     return [sum(values[max(0, i - k + 1):i + 1]) / len(values[max(0, i - k + 1):i + 1]) for i in range(len(values))]
 
 
+def per_joint_errors(checkpoint: Path, demos: Path) -> dict:
+    import numpy as np
+    import torch
+
+    from datasets.human_demos import load_truth, read_manifest
+    from datasets.sequences import open_sequences
+    from datasets.transforms import Preprocess
+    from translation import checkpoint as ckpt_io
+    from translation.joint_branch import JointEncoder
+
+    ckpt = ckpt_io.load(checkpoint)
+    m, pre = ckpt["config"]["model"], ckpt["preprocess"]
+    names, lower, upper = ckpt["joints"]["names"], np.array(ckpt["joints"]["lower"]), np.array(ckpt["joints"]["upper"])
+    enc = JointEncoder(len(names), pre["crop_size"], ngf=m["joint_ngf"], max_channels=m["joint_max_channels"],
+                       hidden=tuple(m["encoder_hidden"]))
+    enc.load_state_dict(ckpt["networks"]["J_E"])
+    enc.eval()
+    prep = Preprocess(pre["load_size"], pre["crop_size"])
+    z, ref = [], []
+    with torch.no_grad():
+        for seq in open_sequences(demos, split="test", random_frames=False):
+            x = torch.stack([prep(seq.frame(i)) for i in range(len(seq))])
+            z.append(enc(x).numpy())
+            ref.append(load_truth(demos, seq.name)["robot_joints_norm"])
+    z, ref = np.concatenate(z), np.concatenate(ref)
+    bank = ckpt["joint_bank"].numpy()
+    scale = upper - lower
+
+    def rmse(pred):
+        e = (pred - ref) * scale
+        return {"per_joint": np.sqrt((e**2).mean(0)).tolist(), "all": float(np.sqrt((e**2).mean()))}
+
+    return {"joints": names, "frames": int(len(ref)), "demos": read_manifest(demos)["splits"]["test"], "J_E": rmse(z),
+            "bank mean pose": rmse(np.broadcast_to(bank.mean(0), ref.shape)),
+            "best constant (reference mean)": rmse(np.broadcast_to(ref.mean(0), ref.shape))}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--run", action="append", required=True, help="NAME=RUN_DIR (repeatable)")
     p.add_argument("--png", type=Path, default=ROOT / "docs" / "joint_convergence.png")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "joint_convergence.json")
+    p.add_argument("--checkpoint", type=Path, help="a joint checkpoint: per-joint J_E error on the test demos")
+    p.add_argument("--demos", type=Path, default=ROOT / "data" / "demo" / "human")
     args = p.parse_args()
     runs = {}
     for item in args.run:
@@ -73,6 +114,15 @@ def main() -> None:
         cells = [f"{summary[n][key]['first']:.4f} -> {summary[n][key]['last_quarter_mean']:.4f}"
                  if key in summary.get(n, {}) else "-" for n in runs]
         print(f"| {title} | " + " | ".join(cells) + " |")
+    if args.checkpoint:
+        summary["per_joint"] = per_joint_errors(args.checkpoint, args.demos)
+        pj = summary["per_joint"]
+        print("\nJ_E on every held-out demo frame: RMSE against the reference joints (rad)")
+        print("| predictor | " + " | ".join(pj["joints"]) + " | all |")
+        print("|---|" + "---|" * (len(pj["joints"]) + 1))
+        for name in ("J_E", "bank mean pose", "best constant (reference mean)"):
+            cells = " | ".join(f"{v:.3f}" for v in pj[name]["per_joint"])
+            print(f"| {name} | {cells} | {pj[name]['all']:.3f} |")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fmt.write_json_atomic(args.out, summary)
     print(f"\nwritten {args.png} and {args.out}")

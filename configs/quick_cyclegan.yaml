@@ -11,8 +11,8 @@ model:
   n_blocks: 6
   ndf: 32
 optim:
-  steps: 2400
-  decay_steps: 1200
+  steps: 2000
+  decay_steps: 1000
   batch_size: 1
 log:
   every: 25

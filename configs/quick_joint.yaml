@@ -17,8 +17,8 @@ loss:
   diff_into: encoder  # G(x) teaches J_E through L_diff; G is not pulled towards J(x) (see the README)
   lambda_joint_cycle: 10.0  # x -> J -> F -> x: the joint path must carry the person's pose
 optim:
-  steps: 2400
-  decay_steps: 1200
+  steps: 2000
+  decay_steps: 1000
   batch_size: 1
 log:
   every: 25

@@ -9,10 +9,10 @@ model:
   joint_ngf: 32
   joint_max_channels: 256
 optim:
-  steps: 3000
-  decay_steps: 1500
+  steps: 2000
+  decay_steps: 1000
   batch_size: 8
-  lr: 0.0005  # supervised regression tolerates (and needs, in 3,000 steps) a faster rate than the GAN's 2e-4
+  lr: 0.0005  # supervised regression tolerates (and needs, in 2,000 steps) a faster rate than the GAN's 2e-4
   beta1: 0.9
 log:
   every: 50
