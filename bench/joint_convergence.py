@@ -3,10 +3,11 @@
     python bench/joint_convergence.py --run ours=runs/quick_joint --run paper=/tmp/paper_form \
         [--png docs/joint_convergence.png] [--out bench/results/joint_convergence.json]
 
-Reads the metrics.jsonl of finished `joint` runs and plots, per run: the plain L_real and L_seq of Eq. 7-8 (L2
-norms, no weights, no tolerance) on training batches and on held-out demo pairs, L_diff, the cycle losses, and
-two checks the losses alone cannot give: the spread of J_E over held-out frames (a collapsed, constant encoder
-has none, and makes L_real and L_seq trivially small) and J_E's joint error against the reference joints.
+Reads the metrics.jsonl of `joint` runs and plots, per run: L_real and L_seq as trained, the plain L_real and
+L_seq of Eq. 7-8 (L2 norms, no weights, no tolerance) on training batches and on held-out demo pairs, L_diff,
+the cycle losses, and two checks the losses alone cannot give: the spread of J_E over held-out frames (a
+collapsed, constant encoder has none, and makes L_real and L_seq trivially small) and J_E's joint error against
+the reference joints.
 Prints a table of the first and last logged values and writes it as JSON. With `--checkpoint` and `--demos`, also
 J_E's per-joint error on every frame of the held-out demos, next to two constant predictors (the bank's mean
 pose, and the best constant: the mean of the reference itself).
@@ -24,7 +25,8 @@ sys.path.insert(0, str(ROOT))
 from datasets import format as fmt  # noqa: E402
 from translation.curves import read_metrics  # noqa: E402
 
-PANELS = [("loss/plain_real", "L_real, plain (train)"), ("val/plain_real", "L_real, plain (held-out)"),
+PANELS = [("loss/real", "L_real as trained (Eq. 7, weighted)"), ("loss/seq", "L_seq as trained (Eq. 8, weighted)"),
+          ("loss/plain_real", "L_real, plain (train)"), ("val/plain_real", "L_real, plain (held-out)"),
           ("loss/plain_seq", "L_seq, plain (train)"), ("val/plain_seq", "L_seq, plain (held-out)"),
           ("loss/diff", "L_diff (weighted)"), ("loss/cycle_human", "cycle x->G->F (weighted)"),
           ("loss/cycle_robot", "cycle y->F->G (weighted)"), ("loss/cycle_joint", "cycle x->J->F (weighted)"),
@@ -90,13 +92,14 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 5, figsize=(17, 6.2))
+    fig, axes = plt.subplots(3, 4, figsize=(15, 8.6))
     summary = {}
+    colours = {name: f"C{i}" for i, name in enumerate(runs)}  # one colour per run in every panel
     for ax, (key, title) in zip(axes.flat, PANELS, strict=True):
         for name, rows in runs.items():
             pts = [(r["step"], r[key]) for r in rows if key in r]
             if pts:
-                ax.plot([s for s, _ in pts], smooth([v for _, v in pts]), label=name, lw=1.4)
+                ax.plot([s for s, _ in pts], smooth([v for _, v in pts]), label=name, lw=1.4, color=colours[name])
                 quarter = [v for s, v in pts if s > 0.75 * pts[-1][0]]
                 summary.setdefault(name, {})[key] = {"first": pts[0][1], "last_quarter_mean": sum(quarter) /
                                                      max(1, len(quarter)), "steps": pts[-1][0]}

@@ -54,16 +54,42 @@ def one(mode: str, bf16: bool, size: int, iters: int, warmup: int) -> dict:
             "threads": torch.get_num_threads(), "parameters_m": sum(p.numel() for p in model.nets.parameters()) / 1e6}
 
 
+def l_real_speed(sizes=(12_000, 100_000, 1_000_000), batch: int = 2, repeats: int = 20) -> list[dict]:
+    """L_real forward + backward (exact nearest-vector search, chunked) per step, for growing banks."""
+    import torch
+
+    from translation.losses import l_real
+
+    out = []
+    g = torch.Generator().manual_seed(0)
+    for m in sizes:
+        bank = torch.rand(m, 6, generator=g)
+        bank_sq = bank.pow(2).sum(1)  # precomputed once, as the training model does
+        z = torch.rand(batch, 6, generator=g, requires_grad=True)
+        l_real(z, bank, bank_sq=bank_sq).backward()
+        t = time.perf_counter()
+        for _ in range(repeats):
+            l_real(z, bank, bank_sq=bank_sq).backward()
+        out.append({"bank": m, "batch": batch, "ms": (time.perf_counter() - t) / repeats * 1e3})
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "train_speed.json")
     p.add_argument("--size", type=int, default=128)
     p.add_argument("--iters", type=int, default=10)
     p.add_argument("--warmup", type=int, default=3)
+    p.add_argument("--l-real-only", action="store_true", help="only the L_real bank-size timing")
     p.add_argument("--one", nargs=2, metavar=("MODE", "BF16"), help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.one:
         print(json.dumps(one(args.one[0], args.one[1] == "1", args.size, args.iters, args.warmup)))
+        return
+    bank_rows = l_real_speed()
+    print("L_real (forward + backward, J_E(x) and J_E(x_next)) per step: " +
+          ", ".join(f"{r['bank']:,} vectors {r['ms']:.2f} ms" for r in bank_rows))
+    if args.l_real_only:
         return
     rows = []
     for mode, bf16 in SETTINGS:
@@ -82,7 +108,8 @@ def main() -> None:
         print(f"| {r['mode']} | {r['precision']} | {r['parameters_m']:.2f} M | {r['s_per_iter']:.3f} | "
               f"{r['median_s']:.3f} | {r['speedup_vs_fp32']:.2f}x | {r['peak_rss_mb']:.0f} MB |")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"size": args.size, "iters": args.iters, "rows": rows}, indent=2) + "\n")
+    args.out.write_text(json.dumps({"size": args.size, "iters": args.iters, "rows": rows, "l_real": bank_rows},
+                                   indent=2) + "\n")
     print(f"\nwritten {args.out}")
 
 

@@ -51,11 +51,13 @@ def joint_distance(a: torch.Tensor, b: torch.Tensor, squared: bool) -> torch.Ten
 
 
 @torch.no_grad()
-def nearest_in_bank(z: torch.Tensor, bank: torch.Tensor, chunk: int = 65536) -> torch.Tensor:
+def nearest_in_bank(z: torch.Tensor, bank: torch.Tensor, chunk: int = 262144,
+                    bank_sq: torch.Tensor | None = None) -> torch.Tensor:
     """Index [N] of the bank vector nearest to each row of z [N, dof] (bank [M, dof]).
 
-    Exact Euclidean search, in chunks of `chunk` bank rows so that memory stays at N x chunk distances: a bank
-    of 100,000 vectors is searched in one matrix product per chunk, with no gradient kept.
+    Exact Euclidean search as ||z||^2 - 2 z.j + ||j||^2, one matrix product per chunk of `chunk` bank rows, so
+    that memory stays at N x chunk distances; no gradient is kept. `bank_sq` ([M], the bank's squared norms)
+    may be passed precomputed, as the training model does.
     """
     z = z.detach().float()
     best_d = torch.full((z.shape[0],), float("inf"), device=z.device)
@@ -63,7 +65,8 @@ def nearest_in_bank(z: torch.Tensor, bank: torch.Tensor, chunk: int = 65536) -> 
     zz = z.pow(2).sum(1, keepdim=True)
     for start in range(0, bank.shape[0], chunk):
         part = bank[start:start + chunk]
-        d = zz - 2 * z @ part.T + part.pow(2).sum(1)
+        part_sq = bank_sq[start:start + chunk] if bank_sq is not None else part.pow(2).sum(1)
+        d = zz - 2 * z @ part.T + part_sq
         d_min, i_min = d.min(1)
         better = d_min < best_d
         best_d = torch.where(better, d_min, best_d)
@@ -71,14 +74,15 @@ def nearest_in_bank(z: torch.Tensor, bank: torch.Tensor, chunk: int = 65536) -> 
     return best_i
 
 
-def l_real(z: torch.Tensor, bank: torch.Tensor, squared: bool = True, tolerance: float = 0.0) -> torch.Tensor:
+def l_real(z: torch.Tensor, bank: torch.Tensor, squared: bool = True, tolerance: float = 0.0,
+           bank_sq: torch.Tensor | None = None) -> torch.Tensor:
     """Eq. 7, L_real = min_j ||J_E(x) - j||: distance from each encoding to the nearest recorded joint vector.
 
     The minimum is taken without gradient (`nearest_in_bank`); the gradient then flows through the distance to
     that nearest vector, which is the minimum's own (sub)gradient. `tolerance` (in the units of
     `joint_distance`) makes the loss zero within that distance of the bank: a hinge, max(0, d - tolerance).
     """
-    nearest = bank[nearest_in_bank(z, bank)]
+    nearest = bank[nearest_in_bank(z, bank, bank_sq=bank_sq)]
     d = joint_distance(z, nearest.to(z.dtype), squared)
     return torch.relu(d - tolerance).mean() if tolerance > 0 else d.mean()
 

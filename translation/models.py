@@ -324,6 +324,7 @@ class JointCycleGAN(CycleGAN):
             raise ValueError(f"joint mode needs a joint bank [M, {dof}], found "
                              f"{None if bank is None else list(bank.shape)}")
         self.bank = bank.float().to(device)
+        self.bank_sq = self.bank.pow(2).sum(1)  # ||j||^2 of every bank vector, for the nearest-vector search
         c = cfg.loss
         self.spacing = L.bank_spacing(bank.float().cpu(), c.squared_joint_distance, bank_groups)
         self.tolerance = c.real_tolerance * self.spacing
@@ -371,8 +372,8 @@ class JointCycleGAN(CycleGAN):
         out["joints_next"] = z_next = self.nets["J_E"](self._images(batch["human_next"])).float()
         if c.lambda_real > 0:  # Eq. 7, on both frames of the pair
             sq, tol = c.squared_joint_distance, self.tolerance
-            terms["real"] = c.lambda_real * 0.5 * (L.l_real(z, self.bank, sq, tol) + L.l_real(z_next, self.bank, sq,
-                                                                                              tol))
+            terms["real"] = c.lambda_real * 0.5 * (L.l_real(z, self.bank, sq, tol, self.bank_sq)
+                                                   + L.l_real(z_next, self.bank, sq, tol, self.bank_sq))
         if c.lambda_seq > 0:  # Eq. 8
             terms["seq"] = c.lambda_seq * L.l_seq(z, z_next, c.squared_joint_distance, self.seq_tolerance)
         return terms
@@ -387,7 +388,7 @@ class JointCycleGAN(CycleGAN):
     def _monitor(self, batch: dict, out: dict) -> dict[str, float]:
         """The paper's plain quantities (L2 norms, unweighted, no tolerance), for watching convergence."""
         z, z_next = out["joints"].detach().float(), out["joints_next"].detach().float()
-        nearest = self.bank[L.nearest_in_bank(z, self.bank)]
+        nearest = self.bank[L.nearest_in_bank(z, self.bank, bank_sq=self.bank_sq)]
         return {"plain_real": float(L.joint_distance(z, nearest, False).mean()),
                 "plain_seq": float(L.joint_distance(z, z_next, False).mean())}
 

@@ -45,8 +45,8 @@ def test_l_real_is_the_distance_to_the_nearest_bank_vector():
 def test_l_real_tolerance_is_a_hinge():
     bank = torch.tensor([[0.5, 0.5]])
     near = torch.tensor([[0.55, 0.5]], requires_grad=True)  # squared distance per joint 0.00125
-    assert float(L.l_real(near, bank, squared=True, tolerance=0.002)) == 0.0
-    assert float(L.l_real(near, bank, squared=True, tolerance=0.001)) == pytest.approx(0.00025, abs=1e-8)
+    assert float(L.l_real(near, bank, squared=True, tolerance=0.002).detach()) == 0.0
+    assert float(L.l_real(near, bank, squared=True, tolerance=0.001).detach()) == pytest.approx(0.00025, abs=1e-8)
     line = torch.tensor([[0.0, 0.0], [0.1, 0.0], [0.3, 0.0]])
     assert L.bank_spacing(line, squared=False) == pytest.approx(0.1)
 
