@@ -17,6 +17,7 @@ A model's `train_step(batch)` returns its losses as a dict of floats; the traine
 
 from __future__ import annotations
 
+import abc
 import contextlib
 import itertools
 from collections.abc import Callable
@@ -49,7 +50,7 @@ def _params(*nets: nn.Module) -> list[nn.Parameter]:
     return [p for p in itertools.chain(*(n.parameters() for n in nets)) if p.requires_grad]
 
 
-class TranslationModel:
+class TranslationModel(abc.ABC):
     """Networks, optimisers, schedulers and image pools of one mode, and its training step."""
 
     mode = ""
@@ -66,8 +67,9 @@ class TranslationModel:
         self.rank = rank
 
     # -- construction ---------------------------------------------------------------------------------------
+    @abc.abstractmethod
     def build_networks(self, cfg: TrainConfig, dof: int) -> dict[str, nn.Module]:
-        raise NotImplementedError
+        """The named networks of this mode."""
 
     def _generator(self) -> ResnetGenerator:
         m = self.cfg.model
@@ -101,7 +103,7 @@ class TranslationModel:
             return contextlib.nullcontext()
         return torch.autocast(self.device.type, dtype=torch.bfloat16)
 
-    def _images(self, x: torch.Tensor) -> torch.Tensor:
+    def prepare_images(self, x: torch.Tensor) -> torch.Tensor:
         x = x.to(self.device, non_blocking=True)
         return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
 
@@ -110,17 +112,17 @@ class TranslationModel:
             self.grad_sync(params)
         self.optimizers[name].step()
 
+    @abc.abstractmethod
     def train_step(self, batch: dict) -> dict[str, float]:
-        raise NotImplementedError
+        """One optimisation step on `batch`; the losses as floats."""
 
     def end_step(self) -> None:
         for s in self.schedulers.values():
             s.step()
 
-    @torch.no_grad()
+    @abc.abstractmethod
     def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
         """Named image batches in [-1, 1] for the TensorBoard grid."""
-        raise NotImplementedError
 
     def learning_rates(self) -> dict[str, float]:
         return {k: opt.param_groups[0]["lr"] for k, opt in self.optimizers.items()}
@@ -210,7 +212,7 @@ class CycleGAN(TranslationModel):
         return self._cycle_losses(x, y, out)
 
     def train_step(self, batch: dict) -> dict[str, float]:
-        x, y = self._images(batch["human"]), self._images(batch["robot"])
+        x, y = self.prepare_images(batch["human"]), self.prepare_images(batch["robot"])
         n = self.nets
         _requires_grad([n["D_X"], n["D_Y"]], False)  # the generators' step does not train the discriminators
         for name in self._generator_optimizers():
@@ -237,7 +239,7 @@ class CycleGAN(TranslationModel):
 
     @torch.no_grad()
     def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
-        x, y = self._images(batch["human"]), self._images(batch["robot"])
+        x, y = self.prepare_images(batch["human"]), self.prepare_images(batch["robot"])
         with self.autocast():
             out = self._translate(x, y)
             vis = {"human": x, "G(x)": out["fake_robot"]}
@@ -269,7 +271,7 @@ class JointDecoderPretrain(TranslationModel):
         return nets
 
     def train_step(self, batch: dict) -> dict[str, float]:
-        y, j = self._images(batch["robot"]), batch["joints"].to(self.device)
+        y, j = self.prepare_images(batch["robot"]), batch["joints"].to(self.device)
         c, n = self.cfg.loss, self.nets
         gan = "D_Y" in n
         if gan:
@@ -298,13 +300,13 @@ class JointDecoderPretrain(TranslationModel):
     def validate(self, batch: dict) -> dict[str, float]:
         with self.autocast():
             fake = self.nets["J_D"](batch["joints"].to(self.device))
-            return {"l2": float(L.image_l2(fake.float(), self._images(batch["robot"])))}
+            return {"l2": float(L.image_l2(fake.float(), self.prepare_images(batch["robot"])))}
 
     @torch.no_grad()
     def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
         with self.autocast():
             fake = self.nets["J_D"](batch["joints"].to(self.device))
-        return {"robot": self._images(batch["robot"]).float(), "J_D(j)": fake.float()}
+        return {"robot": self.prepare_images(batch["robot"]).float(), "J_D(j)": fake.float()}
 
 
 class JointCycleGAN(CycleGAN):
@@ -369,7 +371,7 @@ class JointCycleGAN(CycleGAN):
             # nothing else), so this cannot be met by a constant encoding: it keeps J_E from collapsing.
             terms["cycle_joint"] = c.lambda_joint_cycle * L.reconstruction_loss(self.nets["F"](out["J(x)"]), x)
         z = out["joints"].float()
-        out["joints_next"] = z_next = self.nets["J_E"](self._images(batch["human_next"])).float()
+        out["joints_next"] = z_next = self.nets["J_E"](self.prepare_images(batch["human_next"])).float()
         if c.lambda_real > 0:  # Eq. 7, on both frames of the pair
             sq, tol = c.squared_joint_distance, self.tolerance
             terms["real"] = c.lambda_real * 0.5 * (L.l_real(z, self.bank, sq, tol, self.bank_sq)

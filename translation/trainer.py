@@ -27,6 +27,7 @@ import typed_config
 from datasets import format as fmt
 from translation import checkpoint as ckpt_io
 from translation import distributed
+from translation import losses as L
 from translation.models import MODELS, TranslationModel
 from translation.train_config import TrainConfig
 from translation.train_data import TrainingData
@@ -150,11 +151,9 @@ class Trainer:
         enc = self.model.nets["J_E"]
         enc.eval()
         with self.model.autocast():
-            z = enc(self.model._images(h["human"])).float().cpu()
-            z_next = enc(self.model._images(h["human_next"])).float().cpu()
+            z = enc(self.model.prepare_images(h["human"])).float().cpu()
+            z_next = enc(self.model.prepare_images(h["human_next"])).float().cpu()
         enc.train()
-        from translation import losses as L
-
         bank = self.data.bank
         lower, upper = (torch.tensor(v) for v in self.data.joint_limits)
         err = (z - h["reference"]) * (upper - lower)
