@@ -64,7 +64,6 @@ class TranslationModel(abc.ABC):
         self.optimizers: dict[str, torch.optim.Optimizer] = {}
         self.pools: dict[str, ImagePool] = {}
         self.grad_sync: GradSync | None = None  # set by the trainer under torchrun: averages gradients over ranks
-        self.rank = rank
 
     # -- construction ---------------------------------------------------------------------------------------
     @abc.abstractmethod
@@ -388,8 +387,12 @@ class JointCycleGAN(CycleGAN):
 
     @torch.no_grad()
     def _monitor(self, batch: dict, out: dict) -> dict[str, float]:
-        """The paper's plain quantities (L2 norms, unweighted, no tolerance), for watching convergence."""
-        z, z_next = out["joints"].detach().float(), out["joints_next"].detach().float()
+        return self.plain_losses(out["joints"], out["joints_next"])
+
+    @torch.no_grad()
+    def plain_losses(self, z: torch.Tensor, z_next: torch.Tensor) -> dict[str, float]:
+        """The paper's plain L_real and L_seq (L2 norms, unweighted, no tolerance), for watching convergence."""
+        z, z_next = z.detach().float().to(self.device), z_next.detach().float().to(self.device)
         nearest = self.bank[L.nearest_in_bank(z, self.bank, bank_sq=self.bank_sq)]
         return {"plain_real": float(L.joint_distance(z, nearest, False).mean()),
                 "plain_seq": float(L.joint_distance(z, z_next, False).mean())}

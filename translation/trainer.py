@@ -27,7 +27,6 @@ import typed_config
 from datasets import format as fmt
 from translation import checkpoint as ckpt_io
 from translation import distributed
-from translation import losses as L
 from translation.models import MODELS, TranslationModel
 from translation.train_config import TrainConfig
 from translation.train_data import TrainingData
@@ -154,11 +153,10 @@ class Trainer:
             z = enc(self.model.prepare_images(h["human"])).float().cpu()
             z_next = enc(self.model.prepare_images(h["human_next"])).float().cpu()
         enc.train()
-        bank = self.data.bank
         lower, upper = (torch.tensor(v) for v in self.data.joint_limits)
         err = (z - h["reference"]) * (upper - lower)
-        return {"val/plain_real": float(L.joint_distance(z, bank[L.nearest_in_bank(z, bank)], False).mean()),
-                "val/plain_seq": float(L.joint_distance(z, z_next, False).mean()),
+        plain = self.model.plain_losses(z, z_next)
+        return {**{f"val/{k}": v for k, v in plain.items()},
                 "val/spread": float(z.std(0).mean()),
                 "val/joint_rmse_rad": float(err.pow(2).mean().sqrt())}
 
