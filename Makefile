@@ -19,11 +19,13 @@ install: $(STAMP)
 
 # The main job on the built-in default data: a joint-labelled UR10 dataset and the synthetic human
 # demonstrations with their ground truth (both resumable: a second run reuses what is already rendered), then
-# the full method's quick config: J_D pre-training, then CycleGAN + joint branch. A finished training run is
-# kept (its final.pt is the target); delete runs/ to train again.
+# the full method's quick config: J_D pre-training, then CycleGAN + joint branch, and the conversion of the
+# held-out test demos into robot trajectories. A finished training run is kept (its final.pt is the target);
+# delete runs/ to train again.
 RUNS ?= runs
-demo: $(STAMP) $(RUNS)/quick_joint/checkpoints/final.pt
+demo: $(STAMP) $(RUNS)/converted/index.json
 	@echo "checkpoint: $(RUNS)/quick_joint/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
+	@echo "converted test demos (trajectories and videos): $(RUNS)/converted/"
 
 $(DEMO_DIR)/robot/dataset.json: | $(STAMP)
 	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers 2 --seed 0
@@ -38,6 +40,10 @@ $(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoint
 	$(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint \
 		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt
 
+# The held-out test demos of the built-in data, converted into UR10 trajectories and robot videos.
+$(RUNS)/converted/index.json: $(RUNS)/quick_joint/checkpoints/final.pt
+	$(PY) convert.py --checkpoint $< --input $(DEMO_DIR)/human --out $(RUNS)/converted --quiet
+
 test: $(STAMP)
 	$(PY) -m pytest -q
 
@@ -46,6 +52,7 @@ bench: $(STAMP)
 	$(PY) bench/human_demo_speed.py --out bench/results/human_demo_speed.json
 	$(PY) evaluate.py cycleae --out bench/results/cycleae --repeats 40
 	$(PY) bench/train_speed.py --out bench/results/train_speed.json
+	$(PY) bench/convert_speed.py --out bench/results/convert_speed.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -13,35 +13,69 @@ a mistake than something to skip silently.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from datasets import format as fmt
 from datasets.robot_frames import read_image
-from datasets.video import VIDEO_SUFFIXES, VideoError, read_video
+from datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff")
 _IGNORED = (".ds_store", "thumbs.db")
 
 
 class Sequence:
-    """Consecutive frames from a video file (decoded into memory on first use) or a folder of images."""
+    """Consecutive frames from a video file or a folder of images.
 
-    def __init__(self, name: str, source: Path, files: list[Path] | None = None):
+    A video is decoded into memory when the sequence is made (`decode=True`, for training: a broken file fails
+    there and not mid-training), or streamed by `frames()` (`decode=False`, for conversion: only the header is
+    read up front). `fps` is the video's frame rate, or the dataset's, or None for a folder of frames.
+    """
+
+    def __init__(self, name: str, source: Path, files: list[Path] | None = None, decode: bool = True,
+                 fps: float | None = None):
         self.name, self.source = name, Path(source)
         self._files = files
         self._frames: list[np.ndarray] | None = None
-        if files is None:  # a video: decode now, so that a broken file fails here and not mid-training
-            self._frames = list(read_video(self.source))
+        self.fps = fps
+        self._length = len(files) if files is not None else None
+        if files is None:
+            info = video_info(self.source)
+            self.fps = fps or info["fps"] or None
+            if decode:
+                self._frames = list(read_video(self.source))
+                self._length = len(self._frames)
+            else:
+                self._length = info["frames"]
+                if self._length == 0:
+                    raise VideoError(f"{self.source}: the video has no frames")
+
+    @property
+    def is_video(self) -> bool:
+        return self._files is None
 
     def __len__(self) -> int:
-        return len(self._files) if self._files is not None else len(self._frames)
+        """The number of frames (for a streamed video: what its header lists, 0 when it lists none)."""
+        return self._length or 0
 
     def frame(self, i: int) -> np.ndarray:
         if self._frames is not None:
             return self._frames[i]
+        if self._files is None:
+            raise TypeError(f"{self.source}: a streamed video has no random access; iterate frames()")
         return read_image(self._files[i])
+
+    def frames(self) -> Iterator[np.ndarray]:
+        """Every frame in order, uint8 RGB [H, W, 3]."""
+        if self._frames is not None:
+            yield from self._frames
+        elif self._files is None:
+            yield from read_video(self.source)
+        else:
+            for f in self._files:
+                yield read_image(f)
 
 
 def image_files(folder: Path) -> list[Path]:
@@ -66,17 +100,20 @@ def _demo_sequences(root: Path, split: str, random_frames: bool) -> list[Sequenc
     names = list(manifest["splits"][split]) if split != "all" else [d["name"] for d in manifest["demos"]]
     if random_frames:
         names += [r["name"] for r in manifest["random"]]
+    fps = manifest.get("fps")
     out = []
     for name in names:
         d = sequence_dir(root, name) / fmt.RGB_DIR
         if not d.is_dir():
             raise fmt.DatasetFormatError(f"{d}: listed in {root / fmt.MANIFEST} but missing")
-        out.append(Sequence(name, d, image_files(d)))
+        out.append(Sequence(name, d, image_files(d), fps=fps))
     return out
 
 
-def open_sequences(path: str | Path, split: str = "train", random_frames: bool = True) -> list[Sequence]:
-    """The human sequences under `path` (see the module docstring); `split`/`random_frames` apply to datasets."""
+def open_sequences(path: str | Path, split: str = "train", random_frames: bool = True,
+                   decode: bool = True) -> list[Sequence]:
+    """The human sequences under `path` (see the module docstring); `split`/`random_frames` apply to datasets,
+    `decode=False` streams videos instead of decoding them here (see `Sequence`)."""
     path = Path(path)
     if not path.exists():
         raise fmt.DatasetFormatError(f"{path}: expected human frames (a demos dataset, videos or frame folders), "
@@ -84,17 +121,17 @@ def open_sequences(path: str | Path, split: str = "train", random_frames: bool =
     if path.is_file():
         if path.suffix.lower() not in VIDEO_SUFFIXES:
             raise VideoError(f"{path}: expected a video ({', '.join(VIDEO_SUFFIXES)}), found '{path.suffix}'")
-        return [Sequence(path.stem, path)]
+        return [Sequence(path.stem, path, decode=decode)]
     if (path / fmt.MANIFEST).is_file():
         return _demo_sequences(path, split, random_frames)
     videos = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES)
     folders = sorted(p for p in path.iterdir() if p.is_dir() and not p.name.startswith("."))
     if videos or folders:
-        seqs = [Sequence(p.stem, p) for p in videos]
+        seqs = [Sequence(p.stem, p, decode=decode) for p in videos]
         seqs += [Sequence(p.name, p, image_files(p)) for p in folders]
     else:
         seqs = [Sequence(path.name, path, image_files(path))]
-    empty = [s.source for s in seqs if len(s) == 0]
+    empty = [s.source for s in seqs if s.is_video is False and len(s) == 0]
     if empty or not seqs:
         raise fmt.DatasetFormatError(f"{empty[0] if empty else path}: expected frames, found none")
     return seqs

@@ -66,7 +66,7 @@ def video_info(path: Path) -> dict:
     try:
         with av.open(str(path)) as container:
             if not container.streams.video:
-                raise VideoError(f"{path}: expected a video stream, found none")
+                raise VideoError(f"{path}: the video has no frames (expected a video stream, found none)")
             s = container.streams.video[0]
             fps = float(s.average_rate) if s.average_rate else 0.0
             return {"frames": s.frames or None, "fps": fps, "width": s.codec_context.width,
@@ -86,7 +86,8 @@ def read_video(path: Path) -> Iterator[np.ndarray]:
     try:
         with av.open(str(path)) as container:
             if not container.streams.video:
-                raise VideoError(f"{path}: expected a video stream, found none")
+                raise VideoError(f"{path}: the video has no frames (expected a video stream, found none)")
+            listed = container.streams.video[0].frames or 0
             for frame in container.decode(video=0):
                 yield frame.to_ndarray(format="rgb24")
                 index += 1
@@ -94,3 +95,6 @@ def read_video(path: Path) -> Iterator[np.ndarray]:
         raise VideoError(f"{path}: unreadable at frame {index} ({exc})") from exc
     if index == 0:
         raise VideoError(f"{path}: the video has no frames")
+    if index < listed:  # the container's index promises more: the file was cut short
+        raise VideoError(f"{path}: truncated: its header lists {listed} frames, the stream ends after frame "
+                         f"{index - 1} (frame {index} is missing)")

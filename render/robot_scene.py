@@ -46,6 +46,9 @@ class RobotScene:
         self.links = {i[12].decode(): i[0] for i in info}
         self.joint_ids = [by_joint[n] for n in self.spec.joint_names]
         urdf_limits = [(info[j][8], info[j][9]) for j in self.joint_ids]
+        # The robot's own limits, from its URDF: positions (hardware, wider than the task ranges) and speeds.
+        self.hardware_space = JointSpace.from_limits(self.spec.joint_names, urdf_limits)
+        self.max_velocity = np.array([info[j][11] for j in self.joint_ids], float)
         self.joint_space = JointSpace.from_limits(self.spec.joint_names, self.cfg.robot.joint_limits)
         for n, (lo, hi), ulo, uhi in zip(self.spec.joint_names, zip(self.joint_space.lower, self.joint_space.upper,
                                          strict=True), *zip(*urdf_limits, strict=True), strict=True):
@@ -110,19 +113,31 @@ class RobotScene:
 
     def in_collision(self, q: np.ndarray) -> bool:
         """Self-collision, or closer than motion.clearance to the table, floor or pedestal."""
+        return bool(self.collisions(q, self.cfg.motion.clearance, first_only=True))
+
+    def collisions(self, q: np.ndarray, margin: float, first_only: bool = False) -> list[str]:
+        """What the robot at `q` touches or comes closer than `margin` (metres) to: any of "table" (top and legs),
+        "floor", "pedestal", "self". `first_only` stops at the first hit."""
         self.set_joints(q)
-        c, r, margin = self.client, self.robot, self.cfg.motion.clearance
-        for body in self.scene.obstacles:
+        c, r, sc = self.client, self.robot, self.scene
+        names = {sc.floor: "floor", sc.table: "table", sc.pedestal: "pedestal", **{leg: "table" for leg in sc.legs}}
+        found: list[str] = []
+        for body in sc.obstacles:
+            if names[body] in found:
+                continue
             hits = p.getClosestPoints(r, body, margin, physicsClientId=c)
-            if body == self.scene.pedestal:
+            if body == sc.pedestal:
                 # The base stands on the pedestal: only the links from the upper arm on can hit it.
                 hits = [h for h in hits if h[3] >= self.joint_ids[1]]
             if hits:
-                return True
+                found.append(names[body])
+                if first_only:
+                    return found
         for a, b in self._self_pairs:
             if p.getClosestPoints(r, r, 0.0, a, b, physicsClientId=c):
-                return True
-        return False
+                found.append("self")
+                break
+        return found
 
     # -- rendering -------------------------------------------------------------------------------------------
     def render(self, camera: Camera, light: Light, view=None, proj=None) -> tuple[np.ndarray, np.ndarray]:

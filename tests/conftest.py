@@ -75,3 +75,19 @@ def tiny_decoder(tmp_path_factory, tiny_dataset) -> Path:
     out = tmp_path_factory.mktemp("jd")
     trainer = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder"), out)
     return trainer.run()
+
+
+@pytest.fixture(scope="session")
+def tiny_joint(tmp_path_factory, tiny_dataset, tiny_demos, tiny_decoder) -> Path:
+    """A `joint` checkpoint (a few steps at 32 px on the tiny robot and human datasets)."""
+    from translation.trainer import Trainer
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)})
+    return Trainer(cfg, tmp_path_factory.mktemp("joint")).run()
+
+
+@pytest.fixture(scope="session")
+def tiny_cyclegan(tmp_path_factory, tiny_dataset, tiny_demos) -> Path:
+    from translation.trainer import Trainer
+
+    return Trainer(tiny_train_config(tiny_dataset, tiny_demos, "cyclegan"), tmp_path_factory.mktemp("cg")).run()

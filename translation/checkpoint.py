@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import struct
 import zipfile
 from pathlib import Path
 
@@ -45,7 +46,8 @@ def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
         raise CheckpointError(f"{path}: expected a checkpoint file, found nothing")
     try:
         ckpt = torch.load(path, map_location=map_location, weights_only=True)
-    except (RuntimeError, pickle.UnpicklingError, zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
+    except (RuntimeError, pickle.UnpicklingError, zipfile.BadZipFile, EOFError, OSError, ValueError,
+            struct.error) as exc:
         raise CheckpointError(f"{path}: not a readable checkpoint (corrupt, truncated, or not written by train.py): "
                               f"{str(exc).splitlines()[0]}") from exc
     if not isinstance(ckpt, dict) or ckpt.get("kind") != KIND:

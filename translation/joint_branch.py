@@ -51,9 +51,15 @@ class JointEncoder(nn.Module):
         self.dof = dof
         cb.init_weights(self.features)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, fp32_head: bool = False) -> torch.Tensor:
+        """`fp32_head` runs the fully connected head outside autocast: bf16 logits would quantise the joints to
+        about 0.1% of each joint's range (conversion uses it; training keeps the head in autocast)."""
+        h = self.features(x).flatten(1)
         # Paper: "the output of the encoder is a sigmoid function", matching the [0, 1] joint normalisation.
-        return torch.sigmoid(self.head(self.features(x).flatten(1)))
+        if fp32_head:
+            with torch.autocast(x.device.type, enabled=False):
+                return torch.sigmoid(self.head(h.float()))
+        return torch.sigmoid(self.head(h))
 
 
 class JointDecoder(nn.Module):

@@ -50,6 +50,28 @@ def _params(*nets: nn.Module) -> list[nn.Parameter]:
     return [p for p in itertools.chain(*(n.parameters() for n in nets)) if p.requires_grad]
 
 
+def build_generator(cfg: TrainConfig) -> ResnetGenerator:
+    m = cfg.model
+    return ResnetGenerator(ngf=m.ngf, n_blocks=m.n_blocks, norm=m.norm, dropout=m.dropout)
+
+
+def build_discriminator(cfg: TrainConfig) -> PatchDiscriminator:
+    m = cfg.model
+    return PatchDiscriminator(ndf=m.ndf, n_layers=m.n_layers_d, norm=m.norm)
+
+
+def build_encoder(cfg: TrainConfig, dof: int) -> JointEncoder:
+    m = cfg.model
+    return JointEncoder(dof, cfg.data.crop_size, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
+                        hidden=tuple(m.encoder_hidden))
+
+
+def build_decoder(cfg: TrainConfig, dof: int) -> JointDecoder:
+    m = cfg.model
+    return JointDecoder(dof, cfg.data.crop_size, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
+                        hidden=tuple(m.decoder_hidden))
+
+
 class TranslationModel(abc.ABC):
     """Networks, optimisers, schedulers and image pools of one mode, and its training step."""
 
@@ -71,22 +93,16 @@ class TranslationModel(abc.ABC):
         """The named networks of this mode."""
 
     def _generator(self) -> ResnetGenerator:
-        m = self.cfg.model
-        return ResnetGenerator(ngf=m.ngf, n_blocks=m.n_blocks, norm=m.norm, dropout=m.dropout)
+        return build_generator(self.cfg)
 
     def _discriminator(self) -> PatchDiscriminator:
-        m = self.cfg.model
-        return PatchDiscriminator(ndf=m.ndf, n_layers=m.n_layers_d, norm=m.norm)
+        return build_discriminator(self.cfg)
 
     def _encoder(self) -> JointEncoder:
-        m = self.cfg.model
-        return JointEncoder(self.dof, self.cfg.data.crop_size, ngf=m.joint_ngf,
-                            max_channels=m.joint_max_channels, hidden=tuple(m.encoder_hidden))
+        return build_encoder(self.cfg, self.dof)
 
     def _decoder(self, dof: int) -> JointDecoder:
-        m = self.cfg.model
-        return JointDecoder(dof, self.cfg.data.crop_size, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
-                            hidden=tuple(m.decoder_hidden))
+        return build_decoder(self.cfg, dof)
 
     def _adam(self, params, lr: float | None = None) -> torch.optim.Adam:
         o = self.cfg.optim

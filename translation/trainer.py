@@ -110,6 +110,7 @@ class Trainer:
             out["robot"] = d.robot.manifest.get("robot", "")
             out["joints"] = {"names": d.joint_names, "lower": lower, "upper": upper}
             out["joint_bank"] = d.bank
+            out["render_config"] = d.robot.manifest.get("config")  # the scene the robot frames were rendered in
         return out
 
     def save(self, path: Path) -> Path:

@@ -1,0 +1,132 @@
+"""Conversion speed: J_E inference alone, and convert.py end to end, with and without the robot videos.
+
+    .venv/bin/python bench/convert_speed.py --out bench/results/convert_speed.json
+    .venv/bin/python bench/convert_speed.py --checkpoint runs/quick_joint/checkpoints/final.pt
+
+The 128 px model is the quick joint config (configs/quick_joint.yaml) built at 128 x 128 with fresh weights:
+speed does not depend on what the weights are, and it needs no training run. With --checkpoint (default: the
+`make demo` run, when it exists) that trained model is timed as well, at its own size. The input is one H.264
+video at 128 x 128 made of the built-in human demos (rendered first if missing), as a user's video would be.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import typed_config  # noqa: E402
+from conversion.inference import Translator  # noqa: E402
+from conversion.pipeline import ConvertOptions, convert_sequence  # noqa: E402
+from conversion.robot import RobotStage, scene_config  # noqa: E402
+from datasets.sequences import open_sequences  # noqa: E402
+from datasets.video import write_video  # noqa: E402
+from render.config import RenderConfig  # noqa: E402
+from render.robot_assets import robot_spec  # noqa: E402
+from translation import checkpoint as ckpt_io  # noqa: E402
+from translation.models import build_decoder, build_encoder, build_generator  # noqa: E402
+from translation.train_config import TrainConfig  # noqa: E402
+
+
+def fresh_checkpoint(size: int, folder: Path) -> Path:
+    """A joint checkpoint of the quick config at `size` px with freshly initialised weights."""
+    cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml",
+                            [f"--data.load_size={size}", f"--data.crop_size={size}"])
+    spec = robot_spec("ur10")
+    rc = RenderConfig()
+    lower, upper = zip(*rc.robot.joint_limits, strict=True)
+    torch.manual_seed(0)
+    nets = {"G": build_generator(cfg), "J_E": build_encoder(cfg, 6), "J_D": build_decoder(cfg, 6)}
+    return ckpt_io.save(folder / f"fresh_{size}.pt", {
+        "mode": "joint", "step": 0, "config": typed_config.to_dict(cfg), "robot": "ur10",
+        "joints": {"names": list(spec.joint_names), "lower": list(lower), "upper": list(upper)},
+        "preprocess": {"load_size": size, "crop_size": size, "square": "center_crop", "interpolation": "area",
+                       "range": [-1, 1]},
+        "render_config": typed_config.to_dict(rc), "networks": {k: v.state_dict() for k, v in nets.items()}})
+
+
+def input_video(folder: Path, frames: int, demos: Path) -> Path:
+    seqs = open_sequences(demos, split="all", random_frames=False)
+    pool = [s.frame(i) for s in seqs for i in range(len(s))]
+    path = folder / "demo_128.mp4"
+    write_video(path, [pool[i % len(pool)] for i in range(frames)], fps=15)
+    return path
+
+
+def time_encoder(model: Translator, video: Path, batch: int, repeats: int) -> dict:
+    """J_E alone on preprocessed frames (no decoding), frames/s: the median of `repeats` passes."""
+    frames = list(open_sequences(video, decode=True)[0].frames())
+    x = [model.prepare(frames[i:i + batch]) for i in range(0, len(frames), batch)]
+    enc = model.nets["J_E"]
+    rates = []
+    with torch.inference_mode(), model._autocast():
+        enc(x[0], fp32_head=True)  # warm-up
+        for _ in range(repeats):
+            t = time.perf_counter()
+            for xb in x:
+                enc(xb, fp32_head=True)
+            rates.append(len(frames) / (time.perf_counter() - t))
+    return {"fps_median": float(np.median(rates)), "fps_all": rates}
+
+
+def time_convert(model: Translator, video: Path, out: Path, videos: bool, stage: RobotStage, scene: dict) -> dict:
+    seq = open_sequences(video, decode=False)[0]
+    r = convert_sequence(model, seq, out, ConvertOptions(videos=videos, progress=False), stage, scene)
+    return {"frames": r["frames"], "fps": r["frames"] / r["timings"]["total_s"], **r["timings"]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, default=ROOT / "bench/results/convert_speed.json")
+    ap.add_argument("--checkpoint", type=Path, default=ROOT / "runs/quick_joint/checkpoints/final.pt")
+    ap.add_argument("--demos", type=Path, default=ROOT / "data/demo/human")
+    ap.add_argument("--frames", type=int, default=900)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    if not (args.demos / "dataset.json").is_file():
+        sys.exit(f"{args.demos}: no human demos; run `make demo` (or python -m render human-demos) first")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        video = input_video(tmp, args.frames, args.demos)
+        models = {"quick config at 128 px (fresh weights)": fresh_checkpoint(128, tmp)}
+        if args.checkpoint.is_file():
+            models[f"{args.checkpoint} (trained)"] = args.checkpoint
+        for label, path in models.items():
+            for precision in ("bf16", "fp32"):
+                model = Translator.load(path, "cpu", bf16=precision == "bf16")
+                rcfg, _ = scene_config(model.ckpt)
+                with RobotStage(rcfg) as stage:
+                    scene = typed_config.to_dict(rcfg)
+                    enc = time_encoder(model, video, 16, args.repeats)
+                    plain = time_convert(model, video, tmp / "plain", False, stage, scene)
+                    full = time_convert(model, video, tmp / "full", True, stage, scene)
+                rows.append({"model": label, "size": model.preprocess.crop_size, "precision": precision,
+                             "encoder_fps": enc, "end_to_end": plain, "with_videos": full})
+                print(f"{label} {precision}: J_E {enc['fps_median']:.0f} frames/s; end to end "
+                      f"{plain['fps']:.1f} frames/s; with videos {full['fps']:.1f} frames/s", flush=True)
+    print(f"\n{args.frames} frames of a 128x128 H.264 video, {args.threads} threads, batches of 16")
+    print("| model | px | precision | J_E alone (frames/s) | end to end, trajectory (frames/s) | "
+          "with G(x), J(x), re-render videos (frames/s) |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['model']} | {r['size']} | {r['precision']} | {r['encoder_fps']['fps_median']:.0f} | "
+              f"{r['end_to_end']['fps']:.1f} | {r['with_videos']['fps']:.1f} |")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"frames": args.frames, "threads": args.threads, "rows": rows}, indent=2))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,178 @@
+"""A trained checkpoint, loaded for inference: G (human -> robot image) and, in `joint` mode, J_E and J_D.
+
+    model = Translator.load("runs/quick_joint/checkpoints/final.pt")
+    out = model.infer(frames)          # uint8 RGB [H, W, 3] frames of any size
+    out["joints"]                      # [N, dof] normalised joints in [0, 1] (J_E(x)), when the model has them
+    out["G"], out["J"]                 # uint8 [N, S, S, 3] robot images G(x) and J(x) = J_D(J_E(x))
+
+Frames are preprocessed exactly as in training, from the checkpoint's own record of it (`preprocess`), with the
+centred crop. Checks that the checkpoint fits the job fail before anything is written: a checkpoint without a
+joint branch cannot give joints (only images), and one trained for another robot is refused.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import typed_config
+from datasets.transforms import Preprocess, to_uint8
+from render.robot_assets import robot_spec
+from translation import checkpoint as ckpt_io
+from translation.models import build_decoder, build_encoder, build_generator
+from translation.train_config import TrainConfig
+
+_SUPPORTED_PREPROCESS = {"square": "center_crop", "interpolation": "area", "range": [-1, 1]}
+
+
+class NoJointBranch(ckpt_io.CheckpointError):
+    """The checkpoint translates images but has no J_E, so it cannot give a joint trajectory."""
+
+
+def file_digest(path: Path, chunk: int = 1 << 20) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def pick_device(name: str = "auto") -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+@dataclass
+class Translator:
+    path: Path
+    ckpt: dict
+    cfg: TrainConfig
+    preprocess: Preprocess
+    nets: dict[str, torch.nn.Module]
+    device: torch.device
+    bf16: bool
+
+    @classmethod
+    def load(cls, path: str | Path, device: str = "auto", bf16: bool | None = None, robot: str | None = None,
+             need_joints: bool = True) -> Translator:
+        """`robot`: the robot the output is for (default: the checkpoint's); `need_joints`: refuse a checkpoint
+        without a joint branch (NoJointBranch says what it can do instead)."""
+        path = Path(path)
+        ckpt = ckpt_io.load(path)
+        mode = ckpt["mode"]
+        if mode == "joint_decoder":
+            raise ckpt_io.CheckpointError(
+                f"{path}: a 'joint_decoder' checkpoint (J_D pre-training) maps joints to images; conversion needs "
+                "a 'joint' checkpoint (or a 'cyclegan' one for images only), trained with configs/*_joint.yaml")
+        if need_joints and mode != "joint":
+            raise NoJointBranch(
+                f"{path}: a '{mode}' checkpoint has no joint branch (J_E), so it can translate frames into robot "
+                "images G(x) but cannot give a joint trajectory. Run again with --images-only to write the G(x) "
+                "videos, or convert with a 'joint' checkpoint (configs/quick_joint.yaml)")
+        cfg = typed_config.from_dict(TrainConfig, ckpt["config"], f"{path} (its config)")
+        check_robot(ckpt, path, robot)
+        pre = ckpt.get("preprocess") or {}
+        for k, v in _SUPPORTED_PREPROCESS.items():
+            if pre.get(k, v) != v:
+                raise ckpt_io.CheckpointError(f"{path}: preprocessing {k}={pre.get(k)!r} is not one this version "
+                                              f"applies (expected {v!r})")
+        preprocess = Preprocess(int(pre.get("load_size", cfg.data.load_size)),
+                                int(pre.get("crop_size", cfg.data.crop_size)))
+        dev = pick_device(device)
+        dof = len(ckpt.get("joints", {}).get("names", []))
+        builders = {"G": lambda: build_generator(cfg)}
+        if mode == "joint":
+            builders["J_E"] = lambda: build_encoder(cfg, dof)
+            builders["J_D"] = lambda: build_decoder(cfg, dof)
+        nets = {}
+        for name, build in builders.items():
+            net = build()
+            try:
+                net.load_state_dict(ckpt["networks"][name])
+            except (KeyError, RuntimeError) as exc:
+                raise ckpt_io.CheckpointError(f"{path}: network {name} does not match its config: "
+                                              f"{str(exc).splitlines()[0]}") from exc
+            nets[name] = net.to(dev).eval()
+        use_bf16 = cfg.runtime.bf16 if bf16 is None else bf16
+        return cls(path, ckpt, cfg, preprocess, nets, dev, use_bf16)
+
+    # -- what the checkpoint says ---------------------------------------------------------------------------
+    @property
+    def mode(self) -> str:
+        return self.ckpt["mode"]
+
+    @property
+    def has_joints(self) -> bool:
+        return "J_E" in self.nets
+
+    @property
+    def robot(self) -> str:
+        return self.ckpt.get("robot") or "ur10"
+
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self.ckpt["joints"]["names"])
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """The [0, 1] normalisation of each joint (radians): 0 is `lower`, 1 is `upper`."""
+        j = self.ckpt["joints"]
+        return np.asarray(j["lower"], float), np.asarray(j["upper"], float)
+
+    @functools.cached_property
+    def sha256(self) -> str:
+        return file_digest(self.path)
+
+    def identity(self) -> dict:
+        """What a trajectory records about the checkpoint that made it."""
+        return {"path": str(self.path), "sha256": self.sha256, "mode": self.mode,
+                "step": int(self.ckpt["step"]), "format_version": self.ckpt["format_version"],
+                "preprocess": self.preprocess.to_dict(), "config": self.ckpt["config"]}
+
+    # -- inference ------------------------------------------------------------------------------------------
+    def _autocast(self):
+        if not self.bf16:
+            return contextlib.nullcontext()
+        return torch.autocast(self.device.type, dtype=torch.bfloat16)
+
+    def prepare(self, frames: Sequence[np.ndarray]) -> torch.Tensor:
+        x = torch.stack([self.preprocess(f) for f in frames]).to(self.device)
+        return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
+
+    @torch.inference_mode()
+    def infer(self, frames: Sequence[np.ndarray], images: bool = True, joints: bool = True) -> dict[str, np.ndarray]:
+        """`images`: G(x) (and J(x) when there is a joint branch); `joints`: J_E(x)."""
+        x = self.prepare(frames)
+        out: dict[str, np.ndarray] = {}
+        with self._autocast():
+            if joints and self.has_joints:
+                z = self.nets["J_E"](x, fp32_head=True)
+                out["joints"] = z.float().cpu().numpy().astype(np.float64)
+                if images:
+                    out["J"] = to_uint8(self.nets["J_D"](z))
+            if images:
+                out["G"] = to_uint8(self.nets["G"](x))
+        return out
+
+
+def check_robot(ckpt: dict, path: Path, robot: str | None) -> None:
+    """The checkpoint's robot and joints must be the target robot's (default: the checkpoint's own robot)."""
+    trained = ckpt.get("robot") or ""
+    names = list(ckpt.get("joints", {}).get("names", []))
+    target = robot or trained or "ur10"
+    if trained and robot and trained != robot:
+        raise ckpt_io.CheckpointError(f"{path}: the checkpoint was trained for the robot '{trained}' "
+                                      f"({len(names)} joints), not for '{robot}'")
+    spec = robot_spec(target)
+    if names and names != list(spec.joint_names):
+        raise ckpt_io.CheckpointError(
+            f"{path}: the checkpoint's {len(names)} joints {names} are not those of the robot '{target}' "
+            f"({len(spec.joint_names)} joints {list(spec.joint_names)}): it was trained for a different robot")

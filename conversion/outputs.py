@@ -1,0 +1,199 @@
+"""What conversion writes, and reading a trajectory back for `--replay`.
+
+Each converted sequence gets one folder, built under a hidden temporary name and renamed into place when whole
+(an existing folder of the same name is replaced only then), so an interrupted conversion never leaves a
+half-written result:
+
+    trajectory.csv    time_s, one column per joint (radians, named as the robot names them), flags
+    trajectory.json   joint names and limits, fps, source, checkpoint identity and config, settings, per-frame
+                      flags, the trajectory itself and J_E's raw outputs
+    trajectory.npy    [N, dof] float64 radians
+    trajectory.png    each joint over time: J_E's output (unwrapped) and the final trajectory, flagged frames shaded
+    G.mp4, J.mp4      G(x) and J(x) = J_D(J_E(x)) (H.264)
+    render.mp4        the trajectory executed by the robot in PyBullet
+    side_by_side.mp4  input | G(x) | J(x) | re-render, labelled
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from datasets import format as fmt
+
+KIND = "h2r_trajectory"
+FORMAT_VERSION = 1
+
+
+class TrajectoryError(ValueError):
+    """A trajectory file that cannot be replayed: names the file and what is wrong."""
+
+
+@contextlib.contextmanager
+def atomic_folder(final: Path) -> Iterator[Path]:
+    """Yield a temporary sibling of `final` to fill; on success it replaces `final`, on failure it is removed."""
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = final.with_name(f".{final.name}.old-{os.getpid()}")
+    if final.exists():
+        os.replace(final, old)
+    os.replace(tmp, final)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def trajectory_csv(t: np.ndarray, q: np.ndarray, names: list[str], frame_flags: list[list[str]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["time_s", *names, "flags"])
+    for ti, qi, fl in zip(t, q, frame_flags, strict=True):
+        w.writerow([f"{ti:.6f}", *(f"{v:.6f}" for v in qi), ";".join(fl)])
+    return buf.getvalue()
+
+
+def write_trajectory(folder: Path, meta: dict, t: np.ndarray, q: np.ndarray, frame_flags: list[list[str]]) -> None:
+    names = meta["joints"]["names"]
+    fmt.write_text_atomic(folder / "trajectory.csv", trajectory_csv(t, q, names, frame_flags))
+    body = {"kind": KIND, "format_version": FORMAT_VERSION, **meta, "frames": len(q),
+            "time_s": [round(float(v), 6) for v in t], "joints_rad": np.round(q, 6).tolist(),
+            "frame_flags": frame_flags}
+    fmt.write_json_atomic(folder / "trajectory.json", body)
+    tmp = folder / ".trajectory.npy.tmp"
+    with open(tmp, "wb") as f:  # a file object, or np.save would append .npy to the temporary name
+        np.save(f, np.asarray(q, np.float64))
+    os.replace(tmp, folder / "trajectory.npy")
+
+
+def read_trajectory(path: Path, fps: float | None = None) -> dict:
+    """{"q" [N, dof], "fps", "names" (or None), "robot" (or None), "source"} from trajectory.json, a CSV with a
+    time_s column and one column per joint, or an .npy of [N, dof] radians (which needs `fps`)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "trajectory.json"
+    if not path.is_file():
+        raise TrajectoryError(f"{path}: expected a trajectory (.json, .csv or .npy), found nothing")
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        try:
+            d = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise TrajectoryError(f"{path}: not readable JSON ({exc})") from exc
+        if not isinstance(d, dict) or d.get("kind") != KIND:
+            raise TrajectoryError(f"{path}: expected a trajectory written by convert.py (kind '{KIND}'), found "
+                                  f"{d.get('kind') if isinstance(d, dict) else type(d).__name__!r}")
+        q = np.asarray(d.get("joints_rad"), float)
+        names = list(d["joints"]["names"])
+        out = {"q": q, "fps": fps or float(d["fps"]), "names": names, "robot": d.get("robot"), "source": str(path)}
+    elif suffix == ".csv":
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+        if not rows or rows[0][:1] != ["time_s"]:
+            raise TrajectoryError(f"{path}: expected a CSV whose header starts with time_s and then names the "
+                                  f"joints, found {rows[0][:3] if rows else 'an empty file'}")
+        header = rows[0]
+        names = [h for h in header[1:] if h != "flags"]
+        try:
+            table = np.array([[float(v) for v in r[1:1 + len(names)]] for r in rows[1:]], float)
+            times = np.array([float(r[0]) for r in rows[1:]], float)
+        except (ValueError, IndexError) as exc:
+            raise TrajectoryError(f"{path}: expected numbers in every time and joint column ({exc})") from exc
+        dts = np.diff(times)
+        if fps is None and (len(times) < 2 or np.any(dts <= 0)):
+            raise TrajectoryError(f"{path}: time_s must increase from row to row (or give --fps)")
+        out = {"q": table, "fps": fps or float(1.0 / np.median(dts)), "names": names, "robot": None,
+               "source": str(path)}
+    elif suffix == ".npy":
+        if fps is None:
+            raise TrajectoryError(f"{path}: an .npy trajectory holds no timing; give --fps")
+        try:
+            q = np.load(path, allow_pickle=False)
+        except ValueError as exc:
+            raise TrajectoryError(f"{path}: not a readable .npy array ({exc})") from exc
+        out = {"q": np.asarray(q, float), "fps": fps, "names": None, "robot": None, "source": str(path)}
+    else:
+        raise TrajectoryError(f"{path}: expected a trajectory .json, .csv or .npy, found '{suffix}'")
+    q = out["q"]
+    if q.ndim != 2 or len(q) == 0 or not np.all(np.isfinite(q)):
+        raise TrajectoryError(f"{path}: expected a non-empty [frames, joints] array of finite angles, found shape "
+                              f"{list(q.shape)}")
+    if out["names"] is not None and q.shape[1] != len(out["names"]):
+        raise TrajectoryError(f"{path}: {len(out['names'])} joint names but {q.shape[1]} columns")
+    return out
+
+
+# -- pictures ----------------------------------------------------------------------------------------------------
+def panel(image: np.ndarray, height: int, label: str) -> np.ndarray:
+    """`image` resized to `height` (keeping its aspect), with `label` written in its top-left corner."""
+    h, w = image.shape[:2]
+    width = max(1, round(w * height / h))
+    interp = cv2.INTER_AREA if h > height else cv2.INTER_NEAREST
+    out = np.ascontiguousarray(cv2.resize(image, (width, height), interpolation=interp))
+    scale = max(0.35, height / 400)
+    (tw, th), base = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    cv2.rectangle(out, (0, 0), (tw + 6, th + base + 6), (0, 0, 0), -1)
+    cv2.putText(out, label, (3, th + 3), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+def side_by_side(frames: dict[str, np.ndarray], height: int = 256) -> np.ndarray:
+    """Labelled panels, left to right, at one height."""
+    return np.concatenate([panel(img, height, label) for label, img in frames.items()], axis=1)
+
+
+def plot_trajectory(path: Path, t: np.ndarray, raw: np.ndarray, q: np.ndarray, names: list[str],
+                    flags: dict[str, np.ndarray], limits: tuple[np.ndarray, np.ndarray], title: str) -> None:
+    """One panel per joint: J_E's output and the final trajectory against time (s, the trajectory's own clock),
+    the joint limits dashed, and frames with any flag shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(names)
+    cols = 2 if n > 3 else 1
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6 * cols, 1.9 * rows + 0.6), sharex=True, squeeze=False)
+    any_flag = np.zeros(len(q), bool)
+    for f in flags.values():
+        any_flag |= f
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    for j, ax in enumerate(axes.flat):
+        if j >= n:
+            ax.axis("off")
+            continue
+        for i in np.flatnonzero(any_flag):
+            ax.axvspan(t[i] - dt / 2, t[i] + dt / 2, color="tab:red", alpha=0.15, lw=0)
+        ax.plot(t, raw[:, j], color="0.6", lw=1, label="J_E (unwrapped)")
+        ax.plot(t, q[:, j], color="tab:blue", lw=1.5, label="trajectory")
+        low, high = min(q[:, j].min(), raw[:, j].min()), max(q[:, j].max(), raw[:, j].max())
+        span = max(high - low, 0.1)
+        for lim in (limits[0][j], limits[1][j]):
+            if low - span <= lim <= high + span:  # a limit far from the motion would squash the plot
+                ax.axhline(lim, color="k", ls="--", lw=0.8)
+        ax.set_ylabel(f"{names[j]}\n(rad)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes.flat[0].legend(fontsize=7, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)", fontsize=8)
+    flagged = int(any_flag.sum())
+    fig.suptitle(f"{title}: {len(q)} frames" + (f", {flagged} flagged (shaded)" if flagged else ", none flagged"),
+                 fontsize=9)
+    fig.tight_layout()
+    fmt.save_figure_atomic(fig, path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,164 @@
+"""From J_E's per-frame outputs to a trajectory the robot can execute, with every change reported per frame.
+
+The steps, in order (`PostprocessConfig` holds every setting and why it has its default):
+1. **Radians.** The [0, 1] outputs are mapped back through the checkpoint's joint limits (the inverse of the
+   paper's linear normalisation).
+2. **Unwrapping.** A joint whose range spans a full turn (the UR10's wrists, +-pi) meets itself at 0 and 1: a
+   wrist turning past pi shows up as a jump of almost 2 pi. Such jumps are removed (numpy's unwrap), and the
+   whole joint is then shifted by whole turns so that it sits as close as it can to the middle of its range.
+3. **Smoothing** along time: Savitzky-Golay (scipy) or the One Euro filter (the authors' `OneEuroFilter`
+   package), or none. Savitzky-Golay is the default: it is zero-phase (no lag) on a recorded video, which a
+   causal filter such as One Euro is not; One Euro is there for streams.
+4. **Clamping** to the joint limits: the robot's own (its URDF's, the default) or the task ranges J_E was
+   trained in. Clamped frames are flagged.
+5. **Timing.** Joint speeds (central differences) and accelerations are checked against the robot's limits
+   (speeds from its URDF, accelerations from `max_acceleration`). `timing: scale` slows the whole trajectory
+   uniformly by the smallest factor that brings every frame within both limits (the path is unchanged, the
+   time stamps stretch); `timing: flag` keeps the video's timing and flags the frames over a limit.
+Collisions with the table are checked afterwards, on the final trajectory (`conversion/robot.py`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+TWO_PI = 2 * np.pi
+
+# Per-frame flags, in the order they are reported.
+FLAGS = ("unwrapped", "clamped", "over_velocity", "over_acceleration", "table_collision", "floor_collision",
+         "pedestal_collision", "self_collision")
+
+
+@dataclass
+class PostprocessConfig:
+    unwrap: bool = True
+    smoothing: Literal["savgol", "one_euro", "none"] = "savgol"
+    # Savitzky-Golay: 9 frames (0.6 s at 15 fps) fitted by a quadratic removes frame-to-frame jitter while
+    # keeping a reach-and-grasp (about 1 s) intact.
+    savgol_window: int = 9
+    savgol_order: int = 2
+    # One Euro (Casiez et al. 2012): cutoff in Hz at rest, and how fast the cutoff rises with speed (per rad/s).
+    # On a 0.8 rad, 0.16 Hz motion with 0.03 rad jitter at 15 fps (tests/conversion/test_postprocess.py) these
+    # cut the frame-to-frame jitter (second differences) to 31%; lower values smooth more and lag more.
+    one_euro_min_cutoff: float = 1.0
+    one_euro_beta: float = 1.0
+    one_euro_d_cutoff: float = 1.0
+    limits: Literal["robot", "task"] = "robot"
+    timing: Literal["scale", "flag"] = "scale"
+    velocity_scale: float = 1.0  # fraction of the robot's rated joint speeds that is allowed
+    # rad/s^2 for every joint: the UR has no joint acceleration limit of its own (only torques); 10 rad/s^2 is
+    # what Universal Robots' MoveIt configuration uses for time parametrisation.
+    max_acceleration: float = 10.0
+    clearance: float = 0.0  # metres: a frame is a collision when the robot comes closer than this
+
+    def __post_init__(self) -> None:
+        if self.savgol_order < 0 or self.savgol_window < 1:
+            raise ValueError(f"savgol window/order must be positive, found {self.savgol_window}/{self.savgol_order}")
+        if self.velocity_scale <= 0 or self.max_acceleration <= 0:
+            raise ValueError("velocity_scale and max_acceleration must be positive")
+
+
+@dataclass
+class Trajectory:
+    """Joint angles [N, dof] in radians at times [N] in seconds, with per-frame flags."""
+
+    q: np.ndarray
+    t: np.ndarray
+    flags: dict[str, np.ndarray]  # name -> [N] bool
+    time_scale: float = 1.0
+    unwrapped_joints: list[str] | None = None
+    max_velocity: np.ndarray | None = None  # [dof] rad/s reached, after timing
+    max_acceleration: np.ndarray | None = None
+    raw: np.ndarray | None = None  # [N, dof] radians before smoothing and clamping (after unwrapping)
+
+    def frame_flags(self) -> list[list[str]]:
+        return [[f for f in FLAGS if f in self.flags and self.flags[f][i]] for i in range(len(self.q))]
+
+    def flagged(self) -> dict[str, list[int]]:
+        return {f: np.flatnonzero(self.flags[f]).tolist() for f in FLAGS if f in self.flags}
+
+
+def unwrap(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Remove 2 pi jumps of full-turn joints, then shift each by whole turns towards the middle of its range.
+    Returns (q, [N] frames where a jump was removed, the indices of the full-turn joints)."""
+    q = np.array(q, float)
+    jumped = np.zeros(len(q), bool)
+    full_turn = [j for j in range(q.shape[1]) if upper[j] - lower[j] >= TWO_PI - 1e-6]
+    for j in full_turn:
+        col = np.unwrap(q[:, j], period=TWO_PI)
+        jumped[1:] |= np.abs(np.diff(col - q[:, j])) > np.pi
+        mid = 0.5 * (lower[j] + upper[j])
+        col -= TWO_PI * np.round((np.median(col) - mid) / TWO_PI)
+        q[:, j] = col
+    return q, jumped, full_turn
+
+
+def smooth(q: np.ndarray, fps: float, cfg: PostprocessConfig) -> np.ndarray:
+    n = len(q)
+    if cfg.smoothing == "none" or n < 3:
+        return q.copy()
+    if cfg.smoothing == "savgol":
+        from scipy.signal import savgol_filter
+
+        window = min(cfg.savgol_window, n if n % 2 else n - 1)  # odd, at most the sequence
+        if window <= cfg.savgol_order:
+            return q.copy()
+        return savgol_filter(q, window, cfg.savgol_order, axis=0, mode="interp")
+    from OneEuroFilter import OneEuroFilter
+
+    out = np.empty_like(q)
+    for j in range(q.shape[1]):
+        f = OneEuroFilter(fps, cfg.one_euro_min_cutoff, cfg.one_euro_beta, cfg.one_euro_d_cutoff)
+        for i in range(n):
+            out[i, j] = f(float(q[i, j]), i / fps)
+    return out
+
+
+def derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocity and acceleration [N, dof] (second-order central differences, one-sided at the ends)."""
+    if len(q) < 2:
+        return np.zeros_like(q), np.zeros_like(q)
+    v = np.gradient(q, dt, axis=0)
+    a = np.gradient(v, dt, axis=0) if len(q) > 2 else np.zeros_like(q)
+    return v, a
+
+
+def postprocess(z: np.ndarray, fps: float, norm_limits: tuple[np.ndarray, np.ndarray],
+                robot_limits: tuple[np.ndarray, np.ndarray], max_velocity: np.ndarray, names: list[str],
+                cfg: PostprocessConfig) -> Trajectory:
+    """J_E's outputs `z` [N, dof] in [0, 1] at `fps` -> the trajectory (steps 1-5 of the module docstring).
+    `norm_limits`: the checkpoint's normalisation; `robot_limits`: the robot's URDF limits; `max_velocity`:
+    its rated joint speeds (rad/s)."""
+    lo, hi = (np.asarray(a, float) for a in norm_limits)
+    q = lo + np.asarray(z, float) * (hi - lo)
+    flags = {f: np.zeros(len(q), bool) for f in ("unwrapped", "clamped", "over_velocity", "over_acceleration")}
+    unwrapped: list[str] = []
+    if cfg.unwrap:
+        q, flags["unwrapped"], full_turn = unwrap(q, lo, hi)
+        unwrapped = [names[j] for j in full_turn]
+    raw = q.copy()
+    q = smooth(q, fps, cfg)
+    clo, chi = (np.asarray(a, float) for a in (robot_limits if cfg.limits == "robot" else (lo, hi)))
+    clamped = np.clip(q, clo, chi)
+    flags["clamped"] = np.any(np.abs(clamped - q) > 1e-9, axis=1)
+    q = clamped
+    dt = 1.0 / fps
+    vmax = np.asarray(max_velocity, float) * cfg.velocity_scale
+    v, a = derivatives(q, dt)
+    over_v = np.abs(v) > vmax + 1e-9
+    over_a = np.abs(a) > cfg.max_acceleration + 1e-9
+    scale = 1.0
+    if cfg.timing == "scale":
+        # Time stretched by s divides speeds by s and accelerations by s^2.
+        need_v = float(np.max(np.abs(v) / vmax)) if len(q) else 0.0
+        need_a = float(np.sqrt(np.max(np.abs(a)) / cfg.max_acceleration)) if len(q) else 0.0
+        scale = max(1.0, need_v, need_a)
+        v, a = v / scale, a / scale**2
+    else:
+        flags["over_velocity"], flags["over_acceleration"] = np.any(over_v, axis=1), np.any(over_a, axis=1)
+    t = np.arange(len(q)) * dt * scale
+    return Trajectory(q, t, flags, scale, unwrapped, np.abs(v).max(0) if len(q) else v,
+                      np.abs(a).max(0) if len(q) else a, raw)

@@ -1,0 +1,191 @@
+"""Convert videos of a person demonstrating a task into robot joint trajectories and robot videos.
+
+    python convert.py --checkpoint runs/quick_joint/checkpoints/final.pt --input demo.mp4 --out converted/
+    python convert.py --checkpoint CKPT --input frames/ --out converted/ --fps 30      # a folder of frames
+    python convert.py --checkpoint CKPT --input videos/ --out converted/              # one trajectory per video
+    python convert.py --checkpoint CKPT --input data/demo/human --out converted/      # a demos dataset (test split)
+    python convert.py --checkpoint CKPT --input demo.mp4 --out converted/ --no-videos # the trajectory only
+    python convert.py --checkpoint CYCLEGAN.pt --input demo.mp4 --out converted/ --images-only
+    python convert.py --replay converted/demo/trajectory.json --out replay/          # render a trajectory
+
+Each input sequence gets a folder OUT/<name>/ (written atomically): trajectory.csv / .json / .npy, and the
+videos G.mp4, J.mp4, render.mp4 (the robot executing the trajectory in PyBullet) and side_by_side.mp4.
+OUT/index.json lists them. Post-processing (unwrapping, smoothing, clamping, timing against the robot's speed
+and acceleration limits, the table collision check) is described in conversion/postprocess.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+import typed_config
+from conversion import outputs
+from conversion.inference import Translator
+from conversion.pipeline import ConvertOptions, convert_sequence, scene_record, write_index
+from conversion.postprocess import PostprocessConfig, derivatives
+from conversion.robot import COLLISION_FLAGS, RobotStage, scene_config
+from datasets.format import DatasetFormatError, write_json_atomic
+from datasets.sequences import open_sequences
+from datasets.video import VideoError, write_video
+from render.robot_assets import RobotAssetError, robot_spec
+from translation.checkpoint import CheckpointError
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", type=Path, help="a train.py checkpoint (joint mode; cyclegan with --images-only)")
+    p.add_argument("--input", type=Path, help="a video, a folder of frames, a folder of videos, or a demos dataset")
+    p.add_argument("--replay", type=Path, help="render a trajectory (.json, .csv or .npy) instead of converting")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--robot", help="the robot the trajectory is for (default: the checkpoint's)")
+    p.add_argument("--scene", type=Path, help="render config YAML for the re-render (default: the checkpoint's)")
+    p.add_argument("--fps", type=float, help="frame rate of the input (default: the video's; 15 for frames)")
+    p.add_argument("--split", default="test", choices=["test", "train", "all"], help="for a demos dataset")
+    p.add_argument("--no-videos", action="store_true", help="write the trajectory only")
+    p.add_argument("--images-only", action="store_true", help="write G(x) (and J(x)) videos, no trajectory")
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:1, ...")
+    p.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"],
+                   help="auto: the checkpoint's training precision")
+    p.add_argument("--batch-size", type=int, default=16)
+    p.add_argument("--video-height", type=int, default=256, help="panel height of side_by_side.mp4")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    g = p.add_argument_group("post-processing (conversion/postprocess.py)")
+    d = PostprocessConfig()
+    g.add_argument("--no-unwrap", action="store_true", help="keep 2 pi jumps of full-turn joints")
+    g.add_argument("--smoothing", default=d.smoothing, choices=["savgol", "one_euro", "none"])
+    g.add_argument("--savgol-window", type=int, default=d.savgol_window, help="frames (odd)")
+    g.add_argument("--savgol-order", type=int, default=d.savgol_order)
+    g.add_argument("--one-euro-min-cutoff", type=float, default=d.one_euro_min_cutoff, help="Hz")
+    g.add_argument("--one-euro-beta", type=float, default=d.one_euro_beta)
+    g.add_argument("--limits", default=d.limits, choices=["robot", "task"],
+                   help="clamp to the robot's URDF limits or to the task ranges J_E was trained in")
+    g.add_argument("--timing", default=d.timing, choices=["scale", "flag"],
+                   help="slow the trajectory down to respect the speed/acceleration limits, or flag frames")
+    g.add_argument("--velocity-scale", type=float, default=d.velocity_scale,
+                   help="fraction of the rated joint speeds allowed")
+    g.add_argument("--max-acceleration", type=float, default=d.max_acceleration, help="rad/s^2")
+    g.add_argument("--clearance", type=float, default=d.clearance, help="metres kept from the table")
+    args = p.parse_args(argv)
+    if (args.replay is None) == (args.input is None):
+        p.error("give --input (with --checkpoint) to convert, or --replay TRAJECTORY")
+    if args.input is not None and args.checkpoint is None:
+        p.error("--input needs --checkpoint")
+    if args.batch_size < 1 or args.video_height < 16:
+        p.error("--batch-size must be at least 1 and --video-height at least 16")
+    return args
+
+
+def post_config(args: argparse.Namespace) -> PostprocessConfig:
+    return PostprocessConfig(
+        unwrap=not args.no_unwrap, smoothing=args.smoothing, savgol_window=args.savgol_window,
+        savgol_order=args.savgol_order, one_euro_min_cutoff=args.one_euro_min_cutoff,
+        one_euro_beta=args.one_euro_beta, limits=args.limits, timing=args.timing,
+        velocity_scale=args.velocity_scale, max_acceleration=args.max_acceleration, clearance=args.clearance)
+
+
+def convert(args: argparse.Namespace) -> int:
+    opts = ConvertOptions(post=post_config(args), fps=args.fps, videos=not args.no_videos,
+                          images_only=args.images_only, batch_size=args.batch_size, video_height=args.video_height,
+                          progress=not args.quiet)
+    if opts.images_only and not opts.videos:
+        raise typed_config.ConfigError("--images-only writes videos only; it cannot be combined with --no-videos")
+    bf16 = None if args.precision == "auto" else args.precision == "bf16"
+    # Everything that can be refused is checked before anything is written.
+    model = Translator.load(args.checkpoint, args.device, bf16, robot=args.robot, need_joints=not args.images_only)
+    seqs = open_sequences(args.input, split=args.split, random_frames=False, decode=False)
+    names = [s.name for s in seqs]
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise DatasetFormatError(f"{args.input}: two inputs would both write {args.out / dup} (a video and a "
+                                 "folder of the same name); rename one")
+    stage, scene = None, None
+    if not opts.images_only:
+        rcfg, where = scene_config(model.ckpt, args.scene)
+        if rcfg.robot.name != model.robot:
+            raise typed_config.ConfigError(f"{args.scene or where}: the scene's robot is '{rcfg.robot.name}', the "
+                                           f"checkpoint's '{model.robot}'")
+        stage = RobotStage(rcfg)
+        scene = scene_record(rcfg)
+    results = []
+    try:
+        for seq in tqdm(seqs, desc="sequences", unit="seq", disable=args.quiet or len(seqs) == 1):
+            r = convert_sequence(model, seq, args.out / seq.name, opts, stage, scene)
+            results.append(r)
+            print(_report(r), file=sys.stderr)
+    finally:
+        if stage is not None:
+            stage.close()
+        if results:
+            write_index(args.out, results)
+    for r in results:
+        print(r["folder"])
+    return 0
+
+
+def _report(r: dict) -> str:
+    line = f"{r['name']}: {r['frames']} frames at {r['fps']:g} fps in {r['timings']['total_s']:.1f} s"
+    if "time_scale" in r:
+        flagged = ", ".join(f"{k} {v}" for k, v in r["flagged"].items() if v) or "no frame flagged"
+        line += f"; time scale {r['time_scale']:.2f}; {flagged}"
+    return line
+
+
+def replay(args: argparse.Namespace) -> int:
+    traj = outputs.read_trajectory(args.replay, args.fps)
+    robot = args.robot or traj["robot"] or "ur10"
+    if traj["robot"] and args.robot and traj["robot"] != args.robot:
+        raise RobotAssetError(f"{args.replay}: the trajectory is for the robot '{traj['robot']}', not '{args.robot}'")
+    spec = robot_spec(robot)
+    q = traj["q"]
+    if traj["names"] is not None and traj["names"] != list(spec.joint_names):
+        raise RobotAssetError(f"{traj['source']}: the trajectory's joints {traj['names']} are not those of the "
+                              f"robot '{robot}' ({list(spec.joint_names)})")
+    if q.shape[1] != len(spec.joint_names):
+        raise RobotAssetError(f"{traj['source']}: {q.shape[1]} joint columns, the robot '{robot}' has "
+                              f"{len(spec.joint_names)}")
+    if args.scene is not None:
+        rcfg, _ = scene_config(None, args.scene)
+    elif traj["source"].endswith(".json"):
+        import json
+
+        saved = json.loads(Path(traj["source"]).read_text()).get("scene")
+        rcfg = scene_config({"render_config": saved} if saved else None)[0]
+    else:
+        rcfg = scene_config(None)[0]
+    with RobotStage(rcfg) as stage:
+        lo, hi = stage.robot_limits
+        within = np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
+        v, a = derivatives(q, 1.0 / traj["fps"])
+        flags = stage.collision_flags(q, args.clearance)
+        frames = list(tqdm(stage.render(q), total=len(q), desc="render", unit="frame", disable=args.quiet))
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_video(args.out / "replay.mp4", frames, traj["fps"])
+    report = {"trajectory": traj["source"], "robot": robot, "frames": len(q), "fps": traj["fps"],
+              "outside_limits": np.flatnonzero(~within).tolist(),
+              "over_velocity": np.flatnonzero(np.any(np.abs(v) > stage.max_velocity, 1)).tolist(),
+              "over_acceleration": np.flatnonzero(np.any(np.abs(a) > args.max_acceleration, 1)).tolist(),
+              **{name: np.flatnonzero(flags[name]).tolist() for name in COLLISION_FLAGS.values()}}
+    write_json_atomic(args.out / "replay.json", report)
+    counts = ", ".join(f"{k} {len(v)}" for k, v in report.items() if isinstance(v, list) and v) or "no frame flagged"
+    print(f"replayed {len(q)} frames: {counts}", file=sys.stderr)
+    print(args.out / "replay.mp4")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(sys.argv[1:] if argv is None else argv)
+    try:
+        return replay(args) if args.replay is not None else convert(args)
+    except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
+            RobotAssetError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
