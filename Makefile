@@ -13,19 +13,24 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	@# Chromium and its driver (Debian's packages) for the report's browser test.
+	command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
+		{ apt-get update -qq && apt-get install -y -qq chromium chromium-driver >/dev/null; } || \
+		echo "warning: could not install chromium and chromium-driver; the browser test will fail"
 	touch $(STAMP)
 
 install: $(STAMP)
 
 # The main job on the built-in default data: a joint-labelled UR10 dataset and the synthetic human
 # demonstrations with their ground truth (both resumable: a second run reuses what is already rendered), then
-# the full method's quick config: J_D pre-training, then CycleGAN + joint branch, and the conversion of the
-# held-out test demos into robot trajectories. A finished training run is kept (its final.pt is the target);
-# delete runs/ to train again.
+# the full method's quick config: J_D pre-training, then CycleGAN + joint branch; the conversion of the held-out
+# test demos into robot trajectories, and the artifact report on them. A finished training run is kept (its
+# final.pt is the target); delete runs/ to train again.
 RUNS ?= runs
-demo: $(STAMP) $(RUNS)/converted/index.json
+demo: $(STAMP) $(RUNS)/converted/index.json $(RUNS)/report/index.html
 	@echo "checkpoint: $(RUNS)/quick_joint/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
 	@echo "converted test demos (trajectories and videos): $(RUNS)/converted/"
+	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
 
 $(DEMO_DIR)/robot/dataset.json: | $(STAMP)
 	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers 2 --seed 0
@@ -44,6 +49,19 @@ $(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoint
 $(RUNS)/converted/index.json: $(RUNS)/quick_joint/checkpoints/final.pt
 	$(PY) convert.py --checkpoint $< --input $(DEMO_DIR)/human --out $(RUNS)/converted --quiet
 
+# The judge of the artifact report: a joint regressor trained on 4,000 independent robot poses (1,000 episodes
+# of 4 frames), scored on the models' robot dataset. Then the report on the held-out test demos.
+$(DEMO_DIR)/judge/dataset.json: | $(STAMP)
+	$(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers 2 --seed 1 \
+		--set motion.episode_frames=4
+
+$(RUNS)/judge/judge.pt: $(DEMO_DIR)/judge/dataset.json $(DEMO_DIR)/robot/dataset.json
+	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --out $@
+
+$(RUNS)/report/index.html: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
+	$(PY) evaluate.py report --checkpoints $< --demos $(DEMO_DIR)/human --judge $(RUNS)/judge/judge.pt \
+		--out $(RUNS)/report --quiet
+
 test: $(STAMP)
 	$(PY) -m pytest -q
 
@@ -53,6 +71,7 @@ bench: $(STAMP)
 	$(PY) evaluate.py cycleae --out bench/results/cycleae --repeats 40
 	$(PY) bench/train_speed.py --out bench/results/train_speed.json
 	$(PY) bench/convert_speed.py --out bench/results/convert_speed.json
+	$(PY) bench/report_speed.py --out bench/results/report_speed.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -8,6 +8,15 @@ over five test sizes with `--repeats` repeats each, for the CycleAutoencoder, Re
 DIR/tables.md (the paper's Tables I and II, and the convergence epochs), DIR/results.json and DIR/loss_curves.png.
 With `--demos` (a folder from `python -m render human-demos`), a CycleAutoencoder trained on all pairs maps the
 test demos' keypoints to UR10 trajectories, scored with the trajectory metrics (DIR/demo_trajectories.json, .png).
+
+    python evaluate.py report --checkpoints A.pt [NAME=B.pt ...] --demos data/demo/human --out reports/artifacts
+                              [--judge runs/judge/judge.pt] [--split test|train|all] [--max-frames N]
+    python evaluate.py judge --robot data/demo/judge --held-out data/demo/robot --out runs/judge/judge.pt
+
+`report` compares translation models (any mode but joint_decoder) on held-out demos and writes a folder that
+opens in a browser (index.html, metrics.json, metrics.csv, plots, image grids, videos); see evaluation/artifacts.py
+for the metrics. `judge` trains the joint regressor that reads joints off G(x) (evaluation/judge.py); `report`
+trains one when --judge names no file yet, and saves it there.
 """
 
 from __future__ import annotations
@@ -119,6 +128,30 @@ def cmd_cycleae(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from evaluation.run_report import ReportOptions, run
+
+    opts = ReportOptions(split=args.split, max_frames=args.max_frames, videos=args.videos, judge=args.judge,
+                         judge_steps=args.judge_steps, device=args.device, progress=not args.quiet)
+    start = time.perf_counter()
+    index = run(args.checkpoints, args.demos, args.out, opts)
+    print(f"report written in {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    print(index)
+    return 0
+
+
+def cmd_judge(args) -> int:
+    from evaluation.judge import train_judge
+
+    judge = train_judge(args.robot, args.held_out, steps=args.steps, progress=not args.quiet)
+    judge.save(args.out)
+    print(f"judge: held-out joint RMSE {judge.info['held_out_joint_rmse_rad_mean']:.3f} rad "
+          f"({judge.info['held_out_frames']} frames of held-out episodes), {judge.info['train_s']:.0f} s",
+          file=sys.stderr)
+    print(args.out)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python evaluate.py", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -136,14 +169,38 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                    help="processes training settings in parallel (results do not depend on it)")
     c.add_argument("--quiet", action="store_true")
+    r = sub.add_parser("report", help="artifact evaluation of translation models on held-out demos (HTML)")
+    r.add_argument("--checkpoints", nargs="+", required=True, help="checkpoints, each PATH or NAME=PATH")
+    r.add_argument("--demos", type=Path, required=True, help="a human-demos dataset, or videos / frame folders")
+    r.add_argument("--out", type=Path, required=True, help="report folder (replaced when the new one is whole)")
+    r.add_argument("--split", default="test", choices=["test", "train", "all"])
+    r.add_argument("--max-frames", type=int, default=None, help="evaluate at most this many frames in all")
+    r.add_argument("--videos", type=int, default=2, help="demos per model with an embedded video")
+    r.add_argument("--judge", type=Path, default=None, help="judge checkpoint (trained and saved here if missing)")
+    r.add_argument("--judge-steps", type=int, default=1500)
+    r.add_argument("--device", default="auto")
+    r.add_argument("--quiet", action="store_true")
+    j = sub.add_parser("judge", help="train the judge: a joint regressor on robot renders")
+    j.add_argument("--robot", type=Path, required=True, help="a joint-labelled robot dataset")
+    j.add_argument("--out", type=Path, required=True, help="where to write the judge checkpoint (.pt)")
+    j.add_argument("--held-out", type=Path, default=None,
+                   help="another robot dataset of the same scene to score it on (default: every 5th episode)")
+    j.add_argument("--steps", type=int, default=1500)
+    j.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
 
     from datasets.format import DatasetFormatError
+    from datasets.video import VideoError
+    from translation.checkpoint import CheckpointError
     from translation.motion_protocol import ProtocolError
 
     try:
+        if args.command == "report":
+            return cmd_report(args)
+        if args.command == "judge":
+            return cmd_judge(args)
         return cmd_cycleae(args)
-    except (DatasetFormatError, ProtocolError, ValueError) as exc:
+    except (DatasetFormatError, ProtocolError, CheckpointError, VideoError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -62,9 +62,10 @@ class Translator:
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto", bf16: bool | None = None, robot: str | None = None,
-             need_joints: bool = True) -> Translator:
+             need_joints: bool = True, check: bool = True) -> Translator:
         """`robot`: the robot the output is for (default: the checkpoint's); `need_joints`: refuse a checkpoint
-        without a joint branch (NoJointBranch says what it can do instead)."""
+        without a joint branch (NoJointBranch says what it can do instead); `check`: check the robot here
+        (`check_robot`; a caller comparing several checkpoints first does it itself)."""
         path = Path(path)
         ckpt = ckpt_io.load(path)
         mode = ckpt["mode"]
@@ -78,7 +79,8 @@ class Translator:
                 "images G(x) but cannot give a joint trajectory. Run again with --images-only to write the G(x) "
                 "videos, or convert with a 'joint' checkpoint (configs/quick_joint.yaml)")
         cfg = typed_config.from_dict(TrainConfig, ckpt["config"], f"{path} (its config)")
-        check_robot(ckpt, path, robot)
+        if check:
+            check_robot(ckpt, path, robot)
         pre = ckpt.get("preprocess") or {}
         for k, v in _SUPPORTED_PREPROCESS.items():
             if pre.get(k, v) != v:

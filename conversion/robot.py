@@ -31,7 +31,7 @@ def scene_config(ckpt: dict | None, override: Path | None = None) -> tuple[Rende
         return typed_config.load(RenderConfig, override), str(override)
     if ckpt is not None and isinstance(ckpt.get("render_config"), dict):
         return typed_config.from_dict(RenderConfig, ckpt["render_config"], "the checkpoint's render_config"), \
-            "checkpoint"
+            "the checkpoint's render_config"
     robot_dir = (ckpt or {}).get("config", {}).get("data", {}).get("robot")
     manifest = Path(robot_dir) / fmt.MANIFEST if robot_dir else None
     if manifest is not None and manifest.is_file():
@@ -81,9 +81,31 @@ class RobotStage:
 
     def render(self, q: np.ndarray) -> Iterator[np.ndarray]:
         """RGB uint8 [S, S, 3] frames of the robot at each joint vector of `q` [N, dof]."""
+        for rgb, _ in self.render_with_masks(q):
+            yield rgb
+
+    def render_with_masks(self, q: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """(RGB uint8 [S, S, 3], robot mask [S, S] bool) at each joint vector of `q` [N, dof]."""
         for qi in q:
             self.scene.set_joints(qi)
-            yield self.scene.render(self.camera, self.light, self._view, self._proj)[0]
+            yield self.scene.render(self.camera, self.light, self._view, self._proj)
+
+    def render_empty(self) -> np.ndarray:
+        """The scene with the robot out of it (and no block)."""
+        c, robot = self.scene.client, self.scene.robot
+        pos, orn = p.getBasePositionAndOrientation(robot, physicsClientId=c)
+        p.resetBasePositionAndOrientation(robot, (pos[0], pos[1], pos[2] - 50), orn, physicsClientId=c)
+        try:
+            return self.scene.render(self.camera, self.light, self._view, self._proj)[0]
+        finally:
+            p.resetBasePositionAndOrientation(robot, pos, orn, physicsClientId=c)
+
+    def base_pose(self) -> np.ndarray:
+        return self.scene.base_pose_matrix()
+
+    @property
+    def tcp_offset(self) -> float:
+        return self.scene.spec.gripper_length
 
     def close(self) -> None:
         self.scene.close()

@@ -52,6 +52,13 @@ class Sequence:
                 if self._length == 0:
                     raise VideoError(f"{self.source}: the video has no frames")
 
+    @classmethod
+    def from_frames(cls, name: str, frames: list[np.ndarray], fps: float | None = None) -> Sequence:
+        """A sequence of frames already in memory."""
+        seq = cls(name, Path(name), files=[], fps=fps)
+        seq._files, seq._frames, seq._length = None, list(frames), len(frames)
+        return seq
+
     @property
     def is_video(self) -> bool:
         return self._files is None

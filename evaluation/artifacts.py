@@ -1,0 +1,289 @@
+"""Artifact evaluation of translation models on held-out demonstrations (the numbers behind `evaluate.py report`).
+
+Per model and demo frame: G(x), and where the model has a joint branch J_E(x), J(x) and the trajectory
+(conversion's post-processing, with the video's clock kept: `timing: flag`) re-rendered in PyBullet. Then the
+metrics, grouped by what they need:
+
+- **trajectory** (a joint branch and ground truth): end-effector error in cm (FK of the trajectory's TCP against
+  the hand), joint RMSE against the reference configuration (a whole turn counts as no error).
+- **feasibility** (a joint branch): share of frames within the robot's limits (not clamped), clear of the table,
+  free of self-collision; smoothness (mean |dq| per frame, mean |jerk| in rad/s^3); L_real's distance from J_E(x)
+  to the nearest vector of the checkpoint's joint bank (normalised units).
+- **images** (reference renders): SSIM, PSNR and L1 inside the robot mask of G(x) and J(x) against the ideal
+  translation, and the robot silhouette IoU of each.
+- **consistency** (no ground truth): does G(x) show the robot where its own joints put it? Silhouette IoU and
+  SSIM between G(x) and the re-render at J_E(x), and the silhouette IoU between G(x) and the render at the
+  joints the judge reads off G(x) (every model has the latter).
+- **judge** (`evaluation/judge.py`): the judge's joint RMSE and end-effector error on G(x) against the reference
+  (ground truth), and KID between its features of G(x) and of real robot images: the demos' reference renders,
+  or the robot dataset's frames where there are none (`make_context`).
+- **flicker** (none needed): the warping error of consecutive G(x), J(x) and re-render frames.
+What cannot be computed says why in `absent`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from conversion.inference import Translator
+from conversion.pipeline import infer_sequence
+from conversion.postprocess import PostprocessConfig, postprocess
+from conversion.robot import RobotStage
+from datasets import format as fmt
+from datasets.human_demos import load_truth, read_manifest, sequence_dir
+from datasets.robot_frames import read_image
+from datasets.sequences import Sequence, image_files, open_sequences
+from evaluation import images as im
+from evaluation.judge import Judge, angle_diff
+from render.ur_ik import tcp_position
+
+
+@dataclass
+class Demo:
+    """One held-out sequence: its frames and, where it has them, its ground truth and reference renders."""
+
+    name: str
+    frames: np.ndarray  # uint8 [N, H, W, 3]
+    fps: float
+    truth: dict | None = None
+    reference: np.ndarray | None = None  # uint8 [N, h, w, 3], the ideal translation
+    reference_mask: np.ndarray | None = None  # bool [N, h, w]
+
+    @property
+    def seq(self) -> Sequence:
+        return Sequence.from_frames(self.name, list(self.frames), self.fps)
+
+
+def load_demos(path: Path, split: str = "test", max_frames: int | None = None) -> tuple[list[Demo], dict]:
+    """The demos under `path` (a human-demos dataset: its `split`; or videos / frame folders, without ground
+    truth), at most `max_frames` frames in all. Returns (demos, notes about what they lack)."""
+    path = Path(path)
+    notes: dict[str, str] = {}
+    demos: list[Demo] = []
+    if (path / fmt.MANIFEST).is_file():
+        manifest = read_manifest(path)
+        names = (list(manifest["splits"][split]) if split != "all"
+                 else [d["name"] for d in manifest["demos"]])
+        if not names:
+            raise fmt.DatasetFormatError(f"{path}: the '{split}' split lists no demos")
+        fps = float(manifest.get("fps", 15.0))
+        for name in names:
+            d = sequence_dir(path, name)
+            frames = np.stack([read_image(f) for f in image_files(d / fmt.RGB_DIR)])
+            truth = load_truth(path, name) if (d / fmt.TRUTH).is_file() else None
+            ref, mask = None, None
+            ref_dir = d / fmt.REFERENCE_DIR
+            if (ref_dir / fmt.RGB_DIR).is_dir() and (ref_dir / fmt.MASKS).is_file():
+                ref = np.stack([read_image(f) for f in image_files(ref_dir / fmt.RGB_DIR)])
+                mask = fmt.unpack_masks(fmt.read_npz(ref_dir / fmt.MASKS, "reference masks", ("bits", "shape")))
+            demos.append(Demo(name, frames, fps, truth, ref, mask))
+        if not manifest.get("reference_renders", True) or any(d.reference is None for d in demos):
+            notes["reference"] = f"{path} has no reference renders (rendered with --no-reference)"
+    else:
+        for s in open_sequences(path, decode=True):
+            demos.append(Demo(s.name, np.stack(list(s.frames())), float(s.fps or 15.0)))
+        notes["truth"] = f"{path} holds videos or frames without ground truth (not a human-demos dataset)"
+        notes["reference"] = notes["truth"]
+    if max_frames:
+        kept, total = [], 0
+        for d in demos:
+            if total >= max_frames:
+                break
+            n = min(len(d.frames), max_frames - total)
+            kept.append(_first(d, n))
+            total += n
+        demos = kept
+    if not demos or sum(len(d.frames) for d in demos) == 0:
+        raise fmt.DatasetFormatError(f"{path}: expected demos to evaluate, found none")
+    return demos, notes
+
+
+def _first(d: Demo, n: int) -> Demo:
+    if n == len(d.frames):
+        return d
+    truth = {k: v[:n] for k, v in d.truth.items()} if d.truth is not None else None
+    return Demo(d.name, d.frames[:n], d.fps, truth, None if d.reference is None else d.reference[:n],
+                None if d.reference_mask is None else d.reference_mask[:n])
+
+
+@dataclass
+class DemoResult:
+    """Per-frame outputs and series of one model on one demo (for plots, grids and videos)."""
+
+    name: str
+    G: np.ndarray
+    J: np.ndarray | None = None
+    render: np.ndarray | None = None
+    q: np.ndarray | None = None  # trajectory, radians
+    q_judge: np.ndarray | None = None
+    ee_error_cm: np.ndarray | None = None
+    judge_ee_error_cm: np.ndarray | None = None
+    series: dict = field(default_factory=dict)
+
+
+@dataclass
+class Context:
+    """What every model is evaluated against, computed once."""
+
+    stage: RobotStage
+    judge: Judge
+    size: int  # evaluation image size
+    empty: np.ndarray  # the empty scene at `size`
+    real_features: np.ndarray  # judge features of real robot renders
+
+
+def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | None, demos: list[Demo],
+                 real_frames: int = 600, seed: int = 0) -> Context:
+    """The real set for KID is the demos' reference renders where they have them: real robot images of the same
+    poses, so that KID measures the images and not the difference between demo poses and random motion. Without
+    them it is the robot dataset's frames (or, lacking that, renders of random poses)."""
+    empty = im.resize(stage.render_empty()[None], size)[0]
+    rng = np.random.default_rng(seed)
+    if all(d.reference is not None for d in demos):
+        real = np.concatenate([d.reference for d in demos])
+        real = real[np.sort(rng.choice(len(real), min(real_frames, len(real)), replace=False))]
+    elif robot_dir is not None and (Path(robot_dir) / fmt.MANIFEST).is_file():
+        from datasets.robot_frames import RobotFrames
+
+        data = RobotFrames(robot_dir, load_masks=False)
+        idx = rng.choice(len(data), min(real_frames, len(data)), replace=False)
+        real = np.stack([data.rgb(int(i)) for i in np.sort(idx)])
+    else:  # no robot dataset at hand: random poses rendered in the scene
+        lo, hi = stage.task_limits
+        real = np.stack(list(stage.render(rng.uniform(lo, hi, (real_frames // 3, len(lo))))))
+    _, feats = judge.read(real)
+    return Context(stage, judge, size, empty, feats)
+
+
+def _mean(x) -> float | None:
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else None
+
+
+def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: dict, batch_size: int = 32,
+                   progress: bool = True, label: str = "") -> tuple[dict, dict, list[DemoResult]]:
+    """(metrics, absent: group -> reason, per-demo results) of one model on `demos`."""
+    stage, judge, size = ctx.stage, ctx.judge, ctx.size
+    base, tcp = stage.base_pose(), stage.tcp_offset
+    acc: dict[str, list] = {}
+    results = []
+
+    def add(key, values):
+        acc.setdefault(key, []).append(np.atleast_1d(np.asarray(values, float)))
+
+    for demo in tqdm(demos, desc=label or model.path.stem, unit="demo",
+                     disable=not progress, leave=False):
+        res = infer_sequence(model, demo.seq, images=True, joints=True, batch_size=batch_size)
+        r = DemoResult(demo.name, res["G"], res.get("J"))
+        G = im.resize(res["G"], size)
+        r.q_judge, g_feats = judge.read(res["G"])
+        add("_judge_features", g_feats.reshape(-1))
+        judge_render, judge_mask = zip(*stage.render_with_masks(r.q_judge), strict=True)
+        sil_g = im.silhouette(G, ctx.empty)
+        add("consistency_judge_iou", im.iou(sil_g, im.resize(np.stack(judge_mask), size, nearest=True)))
+        add("flicker_G", im.warping_error(G))
+        if model.has_joints:
+            J = im.resize(res["J"], size)
+            traj = postprocess(res["joints"], demo.fps, model.joint_limits, stage.robot_limits, stage.max_velocity,
+                               model.joint_names, PostprocessConfig(timing="flag"))
+            traj.flags.update(stage.collision_flags(traj.q, 0.0))
+            r.q = traj.q
+            rendered, masks = zip(*stage.render_with_masks(traj.q), strict=True)
+            r.render = np.stack(rendered)
+            R, M = im.resize(r.render, size), im.resize(np.stack(masks), size, nearest=True)
+            add("consistency_iou", im.iou(sil_g, M))
+            add("consistency_ssim", im.ssim(G, R))
+            add("flicker_J", im.warping_error(J))
+            add("flicker_render", im.warping_error(R))
+            add("within_limits", ~traj.flags["clamped"])
+            add("clear_of_table", ~traj.flags["table_collision"])
+            add("free_of_self_collision", ~traj.flags["self_collision"])
+            add("mean_abs_dq_rad", np.abs(np.diff(traj.q, axis=0)).mean(1) if len(traj.q) > 1 else [])
+            jerk = np.diff(traj.q, n=3, axis=0) * demo.fps**3 if len(traj.q) > 3 else np.zeros((0, 6))
+            add("mean_abs_jerk_rad_s3", np.abs(jerk).mean(1))
+            bank = model.ckpt.get("joint_bank")
+            if bank is not None:
+                b = np.asarray(bank, float)
+                z = res["joints"]
+                d2 = (z**2).sum(1)[:, None] - 2 * z @ b.T + (b**2).sum(1)[None]
+                add("l_real_distance", np.sqrt(np.maximum(d2.min(1), 0)))
+        if demo.truth is not None:
+            hand = demo.truth["hand_position"]
+            ref_q = demo.truth["robot_joints_rad"]
+            r.judge_ee_error_cm = 100 * np.linalg.norm(tcp_position(r.q_judge, base, tcp) - hand, axis=1)
+            add("judge_ee_error_cm", r.judge_ee_error_cm)
+            add("_judge_sq", (angle_diff(r.q_judge, ref_q) ** 2).reshape(-1))
+            r.series["reference_q"] = ref_q
+            if r.q is not None:
+                r.ee_error_cm = 100 * np.linalg.norm(tcp_position(r.q, base, tcp) - hand, axis=1)
+                add("ee_error_cm", r.ee_error_cm)
+                add("_joint_sq", (angle_diff(r.q, ref_q) ** 2).reshape(-1))
+                add("_joint_sq_per_joint", (angle_diff(r.q, ref_q) ** 2).mean(0))
+        if demo.reference is not None:
+            ref = im.resize(demo.reference, size)
+            mask = im.resize(demo.reference_mask, size, nearest=True)
+            for name, img in (("G", G), ("J", J if model.has_joints else None)):
+                if img is None:
+                    continue
+                add(f"ssim_{name}", im.ssim(img, ref))
+                add(f"psnr_{name}", im.psnr(img, ref))
+                add(f"l1_mask_{name}", im.masked_l1(img, ref, mask))
+                add(f"iou_{name}", im.iou(im.silhouette(img, ctx.empty), mask))
+        results.append(r)
+
+    cat = {k: np.concatenate(v) for k, v in acc.items()}
+    m: dict[str, float | None] = {"frames": float(sum(len(d.frames) for d in demos))}
+    for k, v in cat.items():
+        if not k.startswith("_"):
+            m[k] = _mean(v)
+    if "ee_error_cm" in cat:
+        e = cat["ee_error_cm"]
+        m.update(ee_error_cm_median=float(np.median(e)), ee_error_cm_p90=float(np.percentile(e, 90)))
+        m["joint_rmse_rad"] = float(np.sqrt(cat["_joint_sq"].mean()))
+    if "judge_ee_error_cm" in cat:
+        m["judge_ee_error_cm_median"] = float(np.median(cat["judge_ee_error_cm"]))
+        m["judge_joint_rmse_rad"] = float(np.sqrt(cat["_judge_sq"].mean()))
+    feats = cat["_judge_features"].reshape(-1, ctx.real_features.shape[1])
+    m["kid"], m["kid_std"] = im.kid(feats, ctx.real_features)
+    absent = {}
+    if not model.has_joints:
+        absent["trajectory"] = absent["feasibility"] = (
+            f"a '{model.mode}' model has no joint branch: no J_E(x), J(x) or trajectory")
+        absent["consistency"] = "G(x) against the re-render at J_E(x) needs a joint branch (the judge's is given)"
+    if demos[0].truth is None:
+        absent["trajectory"] = absent.get("trajectory") or notes.get("truth", "no ground truth")
+        absent["judge_error"] = notes.get("truth", "no ground truth")
+    if demos[0].reference is None:
+        absent["images"] = notes.get("reference", "no reference renders")
+    return m, absent, results
+
+
+def reference_floor(demos: list[Demo], ctx: Context) -> tuple[dict, dict]:
+    """The same image, judge and flicker metrics on the reference renders themselves: what a perfect
+    translation would score (silhouette IoU < 1 measures the silhouette method, judge errors the judge)."""
+    if demos[0].reference is None:
+        return {}, {"all": "no reference renders"}
+    base, tcp = ctx.stage.base_pose(), ctx.stage.tcp_offset
+    acc: dict[str, list] = {}
+    for d in demos:
+        ref = im.resize(d.reference, ctx.size)
+        mask = im.resize(d.reference_mask, ctx.size, nearest=True)
+        acc.setdefault("iou_G", []).append(im.iou(im.silhouette(ref, ctx.empty), mask))
+        acc.setdefault("flicker_G", []).append(im.warping_error(ref))
+        q, _ = ctx.judge.read(d.reference)
+        if d.truth is not None:
+            acc.setdefault("judge_ee_error_cm", []).append(
+                100 * np.linalg.norm(tcp_position(q, base, tcp) - d.truth["hand_position"], axis=1))
+            acc.setdefault("_judge_sq", []).append((angle_diff(q, d.truth["robot_joints_rad"]) ** 2).reshape(-1))
+    cat = {k: np.concatenate(v) for k, v in acc.items()}
+    out = {"iou_G": _mean(cat["iou_G"]), "flicker_G": _mean(cat["flicker_G"])}
+    if "_judge_sq" in cat:
+        out["judge_ee_error_cm"] = _mean(cat["judge_ee_error_cm"])
+        out["judge_ee_error_cm_median"] = float(np.median(cat["judge_ee_error_cm"]))
+        out["judge_joint_rmse_rad"] = float(np.sqrt(cat["_judge_sq"].mean()))
+    return out, {}

@@ -1,0 +1,149 @@
+"""The judge: a joint regressor trained from scratch on the robot renders, to read joints off translated images.
+
+It is the image-translation "FCN-score" idea applied to joints. A network that has only ever seen real robot
+renders is shown G(x). If G(x) is a faithful robot image of the person's pose, the judge reads back the reference
+joints. Its penultimate features also serve for KID, a distribution distance to real renders that needs no ground
+truth. Nothing is downloaded: the judge is the project's own J_E architecture (`translation/joint_branch.py`,
+the shared encoder code) trained supervised on the joint-labelled robot frames, with whole episodes held out to
+measure its own accuracy.
+
+Its training data should be many independent poses, not a few long trajectories: on the 1,200 frames of 30
+random-motion episodes that the models train on, it learned the episodes by heart (joint error on held-out
+episodes near chance). `make demo` renders it 4,000 frames in 1,000 short episodes of 4 frames
+(`data/demo/judge`) and scores it on the models' robot dataset, which it never saw.
+
+    python evaluate.py judge --robot data/demo/judge --held-out data/demo/robot --out runs/judge/judge.pt
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from datasets.robot_frames import RobotFrames
+from translation import checkpoint as ckpt_io
+from translation.joint_branch import JointEncoder
+
+
+def to_input(images: np.ndarray, size: int) -> torch.Tensor:
+    """uint8 [N, H, W, 3] -> float [N, 3, size, size] in [-1, 1] (area resize when shrinking)."""
+    out = []
+    for img in images:
+        if img.shape[0] != size or img.shape[1] != size:
+            interp = cv2.INTER_AREA if img.shape[0] > size else cv2.INTER_LINEAR
+            img = cv2.resize(img, (size, size), interpolation=interp)
+        out.append(img)
+    x = torch.from_numpy(np.stack(out)).permute(0, 3, 1, 2).float()
+    return x / 127.5 - 1.0
+
+
+class Judge:
+    def __init__(self, net: JointEncoder, size: int, names: list[str], lower: np.ndarray, upper: np.ndarray,
+                 info: dict | None = None):
+        self.net, self.size, self.names = net.eval(), size, list(names)
+        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.info = info or {}
+
+    @torch.inference_mode()
+    def read(self, images: np.ndarray, batch: int = 64) -> tuple[np.ndarray, np.ndarray]:
+        """Joints in radians [N, dof] and penultimate features [N, F] of uint8 robot images [N, H, W, 3]."""
+        joints, feats = [], []
+        for i in range(0, len(images), batch):
+            h = self.net.features(to_input(images[i:i + batch], self.size)).flatten(1)
+            layers = self.net.head.layers
+            for layer in layers[:-1]:
+                h = nn.functional.leaky_relu(layer(h.unsqueeze(0)).squeeze(0), self.net.head.negative_slope)
+            feats.append(h.numpy())
+            z = torch.sigmoid(layers[-1](h.unsqueeze(0)).squeeze(0)).numpy()
+            joints.append(self.lower + z * (self.upper - self.lower))
+        return np.concatenate(joints), np.concatenate(feats)
+
+    def save(self, path: Path) -> Path:
+        config = {"size": self.size, "ngf": self.net.ngf, "max_channels": self.net.max_channels}
+        return ckpt_io.save(path, {"mode": "judge", "step": self.info.get("steps", 0),
+                                   "config": config, "networks": {"judge": self.net.state_dict()},
+                                   "joints": {"names": self.names, "lower": self.lower.tolist(),
+                                              "upper": self.upper.tolist()}, "info": self.info})
+
+    @classmethod
+    def load(cls, path: Path) -> Judge:
+        ckpt = ckpt_io.load(path)
+        if ckpt.get("mode") != "judge":
+            raise ckpt_io.CheckpointError(f"{path}: expected a judge (evaluate.py judge), found a "
+                                          f"'{ckpt.get('mode')}' checkpoint")
+        j, c = ckpt["joints"], ckpt["config"]
+        net = judge_network(len(j["names"]), int(c["size"]), int(c["ngf"]), int(c["max_channels"]))
+        net.load_state_dict(ckpt["networks"]["judge"])
+        return cls(net, int(ckpt["config"]["size"]), j["names"], j["lower"], j["upper"], ckpt.get("info"))
+
+
+def judge_network(dof: int, size: int, ngf: int = 16, max_channels: int = 128) -> JointEncoder:
+    net = JointEncoder(dof, size, ngf=ngf, max_channels=max_channels)
+    net.ngf, net.max_channels = ngf, max_channels
+    return net
+
+
+def _labelled(robot_dir: Path) -> tuple[RobotFrames, np.ndarray]:
+    data = RobotFrames(robot_dir, load_masks=False)
+    return data, np.stack([data.rgb(i) for i in range(len(data))])
+
+
+def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 64, steps: int = 1500,
+                batch: int = 32, lr: float = 1e-3, ngf: int = 16, seed: int = 0, progress: bool = True) -> Judge:
+    """Train on the robot frames of `robot_dir` at `size` px, and score on `held_out_dir` (another robot dataset
+    of the same scene), or on every fifth episode of `robot_dir`, held out, when there is none."""
+    data, images = _labelled(robot_dir)
+    episodes = np.asarray(data.labels["episode"])
+    test = (episodes % 5 == 4) if held_out_dir is None else np.zeros(len(data), bool)
+    if held_out_dir is None and not test.any():  # fewer than 5 episodes: hold out the last one
+        test = episodes == episodes.max()
+    x_all = to_input(images, size)
+    z_all = torch.from_numpy(np.asarray(data.labels["joints_norm"], np.float32))
+    tr = np.flatnonzero(~test)
+    torch.manual_seed(seed)
+    net = judge_network(z_all.shape[1], size, ngf, 8 * ngf)
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    net.train()
+    for _ in tqdm(range(steps), desc="judge", unit="step", disable=not progress):
+        idx = rng.choice(tr, batch)
+        xb = x_all[idx]
+        # Photometric jitter so that the judge reads geometry, not the renderer's exact colours.
+        xb = (xb * torch.empty(len(idx), 1, 1, 1).uniform_(0.8, 1.2)
+              + torch.empty(len(idx), 3, 1, 1).uniform_(-0.1, 0.1)).clamp(-1, 1)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            loss = nn.functional.l1_loss(net(xb).float(), z_all[idx])
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+    lower, upper = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
+    judge = Judge(net, size, data.joint_names, lower, upper)
+    if held_out_dir is not None:
+        held, held_images = _labelled(held_out_dir)
+        if held.joint_names != data.joint_names:
+            raise ValueError(f"{held_out_dir}: joints {held.joint_names}, the judge's data has {data.joint_names}")
+        q_true = np.asarray(held.labels["joints_rad"])
+    else:
+        held_images, q_true = images[test], np.asarray(data.labels["joints_rad"])[test]
+    q_pred, _ = judge.read(held_images)
+    rmse = np.sqrt(np.mean(angle_diff(q_pred, q_true) ** 2, axis=0))
+    judge.info = {"robot_dataset": str(robot_dir), "held_out": str(held_out_dir or f"{robot_dir} (every 5th episode)"),
+                  "steps": steps, "size": size, "ngf": ngf, "train_frames": int(len(tr)),
+                  "held_out_frames": int(len(q_true)), "train_s": time.perf_counter() - t0,
+                  "held_out_joint_rmse_rad": rmse.tolist(), "held_out_joint_rmse_rad_mean": float(rmse.mean())}
+    return judge
+
+
+def angle_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a - b wrapped to (-pi, pi]: a joint off by a whole turn is in the same place."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    return (d + np.pi) % (2 * np.pi) - np.pi

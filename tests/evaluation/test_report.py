@@ -1,0 +1,141 @@
+"""evaluate.py report end to end: two real (tiny) models on rendered demos, opened in headless Chromium."""
+
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import evaluate
+from datasets.sequences import open_sequences
+from datasets.video import write_video
+from evaluation.judge import Judge, train_judge
+
+CHROMIUM, DRIVER = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver")
+
+
+@pytest.fixture(scope="module")
+def judge_path(tmp_path_factory, tiny_dataset):
+    judge = train_judge(tiny_dataset, steps=4, batch=8, progress=False)
+    return judge.save(tmp_path_factory.mktemp("judge") / "judge.pt")
+
+
+def report(*argv):
+    return evaluate.main(["report", *map(str, argv), "--quiet"])
+
+
+def open_in_chromium(index: Path) -> dict:
+    """Load the page from disk in a real headless Chromium; what it shows of its images and videos."""
+    assert CHROMIUM.is_file() and DRIVER.is_file(), \
+        "Chromium is not installed: the set-up (make test) installs Debian's chromium and chromium-driver"
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"):
+        opts.add_argument(a)
+    opts.binary_location = str(CHROMIUM)
+    driver = webdriver.Chrome(service=Service(str(DRIVER)), options=opts)
+    try:
+        driver.get(index.resolve().as_uri())
+        deadline = time.time() + 30
+        state = {}
+        while time.time() < deadline:
+            state = driver.execute_script("""
+                return {images: [...document.images].map(i => [i.getAttribute('src'), i.complete, i.naturalWidth]),
+                        videos: [...document.querySelectorAll('video')].map(v =>
+                            [v.getAttribute('src'), v.readyState, v.error ? v.error.code : null, v.videoWidth]),
+                        tables: document.querySelectorAll('table').length,
+                        title: document.title};""")
+            if all(v[1] >= 2 or v[2] is not None for v in state["videos"]) and all(i[1] for i in state["images"]):
+                break
+            time.sleep(0.3)
+        return state
+    finally:
+        driver.quit()
+
+
+def test_report_compares_a_joint_model_and_cyclegan_and_renders_in_chromium(
+        tiny_joint, tiny_cyclegan, tiny_demos, judge_path, tmp_path):
+    out = tmp_path / "report"
+    assert report("--checkpoints", f"joint={tiny_joint}", f"cyclegan={tiny_cyclegan}", "--demos", tiny_demos,
+                  "--out", out, "--judge", judge_path) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    joint, cg = metrics["models"]
+    assert (joint["name"], cg["name"]) == ("joint", "cyclegan")
+    for key in ("ee_error_cm", "ee_error_cm_p90", "joint_rmse_rad", "within_limits", "clear_of_table",
+                "mean_abs_jerk_rad_s3", "l_real_distance", "ssim_G", "psnr_G", "l1_mask_G", "iou_G", "iou_J",
+                "consistency_iou", "consistency_judge_iou", "judge_joint_rmse_rad", "judge_ee_error_cm", "kid",
+                "flicker_G", "flicker_J", "flicker_render"):
+        assert joint["metrics"][key] is not None and np.isfinite(joint["metrics"][key]), key
+    # CycleGAN is scored on every image and judge metric; what needs a joint branch says why it is absent.
+    for key in ("ssim_G", "iou_G", "consistency_judge_iou", "judge_ee_error_cm", "kid", "flicker_G"):
+        assert cg["metrics"][key] is not None, key
+    assert "ee_error_cm" not in cg["metrics"] and "no joint branch" in cg["absent"]["trajectory"]
+    assert 0 <= joint["metrics"]["within_limits"] <= 1 and joint["metrics"]["ee_error_cm"] > 0
+    test_frames = sum(len(s) for s in open_sequences(tiny_demos, split="test", random_frames=False))
+    assert joint["metrics"]["frames"] == test_frames
+    # The silhouette method on perfect translations (at 32 px, where the arm is a few pixels wide) beats an
+    # untrained model's noise by far.
+    assert metrics["reference_renders"]["iou_G"] > 3 * max(joint["metrics"]["iou_G"], cg["metrics"]["iou_G"])
+    with open(out / "metrics.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert [r[0] for r in rows[1:]] == ["joint", "cyclegan", "reference renders"]
+    page = open_in_chromium(out / "index.html")
+    assert page["title"] == "Artifact evaluation" and page["tables"] >= 2
+    assert len(page["images"]) >= 4 and len(page["videos"]) >= 2
+    broken = [i for i in page["images"] if not (i[1] and i[2] > 0)]
+    assert not broken, f"broken images: {broken}"
+    bad = [v for v in page["videos"] if v[2] is not None or v[1] < 2 or v[3] == 0]
+    assert not bad, f"videos that do not play: {bad}"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_videos_without_ground_truth_get_the_metrics_that_need_none(tiny_joint, tiny_demos, judge_path, tmp_path):
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    seq = open_sequences(tiny_demos, split="test", random_frames=False)[0]
+    write_video(videos / "mine.mp4", [seq.frame(i) for i in range(len(seq))], fps=15)
+    out = tmp_path / "report"
+    assert report("--checkpoints", tiny_joint, "--demos", videos, "--out", out, "--judge", judge_path) == 0
+    m = json.loads((out / "metrics.json").read_text())["models"][0]
+    for key in ("within_limits", "mean_abs_dq_rad", "consistency_iou", "consistency_judge_iou", "kid", "flicker_G"):
+        assert m["metrics"][key] is not None, key
+    assert "ee_error_cm" not in m["metrics"] and "ssim_G" not in m["metrics"]
+    assert "without ground truth" in m["absent"]["trajectory"] and "without ground truth" in m["absent"]["images"]
+    assert "without ground truth" in (out / "index.html").read_text()
+
+
+def test_bad_inputs_are_refused_before_a_report_is_written(tiny_joint, tiny_demos, judge_path, tmp_path, capsys):
+    ckpt = torch.load(tiny_joint, weights_only=True)
+    ckpt["robot"] = "ur5"
+    other = tmp_path / "ur5.pt"
+    torch.save(ckpt, other)
+    out = tmp_path / "report"
+    assert report("--checkpoints", tiny_joint, other, "--demos", tiny_demos, "--out", out, "--judge",
+                  judge_path) == 2
+    err = capsys.readouterr().err
+    assert "one report compares models of one robot" in err and "ur5" in err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert report("--checkpoints", tiny_joint, "--demos", empty, "--out", out, "--judge", judge_path) == 2
+    assert "empty" in capsys.readouterr().err
+    # A report that already exists is kept when a new one fails.
+    (out).mkdir()
+    (out / "index.html").write_text("the earlier report")
+    assert report("--checkpoints", tiny_joint, "--demos", tmp_path / "missing", "--out", out) == 2
+    assert (out / "index.html").read_text() == "the earlier report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty", "report", "ur5.pt"]
+
+
+def test_judge_round_trip(tiny_dataset, judge_path):
+    judge = Judge.load(judge_path)
+    images = np.zeros((3, 40, 40, 3), np.uint8)
+    q, feats = judge.read(images)
+    assert q.shape == (3, 6) and feats.shape[0] == 3
+    lo, hi = np.array(judge.lower), np.array(judge.upper)
+    assert np.all((q >= lo) & (q <= hi))
+    assert "held_out_joint_rmse_rad" in judge.info
