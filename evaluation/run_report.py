@@ -78,7 +78,7 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         judge = train_judge(Path(robot_dir), steps=opts.judge_steps, progress=opts.progress)
         if opts.judge is not None:
             judge.save(opts.judge)
-    if judge.names != first.joint_names:
+    if "joints" in first.ckpt and judge.names != first.joint_names:
         raise CheckpointError(f"{opts.judge}: the judge reads joints {judge.names}, the models have "
                               f"{first.joint_names}")
     size = max(m.preprocess.crop_size for _, m in models)
