@@ -26,7 +26,7 @@ from tqdm import tqdm
 import typed_config
 from conversion import outputs
 from conversion.inference import Translator
-from conversion.pipeline import ConvertOptions, convert_sequence, scene_record, write_index
+from conversion.pipeline import ConvertOptions, convert_sequence, write_index
 from conversion.postprocess import PostprocessConfig, derivatives
 from conversion.robot import COLLISION_FLAGS, RobotStage, scene_config
 from datasets.format import DatasetFormatError, write_json_atomic
@@ -110,7 +110,7 @@ def convert(args: argparse.Namespace) -> int:
             raise typed_config.ConfigError(f"{args.scene or where}: the scene's robot is '{rcfg.robot.name}', the "
                                            f"checkpoint's '{model.robot}'")
         stage = RobotStage(rcfg)
-        scene = scene_record(rcfg)
+        scene = typed_config.to_dict(rcfg)
     results = []
     try:
         for seq in tqdm(seqs, desc="sequences", unit="seq", disable=args.quiet or len(seqs) == 1):
@@ -148,15 +148,8 @@ def replay(args: argparse.Namespace) -> int:
     if q.shape[1] != len(spec.joint_names):
         raise RobotAssetError(f"{traj['source']}: {q.shape[1]} joint columns, the robot '{robot}' has "
                               f"{len(spec.joint_names)}")
-    if args.scene is not None:
-        rcfg, _ = scene_config(None, args.scene)
-    elif traj["source"].endswith(".json"):
-        import json
-
-        saved = json.loads(Path(traj["source"]).read_text()).get("scene")
-        rcfg = scene_config({"render_config": saved} if saved else None)[0]
-    else:
-        rcfg = scene_config(None)[0]
+    # The scene the trajectory was converted in (its JSON records it), unless --scene names another.
+    rcfg, _ = scene_config({"render_config": traj["scene"]} if traj["scene"] else None, args.scene)
     with RobotStage(rcfg) as stage:
         lo, hi = stage.robot_limits
         within = np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)

@@ -81,8 +81,8 @@ def write_trajectory(folder: Path, meta: dict, t: np.ndarray, q: np.ndarray, fra
 
 
 def read_trajectory(path: Path, fps: float | None = None) -> dict:
-    """{"q" [N, dof], "fps", "names" (or None), "robot" (or None), "source"} from trajectory.json, a CSV with a
-    time_s column and one column per joint, or an .npy of [N, dof] radians (which needs `fps`)."""
+    """{"q" [N, dof], "fps", "names", "robot", "scene" (None where unknown), "source"} from trajectory.json, a
+    CSV with a time_s column and one column per joint, or an .npy of [N, dof] radians (which needs `fps`)."""
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.json"
@@ -99,7 +99,8 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
                                   f"{d.get('kind') if isinstance(d, dict) else type(d).__name__!r}")
         q = np.asarray(d.get("joints_rad"), float)
         names = list(d["joints"]["names"])
-        out = {"q": q, "fps": fps or float(d["fps"]), "names": names, "robot": d.get("robot"), "source": str(path)}
+        out = {"q": q, "fps": fps or float(d["fps"]), "names": names, "robot": d.get("robot"), "source": str(path),
+               "scene": d.get("scene")}
     elif suffix == ".csv":
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
@@ -117,7 +118,7 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
         if fps is None and (len(times) < 2 or np.any(dts <= 0)):
             raise TrajectoryError(f"{path}: time_s must increase from row to row (or give --fps)")
         out = {"q": table, "fps": fps or float(1.0 / np.median(dts)), "names": names, "robot": None,
-               "source": str(path)}
+               "source": str(path), "scene": None}
     elif suffix == ".npy":
         if fps is None:
             raise TrajectoryError(f"{path}: an .npy trajectory holds no timing; give --fps")
@@ -125,7 +126,8 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
             q = np.load(path, allow_pickle=False)
         except ValueError as exc:
             raise TrajectoryError(f"{path}: not a readable .npy array ({exc})") from exc
-        out = {"q": np.asarray(q, float), "fps": fps, "names": None, "robot": None, "source": str(path)}
+        out = {"q": np.asarray(q, float), "fps": fps, "names": None, "robot": None, "source": str(path),
+               "scene": None}
     else:
         raise TrajectoryError(f"{path}: expected a trajectory .json, .csv or .npy, found '{suffix}'")
     q = out["q"]

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-import typed_config
 from conversion.inference import Translator
 from conversion.outputs import atomic_folder, plot_trajectory, side_by_side, write_trajectory
 from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
@@ -148,10 +147,6 @@ def _write_videos(folder: Path, model: Translator, seq: Sequence, res: dict, tra
             yield side_by_side({"input": frame, **{k: v[i] for k, v in columns.items()}}, opts.video_height)
 
     write_video(folder / "side_by_side.mp4", panels(), fps)
-
-
-def scene_record(cfg) -> dict:
-    return typed_config.to_dict(cfg)
 
 
 def write_index(out: Path, results: list[dict]) -> Path:
