@@ -55,8 +55,8 @@ class Sequence:
     @classmethod
     def from_frames(cls, name: str, frames: list[np.ndarray], fps: float | None = None) -> Sequence:
         """A sequence of frames already in memory."""
-        seq = cls(name, Path(name), files=[], fps=fps)
-        seq._files, seq._frames, seq._length = None, list(frames), len(frames)
+        seq = cls(name, Path(name), files=[], fps=fps)  # not a video: is_video is False
+        seq._frames, seq._length = list(frames), len(frames)
         return seq
 
     @property
@@ -138,7 +138,7 @@ def open_sequences(path: str | Path, split: str = "train", random_frames: bool =
         seqs += [Sequence(p.name, p, image_files(p)) for p in folders]
     else:
         seqs = [Sequence(path.name, path, image_files(path))]
-    empty = [s.source for s in seqs if s.is_video is False and len(s) == 0]
+    empty = [s.source for s in seqs if not s.is_video and len(s) == 0]
     if empty or not seqs:
         raise fmt.DatasetFormatError(f"{empty[0] if empty else path}: expected frames, found none")
     return seqs

@@ -66,21 +66,18 @@ def load_demos(path: Path, split: str = "test", max_frames: int | None = None) -
     demos: list[Demo] = []
     if (path / fmt.MANIFEST).is_file():
         manifest = read_manifest(path)
-        names = (list(manifest["splits"][split]) if split != "all"
-                 else [d["name"] for d in manifest["demos"]])
-        if not names:
+        seqs = open_sequences(path, split=split, random_frames=False)  # validates the manifest and the frames
+        if not seqs:
             raise fmt.DatasetFormatError(f"{path}: the '{split}' split lists no demos")
-        fps = float(manifest.get("fps", 15.0))
-        for name in names:
-            d = sequence_dir(path, name)
-            frames = np.stack([read_image(f) for f in image_files(d / fmt.RGB_DIR)])
-            truth = load_truth(path, name) if (d / fmt.TRUTH).is_file() else None
+        for s in seqs:
+            d = sequence_dir(path, s.name)
+            truth = load_truth(path, s.name) if (d / fmt.TRUTH).is_file() else None
             ref, mask = None, None
             ref_dir = d / fmt.REFERENCE_DIR
             if (ref_dir / fmt.RGB_DIR).is_dir() and (ref_dir / fmt.MASKS).is_file():
                 ref = np.stack([read_image(f) for f in image_files(ref_dir / fmt.RGB_DIR)])
                 mask = fmt.unpack_masks(fmt.read_npz(ref_dir / fmt.MASKS, "reference masks", ("bits", "shape")))
-            demos.append(Demo(name, frames, fps, truth, ref, mask))
+            demos.append(Demo(s.name, np.stack(list(s.frames())), float(s.fps or 15.0), truth, ref, mask))
         if not manifest.get("reference_renders", True) or any(d.reference is None for d in demos):
             notes["reference"] = f"{path} has no reference renders (rendered with --no-reference)"
     else:
@@ -159,6 +156,11 @@ def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | N
     return Context(stage, judge, size, empty, feats)
 
 
+def _ee_error_cm(q: np.ndarray, hand: np.ndarray, ctx: Context) -> np.ndarray:
+    """Distance (cm) from the TCP at joints `q` [N, dof] to the hand [N, 3]."""
+    return 100 * np.linalg.norm(tcp_position(q, ctx.stage.base_pose(), ctx.stage.tcp_offset) - hand, axis=1)
+
+
 def _mean(x) -> float | None:
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]
@@ -169,7 +171,6 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
                    progress: bool = True, label: str = "") -> tuple[dict, dict, list[DemoResult]]:
     """(metrics, absent: group -> reason, per-demo results) of one model on `demos`."""
     stage, judge, size = ctx.stage, ctx.judge, ctx.size
-    base, tcp = stage.base_pose(), stage.tcp_offset
     acc: dict[str, list] = {}
     results = []
 
@@ -215,15 +216,14 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
         if demo.truth is not None:
             hand = demo.truth["hand_position"]
             ref_q = demo.truth["robot_joints_rad"]
-            r.judge_ee_error_cm = 100 * np.linalg.norm(tcp_position(r.q_judge, base, tcp) - hand, axis=1)
+            r.judge_ee_error_cm = _ee_error_cm(r.q_judge, hand, ctx)
             add("judge_ee_error_cm", r.judge_ee_error_cm)
             add("_judge_sq", (angle_diff(r.q_judge, ref_q) ** 2).reshape(-1))
             r.series["reference_q"] = ref_q
             if r.q is not None:
-                r.ee_error_cm = 100 * np.linalg.norm(tcp_position(r.q, base, tcp) - hand, axis=1)
+                r.ee_error_cm = _ee_error_cm(r.q, hand, ctx)
                 add("ee_error_cm", r.ee_error_cm)
                 add("_joint_sq", (angle_diff(r.q, ref_q) ** 2).reshape(-1))
-                add("_joint_sq_per_joint", (angle_diff(r.q, ref_q) ** 2).mean(0))
         if demo.reference is not None:
             ref = im.resize(demo.reference, size)
             mask = im.resize(demo.reference_mask, size, nearest=True)
@@ -233,7 +233,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
                 add(f"ssim_{name}", im.ssim(img, ref))
                 add(f"psnr_{name}", im.psnr(img, ref))
                 add(f"l1_mask_{name}", im.masked_l1(img, ref, mask))
-                add(f"iou_{name}", im.iou(im.silhouette(img, ctx.empty), mask))
+                add(f"iou_{name}", im.iou(sil_g if name == "G" else im.silhouette(img, ctx.empty), mask))
         results.append(r)
 
     cat = {k: np.concatenate(v) for k, v in acc.items()}
@@ -268,7 +268,6 @@ def reference_floor(demos: list[Demo], ctx: Context) -> tuple[dict, dict]:
     translation would score (silhouette IoU < 1 measures the silhouette method, judge errors the judge)."""
     if demos[0].reference is None:
         return {}, {"all": "no reference renders"}
-    base, tcp = ctx.stage.base_pose(), ctx.stage.tcp_offset
     acc: dict[str, list] = {}
     for d in demos:
         ref = im.resize(d.reference, ctx.size)
@@ -277,8 +276,7 @@ def reference_floor(demos: list[Demo], ctx: Context) -> tuple[dict, dict]:
         acc.setdefault("flicker_G", []).append(im.warping_error(ref))
         q, _ = ctx.judge.read(d.reference)
         if d.truth is not None:
-            acc.setdefault("judge_ee_error_cm", []).append(
-                100 * np.linalg.norm(tcp_position(q, base, tcp) - d.truth["hand_position"], axis=1))
+            acc.setdefault("judge_ee_error_cm", []).append(_ee_error_cm(q, d.truth["hand_position"], ctx))
             acc.setdefault("_judge_sq", []).append((angle_diff(q, d.truth["robot_joints_rad"]) ** 2).reshape(-1))
     cat = {k: np.concatenate(v) for k, v in acc.items()}
     out = {"iou_G": _mean(cat["iou_G"]), "flicker_G": _mean(cat["flicker_G"])}
