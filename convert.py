@@ -7,6 +7,19 @@
     python convert.py --checkpoint CKPT --input demo.mp4 --out converted/ --no-videos # the trajectory only
     python convert.py --checkpoint CYCLEGAN.pt --input demo.mp4 --out converted/ --images-only
     python convert.py --replay converted/demo/trajectory.json --out replay/          # render a trajectory
+    python convert.py --route pose --input data/demo/human --out converted_pose/     # the pose route
+    python convert.py --route pose --input demo.mp4 --camera camera.yaml --out converted_pose/ --estimator mediapipe
+    python convert.py --route pose --mapping cycleae [--checkpoint CAE.pt] --input demo.mp4 --camera camera.yaml ...
+
+Two routes from a video. The joint route (the default with a translation checkpoint) reads the robot's joints
+off the frames with the model's J_E. The pose route (pose/) estimates the person's keypoints and maps them to
+the robot: by metric retargeting of the right palm through the closed-form IK (`--mapping retarget`, the
+default) or by the CycleAutoencoder (`--mapping cycleae`; its checkpoint from `evaluate.py cycleae
+--save-model`, or the built-in one, trained in seconds and cached). Its estimator is `synthetic` (the project's
+keypoint network, trained on the renderer's ground truth: for videos of the rendered scene) or `mediapipe` (for
+real people); `auto` picks the synthetic one when its checkpoint exists and the camera is the one it was trained
+for, MediaPipe otherwise. The pose route needs the camera: a demos dataset carries it in its manifest; for a video
+give `--camera FILE` (pose/calibration.py documents the YAML/JSON form).
 
 Each input sequence gets a folder OUT/<name>/ (written atomically): trajectory.csv / .json / .npy, and the
 videos G.mp4, J.mp4, render.mp4 (the robot executing the trajectory in PyBullet) and side_by_side.mp4.
@@ -27,18 +40,37 @@ import typed_config
 from conversion import outputs
 from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence, write_index
+from conversion.pose_route import PoseRoute
 from conversion.postprocess import PostprocessConfig, derivatives
 from conversion.robot import COLLISION_FLAGS, RobotStage, scene_config
+from datasets import format as fmt
 from datasets.format import DatasetFormatError, write_json_atomic
 from datasets.sequences import open_sequences
 from datasets.video import VideoError, write_video
+from pose import calibration
+from pose.estimators import EstimatorError, SyntheticEstimator
 from render.robot_assets import RobotAssetError, robot_spec
 from translation.checkpoint import CheckpointError
+
+DEFAULT_ESTIMATOR = Path("runs/pose_estimator/estimator.pt")  # what `make demo` trains
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", type=Path, help="a train.py checkpoint (joint mode; cyclegan with --images-only)")
+    p.add_argument("--checkpoint", type=Path, help="a train.py checkpoint (joint mode; cyclegan with --images-only); "
+                   "with --route pose, a CycleAutoencoder checkpoint for --mapping cycleae")
+    p.add_argument("--route", choices=["joint", "pose"],
+                   help="joint: J_E of a translation checkpoint (the default with --checkpoint); pose: a pose "
+                   "estimator and a mapping (the default without)")
+    p.add_argument("--estimator", default="auto", choices=["auto", "synthetic", "mediapipe"],
+                   help="pose route: the pose estimator (auto: synthetic for the scene it was trained on, else "
+                   "mediapipe)")
+    p.add_argument("--estimator-checkpoint", type=Path, default=DEFAULT_ESTIMATOR,
+                   help="pose route: the synthetic estimator (python -m pose train)")
+    p.add_argument("--mapping", choices=["retarget", "cycleae"],
+                   help="pose route: metric retargeting (the default) or the CycleAutoencoder")
+    p.add_argument("--camera", type=Path, help="pose route: the camera file (YAML/JSON; default: the demos "
+                   "dataset's manifest)")
     p.add_argument("--input", type=Path, help="a video, a folder of frames, a folder of videos, or a demos dataset")
     p.add_argument("--replay", type=Path, help="render a trajectory (.json, .csv or .npy) instead of converting")
     p.add_argument("--out", type=Path, required=True, help="output folder")
@@ -73,8 +105,17 @@ def parse(argv: list[str]) -> argparse.Namespace:
     args = p.parse_args(argv)
     if (args.replay is None) == (args.input is None):
         p.error("give --input (with --checkpoint) to convert, or --replay TRAJECTORY")
-    if args.input is not None and args.checkpoint is None:
-        p.error("--input needs --checkpoint")
+    if args.route is None:
+        args.route = "joint" if args.checkpoint is not None else "pose"
+    if args.route == "joint" and args.input is not None and args.checkpoint is None:
+        p.error("--input needs --checkpoint (or --route pose)")
+    if args.route == "pose":
+        if args.images_only:
+            p.error("--images-only writes G(x) videos of a translation checkpoint; the pose route has none")
+        if args.mapping is None:
+            args.mapping = "cycleae" if args.checkpoint is not None else "retarget"
+        if args.checkpoint is not None and args.mapping != "cycleae":
+            p.error("with --route pose, --checkpoint is a CycleAutoencoder for --mapping cycleae")
     if args.batch_size < 1 or args.video_height < 16:
         p.error("--batch-size must be at least 1 and --video-height at least 16")
     return args
@@ -96,13 +137,11 @@ def convert(args: argparse.Namespace) -> int:
         raise typed_config.ConfigError("--images-only writes videos only; it cannot be combined with --no-videos")
     bf16 = None if args.precision == "auto" else args.precision == "bf16"
     # Everything that can be refused is checked before anything is written.
+    if args.route == "pose":
+        seqs = _open_inputs(args)
+        return _convert(args, opts, seqs, *pose_route(args))
     model = Translator.load(args.checkpoint, args.device, bf16, robot=args.robot, need_joints=not args.images_only)
-    seqs = open_sequences(args.input, split=args.split, random_frames=False, decode=False)
-    names = [s.name for s in seqs]
-    if len(set(names)) != len(names):
-        dup = next(n for n in names if names.count(n) > 1)
-        raise DatasetFormatError(f"{args.input}: two inputs would both write {args.out / dup} (a video and a "
-                                 "folder of the same name); rename one")
+    seqs = _open_inputs(args)
     stage, scene = None, None
     if not opts.images_only:
         rcfg, where = scene_config(model.ckpt, args.scene)
@@ -111,6 +150,64 @@ def convert(args: argparse.Namespace) -> int:
                                            f"checkpoint's '{model.robot}'")
         stage = RobotStage(rcfg)
         scene = typed_config.to_dict(rcfg)
+    return _convert(args, opts, seqs, model, stage, scene)
+
+
+def _open_inputs(args: argparse.Namespace) -> list:
+    seqs = open_sequences(args.input, split=args.split, random_frames=False, decode=False)
+    names = [s.name for s in seqs]
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise DatasetFormatError(f"{args.input}: two inputs would both write {args.out / dup} (a video and a "
+                                 "folder of the same name); rename one")
+    return seqs
+
+
+def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
+    """The pose route for this input: camera, scene, estimator and mapping, all checked before any work."""
+    from render.config import RenderConfig
+
+    is_demos = (args.input / fmt.MANIFEST).is_file()
+    if args.camera is not None:
+        calib = calibration.from_file(args.camera)
+    elif is_demos:
+        calib = calibration.from_manifest(args.input)
+    else:
+        raise calibration.CalibrationError(
+            f"{args.input}: the pose route maps the person into the robot's world and needs the camera that filmed "
+            "it; give --camera FILE (YAML or JSON: width, height and eye/target/fov_deg or K and camera_T_world; "
+            "see pose/calibration.py)")
+    if args.scene is not None:
+        rcfg = typed_config.load(RenderConfig, args.scene)
+    elif is_demos:
+        manifest = fmt.read_json(args.input / fmt.MANIFEST, "manifest")
+        rcfg = typed_config.from_dict(RenderConfig, manifest.get("config") or {}, f"{args.input} (config)")
+    else:
+        rcfg = RenderConfig()
+    if args.robot and args.robot != rcfg.robot.name:
+        raise typed_config.ConfigError(f"the pose route maps to the scene's robot '{rcfg.robot.name}', not "
+                                       f"'{args.robot}'")
+    estimator = args.estimator
+    if estimator == "auto":
+        estimator = "mediapipe"
+        if args.estimator_checkpoint is not None and args.estimator_checkpoint.is_file():
+            try:
+                SyntheticEstimator(args.estimator_checkpoint).check_camera(calib, calib.height)
+                estimator = "synthetic"
+            except EstimatorError:
+                pass
+    stage = RobotStage(rcfg)
+    try:
+        route = PoseRoute.build(estimator, args.estimator_checkpoint, args.mapping, args.checkpoint, calib, stage,
+                                "cpu" if args.device == "auto" else args.device)
+    except BaseException:
+        stage.close()
+        raise
+    print(f"pose route: estimator {estimator}, mapping {args.mapping}, camera {calib.source}", file=sys.stderr)
+    return route, stage, typed_config.to_dict(rcfg)
+
+
+def _convert(args: argparse.Namespace, opts: ConvertOptions, seqs, model, stage, scene) -> int:
     results = []
     try:
         for seq in tqdm(seqs, desc="sequences", unit="seq", disable=args.quiet or len(seqs) == 1):
@@ -175,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return replay(args) if args.replay is not None else convert(args)
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
-            RobotAssetError, ValueError) as exc:
+            RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

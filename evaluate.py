@@ -11,9 +11,12 @@ test demos' keypoints to UR10 trajectories, scored with the trajectory metrics (
 
     python evaluate.py report --checkpoints A.pt [NAME=B.pt ...] --demos data/demo/human --out reports/artifacts
                               [--judge runs/judge/judge.pt] [--split test|train|all] [--max-frames N]
+    python evaluate.py report --checkpoints A.pt --routes pose:synthetic:retarget pose:mediapipe:retarget \
+                              --demos data/demo/human --judge runs/judge/judge.pt --out reports/both_routes
     python evaluate.py judge --robot data/demo/judge --held-out data/demo/robot --out runs/judge/judge.pt
 
-`report` compares translation models (any mode but joint_decoder) on held-out demos and writes a folder that
+`report` compares translation models (any mode but joint_decoder) and pose routes (`--routes`, pose/) on held-out
+demos and writes a folder that
 opens in a browser (index.html, metrics.json, metrics.csv, plots, image grids, videos); see evaluation/artifacts.py
 for the metrics. `judge` trains the joint regressor that reads joints off G(x) (evaluation/judge.py); `report`
 trains one when --judge names no file yet, and saves it there.
@@ -132,7 +135,9 @@ def cmd_report(args) -> int:
     from evaluation.run_report import ReportOptions, run
 
     opts = ReportOptions(split=args.split, max_frames=args.max_frames, videos=args.videos, judge=args.judge,
-                         judge_steps=args.judge_steps, device=args.device, progress=not args.quiet)
+                         judge_steps=args.judge_steps, device=args.device, progress=not args.quiet,
+                         routes=tuple(args.routes), estimator_checkpoint=args.estimator_checkpoint,
+                         cycleae_checkpoint=args.cycleae_checkpoint, camera=args.camera)
     start = time.perf_counter()
     index = run(args.checkpoints, args.demos, args.out, opts)
     print(f"report written in {time.perf_counter() - start:.0f} s", file=sys.stderr)
@@ -170,7 +175,16 @@ def main(argv: list[str] | None = None) -> int:
                    help="processes training settings in parallel (results do not depend on it)")
     c.add_argument("--quiet", action="store_true")
     r = sub.add_parser("report", help="artifact evaluation of translation models on held-out demos (HTML)")
-    r.add_argument("--checkpoints", nargs="+", required=True, help="checkpoints, each PATH or NAME=PATH")
+    r.add_argument("--checkpoints", nargs="+", default=[], help="checkpoints, each PATH or NAME=PATH")
+    r.add_argument("--routes", nargs="+", default=[],
+                   help="pose routes, each [NAME=]pose:ESTIMATOR:MAPPING (ESTIMATOR synthetic|mediapipe, MAPPING "
+                   "retarget|cycleae), scored beside the checkpoints")
+    r.add_argument("--estimator-checkpoint", type=Path, default=Path("runs/pose_estimator/estimator.pt"),
+                   help="the synthetic pose estimator (python -m pose train)")
+    r.add_argument("--cycleae-checkpoint", type=Path, default=None,
+                   help="CycleAutoencoder for pose:*:cycleae (default: the built-in one, trained and cached)")
+    r.add_argument("--camera", type=Path, default=None, help="camera file for the pose routes (default: the "
+                   "demos dataset's manifest)")
     r.add_argument("--demos", type=Path, required=True, help="a human-demos dataset, or videos / frame folders")
     r.add_argument("--out", type=Path, required=True, help="report folder (replaced when the new one is whole)")
     r.add_argument("--split", default="test", choices=["test", "train", "all"])

@@ -1,9 +1,10 @@
 """Convert one human sequence into a robot trajectory and robot videos (the work behind `convert.py`).
 
-Two passes over the input. The first streams its frames through J_E (and G and J_D when videos are wanted) in
-batches; the trajectory is post-processed, checked for collisions and written. The second decodes the input
-again for the side-by-side video, next to G(x), J(x) and the re-render, so a long video is never held in memory
-at its own resolution.
+Two passes over the input. The first streams its frames through the route: J_E (and G and J_D when videos are
+wanted) in batches for the joint route, the pose estimator and the mapping for the pose route
+(conversion/pose_route.py); the trajectory is post-processed, checked for collisions and written. The second
+decodes the input again for the side-by-side video, next to G(x), J(x) (or the landmarks drawn on the input) and
+the re-render, so a long video is never held in memory at its own resolution.
 """
 
 from __future__ import annotations
@@ -18,11 +19,13 @@ from tqdm import tqdm
 
 from conversion.inference import Translator
 from conversion.outputs import atomic_folder, plot_trajectory, side_by_side, write_trajectory
+from conversion.pose_route import PoseRoute, draw_landmarks
 from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
 from conversion.robot import RobotStage
 from datasets import format as fmt
 from datasets.sequences import Sequence
 from datasets.video import write_video
+from render.human import KEYPOINTS
 
 DEFAULT_FPS = 15.0  # a folder of frames has no frame rate of its own; the renderer's
 
@@ -65,14 +68,17 @@ def _summary(traj: Trajectory) -> dict[str, int]:
     return {k: len(v) for k, v in traj.flagged().items()}
 
 
-def convert_sequence(model: Translator, seq: Sequence, out: Path, opts: ConvertOptions,
+def convert_sequence(model: Translator | PoseRoute, seq: Sequence, out: Path, opts: ConvertOptions,
                      stage: RobotStage | None, scene: dict | None = None) -> dict:
     """Write `out` (one folder, atomically) for `seq`; returns what was written and how long each part took."""
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     want_joints = not opts.images_only
-    res = infer_sequence(model, seq, images=opts.videos, joints=want_joints, batch_size=opts.batch_size,
-                         progress=opts.progress)
+    if isinstance(model, PoseRoute):
+        res = model.infer_sequence(seq, progress=opts.progress)
+    else:
+        res = infer_sequence(model, seq, images=opts.videos, joints=want_joints, batch_size=opts.batch_size,
+                             progress=opts.progress)
     timings["decode_infer_s"] = time.perf_counter() - t0
     n = len(next(iter(res.values())))
     fps = float(opts.fps or seq.fps or DEFAULT_FPS)
@@ -85,10 +91,11 @@ def convert_sequence(model: Translator, seq: Sequence, out: Path, opts: ConvertO
                                model.joint_names, opts.post)
             timings["postprocess_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()
+            traj.flags.update(res.get("flags", {}))
             traj.flags.update(stage.collision_flags(traj.q, opts.post.clearance))
             timings["collision_check_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()
-            write_trajectory(tmp, _meta(model, seq, stage, traj, fps, res["joints"], opts, scene), traj.t, traj.q,
+            write_trajectory(tmp, _meta(model, seq, stage, traj, fps, res, opts, scene), traj.t, traj.q,
                              traj.frame_flags())
             timings["write_trajectory_s"] = time.perf_counter() - t1
             if opts.videos:  # the pictures go with the videos; --no-videos is the lean path
@@ -104,32 +111,46 @@ def convert_sequence(model: Translator, seq: Sequence, out: Path, opts: ConvertO
     return result
 
 
-def _meta(model: Translator, seq: Sequence, stage: RobotStage, traj: Trajectory, fps: float, z: np.ndarray,
-          opts: ConvertOptions, scene: dict | None) -> dict:
+def _meta(model: Translator | PoseRoute, seq: Sequence, stage: RobotStage, traj: Trajectory, fps: float,
+          res: dict, opts: ConvertOptions, scene: dict | None) -> dict:
     lower, upper = stage.robot_limits if opts.post.limits == "robot" else model.joint_limits
     task_lo, task_hi = model.joint_limits
-    return {
+    pose = isinstance(model, PoseRoute)
+    meta = {
         "robot": model.robot,
         "joints": {"names": model.joint_names, "lower": lower.tolist(), "upper": upper.tolist(),
                    "normalisation_lower": task_lo.tolist(), "normalisation_upper": task_hi.tolist(),
                    "max_velocity": stage.max_velocity.tolist(), "limits_used": opts.post.limits},
         "fps": fps / traj.time_scale, "source_fps": fps, "time_scale": traj.time_scale,
         "source": {"path": str(seq.source), "name": seq.name, "type": "video" if seq.is_video else "frames"},
-        "checkpoint": model.identity(),
+        ("pose_route" if pose else "checkpoint"): model.identity(),
         "postprocess": asdict(opts.post),
         "unwrapped_joints": traj.unwrapped_joints,
         "max_velocity_reached": traj.max_velocity.tolist(),
         "max_acceleration_reached": traj.max_acceleration.tolist(),
         "flags": traj.flagged(), "flag_counts": _summary(traj),
         "scene": scene,
-        "raw_joints_norm": np.round(z, 6).tolist(),
+        "raw_joints_norm": np.round(res["joints"], 6).tolist(),
     }
+    if pose:  # what the estimator saw, per frame (NaN -> null where no person was found)
+        lm = res["landmarks"]
+        meta["landmarks"] = {"keypoints": list(KEYPOINTS), "estimator": lm.estimator,
+                             "found": lm.found.tolist(), "score": np.round(lm.score, 4).tolist(),
+                             "uv": _nullable(lm.uv, 2), "world": _nullable(lm.world, 4)}
+    return meta
 
 
-def _write_videos(folder: Path, model: Translator, seq: Sequence, res: dict, traj: Trajectory | None,
+def _nullable(a: np.ndarray, digits: int) -> list:
+    """A float array as nested lists with NaN as None (JSON has no NaN)."""
+    return [None if not np.isfinite(row).all() else np.round(row, digits).tolist() for row in a]
+
+
+def _write_videos(folder: Path, model: Translator | PoseRoute, seq: Sequence, res: dict, traj: Trajectory | None,
                   stage: RobotStage | None, fps: float, opts: ConvertOptions) -> None:
-    write_video(folder / "G.mp4", res["G"], fps)
-    columns = {"G(x)": res["G"]}
+    columns = {}
+    if "G" in res:
+        write_video(folder / "G.mp4", res["G"], fps)
+        columns["G(x)"] = res["G"]
     if "J" in res:
         write_video(folder / "J.mp4", res["J"], fps)
         columns["J(x)"] = res["J"]
@@ -140,11 +161,16 @@ def _write_videos(folder: Path, model: Translator, seq: Sequence, res: dict, tra
         write_video(folder / "render.mp4", rendered, fps / traj.time_scale)
         columns["robot executing"] = rendered
 
+    n = len(res["joints"]) if "joints" in res else len(res["G"])
+    uv = res["landmarks"].uv if "landmarks" in res else None
+
     def panels() -> Iterator[np.ndarray]:
         for i, frame in enumerate(seq.frames()):
-            if i >= len(res["G"]):
+            if i >= n:
                 break
-            yield side_by_side({"input": frame, **{k: v[i] for k, v in columns.items()}}, opts.video_height)
+            first = {"input": frame} if uv is None else {
+                f"input, {res['landmarks'].estimator} landmarks": draw_landmarks(frame, uv[i], opts.video_height)}
+            yield side_by_side({**first, **{k: v[i] for k, v in columns.items()}}, opts.video_height)
 
     write_video(folder / "side_by_side.mp4", panels(), fps)
 

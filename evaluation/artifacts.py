@@ -39,7 +39,10 @@ from datasets.robot_frames import read_image
 from datasets.sequences import Sequence, image_files, open_sequences
 from evaluation import images as im
 from evaluation.judge import Judge, angle_diff
-from render.ur_ik import tcp_position
+from evaluation.trajectory import tcp_error_cm
+from render.human import KEYPOINTS
+
+HAND = KEYPOINTS.index("right_hand")
 
 
 @dataclass
@@ -112,7 +115,7 @@ class DemoResult:
     """Per-frame outputs and series of one model on one demo (for plots, grids and videos)."""
 
     name: str
-    G: np.ndarray
+    G: np.ndarray | None  # None for the pose route, which draws no robot image
     J: np.ndarray | None = None
     render: np.ndarray | None = None
     q: np.ndarray | None = None  # trajectory, radians
@@ -120,6 +123,10 @@ class DemoResult:
     ee_error_cm: np.ndarray | None = None
     judge_ee_error_cm: np.ndarray | None = None
     series: dict = field(default_factory=dict)
+    landmarks: np.ndarray | None = None  # [N, K, 2] pixels of the input (the pose route)
+
+    def __len__(self) -> int:
+        return len(self.G) if self.G is not None else len(self.q)
 
 
 @dataclass
@@ -158,13 +165,66 @@ def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | N
 
 def _ee_error_cm(q: np.ndarray, hand: np.ndarray, ctx: Context) -> np.ndarray:
     """Distance (cm) from the TCP at joints `q` [N, dof] to the hand [N, 3]."""
-    return 100 * np.linalg.norm(tcp_position(q, ctx.stage.base_pose(), ctx.stage.tcp_offset) - hand, axis=1)
+    return tcp_error_cm(q, hand, ctx.stage.base_pose(), ctx.stage.tcp_offset)
 
 
 def _mean(x) -> float | None:
     x = np.asarray(x, float)
     x = x[np.isfinite(x)]
     return float(x.mean()) if x.size else None
+
+
+def _score_trajectory(add, r: DemoResult, z: np.ndarray, demo: Demo, ctx: Context, limits, names: list[str],
+                      extra_flags: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Conversion's trajectory from normalised joints `z` [N, dof] (with the video's clock kept), its feasibility
+    and smoothness, its re-render, and against the ground truth its end-effector and joint errors. Fills `r` and
+    returns the re-render and its mask at the evaluation size."""
+    stage, size = ctx.stage, ctx.size
+    traj = postprocess(z, demo.fps, limits, stage.robot_limits, stage.max_velocity, names,
+                       PostprocessConfig(timing="flag"))
+    traj.flags.update(extra_flags or {})
+    traj.flags.update(stage.collision_flags(traj.q, 0.0))
+    r.q = traj.q
+    rendered, masks = zip(*stage.render_with_masks(traj.q), strict=True)
+    r.render = np.stack(rendered)
+    R, M = im.resize(r.render, size), im.resize(np.stack(masks), size, nearest=True)
+    add("flicker_render", im.warping_error(R))
+    add("within_limits", ~traj.flags["clamped"])
+    add("clear_of_table", ~traj.flags["table_collision"])
+    add("free_of_self_collision", ~traj.flags["self_collision"])
+    add("mean_abs_dq_rad", np.abs(np.diff(traj.q, axis=0)).mean(1) if len(traj.q) > 1 else [])
+    jerk = np.diff(traj.q, n=3, axis=0) * demo.fps**3 if len(traj.q) > 3 else np.zeros((0, 6))
+    add("mean_abs_jerk_rad_s3", np.abs(jerk).mean(1))
+    if demo.truth is not None:
+        r.ee_error_cm = _ee_error_cm(r.q, demo.truth["hand_position"], ctx)
+        add("ee_error_cm", r.ee_error_cm)
+        add("_joint_sq", (angle_diff(r.q, demo.truth["robot_joints_rad"]) ** 2).reshape(-1))
+        r.series["reference_q"] = demo.truth["robot_joints_rad"]
+    if demo.reference is not None:
+        ref = im.resize(demo.reference, size)
+        mask = im.resize(demo.reference_mask, size, nearest=True)
+        add("ssim_render", im.ssim(R, ref))
+        add("psnr_render", im.psnr(R, ref))
+        add("l1_mask_render", im.masked_l1(R, ref, mask))
+        add("iou_render", im.iou(M, mask))
+    return R, M
+
+
+def _summarise(acc: dict[str, list], demos: list[Demo]) -> tuple[dict, dict]:
+    """Per-frame values -> means (and medians, p90 and RMSEs where they are reported); and the raw arrays."""
+    cat = {k: np.concatenate(v) for k, v in acc.items()}
+    m: dict[str, float | None] = {"frames": float(sum(len(d.frames) for d in demos))}
+    for k, v in cat.items():
+        if not k.startswith("_"):
+            m[k] = _mean(v)
+    if "ee_error_cm" in cat:
+        e = cat["ee_error_cm"]
+        m.update(ee_error_cm_median=float(np.median(e)), ee_error_cm_p90=float(np.percentile(e, 90)))
+        m["joint_rmse_rad"] = float(np.sqrt(cat["_joint_sq"].mean()))
+    if "judge_ee_error_cm" in cat:
+        m["judge_ee_error_cm_median"] = float(np.median(cat["judge_ee_error_cm"]))
+        m["judge_joint_rmse_rad"] = float(np.sqrt(cat["_judge_sq"].mean()))
+    return m, cat
 
 
 def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: dict, batch_size: int = 32,
@@ -190,23 +250,10 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
         add("flicker_G", im.warping_error(G))
         if model.has_joints:
             J = im.resize(res["J"], size)
-            traj = postprocess(res["joints"], demo.fps, model.joint_limits, stage.robot_limits, stage.max_velocity,
-                               model.joint_names, PostprocessConfig(timing="flag"))
-            traj.flags.update(stage.collision_flags(traj.q, 0.0))
-            r.q = traj.q
-            rendered, masks = zip(*stage.render_with_masks(traj.q), strict=True)
-            r.render = np.stack(rendered)
-            R, M = im.resize(r.render, size), im.resize(np.stack(masks), size, nearest=True)
+            R, M = _score_trajectory(add, r, res["joints"], demo, ctx, model.joint_limits, model.joint_names)
             add("consistency_iou", im.iou(sil_g, M))
             add("consistency_ssim", im.ssim(G, R))
             add("flicker_J", im.warping_error(J))
-            add("flicker_render", im.warping_error(R))
-            add("within_limits", ~traj.flags["clamped"])
-            add("clear_of_table", ~traj.flags["table_collision"])
-            add("free_of_self_collision", ~traj.flags["self_collision"])
-            add("mean_abs_dq_rad", np.abs(np.diff(traj.q, axis=0)).mean(1) if len(traj.q) > 1 else [])
-            jerk = np.diff(traj.q, n=3, axis=0) * demo.fps**3 if len(traj.q) > 3 else np.zeros((0, 6))
-            add("mean_abs_jerk_rad_s3", np.abs(jerk).mean(1))
             bank = model.ckpt.get("joint_bank")
             if bank is not None:
                 b = np.asarray(bank, float)
@@ -220,10 +267,6 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
             add("judge_ee_error_cm", r.judge_ee_error_cm)
             add("_judge_sq", (angle_diff(r.q_judge, ref_q) ** 2).reshape(-1))
             r.series["reference_q"] = ref_q
-            if r.q is not None:
-                r.ee_error_cm = _ee_error_cm(r.q, hand, ctx)
-                add("ee_error_cm", r.ee_error_cm)
-                add("_joint_sq", (angle_diff(r.q, ref_q) ** 2).reshape(-1))
         if demo.reference is not None:
             ref = im.resize(demo.reference, size)
             mask = im.resize(demo.reference_mask, size, nearest=True)
@@ -236,18 +279,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
                 add(f"iou_{name}", im.iou(sil_g if name == "G" else im.silhouette(img, ctx.empty), mask))
         results.append(r)
 
-    cat = {k: np.concatenate(v) for k, v in acc.items()}
-    m: dict[str, float | None] = {"frames": float(sum(len(d.frames) for d in demos))}
-    for k, v in cat.items():
-        if not k.startswith("_"):
-            m[k] = _mean(v)
-    if "ee_error_cm" in cat:
-        e = cat["ee_error_cm"]
-        m.update(ee_error_cm_median=float(np.median(e)), ee_error_cm_p90=float(np.percentile(e, 90)))
-        m["joint_rmse_rad"] = float(np.sqrt(cat["_joint_sq"].mean()))
-    if "judge_ee_error_cm" in cat:
-        m["judge_ee_error_cm_median"] = float(np.median(cat["judge_ee_error_cm"]))
-        m["judge_joint_rmse_rad"] = float(np.sqrt(cat["_judge_sq"].mean()))
+    m, cat = _summarise(acc, demos)
     feats = cat["_judge_features"].reshape(-1, ctx.real_features.shape[1])
     m["kid"], m["kid_std"] = im.kid(feats, ctx.real_features)
     absent = {}
@@ -258,6 +290,47 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
     if demos[0].truth is None:
         absent["trajectory"] = absent.get("trajectory") or notes.get("truth", "no ground truth")
         absent["judge_error"] = notes.get("truth", "no ground truth")
+    if demos[0].reference is None:
+        absent["images"] = notes.get("reference", "no reference renders")
+    return m, absent, results
+
+
+def evaluate_route(route, demos: list[Demo], ctx: Context, notes: dict, progress: bool = True,
+                   label: str = "") -> tuple[dict, dict, list[DemoResult]]:
+    """(metrics, absent, per-demo results) of the pose route (conversion/pose_route.py) on `demos`: the same
+    trajectory, feasibility, re-render and flicker metrics as a joint model, and the estimator's own errors."""
+    acc: dict[str, list] = {}
+    results = []
+
+    def add(key, values):
+        acc.setdefault(key, []).append(np.atleast_1d(np.asarray(values, float)))
+
+    lo, hi = route.joint_limits
+    for demo in tqdm(demos, desc=label or route.name, unit="demo", disable=not progress, leave=False):
+        lm = route.landmarks(demo.seq)
+        q, flags = route.joints_from(lm, demo.name)
+        r = DemoResult(demo.name, None, landmarks=lm.uv)
+        _score_trajectory(add, r, (q - lo) / (hi - lo), demo, ctx, route.joint_limits, route.joint_names, flags)
+        add("person_found", lm.found)
+        add("unreachable", flags["unreachable"])
+        if demo.truth is not None and lm.found.any():
+            found, t = lm.found, demo.truth
+            add("_hand_2d_px", np.linalg.norm(lm.uv[found, HAND] - t["keypoints_2d"][found, HAND], axis=1))
+            add("_hand_3d_cm", 100 * np.linalg.norm(lm.world[found, HAND] - t["hand_position"][found], axis=1))
+            add("keypoints_2d_px", np.linalg.norm(lm.uv[found] - t["keypoints_2d"][found], axis=2).mean(1))
+        results.append(r)
+    m, cat = _summarise(acc, demos)
+    for key in ("_hand_2d_px", "_hand_3d_cm"):
+        if key in cat and cat[key].size:
+            m[f"estimator{key}_median"] = float(np.median(cat[key]))
+            m[f"estimator{key}_p90"] = float(np.percentile(cat[key], 90))
+    absent = {"consistency": "the pose route draws no robot image G(x) to compare",
+              "judge_error": "the pose route draws no robot image for the judge to read",
+              "judge": "the pose route draws no robot image G(x)",
+              "flicker": "the pose route draws no G(x) or J(x) (the re-render's flicker is given)"}
+    if demos[0].truth is None:
+        absent["trajectory"] = notes.get("truth", "no ground truth")
+        absent["estimator"] = notes.get("truth", "no ground truth")
     if demos[0].reference is None:
         absent["images"] = notes.get("reference", "no reference renders")
     return m, absent, results

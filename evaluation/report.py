@@ -37,6 +37,7 @@ METRICS = [
     ("within_limits", "frames within the joint limits", "feasibility", "higher", 3),
     ("clear_of_table", "frames clear of the table", "feasibility", "higher", 3),
     ("free_of_self_collision", "frames free of self-collision", "feasibility", "higher", 3),
+    ("unreachable", "frames whose hand target is out of reach (pose route)", "feasibility", "lower", 3),
     ("mean_abs_dq_rad", "smoothness: mean |dq| per frame (rad)", "feasibility", "lower", 4),
     ("mean_abs_jerk_rad_s3", "smoothness: mean |jerk| (rad/s^3)", "feasibility", "lower", 1),
     ("l_real_distance", "L_real: distance to the joint bank (normalised)", "feasibility", "lower", 4),
@@ -48,6 +49,10 @@ METRICS = [
     ("psnr_J", "PSNR of J(x) vs reference (dB)", "images", "higher", 2),
     ("l1_mask_J", "L1 of J(x) inside the robot mask", "images", "lower", 4),
     ("iou_J", "robot silhouette IoU of J(x)", "images", "higher", 3),
+    ("ssim_render", "SSIM of the re-render vs reference", "images", "higher", 3),
+    ("psnr_render", "PSNR of the re-render vs reference (dB)", "images", "higher", 2),
+    ("l1_mask_render", "L1 of the re-render inside the robot mask", "images", "lower", 4),
+    ("iou_render", "robot silhouette IoU of the re-render (its own mask)", "images", "higher", 3),
     ("consistency_iou", "G(x) vs re-render at J_E(x): silhouette IoU", "consistency", "higher", 3),
     ("consistency_ssim", "G(x) vs re-render at J_E(x): SSIM", "consistency", "higher", 3),
     ("consistency_judge_iou", "G(x) vs render at the judge's joints: silhouette IoU", "consistency", "higher", 3),
@@ -55,11 +60,17 @@ METRICS = [
     ("judge_ee_error_cm", "judge on G(x): end-effector error, mean (cm)", "judge_error", "lower", 1),
     ("judge_ee_error_cm_median", "judge on G(x): end-effector error, median (cm)", "judge_error", "lower", 1),
     ("kid", "KID on judge features vs real robot images", "judge", "lower", 3),
+    ("person_found", "pose estimator: frames with a person found", "estimator", "higher", 3),
+    ("estimator_hand_2d_px_median", "pose estimator: palm pixel error, median (px)", "estimator", "lower", 2),
+    ("estimator_hand_2d_px_p90", "pose estimator: palm pixel error, 90th percentile (px)", "estimator", "lower", 2),
+    ("estimator_hand_3d_cm_median", "pose estimator: palm world error, median (cm)", "estimator", "lower", 1),
+    ("estimator_hand_3d_cm_p90", "pose estimator: palm world error, 90th percentile (cm)", "estimator", "lower", 1),
+    ("keypoints_2d_px", "pose estimator: mean keypoint pixel error (px)", "estimator", "lower", 2),
     ("flicker_G", "flicker: warping error of G(x)", "flicker", "lower", 4),
     ("flicker_J", "flicker: warping error of J(x)", "flicker", "lower", 4),
     ("flicker_render", "flicker: warping error of the re-render", "flicker", "lower", 4),
 ]
-BARS = ["ee_error_cm", "joint_rmse_rad", "ssim_G", "iou_G", "consistency_judge_iou", "judge_ee_error_cm", "kid",
+BARS = ["ee_error_cm_median", "joint_rmse_rad", "ssim_G", "iou_G", "consistency_judge_iou", "judge_ee_error_cm", "kid",
         "flicker_G"]
 
 
@@ -124,8 +135,9 @@ def plot_trajectories(path: Path, models: list[dict], demo_index: int, names: li
         for c, m in zip(colors, models, strict=True):
             r = m["results"][demo_index]
             if r.q is not None:
-                ax.plot(r.q[:, j], color=c, lw=1.4, label=f"{m['name']}: J_E trajectory")
-            ax.plot(r.q_judge[:, j], color=c, lw=1, ls=":", label=f"{m['name']}: judge on G(x)")
+                ax.plot(r.q[:, j], color=c, lw=1.4, label=f"{m['name']}: trajectory")
+            if r.q_judge is not None:
+                ax.plot(r.q_judge[:, j], color=c, lw=1, ls=":", label=f"{m['name']}: judge on G(x)")
         ax.set_title(names[j], fontsize=9)
         ax.tick_params(labelsize=7)
     for ax in axes[-1]:
@@ -147,18 +159,18 @@ def plot_ee_error(path: Path, models: list[dict]) -> bool:
     for c, m in zip(colors, models, strict=True):
         start = 0
         for i, r in enumerate(m["results"]):
-            x = np.arange(len(r.G)) + start
+            x = np.arange(len(r)) + start
             if r.ee_error_cm is not None:
                 ax.plot(x, r.ee_error_cm, color=c, lw=1.3, label=f"{m['name']}: trajectory" if i == 0 else None)
             if r.judge_ee_error_cm is not None:
                 ax.plot(x, r.judge_ee_error_cm, color=c, lw=0.9, ls=":",
                         label=f"{m['name']}: judge on G(x)" if i == 0 else None)
-            start += len(r.G)
+            start += len(r)
     start = 0
     for r in models[0]["results"]:
         ax.axvline(start, color="0.8", lw=0.8)
         ax.text(start + 1, ax.get_ylim()[1] * 0.97, r.name, fontsize=7, va="top", color="0.4")
-        start += len(r.G)
+        start += len(r)
     ax.set_xlabel("frame (demos one after another)", fontsize=8)
     ax.set_ylabel("end-effector error (cm)", fontsize=8)
     ax.legend(fontsize=7, ncol=2)
@@ -168,8 +180,15 @@ def plot_ee_error(path: Path, models: list[dict]) -> bool:
     return True
 
 
-def _columns(demo, r, i: int) -> dict[str, np.ndarray]:
-    cols = {"input": demo.frames[i], "G(x)": r.G[i]}
+def _columns(demo, r, i: int, height: int) -> dict[str, np.ndarray]:
+    if r.landmarks is not None:
+        from conversion.pose_route import draw_landmarks
+
+        cols = {"input, landmarks": draw_landmarks(demo.frames[i], r.landmarks[i], height)}
+    else:
+        cols = {"input": demo.frames[i]}
+    if r.G is not None:
+        cols["G(x)"] = r.G[i]
     if r.J is not None:
         cols["J(x)"] = r.J[i]
     if r.render is not None:
@@ -182,7 +201,7 @@ def _columns(demo, r, i: int) -> dict[str, np.ndarray]:
 def image_grid(path: Path, demo, r, frames: list[int], height: int = 128) -> None:
     import cv2
 
-    rows = [side_by_side(_columns(demo, r, i), height) for i in frames]
+    rows = [side_by_side(_columns(demo, r, i, height), height) for i in frames]
     ok, buf = cv2.imencode(".png", np.concatenate(rows, 0)[:, :, ::-1])
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_bytes(buf.tobytes())
@@ -190,7 +209,7 @@ def image_grid(path: Path, demo, r, frames: list[int], height: int = 128) -> Non
 
 
 def demo_video(path: Path, demo, r, height: int = 192) -> None:
-    write_video(path, (side_by_side(_columns(demo, r, i), height) for i in range(len(r.G))), demo.fps)
+    write_video(path, (side_by_side(_columns(demo, r, i, height), height) for i in range(len(r))), demo.fps)
 
 
 def _cell(metrics: dict, absent: dict, key: str, group: str, digits: int, best: bool) -> str:

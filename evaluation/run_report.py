@@ -11,12 +11,14 @@ import numpy as np
 
 from conversion.inference import Translator, check_robot
 from conversion.outputs import atomic_folder
+from conversion.pose_route import PoseRoute
 from conversion.robot import RobotStage, scene_config
 from datasets import format as fmt
 from evaluation import report as rep
-from evaluation.artifacts import evaluate_model, load_demos, make_context, reference_floor
+from evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
 from evaluation.judge import Judge, train_judge
 from translation.checkpoint import CheckpointError
+from typed_config import ConfigError
 
 
 @dataclass
@@ -29,6 +31,10 @@ class ReportOptions:
     judge_steps: int = 1500
     device: str = "auto"
     progress: bool = True
+    routes: tuple[str, ...] = ()  # pose routes, each [NAME=]pose:ESTIMATOR:MAPPING (parse_routes)
+    estimator_checkpoint: Path | None = None  # the synthetic pose estimator
+    cycleae_checkpoint: Path | None = None  # the CycleAutoencoder of `pose:*:cycleae` (default: the built-in one)
+    camera: Path | None = None  # camera file for the pose routes (default: the demos dataset's manifest)
 
 
 def parse_models(specs: list[str]) -> list[tuple[str, Path]]:
@@ -48,6 +54,29 @@ def parse_models(specs: list[str]) -> list[tuple[str, Path]]:
     return out
 
 
+def parse_routes(specs: list[str] | tuple[str, ...], taken: set[str]) -> list[tuple[str, str, str]]:
+    """[NAME=]pose:ESTIMATOR:MAPPING -> (name, estimator, mapping); the name defaults to pose_ESTIMATOR_MAPPING."""
+    from pose.estimators import ESTIMATORS
+    from pose.mapping import MAPPINGS
+
+    out = []
+    for spec in specs:
+        name, sep, body = spec.partition("=")
+        if not sep:
+            name, body = "", spec
+        parts = body.split(":")
+        if len(parts) != 3 or parts[0] != "pose" or parts[1] not in ESTIMATORS or parts[2] not in MAPPINGS:
+            raise ConfigError(f"route '{spec}': expected [NAME=]pose:ESTIMATOR:MAPPING with ESTIMATOR one of "
+                              f"{list(ESTIMATORS)} and MAPPING one of {list(MAPPINGS)}")
+        base = name or f"pose_{parts[1]}_{parts[2]}"
+        name, k = base, 2
+        while name in taken:
+            name, k = f"{base}_{k}", k + 1
+        taken.add(name)
+        out.append((name, parts[1], parts[2]))
+    return out
+
+
 def check_same_robot(models: list[tuple[str, Translator]]) -> None:
     first_name, first = models[0]
     for name, m in models[1:]:
@@ -62,13 +91,21 @@ def check_same_robot(models: list[tuple[str, Translator]]) -> None:
 def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> Path:
     t0 = time.perf_counter()
     named = parse_models(specs)
+    routes = parse_routes(opts.routes, {n for n, _ in named})
+    if not named and not routes:
+        raise ConfigError("give --checkpoints, --routes or both: there is nothing to compare")
     models = [(name, Translator.load(path, opts.device, need_joints=False, check=False)) for name, path in named]
-    check_same_robot(models)
-    check_robot(models[0][1].ckpt, models[0][1].path, None)
+    if models:
+        check_same_robot(models)
+        check_robot(models[0][1].ckpt, models[0][1].path, None)
     demos, notes = load_demos(demos_path, opts.split, opts.max_frames)
-    first = models[0][1]
-    rcfg, scene_from = scene_config(first.ckpt)
-    robot_dir = first.cfg.data.robot or None
+    first = models[0][1] if models else None
+    if first is not None:
+        rcfg, scene_from = scene_config(first.ckpt)
+    else:
+        rcfg, scene_from = _demos_scene(demos_path)
+    robot_dir = (first.cfg.data.robot or None) if first is not None else None
+    calib = _route_camera(opts.camera, demos_path) if routes else None
     if opts.judge is not None and opts.judge.is_file():
         judge = Judge.load(opts.judge)
     else:
@@ -78,26 +115,34 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         judge = train_judge(Path(robot_dir), steps=opts.judge_steps, progress=opts.progress)
         if opts.judge is not None:
             judge.save(opts.judge)
-    if "joints" in first.ckpt and judge.names != first.joint_names:
+    if first is not None and "joints" in first.ckpt and judge.names != first.joint_names:
         raise CheckpointError(f"{opts.judge}: the judge reads joints {judge.names}, the models have "
                               f"{first.joint_names}")
-    size = max(m.preprocess.crop_size for _, m in models)
+    size = max((m.preprocess.crop_size for _, m in models), default=64)
     with RobotStage(rcfg) as stage:
+        built = [(name, PoseRoute.build(est, opts.estimator_checkpoint, mapping, opts.cycleae_checkpoint, calib,
+                                        stage)) for name, est, mapping in routes]
         ctx = make_context(stage, judge, size, robot_dir, demos)
         entries = []
         for name, m in models:
             metrics, absent, results = evaluate_model(m, demos, ctx, notes, progress=opts.progress, label=name)
             entries.append({"name": name, "checkpoint": str(m.path), "mode": m.mode, "step": int(m.ckpt["step"]),
                             "metrics": metrics, "absent": absent, "results": results})
+        for name, route in built:
+            metrics, absent, results = evaluate_route(route, demos, ctx, notes, progress=opts.progress, label=name)
+            identity = route.identity()
+            entries.append({"name": name, "checkpoint": identity.get("estimator_checkpoint", "(in the package)"),
+                            "mode": route.name, "step": 0, "route": identity, "metrics": metrics,
+                            "absent": absent, "results": results})
         reference, _ = reference_floor(demos, ctx)
     with atomic_folder(out) as tmp:
         pictures = {"plots": [], "grids": [], "videos": []}
         rep.plot_bars(tmp / "metrics.png", entries, reference)
         pictures["plots"].append(("metrics.png", "Key metrics across models (dashed: the reference renders)."))
-        if rep.plot_trajectories(tmp / "trajectories.png", entries, 0, first.joint_names):
+        if rep.plot_trajectories(tmp / "trajectories.png", entries, 0, stage.names):
             pictures["plots"].append(("trajectories.png", f"Per-joint trajectories on {demos[0].name}: each "
-                                      "model's J_E trajectory (solid) and the judge's reading of its G(x) (dotted), "
-                                      "against the reference (black)."))
+                                      "model's trajectory (solid: J_E's, or the pose route's) and the judge's "
+                                      "reading of its G(x) (dotted), against the reference (black)."))
         if rep.plot_ee_error(tmp / "ee_error.png", entries):
             pictures["plots"].append(("ee_error.png", "End-effector error over time, demos one after another."))
         n0 = len(demos[0].frames)
@@ -106,8 +151,9 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         for e in entries:
             src = f"grid_{rep.slug(e['name'])}.png"
             rep.image_grid(tmp / src, demos[0], e["results"][0], frames)
-            pictures["grids"].append((src, f"{e['name']} on {demos[0].name}, frames {frames}: input | G(x) | "
-                                      "J(x) | re-render | reference (as available)."))
+            pictures["grids"].append((src, f"{e['name']} on {demos[0].name}, frames {frames}: input (with the "
+                                      "pose route's landmarks) | G(x) | J(x) | re-render | reference (as "
+                                      "available)."))
             for d, r in list(zip(demos, e["results"], strict=True))[:opts.videos]:
                 src = f"videos/{rep.slug(e['name'])}_{rep.slug(d.name)}.mp4"
                 rep.demo_video(tmp / src, d, r)
@@ -129,3 +175,27 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
             "judge": judge.info, "notes": notes, "image_size": size, "seconds": time.perf_counter() - t0,
             "metric_labels": {k: label for k, label, *_ in rep.METRICS}})
     return out / "index.html"
+
+
+def _demos_scene(demos_path: Path):
+    """The scene of a human-demos dataset (its manifest's render config), for a report of pose routes only."""
+    import typed_config
+    from render.config import RenderConfig
+
+    manifest = Path(demos_path) / fmt.MANIFEST
+    if manifest.is_file():
+        cfg = fmt.read_json(manifest, "manifest").get("config")
+        if isinstance(cfg, dict):
+            return typed_config.from_dict(RenderConfig, cfg, f"{manifest} (config)"), str(manifest)
+    return RenderConfig(), "defaults (configs/render/default.yaml)"
+
+
+def _route_camera(camera: Path | None, demos_path: Path):
+    from pose import calibration
+
+    if camera is not None:
+        return calibration.from_file(camera)
+    if (Path(demos_path) / fmt.MANIFEST).is_file():
+        return calibration.from_manifest(demos_path)
+    raise calibration.CalibrationError(f"{demos_path}: the pose routes need the camera of these videos; give "
+                                       "--camera FILE (pose/calibration.py)")

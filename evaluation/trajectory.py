@@ -14,11 +14,16 @@ from render.joint_space import JointSpace
 from render.ur_ik import tcp_position
 
 
+def tcp_error_cm(q: np.ndarray, hand: np.ndarray, base_pose: np.ndarray, tcp_offset: float) -> np.ndarray:
+    """Distance (cm) from the TCP at joints `q` [N, D] to the person's hand [N, 3] (or one point [3])."""
+    return 100 * np.linalg.norm(tcp_position(q, base_pose, tcp_offset) - hand, axis=-1)
+
+
 def trajectory_metrics(q: np.ndarray, hand: np.ndarray, reference: np.ndarray, space: JointSpace,
                        base_pose: np.ndarray, tcp_offset: float, fps: float) -> dict:
     """q, reference: [N, D] radians; hand: [N, 3] world. Returns a flat dict of floats."""
     q, reference = np.asarray(q, float), np.asarray(reference, float)
-    err_cm = 100 * np.linalg.norm(tcp_position(q, base_pose, tcp_offset) - hand, axis=1)
+    err_cm = tcp_error_cm(q, hand, base_pose, tcp_offset)
     dq = np.diff(q, axis=0)
     jerk = np.diff(q, n=3, axis=0) * fps**3 if len(q) > 3 else np.zeros((1, q.shape[1]))
     return {

@@ -292,6 +292,9 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
     }
     robot = scene.robot
     if kind == "demo":
+        # The robot must be in place for its IK collision checks: the previous sequence's human frames moved it
+        # away, and without reference renders nothing brings it back.
+        scene.show_robot(True)
         ik = follow_path(hand, robot.base_pose_matrix(), robot.joint_space, robot.spec.gripper_length,
                          robot.in_collision)
         truth["robot_joints_rad"] = ik.joints

@@ -174,7 +174,7 @@ def _gripper_xml(flange: str, length: float) -> list[ET.Element]:
     return list(ET.fromstring(xml))
 
 
-def _cache_root() -> Path:
+def cache_root() -> Path:
     base = os.environ.get("H2R_CACHE") or os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "h2r" / "robots"
 
@@ -186,7 +186,7 @@ def _build_cached(name: str, key_material: bytes, build) -> Path:
     first rename wins and the others drop their identical copies.
     """
     key = hashlib.sha256(key_material + f"|{_PREPARE_VERSION}".encode()).hexdigest()[:16]
-    out_dir = _cache_root() / f"{name}-{key}"
+    out_dir = cache_root() / f"{name}-{key}"
     target = out_dir / f"{name}.urdf"
     if target.is_file():
         return target

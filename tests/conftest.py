@@ -91,3 +91,14 @@ def tiny_cyclegan(tmp_path_factory, tiny_dataset, tiny_demos) -> Path:
     from translation.trainer import Trainer
 
     return Trainer(tiny_train_config(tiny_dataset, tiny_demos, "cyclegan"), tmp_path_factory.mktemp("cg")).run()
+
+
+@pytest.fixture(scope="session")
+def tiny_estimator(tmp_path_factory, tiny_demos) -> Path:
+    """A synthetic pose estimator trained for a few steps on the tiny demos (a real checkpoint, not a good one)."""
+    from pose.keypoint_net import KeypointNetConfig, train
+
+    cfg = KeypointNetConfig(input_size=32, width=8, steps=40, batch=8, negatives=4)
+    out = tmp_path_factory.mktemp("pose") / "estimator.pt"
+    train(tiny_demos, out, cfg, progress=False)
+    return out

@@ -1,0 +1,108 @@
+"""The pose route of `convert.py --route pose`: a pose estimator on the video, then a mapping to UR10 joints.
+
+    route = PoseRoute.build("synthetic", "runs/pose_estimator/estimator.pt", "retarget", None, calib, stage)
+    res = route.infer_sequence(seq)      # {"joints": [N, dof] normalised, "landmarks": Landmarks, "flags": {...}}
+
+It offers what conversion needs of a checkpoint (`Translator`): the robot, its joint names and normalisation, and
+an identity recorded in every trajectory; its joints go through the same post-processing, collision checks and
+outputs as the joint route's (conversion/pipeline.py). The per-frame flags `no_person` (filled by interpolation)
+and `unreachable` (the IK held the last solution) are added to the trajectory's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pose.estimators import Landmarks, load_estimator
+from pose.mapping import CycleAEMapping, builtin_cycleae, fill_missing, retarget
+from render.human import KEYPOINTS
+
+# Skeleton edges drawn on the input frames (KEYPOINTS names).
+EDGES = [("head", "torso"), ("torso", "left_shoulder"), ("torso", "right_shoulder"),
+         ("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"), ("left_wrist", "left_hand"),
+         ("right_shoulder", "right_elbow"), ("right_elbow", "right_wrist"), ("right_wrist", "right_hand")]
+
+
+@dataclass
+class PoseRoute:
+    estimator: object  # pose.estimators.SyntheticEstimator or MediaPipeEstimator
+    mapping: str  # "retarget" or "cycleae"
+    cae: CycleAEMapping | None
+    calib: object  # pose.calibration.Calibration
+    stage: object  # conversion.robot.RobotStage
+    mode: str = "pose"
+
+    @classmethod
+    def build(cls, estimator: str, estimator_checkpoint: Path | None, mapping: str, cae_checkpoint: Path | None,
+              calib, stage, device: str = "cpu") -> PoseRoute:
+        est = load_estimator(estimator, estimator_checkpoint, device)
+        cae = None
+        if mapping == "cycleae":
+            cae = CycleAEMapping.load(cae_checkpoint) if cae_checkpoint else builtin_cycleae()
+        return cls(est, mapping, cae, calib, stage)
+
+    # -- what conversion asks of a model ---------------------------------------------------------------------
+    @property
+    def robot(self) -> str:
+        return self.stage.cfg.robot.name
+
+    @property
+    def joint_names(self) -> list[str]:
+        return self.stage.names
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.stage.task_limits
+
+    @property
+    def name(self) -> str:
+        return f"pose/{self.estimator.name}/{self.mapping}"
+
+    def identity(self) -> dict:
+        out = {"route": "pose", "estimator": self.estimator.name, "mapping": self.mapping,
+               "camera": self.calib.to_dict()}
+        if getattr(self.estimator, "path", None) is not None:
+            out["estimator_checkpoint"] = str(self.estimator.path)
+        if self.cae is not None:
+            out["cycleae"] = {"path": str(self.cae.path) if self.cae.path else None, **self.cae.info}
+        return out
+
+    # -- inference -------------------------------------------------------------------------------------------
+    def landmarks(self, seq) -> Landmarks:
+        return self.estimator.estimate(seq.frames(), self.calib)
+
+    def joints_from(self, lm: Landmarks, source: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """(joints [N, dof] radians, flags) from landmarks."""
+        world, no_person = fill_missing(lm, source)
+        if self.mapping == "retarget":
+            q, unreachable = retarget(world, self.stage)
+        else:
+            q, unreachable = self.cae.map(world), np.zeros(len(world), bool)
+        return q, {"no_person": no_person, "unreachable": unreachable}
+
+    def infer_sequence(self, seq, progress: bool = False) -> dict:
+        lm = self.landmarks(seq)
+        q, flags = self.joints_from(lm, str(seq.source))
+        lo, hi = self.joint_limits
+        return {"joints": (q - lo) / (hi - lo), "landmarks": lm, "flags": flags}
+
+
+def draw_landmarks(frame: np.ndarray, uv: np.ndarray, height: int = 256) -> np.ndarray:
+    """The frame upscaled to `height` with the skeleton drawn (nothing where the keypoints are NaN)."""
+    h, w = frame.shape[:2]
+    s = height / h
+    img = cv2.resize(frame, (round(w * s), height), interpolation=cv2.INTER_LINEAR if s > 1 else cv2.INTER_AREA)
+    img = np.ascontiguousarray(img)
+    if not np.isfinite(uv).all():
+        return img
+    pts = {k: (int(round(u * s)), int(round(v * s))) for k, (u, v) in zip(KEYPOINTS, uv, strict=True)}
+    for a, b in EDGES:
+        cv2.line(img, pts[a], pts[b], (255, 220, 0), max(1, height // 160), cv2.LINE_AA)
+    for k, p in pts.items():
+        cv2.circle(img, p, max(2, height // 80), (255, 60, 60) if k == "right_hand" else (255, 255, 255), -1,
+                   cv2.LINE_AA)
+    return img

@@ -1,0 +1,110 @@
+"""The pose route's own commands.
+
+    python -m pose train --data data/demo/pose_train --out runs/pose_estimator/estimator.pt [--steps=3000 ...]
+    python -m pose estimate --input data/demo/human --out runs/landmarks [--estimator mediapipe]
+
+`train` fits the synthetic keypoint estimator (pose/keypoint_net.py) on a human-demos dataset of random motion
+(`python -m render human-demos --random-frames N`); any KeypointNetConfig field can be overridden as
+`--field=value`, the dialect of train.py. `estimate` runs an estimator on demos or videos and writes, per
+sequence, the landmarks (NPZ) and, on a demos dataset, their error against the ground truth (JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import typed_config
+from datasets import format as fmt
+from pose import calibration
+from pose.estimators import ESTIMATORS, EstimatorError, load_estimator
+from translation.checkpoint import CheckpointError
+
+
+def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
+    p = argparse.ArgumentParser(prog="python -m pose", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+    t = sub.add_parser("train", help="train the synthetic keypoint estimator on rendered random human motion")
+    t.add_argument("--data", type=Path, required=True, help="a human-demos dataset (python -m render human-demos)")
+    t.add_argument("--out", type=Path, required=True, help="the estimator checkpoint to write")
+    t.add_argument("--quiet", action="store_true")
+    e = sub.add_parser("estimate", help="run a pose estimator on demos or videos; score it where there is truth")
+    e.add_argument("--input", type=Path, required=True, help="a human-demos dataset, a video or a folder")
+    e.add_argument("--out", type=Path, required=True, help="output folder")
+    e.add_argument("--estimator", default="synthetic", choices=ESTIMATORS)
+    e.add_argument("--estimator-checkpoint", type=Path, default=Path("runs/pose_estimator/estimator.pt"))
+    e.add_argument("--camera", type=Path, help="camera file (default: the demos dataset's manifest)")
+    e.add_argument("--split", default="test", choices=["test", "train", "all"])
+    e.add_argument("--min-side", type=int, default=512, help="mediapipe: frames are upscaled to this")
+    return p.parse_known_args(argv)
+
+
+def train(args: argparse.Namespace, overrides: list[str]) -> int:
+    from pose.keypoint_net import KeypointNetConfig
+    from pose.keypoint_net import train as fit
+
+    cfg = typed_config.from_dict(KeypointNetConfig, typed_config.apply_overrides({}, overrides, KeypointNetConfig),
+                                 "command line")
+    if not (args.data / fmt.MANIFEST).is_file():
+        raise fmt.DatasetFormatError(f"{args.data}: expected a human-demos dataset (python -m render human-demos "
+                                     "--random-frames N), found no manifest")
+    info = fit(args.data, args.out, cfg, progress=not args.quiet)
+    last = info["curve"][-1]
+    print(f"trained on {info['frames']} frames in {info['train_s']:.0f} s; last batch: palm-weighted 3D error "
+          f"{100 * last['world_m']:.1f} cm", file=sys.stderr)
+    print(args.out)
+    return 0
+
+
+def estimate(args: argparse.Namespace, overrides: list[str]) -> int:
+    from datasets.human_demos import load_truth
+    from datasets.sequences import open_sequences
+    from pose.estimators import keypoint_errors
+
+    if overrides:
+        raise typed_config.ConfigError(f"unrecognised arguments {overrides}")
+    is_demos = (args.input / fmt.MANIFEST).is_file()
+    calib = calibration.from_file(args.camera) if args.camera else (
+        calibration.from_manifest(args.input) if is_demos else None)
+    if calib is None:
+        raise calibration.CalibrationError(f"{args.input}: give --camera FILE (pose/calibration.py)")
+    kwargs = {"min_side": args.min_side} if args.estimator == "mediapipe" else {}
+    est = load_estimator(args.estimator, args.estimator_checkpoint, **kwargs)
+    seqs = open_sequences(args.input, split=args.split, random_frames=False)
+    args.out.mkdir(parents=True, exist_ok=True)
+    summary = {}
+    for s in seqs:
+        lm = est.estimate(s.frames(), calib)
+        path = args.out / f"{s.name}.npz"
+        tmp = path.with_name(f".{path.stem}.tmp.npz")
+        np.savez(tmp, uv=lm.uv, world=lm.world, score=lm.score, found=lm.found)
+        tmp.replace(path)
+        if is_demos:
+            summary[s.name] = keypoint_errors(lm, load_truth(args.input, s.name))
+    if summary:
+        fmt.write_json_atomic(args.out / "errors.json", summary)
+        found = sum(v["found"] for v in summary.values())
+        frames = sum(v["frames"] for v in summary.values())
+        med = np.median([v["hand_3d_cm_median"] for v in summary.values()])
+        print(f"{args.estimator}: person found in {found} of {frames} frames; palm 3D error median of the "
+              f"sequences' medians {med:.1f} cm ({args.out / 'errors.json'})", file=sys.stderr)
+    print(args.out)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, overrides = parse(sys.argv[1:] if argv is None else argv)
+    try:
+        return train(args, overrides) if args.command == "train" else estimate(args, overrides)
+    except (typed_config.ConfigError, fmt.DatasetFormatError, CheckpointError, EstimatorError,
+            calibration.CalibrationError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

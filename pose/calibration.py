@@ -1,0 +1,214 @@
+"""The camera that filmed a demonstration, as the metric mapping needs it: intrinsics, extrinsics, image size,
+and where the person stands.
+
+Two sources, never the ground truth:
+- a human-demos dataset: its manifest's render config (`camera` and `size`), the camera the frames were rendered
+  with (`from_manifest`);
+- a user's file, YAML or JSON (`from_file`), in either of two forms:
+
+      # the render config's look-at form (configs/render/default.yaml, section camera)
+      width: 1280
+      height: 720
+      eye: [2.1, -1.8, 1.9]          # camera position, world metres (z up)
+      target: [0.4, 0.0, 1.0]        # a point it looks at
+      up: [0, 0, 1]                  # optional, default z up
+      fov_deg: 55.0                  # vertical field of view
+      stand_position: [0.0, 0.0]     # optional: where the person stands on the floor (world x, y)
+
+      # or the calibrated form (OpenCV's convention: x right, y down, z forward; pixels from the top-left corner)
+      width: 1280
+      height: 720
+      K: [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
+      camera_T_world: [[...4 x 4...]]   # or world_T_camera
+      stand_position: [0.0, 0.0]
+
+The world frame is the robot's: z up, metres, the robot base (and by default the person) at the origin, the table
+along +x. A file in any other frame would put the robot somewhere else; that is the point of calibrating.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from datasets import format as fmt
+
+_LOOK_AT = {"eye", "target", "up", "fov_deg"}
+_MATRIX = {"K", "camera_T_world", "world_T_camera"}
+_COMMON = {"width", "height", "stand_position"}
+
+
+class CalibrationError(ValueError):
+    """A camera file that cannot be used: names the file, what was expected and what was found."""
+
+
+@dataclass(frozen=True)
+class Calibration:
+    K: np.ndarray  # [3, 3] intrinsics for an image of `width` x `height` pixels
+    camera_T_world: np.ndarray  # [4, 4], OpenCV convention
+    width: int
+    height: int
+    stand_position: tuple[float, float] = (0.0, 0.0)
+    source: str = ""
+
+    def for_image(self, width: int, height: int) -> Calibration:
+        """The same camera for frames resized to `width` x `height` (the aspect ratio must be the file's)."""
+        if (width, height) == (self.width, self.height):
+            return self
+        if abs(width / height - self.width / self.height) > 0.01:
+            raise CalibrationError(f"{self.source}: the calibration is for {self.width}x{self.height} images, the "
+                                   f"video's frames are {width}x{height} (another aspect ratio): give the camera "
+                                   "of this video")
+        s = np.diag([width / self.width, height / self.height, 1.0])
+        return Calibration(s @ self.K, self.camera_T_world, width, height, self.stand_position, self.source)
+
+    @property
+    def eye(self) -> np.ndarray:
+        R, t = self.camera_T_world[:3, :3], self.camera_T_world[:3, 3]
+        return -R.T @ t
+
+    def depth(self, world: np.ndarray) -> np.ndarray:
+        """Camera z (metres along the optical axis) of world points [..., 3]."""
+        R, t = self.camera_T_world[:3, :3], self.camera_T_world[:3, 3]
+        return (np.asarray(world, float) @ R.T + t)[..., 2]
+
+    def project(self, world: np.ndarray) -> np.ndarray:
+        """Pixels (u, v) [..., 2] of world points [..., 3]."""
+        R, t = self.camera_T_world[:3, :3], self.camera_T_world[:3, 3]
+        cam = np.asarray(world, float) @ R.T + t
+        uvw = cam @ self.K.T
+        return uvw[..., :2] / uvw[..., 2:3]
+
+    def backproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """World points [..., 3] at pixels `uv` [..., 2] and camera depths `depth` [...]."""
+        uv = np.asarray(uv, float)
+        rays = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], -1) @ np.linalg.inv(self.K).T
+        cam = rays * np.asarray(depth, float)[..., None]
+        R, t = self.camera_T_world[:3, :3], self.camera_T_world[:3, 3]
+        return (cam - t) @ R  # R^T (cam - t), row-wise
+
+    def to_dict(self) -> dict:
+        return {"width": self.width, "height": self.height, "K": self.K.tolist(),
+                "camera_T_world": self.camera_T_world.tolist(), "stand_position": list(self.stand_position),
+                "source": self.source}
+
+
+def look_at(eye, target, up, fov_deg: float, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """(K, camera_T_world) of a pinhole camera at `eye` looking at `target` (the renderer's camera, whose field of
+    view is vertical; render/camera.py)."""
+    from render.camera import Camera
+
+    cam = Camera(tuple(map(float, eye)), tuple(map(float, target)), tuple(map(float, up)), float(fov_deg), 0.1, 8.0,
+                 int(width), int(height))
+    return cam.intrinsics(), cam.extrinsics()
+
+
+def from_render_config(cfg, source: str) -> Calibration:
+    """The camera of a render config (`render.config.RenderConfig`), at its image size."""
+    K, T = look_at(cfg.camera.eye, cfg.camera.target, cfg.camera.up, cfg.camera.fov_deg, cfg.size, cfg.size)
+    return Calibration(K, T, cfg.size, cfg.size, tuple(map(float, cfg.human.stand_position)), source)
+
+
+def from_manifest(root: str | Path) -> Calibration:
+    """The camera a human-demos dataset was rendered with (its manifest's config)."""
+    import typed_config
+    from datasets.human_demos import read_manifest
+    from render.config import RenderConfig
+
+    path = Path(root) / fmt.MANIFEST
+    manifest = read_manifest(Path(root))
+    if not isinstance(manifest.get("config"), dict):
+        raise CalibrationError(f"{path}: expected the render config (key 'config') to take the camera from; "
+                               "give --camera FILE")
+    cfg = typed_config.from_dict(RenderConfig, manifest["config"], f"{path} (config)")
+    if cfg.randomize.camera_position > 0 or cfg.randomize.camera_target > 0:
+        source = f"{path} (config; the camera was randomised per sequence, this is its nominal pose)"
+    else:
+        source = f"{path} (config)"
+    return from_render_config(cfg, source)
+
+
+def _matrix(data: dict, key: str, shape: tuple[int, int], path: Path) -> np.ndarray:
+    try:
+        m = np.asarray(data[key], float)
+    except (TypeError, ValueError) as exc:
+        raise CalibrationError(f"{path}: '{key}' must be a {shape[0]}x{shape[1]} matrix of numbers, found "
+                               f"{data[key]!r}") from exc
+    if m.shape != shape or not np.isfinite(m).all():
+        raise CalibrationError(f"{path}: '{key}' must be a finite {shape[0]}x{shape[1]} matrix, found shape "
+                               f"{list(m.shape)}")
+    return m
+
+
+def _vector(data: dict, key: str, n: int, path: Path) -> np.ndarray:
+    try:
+        v = np.asarray(data[key], float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise CalibrationError(f"{path}: '{key}' must be {n} numbers, found {data[key]!r}") from exc
+    if v.shape != (n,) or not np.isfinite(v).all():
+        raise CalibrationError(f"{path}: '{key}' must be {n} finite numbers, found {data[key]!r}")
+    return v
+
+
+def from_file(path: str | Path) -> Calibration:
+    """A camera file (YAML or JSON; the module docstring gives both forms)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CalibrationError(f"{path}: expected a camera file (YAML or JSON), found nothing")
+    text = path.read_text()
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        raise CalibrationError(f"{path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'YAML'}: "
+                               f"{str(exc).splitlines()[0]}") from exc
+    if not isinstance(data, dict):
+        raise CalibrationError(f"{path}: expected a mapping of camera keys, found {type(data).__name__}")
+    unknown = sorted(set(data) - _LOOK_AT - _MATRIX - _COMMON)
+    if unknown:
+        raise CalibrationError(f"{path}: unknown keys {unknown}; expected {sorted(_COMMON)} with either "
+                               f"{sorted(_LOOK_AT)} or K and camera_T_world (or world_T_camera)")
+    for key in ("width", "height"):
+        v = data.get(key)
+        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            raise CalibrationError(f"{path}: '{key}' must be the image's size in pixels (a positive integer), "
+                                   f"found {v!r}")
+    width, height = data["width"], data["height"]
+    stand = tuple(_vector(data, "stand_position", 2, path)) if "stand_position" in data else (0.0, 0.0)
+    has_look, has_mat = bool(_LOOK_AT & set(data)), bool(_MATRIX & set(data))
+    if has_look == has_mat:
+        raise CalibrationError(f"{path}: give the camera either as eye/target/fov_deg or as K with camera_T_world "
+                               f"(or world_T_camera), found {'both' if has_look else 'neither'}")
+    if has_look:
+        missing = [k for k in ("eye", "target", "fov_deg") if k not in data]
+        if missing:
+            raise CalibrationError(f"{path}: the look-at form needs {missing}")
+        eye, target = _vector(data, "eye", 3, path), _vector(data, "target", 3, path)
+        up = _vector(data, "up", 3, path) if "up" in data else np.array([0.0, 0.0, 1.0])
+        fov = data["fov_deg"]
+        if not isinstance(fov, int | float) or not 1 < fov < 179:
+            raise CalibrationError(f"{path}: 'fov_deg' must be the vertical field of view in degrees (1-179), "
+                                   f"found {fov!r}")
+        if np.linalg.norm(target - eye) < 1e-6 or np.linalg.norm(np.cross(target - eye, up)) < 1e-6:
+            raise CalibrationError(f"{path}: 'eye' and 'target' must differ and the view must not be along 'up'")
+        K, T = look_at(eye, target, up, float(fov), width, height)
+    else:
+        if "K" not in data or ("camera_T_world" in data) == ("world_T_camera" in data):
+            raise CalibrationError(f"{path}: the calibrated form needs K and exactly one of camera_T_world and "
+                                   "world_T_camera")
+        K = _matrix(data, "K", (3, 3), path)
+        if K[0, 0] <= 0 or K[1, 1] <= 0 or abs(K[2, 2] - 1) > 1e-6 or np.any(K[2, :2] != 0):
+            raise CalibrationError(f"{path}: K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with positive focal "
+                                   f"lengths, found {K.tolist()}")
+        key = "camera_T_world" if "camera_T_world" in data else "world_T_camera"
+        T = _matrix(data, key, (4, 4), path)
+        R = T[:3, :3]
+        if np.abs(R @ R.T - np.eye(3)).max() > 1e-4 or np.linalg.det(R) < 0 or np.abs(T[3] - [0, 0, 0, 1]).max():
+            raise CalibrationError(f"{path}: '{key}' must be a rigid transform (a rotation and a translation, last "
+                                   "row 0 0 0 1)")
+        if key == "world_T_camera":
+            T = np.linalg.inv(T)
+    return Calibration(K, T, width, height, stand, str(path))

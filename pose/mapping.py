@@ -1,0 +1,145 @@
+"""From the person's keypoints to UR10 joints: two mappings.
+
+- `retarget` (metric retargeting, the default): the right palm's world position becomes the gripper's TCP target,
+  and the closed-form UR IK (render/ur_ik.py's `follow_path`, the same that makes the demos' reference) gives the
+  joints, tool pointing down, continuous along the video, within the task joint limits and clear of the table. A
+  target below the block's centre over the table is raised to it (the palm is never lower when it holds the block;
+  lower would drive the gripper into the table). A frame whose target has no collision-free solution holds the
+  last one and is flagged `unreachable`.
+- `cycleae` (the CycleAutoencoder paper): the keypoints become the paper's human representation (unit vectors
+  from the torso to both arms' shoulders, elbows and hands, translation/pose_data.py) and a CycleAutoencoder
+  trained on paired poses maps them to joint quaternions. The model is trained on the built-in pose pairs in
+  seconds and cached (`builtin_cycleae`), or given as a checkpoint (`evaluate.py cycleae --save-model`).
+
+Frames where the estimator found nobody are filled by linear interpolation of the keypoints between the nearest
+frames with a person (held at the ends) and flagged `no_person`: never dropped.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pose.estimators import EstimatorError, Landmarks
+from render.human import KEYPOINTS
+from translation import checkpoint as ckpt_io
+
+MAPPINGS = ("retarget", "cycleae")
+HAND = KEYPOINTS.index("right_hand")
+CAE_MODE = "cycleae"
+
+
+def fill_missing(lm: Landmarks, source: str) -> tuple[np.ndarray, np.ndarray]:
+    """World keypoints [N, K, 3] with the frames without a person interpolated, and those frames [N] bool."""
+    found = np.asarray(lm.found, bool) & np.isfinite(lm.world).all(axis=(1, 2))
+    if not found.any():
+        raise EstimatorError(f"{source}: the {lm.estimator} estimator found no person in any of its {len(found)} "
+                             "frames; expected a video of a person doing the task")
+    world = np.array(lm.world, float)
+    t, known = np.arange(len(found)), np.flatnonzero(found)
+    for k in range(world.shape[1]):
+        for c in range(3):
+            world[:, k, c] = np.interp(t, known, world[known, k, c])
+    return world, ~found
+
+
+def retarget(world: np.ndarray, stage) -> tuple[np.ndarray, np.ndarray]:
+    """Joints [N, dof] (radians) putting the TCP at the right palm of `world` [N, K, 3]; [N] bool unreachable."""
+    from render.ur_ik import follow_path
+
+    sc = stage.cfg.scene
+    hand = np.array(world[:, HAND], float)
+    lo, hi = np.subtract(sc.table_center, np.divide(sc.table_size, 2)), np.add(sc.table_center,
+                                                                               np.divide(sc.table_size, 2))
+    over = np.all((hand[:, :2] >= lo) & (hand[:, :2] <= hi), axis=1)
+    floor = sc.table_height + sc.block_size / 2
+    hand[over, 2] = np.maximum(hand[over, 2], floor)
+    robot = stage.scene
+    ik = follow_path(hand, robot.base_pose_matrix(), robot.joint_space, robot.spec.gripper_length,
+                     robot.in_collision)
+    return ik.joints, ~ik.reachable
+
+
+class CycleAEMapping:
+    """A CycleAutoencoder (translation/motion_mapping.py) for the UR10: 18 human values -> 24 (a quaternion per
+    joint)."""
+
+    def __init__(self, model, info: dict, path: Path | None = None):
+        self.model, self.info, self.path = model.eval(), info, path
+
+    def map(self, world: np.ndarray) -> np.ndarray:
+        from translation.pose_data import human_features, robot_angles
+
+        feats, _ = human_features(world)
+        with torch.no_grad():
+            pred = self.model.a_to_b(torch.as_tensor(feats, dtype=torch.float32)[None])[0].numpy()
+        return np.unwrap(robot_angles(pred), axis=0)
+
+    def save(self, path: Path) -> Path:
+        return ckpt_io.save(Path(path), {"mode": CAE_MODE, "step": self.info.get("epochs", 0),
+                                          "config": {"dim_a": 18, "dim_b": 24}, "info": self.info,
+                                          "networks": {"cycleae": self.model.state_dict()}})
+
+    @classmethod
+    def load(cls, path: str | Path) -> CycleAEMapping:
+        from translation.motion_mapping import CycleAutoencoder
+
+        path = Path(path)
+        ckpt = ckpt_io.load(path)
+        if ckpt.get("mode") != CAE_MODE:
+            raise ckpt_io.CheckpointError(f"{path}: expected a CycleAutoencoder (evaluate.py cycleae --save-model), "
+                                          f"found a '{ckpt.get('mode')}' checkpoint")
+        c = ckpt["config"]
+        if (c.get("dim_a"), c.get("dim_b")) != (18, 24):
+            raise ckpt_io.CheckpointError(f"{path}: the CycleAutoencoder maps {c.get('dim_a')} human values to "
+                                          f"{c.get('dim_b')} robot values; the pose route needs 18 -> 24 (the UR10)")
+        model = CycleAutoencoder(18, 24)
+        try:
+            model.load_state_dict(ckpt["networks"]["cycleae"])
+        except (KeyError, RuntimeError) as exc:
+            raise ckpt_io.CheckpointError(f"{path}: the CycleAutoencoder does not match its config: "
+                                          f"{str(exc).splitlines()[0]}") from exc
+        return cls(model, ckpt.get("info", {}), path)
+
+    @classmethod
+    def train(cls, pairs: int = 788, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
+        """One CycleAutoencoder on all of the built-in pairs (translation/pose_data.py), as `evaluate.py cycleae
+        --demos` trains it."""
+        from translation.motion_protocol import TrainSettings, train_batched
+        from translation.pose_data import make_paired_dataset
+
+        data = make_paired_dataset(pairs, seed=seed)
+        idx = np.arange(len(data))[None]
+        out = train_batched("cycleae", data.human, data.robot, idx, idx[:, : max(1, len(data) // 10)],
+                            TrainSettings(epochs=epochs), seed)
+        return cls(out["model"], {"pairs": pairs, "seed": seed, "epochs": epochs, "data": data.source})
+
+
+def _cache_dir() -> Path:
+    from render.robot_assets import cache_root
+
+    return cache_root()
+
+
+def builtin_cycleae(seed: int = 0) -> CycleAEMapping:
+    """The CycleAutoencoder trained on the built-in pairs, cached in the h2r cache folder (H2R_CACHE)."""
+    path = _cache_dir() / f"cycleae_builtin_seed{seed}.pt"
+    if path.is_file():
+        try:
+            return CycleAEMapping.load(path)
+        except ckpt_io.CheckpointError:
+            pass  # a stale or broken cache entry is rebuilt
+    m = CycleAEMapping.train(seed=seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    m.save(path)
+    m.path = path
+    return m
+
+
+def check_cache_writable() -> None:
+    d = _cache_dir()
+    if d.exists() and not os.access(d, os.W_OK):
+        raise EstimatorError(f"{d}: the h2r cache folder is not writable; set H2R_CACHE to a folder that is")
