@@ -92,6 +92,7 @@ bench: $(STAMP)
 	$(PY) bench/train_speed.py --out bench/results/train_speed.json
 	$(PY) bench/convert_speed.py --out bench/results/convert_speed.json
 	$(PY) bench/report_speed.py --out bench/results/report_speed.json
+	$(PY) bench/pose_route.py --out bench/results/pose_route.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

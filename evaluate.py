@@ -1,13 +1,14 @@
 """Evaluation commands.
 
     python evaluate.py cycleae --out DIR [--repeats 40] [--epochs 200] [--data PAIRS.npz|.csv] [--noise 0.1]
-                               [--pairs 788] [--demos data/demo/human]
+                               [--pairs 788] [--demos data/demo/human] [--save-model CAE.pt]
 
 `cycleae` runs the CycleAutoencoder paper's protocol (translation/motion_protocol.py): accuracy and robustness
 over five test sizes with `--repeats` repeats each, for the CycleAutoencoder, ReDa and Direct, and writes
 DIR/tables.md (the paper's Tables I and II, and the convergence epochs), DIR/results.json and DIR/loss_curves.png.
 With `--demos` (a folder from `python -m render human-demos`), a CycleAutoencoder trained on all pairs maps the
-test demos' keypoints to UR10 trajectories, scored with the trajectory metrics (DIR/demo_trajectories.json, .png).
+test demos' keypoints to UR10 trajectories, scored with the trajectory metrics (DIR/demo_trajectories.json, .png);
+`--save-model` saves that model for the pose route (`convert.py --route pose --mapping cycleae --checkpoint`).
 
     python evaluate.py report --checkpoints A.pt [NAME=B.pt ...] --demos data/demo/human --out reports/artifacts
                               [--judge runs/judge/judge.pt] [--split test|train|all] [--max-frames N]
@@ -32,27 +33,22 @@ import time
 from pathlib import Path
 
 
-def cycleae_on_demos(data, demos_dir: Path, settings, seed: int) -> dict:
-    """Train one CycleAutoencoder on all pairs; map each test demo's keypoints to joints; score them."""
+def cycleae_on_demos(model, data, demos_dir: Path) -> dict:
+    """Map each test demo's keypoints to joints with `model` (a CycleAEMapping trained on all pairs of `data`);
+    score them."""
     import numpy as np
-    import torch
 
     from datasets.human_demos import load_truth, read_manifest
     from evaluation.trajectory import trajectory_metrics
     from render.config import RenderConfig
     from render.joint_space import JointSpace
     from render.robot_assets import ROBOTS
-    from translation.motion_protocol import train_batched
-    from translation.pose_data import human_features, robot_angles
     from typed_config import from_dict
 
     manifest = read_manifest(demos_dir)
     if manifest["robot"] != "ur10" or data.robot.shape[1] != 24:
         raise ValueError(f"{demos_dir}: the demos are for '{manifest['robot']}' and the pairs map to "
                          f"{data.robot.shape[1]} robot values; the demo route needs UR10 pairs (24 values)")
-    n = len(data)
-    idx = np.arange(n)[None]
-    model = train_batched("cycleae", data.human, data.robot, idx, idx[:, : max(1, n // 10)], settings, seed)["model"]
     cfg = from_dict(RenderConfig, manifest["config"])
     space = JointSpace(tuple(manifest["joints"]["names"]), tuple(manifest["joints"]["lower"]),
                        tuple(manifest["joints"]["upper"]))
@@ -61,10 +57,7 @@ def cycleae_on_demos(data, demos_dir: Path, settings, seed: int) -> dict:
     out = {}
     for name in manifest["splits"]["test"] or [d["name"] for d in manifest["demos"]]:
         truth = load_truth(demos_dir, name)
-        feats, _ = human_features(truth["keypoints_3d"])
-        with torch.no_grad():
-            pred = model.a_to_b(torch.as_tensor(feats, dtype=torch.float32)[None])[0].numpy()
-        q = np.unwrap(robot_angles(pred), axis=0)
+        q = model.map(truth["keypoints_3d"])
         out[name] = {"metrics": trajectory_metrics(q, truth["hand_position"], truth["robot_joints_rad"], space, base,
                                                    ROBOTS["ur10"].gripper_length, manifest["fps"]),
                      "joints": q, "reference": truth["robot_joints_rad"], "names": list(space.names)}
@@ -99,6 +92,7 @@ def cmd_cycleae(args) -> int:
     import numpy as np
 
     from datasets.format import write_text_atomic
+    from pose.mapping import CycleAEMapping
     from translation.motion_protocol import TrainSettings, plot_curves, results_json, run_protocol, tables_markdown
     from translation.pose_data import load_pairs, make_paired_dataset
 
@@ -111,8 +105,13 @@ def cmd_cycleae(args) -> int:
     tables = tables_markdown(results, data, args.repeats)
     report = {"source": data.source, "pairs": len(data), "repeats": args.repeats, "epochs": args.epochs,
               "seconds": time.perf_counter() - start, "results": results_json(results)}
+    # One CycleAutoencoder on all pairs, for the demos and for the pose route (convert.py --mapping cycleae).
+    model = CycleAEMapping.fit(data, args.seed, args.epochs) if args.demos or args.save_model else None
+    if args.save_model:
+        model.save(args.save_model)
+        print(f"saved the CycleAutoencoder trained on all {len(data)} pairs: {args.save_model}")
     if args.demos:
-        demos = cycleae_on_demos(data, args.demos, settings, args.seed)
+        demos = cycleae_on_demos(model, data, args.demos)
         report["demos"] = {k: v["metrics"] for k, v in demos.items()}
         mean = {k: float(np.mean([v["metrics"][k] for v in demos.values()])) for k in next(iter(demos.values()))[
             "metrics"]}
@@ -170,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--pairs", type=int, default=788, help="size of the built-in paired set (the paper: 788)")
     c.add_argument("--noise", type=float, default=0.0, help="Kinect-like keypoint noise, metres (e.g. 0.1)")
     c.add_argument("--demos", type=Path, default=None, help="human demos to convert with the trained model")
+    c.add_argument("--save-model", type=Path, default=None,
+                   help="save a CycleAutoencoder trained on all pairs (for convert.py --route pose --mapping cycleae)")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
                    help="processes training settings in parallel (results do not depend on it)")

@@ -145,6 +145,10 @@ class MediaPipeEstimator:
     name = "mediapipe"
 
     def __init__(self, min_side: int = 512, model_complexity: int = 1, min_confidence: float = 0.5):
+        import os
+
+        # MediaPipe's C++ side logs every graph start to stderr (glog); keep warnings and errors only.
+        os.environ.setdefault("GLOG_minloglevel", "2")
         try:
             from mediapipe.python.solutions import pose as mp_pose
         except ImportError as exc:

@@ -145,7 +145,8 @@ class TrainingSet:
     depth: np.ndarray  # [N, K] camera z, metres
 
 
-def load_training_set(root: Path, crop: Crop | None, cfg: KeypointNetConfig, calib) -> tuple[TrainingSet, Crop]:
+def load_training_set(root: Path, crop: Crop | None, cfg: KeypointNetConfig, calib,
+                      progress: bool = False) -> tuple[TrainingSet, Crop]:
     """Every sequence of a human-demos dataset (random motion and demos) with its keypoints."""
     from datasets.human_demos import load_truth, read_manifest, sequence_dir
     from datasets.robot_frames import read_image
@@ -155,7 +156,7 @@ def load_training_set(root: Path, crop: Crop | None, cfg: KeypointNetConfig, cal
     names = [d["name"] for d in manifest["demos"]] + [r["name"] for r in manifest["random"]]
     size = int(manifest["image_size"][0])
     frames, kp2, kp3 = [], [], []
-    for name in tqdm(names, desc=f"read {root}", unit="seq", leave=False):
+    for name in tqdm(names, desc=f"read {root}", unit="seq", leave=False, disable=not progress):
         truth = load_truth(root, name)
         frames += [read_image(f) for f in image_files(sequence_dir(root, name) / fmt.RGB_DIR)]
         kp2.append(truth["keypoints_2d"])
@@ -226,7 +227,7 @@ def train(data_dir: Path, out: Path, cfg: KeypointNetConfig, progress: bool = Tr
     calib = from_manifest(data_dir)
     manifest = fmt.read_json(Path(data_dir) / fmt.MANIFEST, "manifest")
     render_cfg = typed_config.from_dict(RenderConfig, manifest["config"], f"{data_dir} (config)")
-    data, crop = load_training_set(Path(data_dir), None, cfg, calib)
+    data, crop = load_training_set(Path(data_dir), None, cfg, calib, progress)
     neg = crop.cut(negative_frames(render_cfg, cfg.negatives, cfg.seed), cfg.input_size) if cfg.negatives else None
     x_all, neg_all = torch.from_numpy(data.images), None if neg is None else torch.from_numpy(neg)
     uv_all = torch.tensor(data.uv, dtype=torch.float32)

@@ -79,8 +79,9 @@ class CycleAEMapping:
         return np.unwrap(robot_angles(pred), axis=0)
 
     def save(self, path: Path) -> Path:
+        dim_a, dim_b = self.info.get("dims", (18, 24))
         return ckpt_io.save(Path(path), {"mode": CAE_MODE, "step": self.info.get("epochs", 0),
-                                          "config": {"dim_a": 18, "dim_b": 24}, "info": self.info,
+                                          "config": {"dim_a": dim_a, "dim_b": dim_b}, "info": self.info,
                                           "networks": {"cycleae": self.model.state_dict()}})
 
     @classmethod
@@ -105,17 +106,22 @@ class CycleAEMapping:
         return cls(model, ckpt.get("info", {}), path)
 
     @classmethod
-    def train(cls, pairs: int = 788, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
-        """One CycleAutoencoder on all of the built-in pairs (translation/pose_data.py), as `evaluate.py cycleae
-        --demos` trains it."""
+    def fit(cls, data, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
+        """One CycleAutoencoder on all pairs of `data` (translation/pose_data.PairedPoses), the paper's settings."""
         from translation.motion_protocol import TrainSettings, train_batched
-        from translation.pose_data import make_paired_dataset
 
-        data = make_paired_dataset(pairs, seed=seed)
         idx = np.arange(len(data))[None]
         out = train_batched("cycleae", data.human, data.robot, idx, idx[:, : max(1, len(data) // 10)],
                             TrainSettings(epochs=epochs), seed)
-        return cls(out["model"], {"pairs": pairs, "seed": seed, "epochs": epochs, "data": data.source})
+        return cls(out["model"], {"pairs": len(data), "seed": seed, "epochs": epochs, "data": data.source,
+                                  "dims": [int(data.human.shape[1]), int(data.robot.shape[1])]})
+
+    @classmethod
+    def train(cls, pairs: int = 788, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
+        """One CycleAutoencoder on the built-in pairs (translation/pose_data.py)."""
+        from translation.pose_data import make_paired_dataset
+
+        return cls.fit(make_paired_dataset(pairs, seed=seed), seed, epochs)
 
 
 def _cache_dir() -> Path:

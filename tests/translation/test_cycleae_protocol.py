@@ -150,3 +150,25 @@ def test_results_do_not_depend_on_the_number_of_workers(pairs):
             a, b = one[criterion]["20"][method], two[criterion]["20"][method]
             np.testing.assert_allclose(a["val_curve"], b["val_curve"], rtol=1e-5)
             np.testing.assert_allclose(a["rmse_h2r"], b["rmse_h2r"], rtol=1e-5)
+
+
+def test_cli_saves_a_model_for_the_pose_route(tmp_path, pairs, capsys):
+    """`--save-model` writes the CycleAutoencoder the pose route loads (--mapping cycleae --checkpoint)."""
+    from evaluate import main
+    from pose.mapping import CycleAEMapping
+    from translation.checkpoint import CheckpointError
+    from translation.pose_data import save_pairs
+
+    save_pairs(tmp_path / "p.npz", pairs)
+    assert main(["cycleae", "--out", str(tmp_path / "r"), "--repeats", "1", "--epochs", "2", "--data",
+                 str(tmp_path / "p.npz"), "--save-model", str(tmp_path / "cae.pt"), "--workers", "1",
+                 "--quiet"]) == 0
+    cae = CycleAEMapping.load(tmp_path / "cae.pt")
+    assert cae.info["pairs"] == len(pairs) and cae.info["dims"] == [18, 24]
+    # Pairs of other sizes make a model the UR10 pose route cannot use: refused when loaded, by name.
+    np.savez(tmp_path / "q.npz", human=np.zeros((20, 6)), robot=np.ones((20, 8)))
+    assert main(["cycleae", "--out", str(tmp_path / "r2"), "--repeats", "1", "--epochs", "1", "--data",
+                 str(tmp_path / "q.npz"), "--save-model", str(tmp_path / "other.pt"), "--workers", "1",
+                 "--quiet"]) == 0
+    with pytest.raises(CheckpointError, match="needs 18 -> 24"):
+        CycleAEMapping.load(tmp_path / "other.pt")
