@@ -30,6 +30,7 @@ and acceleration limits, the table collision check) is described in conversion/p
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -45,6 +46,7 @@ from conversion.postprocess import PostprocessConfig, derivatives
 from conversion.robot import COLLISION_FLAGS, RobotStage, scene_config
 from datasets import format as fmt
 from datasets.format import DatasetFormatError, write_json_atomic
+from datasets.output_lock import OutputLocked, output_lock
 from datasets.sequences import open_sequences
 from datasets.video import VideoError, write_video
 from pose import calibration
@@ -116,6 +118,8 @@ def parse(argv: list[str]) -> argparse.Namespace:
             args.mapping = "cycleae" if args.checkpoint is not None else "retarget"
         if args.checkpoint is not None and args.mapping != "cycleae":
             p.error("with --route pose, --checkpoint is a CycleAutoencoder for --mapping cycleae")
+    if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
+        p.error(f"--fps must be a positive number of frames per second, found {args.fps:g}")
     if args.batch_size < 1 or args.video_height < 16:
         p.error("--batch-size must be at least 1 and --video-height at least 16")
     return args
@@ -270,9 +274,12 @@ def replay(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = parse(sys.argv[1:] if argv is None else argv)
     try:
-        return replay(args) if args.replay is not None else convert(args)
+        with output_lock(args.out, "convert.py"):
+            fmt.check_writable(args.out)
+            return replay(args) if args.replay is not None else convert(args)
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
-            RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError) as exc:
+            RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError, OutputLocked,
+            PermissionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

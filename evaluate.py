@@ -204,18 +204,25 @@ def main(argv: list[str] | None = None) -> int:
     j.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
 
+    from datasets import format as fmt
     from datasets.format import DatasetFormatError
+    from datasets.output_lock import OutputLocked, output_lock
     from datasets.video import VideoError
     from translation.checkpoint import CheckpointError
     from translation.motion_protocol import ProtocolError
 
     try:
-        if args.command == "report":
-            return cmd_report(args)
-        if args.command == "judge":
-            return cmd_judge(args)
-        return cmd_cycleae(args)
-    except (DatasetFormatError, ProtocolError, CheckpointError, VideoError, ValueError) as exc:
+        # One writer per output, and a folder that cannot be written is refused before any work.
+        out = args.out
+        fmt.check_writable(out.parent if args.command == "judge" else out)
+        with output_lock(out, f"evaluate.py {args.command}"):
+            if args.command == "report":
+                return cmd_report(args)
+            if args.command == "judge":
+                return cmd_judge(args)
+            return cmd_cycleae(args)
+    except (DatasetFormatError, ProtocolError, CheckpointError, VideoError, ValueError, OutputLocked,
+            PermissionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

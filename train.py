@@ -12,11 +12,14 @@ Prints the path of the last checkpoint at the end.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
 import typed_config
+from datasets import format as fmt
 from datasets.format import DatasetFormatError
+from datasets.output_lock import OutputLocked, output_lock
 from datasets.video import VideoError
 from translation import checkpoint as ckpt_io
 from translation import distributed
@@ -59,10 +62,14 @@ def main(argv: list[str] | None = None) -> int:
                   f"{', '.join(changed_keys(cfg)) or 'nothing'}", file=sys.stderr)
             if resume:
                 print(f"resuming from {resume}", file=sys.stderr)
-        trainer = Trainer(cfg, out, resume=resume, ctx=ctx)
-        path = trainer.run(progress=not args.quiet)
-        trainer.close()
-    except (typed_config.ConfigError, DataError, DatasetFormatError, VideoError, ckpt_io.CheckpointError) as exc:
+        with output_lock(out, "train") if ctx.main else contextlib.nullcontext():
+            if ctx.main:
+                fmt.check_writable(out)
+            trainer = Trainer(cfg, out, resume=resume, ctx=ctx)
+            path = trainer.run(progress=not args.quiet)
+            trainer.close()
+    except (typed_config.ConfigError, DataError, DatasetFormatError, VideoError, ckpt_io.CheckpointError,
+            OutputLocked, PermissionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     finally:

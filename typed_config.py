@@ -137,7 +137,11 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], cls: type) -> di
                 prefix = ".".join(keys[:depth]) or "config"
                 raise ConfigError(f"override '{path}': unknown key '{key}' in {prefix}{_closest(key, list(fields))}")
             if depth == len(keys) - 1:
-                node[key] = yaml.safe_load(raw)
+                try:
+                    node[key] = yaml.safe_load(raw)
+                except yaml.YAMLError as exc:
+                    raise ConfigError(f"override '{path}': the value {raw!r} is not valid YAML (quote a string, "
+                                      f"close brackets): {str(exc).splitlines()[0]}") from exc
             else:
                 hint = typing.get_type_hints(node_cls)[key]
                 if not dataclasses.is_dataclass(hint):

@@ -97,9 +97,21 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
         if not isinstance(d, dict) or d.get("kind") != KIND:
             raise TrajectoryError(f"{path}: expected a trajectory written by convert.py (kind '{KIND}'), found "
                                   f"{d.get('kind') if isinstance(d, dict) else type(d).__name__!r}")
-        q = np.asarray(d.get("joints_rad"), float)
-        names = list(d["joints"]["names"])
-        out = {"q": q, "fps": fps or float(d["fps"]), "names": names, "robot": d.get("robot"), "source": str(path),
+        if d.get("format_version") != FORMAT_VERSION:
+            raise TrajectoryError(f"{path}: trajectory format_version {d.get('format_version')!r}, this version "
+                                  f"reads {FORMAT_VERSION}")
+        missing = [k for k in ("joints_rad", "joints", "fps") if k not in d]
+        names = d.get("joints", {}).get("names") if isinstance(d.get("joints"), dict) else None
+        if missing or not isinstance(names, list):
+            raise TrajectoryError(f"{path}: expected the keys joints_rad, joints (with names) and fps of a "
+                                  f"convert.py trajectory; missing {missing or ['joints.names']}")
+        try:
+            q = np.asarray(d["joints_rad"], float)
+            file_fps = float(d["fps"])
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryError(f"{path}: joints_rad must be [frames, joints] numbers and fps a number ({exc})"
+                                  ) from exc
+        out = {"q": q, "fps": fps or file_fps, "names": list(names), "robot": d.get("robot"), "source": str(path),
                "scene": d.get("scene")}
     elif suffix == ".csv":
         with open(path, newline="") as f:

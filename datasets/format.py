@@ -6,6 +6,7 @@ Writers and readers both import from here, so a path is spelled once.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -83,8 +84,21 @@ def write_text_atomic(path: Path, text: str) -> None:
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
-    """JSON (sorted keys, indented) written atomically."""
-    write_text_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
+    """JSON (sorted keys, indented) written atomically. NaN and infinities, which JSON does not have, become null
+    (a metric over no frames, say): a reader in any language can parse the file."""
+    write_text_atomic(path, json.dumps(_finite(data), indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    if hasattr(x, "dtype") and hasattr(x, "tolist"):  # numpy scalars and arrays
+        return _finite(x.tolist())
+    return x
 
 
 def save_figure_atomic(fig, path: Path, **kwargs) -> None:
@@ -137,3 +151,17 @@ def check_version(data: dict, path: Path) -> None:
             f"{path}: written with format_version {found!r}, this version of the project reads "
             f"format_version {FORMAT_VERSION}; re-render the dataset or use the matching project version"
         )
+
+
+def check_writable(folder: Path) -> None:
+    """Before any work is done: `folder` (which need not exist yet) can be created and written, as far as the
+    nearest existing folder above it says (permissions, a file in the way). A PermissionError naming it otherwise.
+    Nothing is created."""
+    folder = Path(folder).absolute()
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise PermissionError(f"output folder {folder} is not writable: {probe} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise PermissionError(f"output folder {folder} is not writable: no write permission on {probe}")

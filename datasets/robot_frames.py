@@ -85,7 +85,11 @@ class RobotFrames(Dataset):
         for k in _REQUIRED:
             if len(arrays[k]) != n:
                 raise fmt.DatasetFormatError(f"{path}: '{k}' has {len(arrays[k])} rows, expected {n}")
-            parts[k].append(arrays[k])
+            a = arrays[k]
+            if a.dtype.kind == "f" and not np.isfinite(a).all():  # every float label, not only the joints
+                bad = int(np.argwhere(~np.isfinite(a.reshape(n, -1)))[0][0])
+                raise fmt.DatasetFormatError(f"{path}: '{k}' holds NaN/inf (frame {int(arrays['frame_index'][bad])})")
+            parts[k].append(a)
         if self.load_masks:
             mpath = shard_dir / fmt.MASKS
             if not mpath.is_file():
@@ -104,6 +108,11 @@ class RobotFrames(Dataset):
 
     def __len__(self) -> int:
         return len(self._files)
+
+    @property
+    def files(self) -> list[Path]:
+        """The image file of every frame, in frame order."""
+        return list(self._files)
 
     @property
     def joint_bank(self) -> np.ndarray:

@@ -41,6 +41,8 @@ class Sequence:
         self._frames: list[np.ndarray] | None = None
         self.fps = fps
         self._length = len(files) if files is not None else None
+        if files:
+            check_frame_sizes(files)
         if files is None:
             info = video_info(self.source)
             self.fps = fps or info["fps"] or None
@@ -83,6 +85,27 @@ class Sequence:
         else:
             for f in self._files:
                 yield read_image(f)
+
+
+def check_frame_sizes(files: list[Path]) -> tuple[int, int]:
+    """Every frame of a folder has the first one's size (read from the headers only); returns it (W, H). A frame of
+    another size, or a file that is not a readable image, is an error naming it."""
+    from PIL import Image, UnidentifiedImageError
+
+    first = None
+    for f in files:
+        try:
+            with Image.open(f) as im:
+                size = im.size
+        except (UnidentifiedImageError, OSError) as exc:
+            raise fmt.DatasetFormatError(f"{f}: not a readable image ({exc})") from exc
+        if first is None:
+            first = size
+        elif size != first:
+            raise fmt.DatasetFormatError(f"{f}: a frame of {size[0]}x{size[1]} px in a sequence whose first frame "
+                                         f"({files[0].name}) is {first[0]}x{first[1]}; the frames of one sequence "
+                                         "must share a size")
+    return first
 
 
 def image_files(folder: Path) -> list[Path]:

@@ -78,6 +78,20 @@ def slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "model"
 
 
+def unique_slugs(names: list[str]) -> list[str]:
+    """A file-name stem per name, distinct even where names slug alike ("joint model" and "joint_model", or two
+    names of non-ASCII letters only): the later ones get _2, _3, ..."""
+    out, seen = [], set()
+    for name in names:
+        base = slug(name)
+        stem, k = base, 2
+        while stem.lower() in seen:  # case-insensitive file systems would merge A and a
+            stem, k = f"{base}_{k}", k + 1
+        seen.add(stem.lower())
+        out.append(stem)
+    return out
+
+
 def _value(metrics: dict, key: str) -> float | None:
     v = metrics.get(key)
     return None if v is None or not np.isfinite(v) else v

@@ -148,14 +148,14 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         n0 = len(demos[0].frames)
         frames = sorted({int(round(v)) for v in np.linspace(0, n0 - 1, min(opts.grid_frames, n0))})
         (tmp / "videos").mkdir()
-        for e in entries:
-            src = f"grid_{rep.slug(e['name'])}.png"
+        for e, stem in zip(entries, rep.unique_slugs([e["name"] for e in entries]), strict=True):
+            src = f"grid_{stem}.png"
             rep.image_grid(tmp / src, demos[0], e["results"][0], frames)
             pictures["grids"].append((src, f"{e['name']} on {demos[0].name}, frames {frames}: input (with the "
                                       "pose route's landmarks) | G(x) | J(x) | re-render | reference (as "
                                       "available)."))
             for d, r in list(zip(demos, e["results"], strict=True))[:opts.videos]:
-                src = f"videos/{rep.slug(e['name'])}_{rep.slug(d.name)}.mp4"
+                src = f"videos/{stem}_{rep.slug(d.name)}.mp4"
                 rep.demo_video(tmp / src, d, r)
                 pictures["videos"].append((src, f"{e['name']} on {d.name}"))
         info = {"generated": f"h2r artifact report, {datetime.now(UTC).strftime('%Y-%m-%d')}",

@@ -5,6 +5,7 @@
     python -m render human-demos --out DIR --demos N --size PX --seed S [--random-frames M] [--workers K]
                                  [--no-reference] [--config ...] [--set section.key=value ...]
     python -m render merge DIR
+    python -m render check DIR          # read every frame and label; exit 2 naming the first bad one
 """
 
 from __future__ import annotations
@@ -100,9 +101,13 @@ def main(argv: list[str] | None = None) -> int:
     human.add_argument("--quiet", action="store_true", help="no progress bar")
     merge = sub.add_parser("merge", help="write the manifest of a folder assembled from --shard parts")
     merge.add_argument("dir", type=Path)
+    check = sub.add_parser("check", help="read every frame and label of a dataset; report the first bad one")
+    check.add_argument("dir", type=Path)
+    check.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
 
     from datasets.format import DatasetFormatError
+    from datasets.output_lock import OutputLocked
     from datasets.video import VideoError
     from render.config import RenderConfig
     from render.human_demos import DemoConfigError
@@ -111,10 +116,18 @@ def main(argv: list[str] | None = None) -> int:
     from typed_config import ConfigError, load
 
     try:
+        if args.command == "check":
+            from datasets.check import check_dataset
+
+            found = check_dataset(args.dir, progress=not args.quiet)
+            print(f"{args.dir}: every frame and label read, none bad ({found})")
+            return 0
         if args.command == "merge":
+            from datasets.output_lock import output_lock
             from render.robot_dataset import merge as merge_parts
 
-            print(_summary(merge_parts(args.dir), args.dir))
+            with output_lock(args.dir, "render merge"):
+                print(_summary(merge_parts(args.dir), args.dir))
             return 0
         overrides = list(args.set) + ([f"size={args.size}"] if args.size is not None else [])
         cfg = load(RenderConfig, args.config, overrides)
@@ -132,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         print(_summary(manifest, args.out))
         return 0
     except (ConfigError, RobotAssetError, UnsatisfiableMotionError, DatasetFormatError, PermissionError,
-            DemoConfigError, VideoError, ValueError) as exc:
+            DemoConfigError, VideoError, ValueError, OutputLocked) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+MAX_SIZE = 4096  # pixels per side: 48 MiB an RGB frame; TinyRenderer takes seconds per frame at this size
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
@@ -144,8 +145,9 @@ class RenderConfig:
     shard_frames: int = 200  # frames per shard (a multiple of motion.episode_frames): the unit of resume
 
     def __post_init__(self) -> None:
-        if self.size < 16:
-            raise ValueError(f"size must be at least 16 px, found {self.size}")
+        if not 16 <= self.size <= MAX_SIZE:
+            raise ValueError(f"size must be 16 to {MAX_SIZE} px (TinyRenderer renders on the CPU; a frame of "
+                             f"{self.size} px would need {3 * self.size**2 / 2**30:.1f} GiB), found {self.size}")
         if self.shard_frames % self.motion.episode_frames:
             raise ValueError(
                 f"shard_frames ({self.shard_frames}) must be a multiple of motion.episode_frames "

@@ -390,7 +390,18 @@ def _existing(out_dir: Path, kind: str, index: int, chash: str, length: int | No
 
 def render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_frames: int, seed: int,
                        workers: int = 1, progress: bool = True, reference: bool = True) -> dict:
-    """Render (or resume) the demonstrations and random human frames. Returns the manifest plus a run summary."""
+    """Render (or resume) the demonstrations and random human frames. Returns the manifest plus a run summary.
+    One run per folder at a time (datasets/output_lock.py)."""
+    from datasets.output_lock import output_lock
+    from render.robot_dataset import check_workers
+
+    check_workers(workers)
+    with output_lock(Path(out_dir), "render human-demos"):
+        return _render_human_demos(cfg, Path(out_dir), demos, random_frames, seed, workers, progress, reference)
+
+
+def _render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_frames: int, seed: int,
+                        workers: int, progress: bool, reference: bool) -> dict:
     from tqdm import tqdm
 
     from render.robot_dataset import prepare_output

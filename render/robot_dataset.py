@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from datasets import format as fmt
+from datasets.output_lock import output_lock
 from render.camera import Camera
 from render.config import RenderConfig
 from render.motion import random_trajectory
@@ -184,11 +185,9 @@ def prepare_output(out_dir: Path) -> None:
     manifest = out_dir / fmt.MANIFEST
     if manifest.exists():
         fmt.check_version(fmt.read_json(manifest, "manifest"), manifest)
+    fmt.check_writable(out_dir / fmt.SHARDS_DIR)
     try:
         (out_dir / fmt.SHARDS_DIR).mkdir(parents=True, exist_ok=True)
-        probe = out_dir / f".write-test-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
     except OSError as exc:
         raise PermissionError(f"output folder {out_dir} is not writable: {exc.strerror or exc}") from exc
     for stale in (out_dir / fmt.SHARDS_DIR).glob(".shard_*.tmp-*"):
@@ -220,7 +219,20 @@ def write_manifest(out_dir: Path, plan: Plan, joint_space_dict: dict) -> dict:
 
 def render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, workers: int = 1,
                    shard_part: tuple[int, int] = (0, 1), progress: bool = True) -> dict:
-    """Render (or resume) a robot dataset. Returns the manifest plus a `run` summary."""
+    """Render (or resume) a robot dataset. Returns the manifest plus a `run` summary. One run per folder at a
+    time (datasets/output_lock.py): a second is refused while the first is alive."""
+    check_workers(workers)
+    with output_lock(Path(out_dir), "render robot"):
+        return _render_dataset(cfg, Path(out_dir), frames, seed, workers, shard_part, progress)
+
+
+def check_workers(workers: int) -> None:
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"--workers must be a whole number of processes, at least 1; found {workers!r}")
+
+
+def _render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, workers: int,
+                    shard_part: tuple[int, int], progress: bool) -> dict:
     from tqdm import tqdm
 
     if frames < 1:

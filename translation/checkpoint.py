@@ -44,10 +44,12 @@ def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: expected a checkpoint file, found nothing")
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"{path}: the file is empty (0 bytes); expected a checkpoint written by train.py")
     try:
         ckpt = torch.load(path, map_location=map_location, weights_only=True)
     except (RuntimeError, pickle.UnpicklingError, zipfile.BadZipFile, EOFError, OSError, ValueError,
-            struct.error) as exc:
+            struct.error, IndexError, KeyError, TypeError, AttributeError) as exc:
         raise CheckpointError(f"{path}: not a readable checkpoint (corrupt, truncated, or not written by train.py): "
                               f"{str(exc).splitlines()[0]}") from exc
     if not isinstance(ckpt, dict) or ckpt.get("kind") != KIND:
@@ -75,9 +77,18 @@ def step_path(folder: Path, step: int) -> Path:
 
 
 def latest(folder: Path) -> Path | None:
-    """The most recently written checkpoint in `folder` (a step checkpoint or final.pt), or None."""
+    """The most recently written checkpoint in `folder` (a step checkpoint or final.pt) that loads, or None. A
+    corrupt newest one (a disk error, a copy cut short) is reported on stderr and skipped for the one before."""
+    import sys
+
     found = list(Path(folder).glob("step_*.pt")) + list(Path(folder).glob("final.pt"))
-    return max(found, key=lambda p: p.stat().st_mtime_ns) if found else None
+    for path in sorted(found, key=lambda p: p.stat().st_mtime_ns, reverse=True):
+        try:
+            load(path)
+            return path
+        except CheckpointError as exc:
+            print(f"warning: skipping {path}: {exc}", file=sys.stderr)
+    return None
 
 
 def prune(folder: Path, keep: int) -> None:

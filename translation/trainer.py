@@ -41,6 +41,24 @@ def changed_keys(cfg: TrainConfig) -> list[str]:
     return [f"{s}.{k}" for s in ours for k in ours[s] if ours[s][k] != ref[s][k]]
 
 
+def remove_leftovers(out: Path) -> None:
+    """Temporary files of a run that was killed mid-write (a partial checkpoint, a sample grid): with the folder's
+    lock held (train.py), no live run owns them."""
+    for pattern in ("checkpoints/.*.pt.tmp-*", "samples/.latest.tmp-*.png", ".*.tmp-*"):
+        for f in Path(out).glob(pattern):
+            if f.is_file():
+                f.unlink(missing_ok=True)
+
+
+def _load_or_explain(load, path, what: str) -> None:
+    """Load a state dict; networks of other sizes are a CheckpointError naming the file, not a traceback."""
+    try:
+        load()
+    except (RuntimeError, KeyError, ValueError) as exc:
+        raise ckpt_io.CheckpointError(f"{path}: cannot load {what} into this config's networks (another network "
+                                      f"size or mode?): {str(exc).splitlines()[0][:300]}") from exc
+
+
 class Trainer:
     def __init__(self, cfg: TrainConfig, out: str | Path, resume: str | Path | None = None,
                  ctx: distributed.Context | None = None):
@@ -70,23 +88,26 @@ class Trainer:
         extra = {"bank": self.data.bank, "bank_groups": self.data.bank_groups} if mode == "joint" else {}
         self.model: TranslationModel = MODELS[mode](cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
         if decoder is not None:
-            self.model.load_decoder(decoder["networks"]["J_D"])
+            _load_or_explain(lambda: self.model.load_decoder(decoder["networks"]["J_D"]), cfg.model.joint_decoder,
+                             "J_D")
         if self.ctx.world > 1:
             for net in self.model.nets.values():
                 distributed.broadcast_parameters(net)
             self.model.grad_sync = distributed.average_gradients
         self.step = 0
         if resumed is not None:
-            self.model.load_state_dict(resumed)
+            _load_or_explain(lambda: self.model.load_state_dict(resumed), resume, "the run")
             self.step = int(resumed["step"])
             torch.set_rng_state(resumed["rng"]["torch"])
             if torch.cuda.is_available() and resumed["rng"].get("cuda"):
                 torch.cuda.set_rng_state_all(resumed["rng"]["cuda"])
         self.ckpt_dir = self.out / "checkpoints"
         self.writer = None
+        self._window: list[dict[str, float]] = list(resumed.get("log_window", [])) if resumed is not None else []
         if self.ctx.main:
             self.out.mkdir(parents=True, exist_ok=True)
             self.ckpt_dir.mkdir(exist_ok=True)
+            remove_leftovers(self.out)
             fmt.write_text_atomic(self.out / "config.yaml", yaml.safe_dump(typed_config.to_dict(cfg), sort_keys=False))
             self._trim_metrics()
             if cfg.log.tensorboard:
@@ -104,7 +125,7 @@ class Trainer:
                "world_size": self.ctx.world, "preprocess": d.preprocess.to_dict(),
                "rng": {"torch": torch.get_rng_state(),
                        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else []},
-               **self.model.state_dict()}
+               "log_window": list(self._window), **self.model.state_dict()}
         if d.robot is not None:
             lower, upper = d.joint_limits
             out["robot"] = d.robot.manifest.get("robot", "")
@@ -118,10 +139,18 @@ class Trainer:
 
     # -- logging --------------------------------------------------------------------------------------------
     def _trim_metrics(self) -> None:
-        """On resume, drop logged lines past the resumed step so that the file matches one uninterrupted run."""
+        """On resume, drop logged lines past the resumed step so that the file matches one uninterrupted run. A
+        torn line (the run was killed, or the disk filled, mid-write) is dropped too."""
         path = self.out / "metrics.jsonl"
         if path.is_file():
-            keep = [ln for ln in path.read_text().splitlines() if ln and json.loads(ln)["step"] <= self.step]
+            keep = []
+            for ln in path.read_text().splitlines():
+                try:
+                    step = json.loads(ln)["step"] if ln.strip() else None
+                except (ValueError, KeyError, TypeError):
+                    continue
+                if step is not None and step <= self.step:
+                    keep.append(ln)
             fmt.write_text_atomic(path, "".join(ln + "\n" for ln in keep))
 
     def _log(self, window: list[dict[str, float]]) -> dict[str, float]:
@@ -190,7 +219,7 @@ class Trainer:
 
             bar = tqdm(total=until, initial=self.step, desc=cfg.model.mode, unit="step", dynamic_ncols=True,
                        file=sys.stderr)
-        window: list[dict[str, float]] = []
+        window = self._window  # restored on resume: the first line after it averages the same steps as unbroken
         last, saved_at = None, -1
         started = time.perf_counter()
         while self.step < until:
@@ -215,6 +244,7 @@ class Trainer:
                 if self.step % log.image_every == 0 or self.step == until:
                     self._images()
                 if self.step % log.checkpoint_every == 0:
+                    self._window = window
                     last = self.save(ckpt_io.step_path(self.ckpt_dir, self.step))
                     saved_at = self.step
                     ckpt_io.prune(self.ckpt_dir, log.keep_checkpoints)
@@ -222,6 +252,7 @@ class Trainer:
                 bar.update(1)
         if bar is not None:
             bar.close()
+        self._window = window
         if self.ctx.main:
             if self.step == cfg.optim.steps:
                 last = self.save(self.ckpt_dir / "final.pt")
