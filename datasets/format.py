@@ -159,8 +159,12 @@ def check_writable(folder: Path) -> None:
     Nothing is created."""
     folder = Path(folder).absolute()
     probe = folder
-    while not probe.exists():
-        probe = probe.parent
+    try:
+        while not probe.exists():
+            probe = probe.parent
+    except PermissionError as exc:
+        raise PermissionError(f"output folder {folder} is not writable: no permission to look into "
+                              f"{exc.filename or probe}") from exc
     if not probe.is_dir():
         raise PermissionError(f"output folder {folder} is not writable: {probe} is a file, not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
