@@ -17,7 +17,6 @@ frames with a person (held at the ends) and flagged `no_person`: never dropped.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -127,7 +126,7 @@ class CycleAEMapping:
 def _cache_dir() -> Path:
     from render.robot_assets import cache_root
 
-    return cache_root()
+    return cache_root().parent / "models"  # beside the prepared robot assets: <cache>/h2r/models
 
 
 def builtin_cycleae(seed: int = 0) -> CycleAEMapping:
@@ -139,13 +138,13 @@ def builtin_cycleae(seed: int = 0) -> CycleAEMapping:
         except ckpt_io.CheckpointError:
             pass  # a stale or broken cache entry is rebuilt
     m = CycleAEMapping.train(seed=seed)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    m.save(path)
-    m.path = path
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        m.save(path)
+        m.path = path
+    except OSError as exc:  # a read-only cache costs a retraining next time, nothing else
+        import sys
+
+        print(f"warning: cannot cache the CycleAutoencoder in {path} ({exc.strerror or exc}); set H2R_CACHE to a "
+              "writable folder", file=sys.stderr)
     return m
-
-
-def check_cache_writable() -> None:
-    d = _cache_dir()
-    if d.exists() and not os.access(d, os.W_OK):
-        raise EstimatorError(f"{d}: the h2r cache folder is not writable; set H2R_CACHE to a folder that is")
