@@ -37,8 +37,8 @@ from datasets.human_demos import load_truth  # noqa: E402
 from datasets.sequences import open_sequences  # noqa: E402
 from evaluation.trajectory import tcp_error_cm  # noqa: E402
 from pose import calibration  # noqa: E402
-from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_errors  # noqa: E402
-from pose.mapping import HAND, CycleAEMapping, fill_missing, retarget  # noqa: E402
+from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays  # noqa: E402
+from pose.mapping import CycleAEMapping, fill_missing, retarget  # noqa: E402
 from render.config import RenderConfig  # noqa: E402
 from render.ur_ik import follow_path  # noqa: E402
 
@@ -87,12 +87,10 @@ def evaluate_set(root: Path, split: str, estimators: dict, caes: list, stage: Ro
         t0 = time.perf_counter()
         lms = {s.name: est.estimate(s.frames(), calib) for s in seqs}
         est_s = time.perf_counter() - t0
-        errs = [keypoint_errors(lms[n], truths[n]) for n in lms]
-        found = sum(e["found"] for e in errs)
-        hand3 = np.concatenate([100 * np.linalg.norm(lm.world[lm.found, HAND] - truths[n]["hand_position"][lm.found],
-                                                     axis=1) for n, lm in lms.items()])
-        hand2 = np.concatenate([np.linalg.norm(lm.uv[lm.found, HAND] - truths[n]["keypoints_2d"][lm.found, HAND],
-                                               axis=1) for n, lm in lms.items()])
+        errs = [keypoint_error_arrays(lms[n], truths[n]) for n in lms]
+        found = int(sum(lm.found.sum() for lm in lms.values()))
+        hand3 = np.concatenate([e["hand_3d_cm"] for e in errs])
+        hand2 = np.concatenate([e["hand_2d_px"] for e in errs])
         est_row = {"found": found, "frames": out["frames"], "found_share": found / out["frames"],
                    "hand_3d_cm_median": float(np.median(hand3)) if hand3.size else None,
                    "hand_3d_cm_p90": float(np.percentile(hand3, 90)) if hand3.size else None,

@@ -40,9 +40,6 @@ from datasets.sequences import Sequence, image_files, open_sequences
 from evaluation import images as im
 from evaluation.judge import Judge, angle_diff
 from evaluation.trajectory import tcp_error_cm
-from render.human import KEYPOINTS
-
-HAND = KEYPOINTS.index("right_hand")
 
 
 @dataclass
@@ -299,6 +296,8 @@ def evaluate_route(route, demos: list[Demo], ctx: Context, notes: dict, progress
                    label: str = "") -> tuple[dict, dict, list[DemoResult]]:
     """(metrics, absent, per-demo results) of the pose route (conversion/pose_route.py) on `demos`: the same
     trajectory, feasibility, re-render and flicker metrics as a joint model, and the estimator's own errors."""
+    from pose.estimators import keypoint_error_arrays
+
     acc: dict[str, list] = {}
     results = []
 
@@ -314,10 +313,10 @@ def evaluate_route(route, demos: list[Demo], ctx: Context, notes: dict, progress
         add("person_found", lm.found)
         add("unreachable", flags["unreachable"])
         if demo.truth is not None and lm.found.any():
-            found, t = lm.found, demo.truth
-            add("_hand_2d_px", np.linalg.norm(lm.uv[found, HAND] - t["keypoints_2d"][found, HAND], axis=1))
-            add("_hand_3d_cm", 100 * np.linalg.norm(lm.world[found, HAND] - t["hand_position"][found], axis=1))
-            add("keypoints_2d_px", np.linalg.norm(lm.uv[found] - t["keypoints_2d"][found], axis=2).mean(1))
+            e = keypoint_error_arrays(lm, demo.truth)
+            add("_hand_2d_px", e["hand_2d_px"])
+            add("_hand_3d_cm", e["hand_3d_cm"])
+            add("keypoints_2d_px", e["keypoints_2d_px"])
         results.append(r)
     m, cat = _summarise(acc, demos)
     for key in ("_hand_2d_px", "_hand_3d_cm"):

@@ -233,17 +233,22 @@ def load_estimator(name: str, path: str | Path | None = None, device: str = "cpu
     raise EstimatorError(f"estimator must be one of {ESTIMATORS}, found '{name}'")
 
 
-def keypoint_errors(lm: Landmarks, truth: dict) -> dict:
-    """The estimator's own error on one sequence against its ground truth (truth.npz): where the person was found,
-    the palm's pixel error and world error, and the mean pixel error over every keypoint."""
+def keypoint_error_arrays(lm: Landmarks, truth: dict) -> dict[str, np.ndarray]:
+    """Per frame where the person was found: the palm's pixel error (px) and world error (cm), and the mean pixel
+    error over every keypoint (px), against a sequence's ground truth (truth.npz)."""
     hand = KEYPOINTS.index("right_hand")
     found = np.asarray(lm.found, bool)
-    e2 = np.linalg.norm(lm.uv[found, hand] - truth["keypoints_2d"][found, hand], axis=1)
-    e3 = 100 * np.linalg.norm(lm.world[found, hand] - truth["hand_position"][found], axis=1)
-    all2 = np.linalg.norm(lm.uv[found] - truth["keypoints_2d"][found], axis=2)
-    out = {"frames": int(len(found)), "found": int(found.sum())}
-    for key, e in (("hand_2d_px", e2), ("hand_3d_cm", e3)):
-        out[f"{key}_median"] = float(np.median(e)) if e.size else None
-        out[f"{key}_p90"] = float(np.percentile(e, 90)) if e.size else None
-    out["keypoints_2d_px_mean"] = float(all2.mean()) if all2.size else None
+    return {"hand_2d_px": np.linalg.norm(lm.uv[found, hand] - truth["keypoints_2d"][found, hand], axis=1),
+            "hand_3d_cm": 100 * np.linalg.norm(lm.world[found, hand] - truth["hand_position"][found], axis=1),
+            "keypoints_2d_px": np.linalg.norm(lm.uv[found] - truth["keypoints_2d"][found], axis=2).mean(1)}
+
+
+def keypoint_errors(lm: Landmarks, truth: dict) -> dict:
+    """`keypoint_error_arrays` summed up for one sequence: frames, frames found, medians and 90th percentiles."""
+    e = keypoint_error_arrays(lm, truth)
+    out = {"frames": int(len(lm.found)), "found": int(np.sum(lm.found))}
+    for key in ("hand_2d_px", "hand_3d_cm"):
+        out[f"{key}_median"] = float(np.median(e[key])) if e[key].size else None
+        out[f"{key}_p90"] = float(np.percentile(e[key], 90)) if e[key].size else None
+    out["keypoints_2d_px_mean"] = float(e["keypoints_2d_px"].mean()) if e["keypoints_2d_px"].size else None
     return out

@@ -94,6 +94,29 @@ def test_report_compares_a_joint_model_and_cyclegan_and_renders_in_chromium(
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
+def test_pose_routes_sit_beside_the_joint_model_on_the_same_metrics(tiny_joint, tiny_demos, tiny_estimator,
+                                                                     judge_path, tmp_path):
+    out = tmp_path / "report"
+    assert report("--checkpoints", f"joint={tiny_joint}", "--routes", "pose:synthetic:retarget",
+                  "mp=pose:mediapipe:retarget", "--estimator-checkpoint", tiny_estimator, "--demos", tiny_demos,
+                  "--out", out, "--judge", judge_path, "--videos", "1") == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    joint, synthetic, mp = metrics["models"]
+    assert (synthetic["name"], mp["name"]) == ("pose_synthetic_retarget", "mp")
+    assert synthetic["route"]["estimator"] == "synthetic" and mp["route"]["estimator"] == "mediapipe"
+    for key in ("ee_error_cm", "ee_error_cm_median", "joint_rmse_rad", "within_limits", "clear_of_table",
+                "mean_abs_jerk_rad_s3", "ssim_render", "iou_render", "flicker_render", "person_found"):
+        for m in (synthetic, mp):
+            assert m["metrics"][key] is not None and np.isfinite(m["metrics"][key]), (m["name"], key)
+        if key != "person_found":
+            assert joint["metrics"][key] is not None, key  # the same metric for the joint route
+    # MediaPipe finds the rendered person and its own error against the truth is reported.
+    assert mp["metrics"]["person_found"] > 0.5 and mp["metrics"]["estimator_hand_2d_px_median"] > 0
+    assert "draws no robot image" in synthetic["absent"]["judge_error"]
+    assert (out / "grid_mp.png").is_file() and (out / "grid_pose_synthetic_retarget.png").is_file()
+    assert "pose route" in (out / "index.html").read_text()
+
+
 def test_videos_without_ground_truth_get_the_metrics_that_need_none(tiny_joint, tiny_demos, judge_path, tmp_path):
     videos = tmp_path / "videos"
     videos.mkdir()
