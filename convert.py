@@ -51,7 +51,7 @@ from datasets.sequences import open_sequences
 from datasets.video import VideoError, write_video
 from pose import calibration
 from pose.estimators import EstimatorError, SyntheticEstimator
-from render.robot_assets import RobotAssetError, robot_spec
+from robot.assets import RobotAssetError, robot_spec
 from translation.checkpoint import CheckpointError
 
 DEFAULT_ESTIMATOR = Path("runs/pose_estimator/estimator.pt")  # what `make demo` trains

@@ -41,8 +41,8 @@ def cycleae_on_demos(model, data, demos_dir: Path) -> dict:
     from datasets.human_demos import load_truth, read_manifest
     from evaluation.trajectory import trajectory_metrics
     from render.config import RenderConfig
-    from render.joint_space import JointSpace
-    from render.robot_assets import ROBOTS
+    from robot.assets import ROBOTS
+    from robot.joint_space import JointSpace
     from typed_config import from_dict
 
     manifest = read_manifest(demos_dir)

@@ -31,7 +31,7 @@ from conversion.robot import RobotStage, scene_config  # noqa: E402
 from datasets.sequences import open_sequences  # noqa: E402
 from datasets.video import write_video  # noqa: E402
 from render.config import RenderConfig  # noqa: E402
-from render.robot_assets import robot_spec  # noqa: E402
+from robot.assets import robot_spec  # noqa: E402
 from translation import checkpoint as ckpt_io  # noqa: E402
 from translation.models import build_decoder, build_encoder, build_generator  # noqa: E402
 from translation.train_config import TrainConfig  # noqa: E402

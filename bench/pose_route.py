@@ -40,7 +40,7 @@ from pose import calibration  # noqa: E402
 from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays  # noqa: E402
 from pose.mapping import CycleAEMapping, fill_missing, retarget  # noqa: E402
 from render.config import RenderConfig  # noqa: E402
-from render.ur_ik import follow_path  # noqa: E402
+from robot.ur_ik import follow_path  # noqa: E402
 
 
 def cpu_name() -> str:

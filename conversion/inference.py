@@ -24,7 +24,7 @@ import torch
 
 import typed_config
 from datasets.transforms import Preprocess, to_uint8
-from render.robot_assets import robot_spec
+from robot.assets import robot_spec
 from translation import checkpoint as ckpt_io
 from translation.models import build_decoder, build_encoder, build_generator
 from translation.train_config import TrainConfig

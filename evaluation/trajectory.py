@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from render.joint_space import JointSpace
-from render.ur_ik import tcp_position
+from robot.joint_space import JointSpace
+from robot.ur_ik import tcp_position
 
 
 def tcp_error_cm(q: np.ndarray, hand: np.ndarray, base_pose: np.ndarray, tcp_offset: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """From the person's keypoints to UR10 joints: two mappings.
 
 - `retarget` (metric retargeting, the default): the right palm's world position becomes the gripper's TCP target,
-  and the closed-form UR IK (render/ur_ik.py's `follow_path`, the same that makes the demos' reference) gives the
+  and the closed-form UR IK (robot/ur_ik.py's `follow_path`, the same that makes the demos' reference) gives the
   joints, tool pointing down, continuous along the video, within the task joint limits and clear of the table. A
   target below the block's centre over the table is raised to it (the palm is never lower when it holds the block;
   lower would drive the gripper into the table). A frame whose target has no collision-free solution holds the
@@ -47,7 +47,7 @@ def fill_missing(lm: Landmarks, source: str) -> tuple[np.ndarray, np.ndarray]:
 
 def retarget(world: np.ndarray, stage) -> tuple[np.ndarray, np.ndarray]:
     """Joints [N, dof] (radians) putting the TCP at the right palm of `world` [N, K, 3]; [N] bool unreachable."""
-    from render.ur_ik import follow_path
+    from robot.ur_ik import follow_path
 
     sc = stage.cfg.scene
     hand = np.array(world[:, HAND], float)
@@ -124,7 +124,7 @@ class CycleAEMapping:
 
 
 def _cache_dir() -> Path:
-    from render.robot_assets import cache_root
+    from robot.assets import cache_root
 
     return cache_root().parent / "models"  # beside the prepared robot assets: <cache>/h2r/models
 

@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     from render.config import RenderConfig
     from render.human_demos import DemoConfigError
     from render.motion import UnsatisfiableMotionError
-    from render.robot_assets import RobotAssetError
+    from robot.assets import RobotAssetError
     from typed_config import ConfigError, load
 
     try:

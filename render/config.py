@@ -31,7 +31,7 @@ def _ur10_task_limits() -> list[Vec2]:
 
 @dataclass
 class RobotConfig:
-    name: str = "ur10"  # key of render.robot_assets.ROBOTS
+    name: str = "ur10"  # key of robot.assets.ROBOTS
     urdf: str | None = None  # a URDF of your own for that robot; None = the one in example-robot-data
     # Fraction of COLLADA triangles kept. 0.1 renders 4x faster than 1.0 with no visible change at 128-256 px
     # (measured in bench/render_speed.py; the small parts are never decimated).

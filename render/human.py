@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from render.robot_assets import prepare_human_urdf
+from robot.assets import prepare_human_urdf
 
 # Model height from the soles to the top of the head at scale 1 (measured on the unscaled URDF), and the
 # height of the pelvis origin above the soles.

@@ -7,7 +7,7 @@ between those waypoints (the classic model of human point-to-point reaching), sa
 follows by inverse kinematics that leans the trunk in for far reaches (render/human.py). The block is carried
 with its centre at the hand's grasp point.
 
-The reference robot configuration of every frame is the UR10 solution (closed form, render/ur_ik.py) that puts
+The reference robot configuration of every frame is the UR10 solution (closed form, robot/ur_ik.py) that puts
 the gripper's TCP at the hand's grasp point, tool pointing down, continuous along the demo, within the task
 joint limits and clear of the table. It is rendered in the same scene, camera and light, with the block where
 it is in the human frame: the ideal translation of that frame. Frames with no valid solution are flagged and
@@ -44,7 +44,7 @@ from render.parallel import in_workers
 from render.robot_dataset import _episode_settings, _write_png
 from render.robot_scene import RobotScene
 from render.scene import render_image
-from render.ur_ik import follow_path, tcp_position
+from robot.ur_ik import follow_path, tcp_position
 from typed_config import to_dict
 
 PHASES = ("reach", "grasp", "carry", "place", "withdraw")

@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from render.config import MotionConfig
-from render.joint_space import JointSpace
+from robot.joint_space import JointSpace
 
 
 class UnsatisfiableMotionError(ValueError):

@@ -13,9 +13,9 @@ import pybullet as p
 
 from render.camera import Camera
 from render.config import RenderConfig
-from render.joint_space import JointSpace
-from render.robot_assets import RobotAssetError, prepare_urdf, robot_spec, source_urdf
 from render.scene import Light, TableScene, render_image
+from robot.assets import RobotAssetError, prepare_urdf, robot_spec, source_urdf
+from robot.joint_space import JointSpace
 
 
 class RobotScene:

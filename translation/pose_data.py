@@ -105,7 +105,7 @@ def make_paired_dataset(n: int = 788, noise: float = 0.0, seed: int = 0) -> Pair
     from render.config import RenderConfig
     from render.human import HumanBody, random_appearance
     from render.robot_scene import RobotScene
-    from render.ur_ik import follow_path
+    from robot.ur_ik import follow_path
 
     if n < 2:
         raise ValueError(f"expected at least 2 pairs, found {n}")

@@ -11,7 +11,7 @@ from pose import calibration
 from pose.estimators import EstimatorError, Landmarks, SyntheticEstimator, _depth_above_stand, _mp_keypoints
 from pose.mapping import CycleAEMapping, fill_missing, retarget
 from render.human import KEYPOINTS
-from render.ur_ik import tcp_position
+from robot.ur_ik import tcp_position
 from translation.pose_data import human_features
 
 

@@ -9,7 +9,7 @@ import convert
 from conversion.robot import RobotStage
 from datasets.video import read_video, write_video
 from render.config import RenderConfig
-from render.robot_assets import robot_spec
+from robot.assets import robot_spec
 
 JOINTS = list(robot_spec("ur10").joint_names)
 

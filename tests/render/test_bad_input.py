@@ -5,8 +5,8 @@ import pytest
 from datasets import format as fmt
 from render.__main__ import main
 from render.motion import UnsatisfiableMotionError
-from render.robot_assets import RobotAssetError
 from render.robot_dataset import render_dataset
+from robot.assets import RobotAssetError
 from tests.conftest import tiny_config
 
 

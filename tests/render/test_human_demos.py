@@ -10,7 +10,7 @@ from datasets.human_demos import HumanDemos, load_truth, read_manifest, sequence
 from render.human import KEYPOINTS
 from render.human_demos import PHASES, render_human_demos
 from render.robot_scene import RobotScene
-from render.ur_ik import tcp_position
+from robot.ur_ik import tcp_position
 from tests.conftest import tiny_human_config
 
 

@@ -3,7 +3,7 @@ import pytest
 
 from datasets.robot_frames import RobotFrames
 from render.config import RenderConfig
-from render.joint_space import JointSpace
+from robot.joint_space import JointSpace
 
 
 def test_round_trip_and_limits_map_to_unit_interval():

@@ -3,10 +3,10 @@
 import numpy as np
 
 from render.config import RenderConfig
-from render.joint_space import JointSpace
-from render.kinematics import dh_chain, forward_kinematics
-from render.robot_assets import ROBOTS
-from render.ur_ik import UR_HOME, follow_path, ik_flange, tcp_position
+from robot.assets import ROBOTS
+from robot.joint_space import JointSpace
+from robot.kinematics import dh_chain, forward_kinematics
+from robot.ur_ik import UR_HOME, follow_path, ik_flange, tcp_position
 
 
 def test_every_solution_reaches_the_pose_and_the_original_is_among_them():

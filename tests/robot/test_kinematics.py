@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from datasets.robot_frames import RobotFrames
-from render.kinematics import forward_kinematics, pose_matrix
 from render.robot_scene import RobotScene
+from robot.kinematics import forward_kinematics, pose_matrix
 from tests.conftest import tiny_config
 
 
@@ -29,7 +29,7 @@ def test_pybullet_flange_matches_published_dh_to_1mm(scene):
 
 def test_dh_detects_a_wrong_link_length(scene):
     """The check above can fail: a UR10 with a 1 cm longer upper arm is caught."""
-    from render.kinematics import UR10_DH, DHParams
+    from robot.kinematics import UR10_DH, DHParams
 
     longer = DHParams(UR10_DH.d, (0.0, -0.622, -0.5723, 0.0, 0.0, 0.0), UR10_DH.alpha)
     q = np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.1])
