@@ -3,7 +3,7 @@
     python evaluate.py cycleae --out DIR [--repeats 40] [--epochs 200] [--data PAIRS.npz|.csv] [--noise 0.1]
                                [--pairs 788] [--demos data/demo/human] [--save-model CAE.pt]
 
-`cycleae` runs the CycleAutoencoder paper's protocol (translation/motion_protocol.py): accuracy and robustness
+`cycleae` runs the CycleAutoencoder paper's protocol (pose_mapping/protocol.py): accuracy and robustness
 over five test sizes with `--repeats` repeats each, for the CycleAutoencoder, ReDa and Direct, and writes
 DIR/tables.md (the paper's Tables I and II, and the convergence epochs), DIR/results.json and DIR/loss_curves.png.
 With `--demos` (a folder from `python -m render human-demos`), a CycleAutoencoder trained on all pairs maps the
@@ -93,8 +93,10 @@ def cmd_cycleae(args) -> int:
 
     from datasets.format import write_text_atomic
     from pose.mapping import CycleAEMapping
-    from translation.motion_protocol import TrainSettings, plot_curves, results_json, run_protocol, tables_markdown
-    from translation.pose_data import load_pairs, make_paired_dataset
+    from pose_mapping.pairs import load_pairs
+    from pose_mapping.protocol import TrainSettings, run_protocol
+    from pose_mapping.tables import plot_curves, results_json, tables_markdown
+    from render.pose_pairs import make_paired_dataset
 
     start = time.perf_counter()
     data = load_pairs(args.data) if args.data else make_paired_dataset(args.pairs, args.noise, args.seed)
@@ -208,8 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     from datasets.format import DatasetFormatError
     from datasets.output_lock import OutputLocked, output_lock
     from datasets.video import VideoError
+    from pose_mapping.protocol import ProtocolError
     from translation.checkpoint import CheckpointError
-    from translation.motion_protocol import ProtocolError
 
     try:
         # One writer per output, and a folder that cannot be written is refused before any work.

@@ -7,7 +7,7 @@
   lower would drive the gripper into the table). A frame whose target has no collision-free solution holds the
   last one and is flagged `unreachable`.
 - `cycleae` (the CycleAutoencoder paper): the keypoints become the paper's human representation (unit vectors
-  from the torso to both arms' shoulders, elbows and hands, translation/pose_data.py) and a CycleAutoencoder
+  from the torso to both arms' shoulders, elbows and hands, pose_mapping/pairs.py) and a CycleAutoencoder
   trained on paired poses maps them to joint quaternions. The model is trained on the built-in pose pairs in
   seconds and cached (`builtin_cycleae`), or given as a checkpoint (`evaluate.py cycleae --save-model`).
 
@@ -63,14 +63,14 @@ def retarget(world: np.ndarray, stage) -> tuple[np.ndarray, np.ndarray]:
 
 
 class CycleAEMapping:
-    """A CycleAutoencoder (translation/motion_mapping.py) for the UR10: 18 human values -> 24 (a quaternion per
+    """A CycleAutoencoder (pose_mapping/models.py) for the UR10: 18 human values -> 24 (a quaternion per
     joint)."""
 
     def __init__(self, model, info: dict, path: Path | None = None):
         self.model, self.info, self.path = model.eval(), info, path
 
     def map(self, world: np.ndarray) -> np.ndarray:
-        from translation.pose_data import human_features, robot_angles
+        from pose_mapping.pairs import human_features, robot_angles
 
         feats, _ = human_features(world)
         with torch.no_grad():
@@ -85,7 +85,7 @@ class CycleAEMapping:
 
     @classmethod
     def load(cls, path: str | Path) -> CycleAEMapping:
-        from translation.motion_mapping import CycleAutoencoder
+        from pose_mapping.models import CycleAutoencoder
 
         path = Path(path)
         ckpt = ckpt_io.load(path)
@@ -106,8 +106,8 @@ class CycleAEMapping:
 
     @classmethod
     def fit(cls, data, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
-        """One CycleAutoencoder on all pairs of `data` (translation/pose_data.PairedPoses), the paper's settings."""
-        from translation.motion_protocol import TrainSettings, train_batched
+        """One CycleAutoencoder on all pairs of `data` (pose_mapping.pairs.PairedPoses), the paper's settings."""
+        from pose_mapping.protocol import TrainSettings, train_batched
 
         idx = np.arange(len(data))[None]
         out = train_batched("cycleae", data.human, data.robot, idx, idx[:, : max(1, len(data) // 10)],
@@ -117,8 +117,8 @@ class CycleAEMapping:
 
     @classmethod
     def train(cls, pairs: int = 788, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
-        """One CycleAutoencoder on the built-in pairs (translation/pose_data.py)."""
-        from translation.pose_data import make_paired_dataset
+        """One CycleAutoencoder on the built-in pairs (pose_mapping/pairs.py)."""
+        from render.pose_pairs import make_paired_dataset
 
         return cls.fit(make_paired_dataset(pairs, seed=seed), seed, epochs)
 

@@ -10,9 +10,9 @@ from datasets.sequences import open_sequences
 from pose import calibration
 from pose.estimators import EstimatorError, Landmarks, SyntheticEstimator, _depth_above_stand, _mp_keypoints
 from pose.mapping import CycleAEMapping, fill_missing, retarget
+from pose_mapping.pairs import human_features
 from render.human import KEYPOINTS
 from robot.ur_ik import tcp_position
-from translation.pose_data import human_features
 
 
 @pytest.fixture(scope="module")

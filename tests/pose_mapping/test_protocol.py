@@ -6,23 +6,10 @@ import numpy as np
 import pytest
 
 from datasets.format import DatasetFormatError
-from translation.motion_protocol import (
-    ProtocolError,
-    TrainSettings,
-    convergence_epoch,
-    splits,
-    tables_markdown,
-    train_batched,
-)
-from translation.pose_data import (
-    PairedPoses,
-    human_features,
-    load_pairs,
-    make_paired_dataset,
-    robot_angles,
-    robot_features,
-    save_pairs,
-)
+from pose_mapping.pairs import PairedPoses, human_features, load_pairs, robot_angles, robot_features, save_pairs
+from pose_mapping.protocol import ProtocolError, TrainSettings, convergence_epoch, splits, train_batched
+from pose_mapping.tables import tables_markdown
+from render.pose_pairs import make_paired_dataset
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +64,8 @@ def test_convergence_epoch():
 
 
 def test_tables_have_the_papers_layout(pairs):
-    from translation.motion_protocol import results_json, run_protocol
+    from pose_mapping.protocol import run_protocol
+    from pose_mapping.tables import results_json
 
     results = run_protocol(pairs, repeats=2, settings=TrainSettings(epochs=2), fractions=(0.1, 0.3),
                            progress=False)
@@ -140,7 +128,7 @@ def test_human_features_from_demo_keypoints(tiny_demos):
 
 
 def test_results_do_not_depend_on_the_number_of_workers(pairs):
-    from translation.motion_protocol import run_protocol
+    from pose_mapping.protocol import run_protocol
 
     kw = dict(repeats=2, settings=TrainSettings(epochs=2), fractions=(0.2,), methods=("cycleae", "direct"),
               progress=False)
@@ -156,8 +144,8 @@ def test_cli_saves_a_model_for_the_pose_route(tmp_path, pairs, capsys):
     """`--save-model` writes the CycleAutoencoder the pose route loads (--mapping cycleae --checkpoint)."""
     from evaluate import main
     from pose.mapping import CycleAEMapping
+    from pose_mapping.pairs import save_pairs
     from translation.checkpoint import CheckpointError
-    from translation.pose_data import save_pairs
 
     save_pairs(tmp_path / "p.npz", pairs)
     assert main(["cycleae", "--out", str(tmp_path / "r"), "--repeats", "1", "--epochs", "2", "--data",

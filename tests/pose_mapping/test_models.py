@@ -1,8 +1,8 @@
 import pytest
 import torch
 
+from pose_mapping.models import CycleAutoencoder, Direct, ReDa, l1
 from translation.mlp import StackedMLP, tapered_sizes, with_halfway_layers
-from translation.motion_mapping import CycleAutoencoder, Direct, ReDa, l1
 
 
 def test_paper_layer_sizes():

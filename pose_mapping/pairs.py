@@ -1,15 +1,13 @@
-"""Paired human-pose <-> robot-joint data for the CycleAutoencoder (Stanley, Tao, Zhang), built or read.
+"""Paired human-pose <-> robot-joint data for the CycleAutoencoder (Stanley, Tao, Zhang): representations, files.
 
 Representations (the paper's):
 - human (agent A): the shoulders, elbows and hands of both arms as unit vectors from the torso: 6 x 3 = 18 values;
 - robot (agent B): each joint angle as a unit quaternion of the rotation about that joint's own axis,
   (w, x, y, z) = (cos q/2, 0, 0, sin q/2): 4 values per joint, 24 for the UR10.
 
-The built-in set is made the paper's way, from the project's own kinematics: the UR10 follows a predefined path
-(a slow Lissajous curve through the workspace above the table, continuous IK, tool pointing down), and the
-synthetic person imitates by reaching with the right hand to where the gripper is, while the left arm idles
-(it carries no information, as a person's idle arm would not). `noise` adds Kinect-like noise to the 3D
-keypoints before they become unit vectors.
+The built-in set is made by the simulator (render/pose_pairs.py, `make_paired_dataset`): the UR10 follows a
+predefined path and the synthetic person imitates it; its left arm idles (it carries no information, as a
+person's idle arm would not).
 
 Why the UR10 and not a two-armed robot: it is the robot of this project, so a trained model plugs straight into
 the pipeline (a demo's keypoints -> a UR10 trajectory, scored like the image route). Inputs of other sizes
@@ -83,58 +81,6 @@ def robot_angles(features: np.ndarray) -> np.ndarray:
     """Inverse of robot_features for (possibly unnormalised) network outputs: [..., 4D] -> [..., D] radians."""
     f = np.asarray(features, float).reshape(*np.shape(features)[:-1], -1, 4)
     return 2 * np.arctan2(f[..., 3], f[..., 0])
-
-
-def predefined_path(n: int) -> np.ndarray:
-    """World TCP positions [n, 3]: a Lissajous curve through the space above the table (x 0.45-0.95 m,
-    y -0.45-0.45 m, z 0.80-1.15 m), slow enough that consecutive pairs are close."""
-    t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
-    x = 0.70 + 0.25 * np.sin(3 * t + 0.4)
-    y = 0.00 + 0.45 * np.sin(2 * t)
-    z = 0.975 + 0.175 * np.sin(5 * t + 1.0)
-    return np.stack([x, y, z], axis=1)
-
-
-def make_paired_dataset(n: int = 788, noise: float = 0.0, seed: int = 0) -> PairedPoses:
-    """The built-in set: the UR10 follows `predefined_path(n)`, the person imitates (render/human.py IK).
-
-    `noise` is the typical size (metres) of Kinect-like keypoint noise: each keypoint moves by a Gaussian of
-    per-axis std noise / sqrt(3), so its mean displacement is about `noise`."""
-    import pybullet as p
-
-    from render.config import RenderConfig
-    from render.human import HumanBody, random_appearance
-    from render.robot_scene import RobotScene
-    from robot.ur_ik import follow_path
-
-    if n < 2:
-        raise ValueError(f"expected at least 2 pairs, found {n}")
-    cfg = RenderConfig()
-    rng = np.random.default_rng(seed)
-    path = predefined_path(n)
-    with RobotScene(cfg) as robot:
-        ik = follow_path(path, robot.base_pose_matrix(), robot.joint_space, robot.spec.gripper_length,
-                         robot.in_collision)
-        body = HumanBody(robot.client, random_appearance(rng, randomize=False), cfg.human.stand_position,
-                         mesh_detail=cfg.human.mesh_detail)
-        relaxed = body.relaxed()
-        idle = [body.joint_names.index(j) for j in ("left_shoulder_Z", "left_shoulder_X", "left_elbow_Z")]
-        phase = rng.uniform(0, 2 * np.pi, len(idle))
-        kp = np.zeros((n, len(KEYPOINTS), 3))
-        t = np.linspace(0, 2 * np.pi, n, endpoint=False)
-        for i in range(n):
-            q = body.q.copy()
-            q[idle] = relaxed[idle] + 0.25 * np.sin(7 * t[i] + phase)  # the idle arm sways a little
-            body.set_pose(np.clip(q, body.lower, body.upper))
-            body.reach(path[i], iterations=80 if i == 0 else 30)
-            kp[i] = body.keypoints()
-        p.removeBody(body.body, physicsClientId=robot.client)
-    if not ik.reachable.all():
-        raise RuntimeError(f"the predefined path has {int((~ik.reachable).sum())} unreachable points")
-    if noise > 0:
-        kp = kp + rng.normal(0.0, noise / np.sqrt(3), kp.shape)
-    human, reach = human_features(kp)
-    return PairedPoses(human, robot_features(ik.joints), reach, f"built-in ({n} pairs, noise {noise} m)")
 
 
 def save_pairs(path: Path, data: PairedPoses) -> None:
