@@ -71,7 +71,7 @@ $(RUNS)/converted_pose/index.json: $(RUNS)/pose_estimator/estimator.pt $(DEMO_DI
 # of 4 frames), scored on the models' robot dataset. Then the report on the held-out test demos.
 $(DEMO_DIR)/judge/dataset.json: | $(STAMP)
 	$(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers 2 --seed 1 \
-		--set motion.episode_frames=4
+		--motion.episode_frames=4
 
 $(RUNS)/judge/judge.pt: $(DEMO_DIR)/judge/dataset.json $(DEMO_DIR)/robot/dataset.json
 	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --out $@

@@ -250,7 +250,7 @@ def replay(args: argparse.Namespace) -> int:
         raise RobotAssetError(f"{traj['source']}: {q.shape[1]} joint columns, the robot '{robot}' has "
                               f"{len(spec.joint_names)}")
     # The scene the trajectory was converted in (its JSON records it), unless --scene names another.
-    rcfg, _ = scene_config({"render_config": traj["scene"]} if traj["scene"] else None, args.scene)
+    rcfg, _ = scene_config(None, args.scene, recorded=traj["scene"] or None)
     with RobotStage(rcfg) as stage:
         lo, hi = stage.robot_limits
         within = np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)

@@ -39,7 +39,7 @@ def cycleae_on_demos(model, data, demos_dir: Path) -> dict:
     import numpy as np
 
     from datasets.human_demos import load_truth, read_manifest
-    from evaluation.trajectory import trajectory_metrics
+    from evaluation.metrics import trajectory_metrics
     from render.config import RenderConfig
     from robot.assets import ROBOTS
     from robot.joint_space import JointSpace
@@ -119,9 +119,10 @@ def cmd_cycleae(args) -> int:
             "metrics"]}
         report["demos_mean"] = mean
         tables += ("\n## Pipeline: the test demos' keypoints -> UR10 trajectories (CycleAutoencoder on all pairs)\n\n"
-                   "| demos | EE error cm (mean / median / p90) | joint RMSE deg | within limits |\n|---|---|---|---|\n"
+                   "| demos | EE error cm (mean / median / p90) | joint RMSE rad (wrapped) | within limits |\n"
+                   "|---|---|---|---|\n"
                    f"| {len(demos)} | {mean['ee_error_cm_mean']:.1f} / {mean['ee_error_cm_median']:.1f} / "
-                   f"{mean['ee_error_cm_p90']:.1f} | {mean['joint_rmse_deg']:.1f} | {mean['within_limits']:.2f} |\n")
+                   f"{mean['ee_error_cm_p90']:.1f} | {mean['joint_rmse_rad']:.3f} | {mean['within_limits']:.2f} |\n")
         plot_demo_trajectories(demos, out / "demo_trajectories.png")
     plot_curves(results, out / "loss_curves.png")
     write_text_atomic(out / "tables.md", tables)

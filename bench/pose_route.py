@@ -35,7 +35,7 @@ from conversion.robot import RobotStage  # noqa: E402
 from datasets import format as fmt  # noqa: E402
 from datasets.human_demos import load_truth  # noqa: E402
 from datasets.sequences import open_sequences  # noqa: E402
-from evaluation.trajectory import tcp_error_cm  # noqa: E402
+from evaluation.metrics import tcp_error_cm  # noqa: E402
 from pose import calibration  # noqa: E402
 from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays  # noqa: E402
 from pose.mapping import CycleAEMapping, fill_missing, retarget  # noqa: E402

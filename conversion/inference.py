@@ -53,7 +53,7 @@ def pick_device(name: str = "auto") -> torch.device:
 @dataclass
 class Translator:
     path: Path
-    ckpt: dict
+    ckpt: ckpt_io.Checkpoint
     cfg: TrainConfig
     preprocess: Preprocess
     nets: dict[str, torch.nn.Module]
@@ -67,8 +67,8 @@ class Translator:
         without a joint branch (NoJointBranch says what it can do instead); `check`: check the robot here
         (`check_robot`; a caller comparing several checkpoints first does it itself)."""
         path = Path(path)
-        ckpt = ckpt_io.load(path)
-        mode = ckpt["mode"]
+        ckpt = ckpt_io.Checkpoint.read(path)
+        mode = ckpt.mode
         if mode == "joint_decoder":
             raise ckpt_io.CheckpointError(
                 f"{path}: a 'joint_decoder' checkpoint (J_D pre-training) maps joints to images; conversion needs "
@@ -78,10 +78,10 @@ class Translator:
                 f"{path}: a '{mode}' checkpoint has no joint branch (J_E), so it can translate frames into robot "
                 "images G(x) but cannot give a joint trajectory. Run again with --images-only to write the G(x) "
                 "videos, or convert with a 'joint' checkpoint (configs/quick_joint.yaml)")
-        cfg = typed_config.from_dict(TrainConfig, ckpt["config"], f"{path} (its config)")
+        cfg = typed_config.from_dict(TrainConfig, ckpt.config, f"{path} (its config)")
         if check:
             check_robot(ckpt, path, robot)
-        pre = ckpt.get("preprocess") or {}
+        pre = ckpt.preprocess
         for k, v in _SUPPORTED_PREPROCESS.items():
             if pre.get(k, v) != v:
                 raise ckpt_io.CheckpointError(f"{path}: preprocessing {k}={pre.get(k)!r} is not one this version "
@@ -89,7 +89,7 @@ class Translator:
         preprocess = Preprocess(int(pre.get("load_size", cfg.data.load_size)),
                                 int(pre.get("crop_size", cfg.data.crop_size)))
         dev = pick_device(device)
-        dof = len(ckpt.get("joints", {}).get("names", []))
+        dof = len(ckpt.joint_names)
         builders = {"G": lambda: build_generator(cfg)}
         if mode == "joint":
             builders["J_E"] = lambda: build_encoder(cfg, dof)
@@ -109,7 +109,7 @@ class Translator:
     # -- what the checkpoint says ---------------------------------------------------------------------------
     @property
     def mode(self) -> str:
-        return self.ckpt["mode"]
+        return self.ckpt.mode
 
     @property
     def has_joints(self) -> bool:
@@ -117,17 +117,17 @@ class Translator:
 
     @property
     def robot(self) -> str:
-        return self.ckpt.get("robot") or "ur10"
+        return self.ckpt.robot
 
     @property
     def joint_names(self) -> list[str]:
-        return list(self.ckpt["joints"]["names"])
+        return self.ckpt.joint_names
 
     @property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """The [0, 1] normalisation of each joint (radians): 0 is `lower`, 1 is `upper`."""
-        j = self.ckpt["joints"]
-        return np.asarray(j["lower"], float), np.asarray(j["upper"], float)
+        s = self.ckpt.joint_space
+        return np.asarray(s.lower, float), np.asarray(s.upper, float)
 
     @functools.cached_property
     def sha256(self) -> str:
@@ -136,8 +136,8 @@ class Translator:
     def identity(self) -> dict:
         """What a trajectory records about the checkpoint that made it."""
         return {"path": str(self.path), "sha256": self.sha256, "mode": self.mode,
-                "step": int(self.ckpt["step"]), "format_version": self.ckpt["format_version"],
-                "preprocess": self.preprocess.to_dict(), "config": self.ckpt["config"]}
+                "step": self.ckpt.step, "format_version": self.ckpt["format_version"],
+                "preprocess": self.preprocess.to_dict(), "config": self.ckpt.config}
 
     # -- inference ------------------------------------------------------------------------------------------
     def _autocast(self):
@@ -165,10 +165,10 @@ class Translator:
         return out
 
 
-def check_robot(ckpt: dict, path: Path, robot: str | None) -> None:
+def check_robot(ckpt: ckpt_io.Checkpoint, path: Path, robot: str | None) -> None:
     """The checkpoint's robot and joints must be the target robot's (default: the checkpoint's own robot)."""
     trained = ckpt.get("robot") or ""
-    names = list(ckpt.get("joints", {}).get("names", []))
+    names = ckpt.joint_names
     target = robot or trained or "ur10"
     if trained and robot and trained != robot:
         raise ckpt_io.CheckpointError(f"{path}: the checkpoint was trained for the robot '{trained}' "

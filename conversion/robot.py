@@ -20,19 +20,24 @@ from render.camera import Camera
 from render.config import RenderConfig
 from render.robot_scene import RobotScene
 from render.scene import Light
+from translation.checkpoint import Checkpoint
 
 COLLISION_FLAGS = {"table": "table_collision", "floor": "floor_collision", "pedestal": "pedestal_collision",
                    "self": "self_collision"}
 
 
-def scene_config(ckpt: dict | None, override: Path | None = None) -> tuple[RenderConfig, str]:
-    """The render config for re-rendering, and where it came from."""
+def scene_config(ckpt: Checkpoint | None, override: Path | None = None,
+                 recorded: dict | None = None) -> tuple[RenderConfig, str]:
+    """The render config for re-rendering, and where it came from: `override` (a YAML file), else `recorded` (a
+    trajectory's scene), else the checkpoint's, else its robot dataset's manifest, else the defaults."""
     if override is not None:
         return typed_config.load(RenderConfig, override), str(override)
-    if ckpt is not None and isinstance(ckpt.get("render_config"), dict):
-        return typed_config.from_dict(RenderConfig, ckpt["render_config"], "the checkpoint's render_config"), \
+    if recorded is not None:
+        return typed_config.from_dict(RenderConfig, recorded, "the trajectory's scene"), "the trajectory's scene"
+    if ckpt is not None and ckpt.render_config is not None:
+        return typed_config.from_dict(RenderConfig, ckpt.render_config, "the checkpoint's render_config"), \
             "the checkpoint's render_config"
-    robot_dir = (ckpt or {}).get("config", {}).get("data", {}).get("robot")
+    robot_dir = ckpt.robot_dataset if ckpt is not None else None
     manifest = Path(robot_dir) / fmt.MANIFEST if robot_dir else None
     if manifest is not None and manifest.is_file():
         cfg = fmt.read_json(manifest, "manifest").get("config")

@@ -83,6 +83,31 @@ def write_text_atomic(path: Path, text: str) -> None:
         raise
 
 
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Bytes (an encoded image, an NPZ) written to a temporary file in the same folder, then renamed over `path`."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_npz_atomic(path: Path, **arrays) -> None:
+    """NumPy arrays as an .npz, atomically."""
+    import io
+
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    write_bytes_atomic(path, buf.getvalue())
+
+
 def write_json_atomic(path: Path, data: Any) -> None:
     """JSON (sorted keys, indented) written atomically. NaN and infinities, which JSON does not have, become null
     (a metric over no frames, say): a reader in any language can parse the file."""

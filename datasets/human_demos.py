@@ -19,7 +19,7 @@ import torch
 from torch.utils.data import Dataset
 
 from datasets import format as fmt
-from datasets.robot_frames import read_image
+from datasets.images import read_image
 
 SPLITS = ("train", "test", "all", "random")
 _TRUTH_REQUIRED = ("phase", "hand_position", "keypoints_2d", "keypoints_3d", "block_position")

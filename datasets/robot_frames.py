@@ -12,28 +12,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
 from datasets import format as fmt
+from datasets.images import read_image
 
 _REQUIRED = ("frame_index", "episode", "frame_in_episode", "env_setting", "joints_rad", "joints_norm",
              "ee_position", "ee_quaternion_xyzw")
-
-
-def read_image(path: Path, size: tuple[int, int] | None = None, grayscale: bool = False) -> np.ndarray:
-    """An image file as uint8 [H, W, 3] RGB (or [H, W] when grayscale); clear errors for anything else."""
-    if not path.is_file():
-        raise fmt.DatasetFormatError(f"{path}: expected an image file, found nothing")
-    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR)
-    if img is None:
-        raise fmt.DatasetFormatError(f"{path}: not a readable image (expected PNG/JPEG)")
-    if size is not None and img.shape[:2] != tuple(size):
-        raise fmt.DatasetFormatError(
-            f"{path}: expected a {size[1]}x{size[0]} image, found {img.shape[1]}x{img.shape[0]}")
-    return img if grayscale else img[:, :, ::-1]
 
 
 class RobotFrames(Dataset):

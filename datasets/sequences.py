@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from datasets import format as fmt
-from datasets.robot_frames import read_image
+from datasets.images import read_image
 from datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff")

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from render.config import RenderConfig  # noqa: E402
-from render.robot_dataset import _episode_settings  # noqa: E402
+from render.robot_dataset import episode_settings  # noqa: E402
 from render.robot_scene import RobotScene  # noqa: E402
 from typed_config import load  # noqa: E402
 
@@ -26,7 +26,7 @@ def main() -> None:
     for name in ("default", "randomized"):
         cfg = load(RenderConfig, ROOT / "configs" / "render" / f"{name}.yaml", ["size=256"])
         with RobotScene(cfg) as scene:
-            s = _episode_settings(cfg, np.random.default_rng([7, 1]), 1)
+            s = episode_settings(cfg, np.random.default_rng([7, 1]), 1)
             scene.scene.place_block(s["env_setting"])
             scene.scene.set_colors(s["table_color"], s["background_color"], s["floor_color"])
             scene.set_joints(q)

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from conversion.inference import Translator
@@ -35,11 +36,12 @@ from conversion.postprocess import PostprocessConfig, postprocess
 from conversion.robot import RobotStage
 from datasets import format as fmt
 from datasets.human_demos import load_truth, read_manifest, sequence_dir
-from datasets.robot_frames import read_image
+from datasets.images import read_image
 from datasets.sequences import Sequence, image_files, open_sequences
 from evaluation import images as im
-from evaluation.judge import Judge, angle_diff
-from evaluation.trajectory import tcp_error_cm
+from evaluation.judge import Judge
+from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, tcp_error_cm
+from translation.losses import nearest_in_bank
 
 
 @dataclass
@@ -189,13 +191,12 @@ def _score_trajectory(add, r: DemoResult, z: np.ndarray, demo: Demo, ctx: Contex
     add("within_limits", ~traj.flags["clamped"])
     add("clear_of_table", ~traj.flags["table_collision"])
     add("free_of_self_collision", ~traj.flags["self_collision"])
-    add("mean_abs_dq_rad", np.abs(np.diff(traj.q, axis=0)).mean(1) if len(traj.q) > 1 else [])
-    jerk = np.diff(traj.q, n=3, axis=0) * demo.fps**3 if len(traj.q) > 3 else np.zeros((0, 6))
-    add("mean_abs_jerk_rad_s3", np.abs(jerk).mean(1))
+    add("mean_abs_dq_rad", abs_dq(traj.q))
+    add("mean_abs_jerk_rad_s3", abs_jerk(traj.q, demo.fps))
     if demo.truth is not None:
         r.ee_error_cm = _ee_error_cm(r.q, demo.truth["hand_position"], ctx)
         add("ee_error_cm", r.ee_error_cm)
-        add("_joint_sq", (angle_diff(r.q, demo.truth["robot_joints_rad"]) ** 2).reshape(-1))
+        add("_joint_sq", joint_sq_error(r.q, demo.truth["robot_joints_rad"]).reshape(-1))
         r.series["reference_q"] = demo.truth["robot_joints_rad"]
     if demo.reference is not None:
         ref = im.resize(demo.reference, size)
@@ -251,18 +252,17 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
             add("consistency_iou", im.iou(sil_g, M))
             add("consistency_ssim", im.ssim(G, R))
             add("flicker_J", im.warping_error(J))
-            bank = model.ckpt.get("joint_bank")
-            if bank is not None:
-                b = np.asarray(bank, float)
+            b = model.ckpt.joint_bank
+            if b is not None:
                 z = res["joints"]
-                d2 = (z**2).sum(1)[:, None] - 2 * z @ b.T + (b**2).sum(1)[None]
-                add("l_real_distance", np.sqrt(np.maximum(d2.min(1), 0)))
+                near = nearest_in_bank(torch.as_tensor(z), torch.as_tensor(b, dtype=torch.float32)).numpy()
+                add("l_real_distance", np.linalg.norm(z - b[near], axis=1))  # L_real's distance, in float64
         if demo.truth is not None:
             hand = demo.truth["hand_position"]
             ref_q = demo.truth["robot_joints_rad"]
             r.judge_ee_error_cm = _ee_error_cm(r.q_judge, hand, ctx)
             add("judge_ee_error_cm", r.judge_ee_error_cm)
-            add("_judge_sq", (angle_diff(r.q_judge, ref_q) ** 2).reshape(-1))
+            add("_judge_sq", joint_sq_error(r.q_judge, ref_q).reshape(-1))
             r.series["reference_q"] = ref_q
         if demo.reference is not None:
             ref = im.resize(demo.reference, size)
@@ -349,7 +349,7 @@ def reference_floor(demos: list[Demo], ctx: Context) -> tuple[dict, dict]:
         q, _ = ctx.judge.read(d.reference)
         if d.truth is not None:
             acc.setdefault("judge_ee_error_cm", []).append(_ee_error_cm(q, d.truth["hand_position"], ctx))
-            acc.setdefault("_judge_sq", []).append((angle_diff(q, d.truth["robot_joints_rad"]) ** 2).reshape(-1))
+            acc.setdefault("_judge_sq", []).append(joint_sq_error(q, d.truth["robot_joints_rad"]).reshape(-1))
     cat = {k: np.concatenate(v) for k, v in acc.items()}
     out = {"iou_G": _mean(cat["iou_G"]), "flicker_G": _mean(cat["flicker_G"])}
     if "_judge_sq" in cat:

@@ -27,6 +27,7 @@ from torch import nn
 from tqdm import tqdm
 
 from datasets.robot_frames import RobotFrames
+from robot.joint_space import angle_diff
 from translation import checkpoint as ckpt_io
 from translation.joint_branch import JointEncoder
 
@@ -141,9 +142,3 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
                   "held_out_frames": int(len(q_true)), "train_s": time.perf_counter() - t0,
                   "held_out_joint_rmse_rad": rmse.tolist(), "held_out_joint_rmse_rad_mean": float(rmse.mean())}
     return judge
-
-
-def angle_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a - b wrapped to (-pi, pi]: a joint off by a whole turn is in the same place."""
-    d = np.asarray(a, float) - np.asarray(b, float)
-    return (d + np.pi) % (2 * np.pi) - np.pi

@@ -213,13 +213,10 @@ def _columns(demo, r, i: int, height: int) -> dict[str, np.ndarray]:
 
 
 def image_grid(path: Path, demo, r, frames: list[int], height: int = 128) -> None:
-    import cv2
+    from datasets.images import write_png_atomic
 
     rows = [side_by_side(_columns(demo, r, i, height), height) for i in frames]
-    ok, buf = cv2.imencode(".png", np.concatenate(rows, 0)[:, :, ::-1])
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(buf.tobytes())
-    tmp.replace(path)
+    write_png_atomic(path, np.concatenate(rows, 0)[:, :, ::-1])
 
 
 def demo_video(path: Path, demo, r, height: int = 192) -> None:

@@ -126,7 +126,7 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         entries = []
         for name, m in models:
             metrics, absent, results = evaluate_model(m, demos, ctx, notes, progress=opts.progress, label=name)
-            entries.append({"name": name, "checkpoint": str(m.path), "mode": m.mode, "step": int(m.ckpt["step"]),
+            entries.append({"name": name, "checkpoint": str(m.path), "mode": m.mode, "step": m.ckpt.step,
                             "metrics": metrics, "absent": absent, "results": results})
         for name, route in built:
             metrics, absent, results = evaluate_route(route, demos, ctx, notes, progress=opts.progress, label=name)

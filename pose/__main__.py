@@ -80,9 +80,7 @@ def estimate(args: argparse.Namespace, overrides: list[str]) -> int:
     for s in seqs:
         lm = est.estimate(s.frames(), calib)
         path = args.out / f"{s.name}.npz"
-        tmp = path.with_name(f".{path.stem}.tmp.npz")
-        np.savez(tmp, uv=lm.uv, world=lm.world, score=lm.score, found=lm.found)
-        tmp.replace(path)
+        fmt.write_npz_atomic(path, uv=lm.uv, world=lm.world, score=lm.score, found=lm.found)
         if is_demos:
             summary[s.name] = keypoint_errors(lm, load_truth(args.input, s.name))
     if summary:

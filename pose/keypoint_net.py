@@ -149,7 +149,7 @@ def load_training_set(root: Path, crop: Crop | None, cfg: KeypointNetConfig, cal
                       progress: bool = False) -> tuple[TrainingSet, Crop]:
     """Every sequence of a human-demos dataset (random motion and demos) with its keypoints."""
     from datasets.human_demos import load_truth, read_manifest, sequence_dir
-    from datasets.robot_frames import read_image
+    from datasets.images import read_image
     from datasets.sequences import image_files
 
     manifest = read_manifest(root)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from datasets.format import DatasetFormatError, read_npz
+from datasets.format import DatasetFormatError, read_npz, write_npz_atomic
 from render.human import KEYPOINTS
 
 ARM_POINTS = ("left_shoulder", "left_elbow", "left_hand", "right_shoulder", "right_elbow", "right_hand")
@@ -84,12 +84,8 @@ def robot_angles(features: np.ndarray) -> np.ndarray:
 
 
 def save_pairs(path: Path, data: PairedPoses) -> None:
-    import os
-
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}.npz")
-    np.savez(tmp, human=data.human, robot=data.robot, reach=data.reach)
-    os.replace(tmp, path)
+    """The pairs as an .npz that `load_pairs` reads (written atomically)."""
+    write_npz_atomic(path, human=data.human, robot=data.robot, reach=data.reach)
 
 
 def load_pairs(path: str | Path) -> PairedPoses:

@@ -25,6 +25,7 @@ import torch
 
 from pose_mapping.models import MOTION_MODELS
 from pose_mapping.pairs import PairedPoses, robot_angles
+from robot.joint_space import wrap_angle
 
 TEST_FRACTIONS = (0.10, 0.15, 0.20, 0.25, 0.30)
 CRITERIA = ("accuracy", "robustness")
@@ -100,7 +101,7 @@ def train_batched(method: str, a: np.ndarray, b: np.ndarray, train_idx: np.ndarr
         b_hat = model.a_to_b(a_te)
         out["rmse_h2r"] = _rmse(b_hat, b_te).numpy()
         ang = robot_angles(b_hat.numpy()) - robot_angles(b_te.numpy())
-        ang = np.angle(np.exp(1j * ang))
+        ang = wrap_angle(ang)
         out["rmse_h2r_deg"] = np.degrees(np.sqrt((ang ** 2).mean(axis=(1, 2))))
         if hasattr(model, "b_to_a"):
             out["rmse_r2h"] = _rmse(model.b_to_a(b_te), a_te).numpy()

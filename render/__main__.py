@@ -1,9 +1,9 @@
 """Command line of the renderers.
 
     python -m render robot --out DIR --frames N --size PX --workers K --seed S [--shard I/N]
-                           [--config configs/render/default.yaml] [--set section.key=value ...]
+                           [--config configs/render/default.yaml] [--section.key=value ...]
     python -m render human-demos --out DIR --demos N --size PX --seed S [--random-frames M] [--workers K]
-                                 [--no-reference] [--config ...] [--set section.key=value ...]
+                                 [--no-reference] [--config ...] [--section.key=value ...]
     python -m render merge DIR
     python -m render check DIR          # read every frame and label; exit 2 naming the first bad one
 """
@@ -104,7 +104,11 @@ def main(argv: list[str] | None = None) -> int:
     check = sub.add_parser("check", help="read every frame and label of a dataset; report the first bad one")
     check.add_argument("dir", type=Path)
     check.add_argument("--quiet", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
+    # Config overrides are given as in train.py, `--section.key=value` (or, as before, `--set section.key=value`).
+    args, extra = parser.parse_known_args(argv)
+    dotted = [a for a in extra if a.startswith("--") and "=" in a and "." in a.split("=", 1)[0]]
+    if len(dotted) != len(extra) or (dotted and args.command not in ("robot", "human-demos")):
+        parser.error(f"unrecognized arguments: {' '.join(a for a in extra if a not in dotted) or ' '.join(extra)}")
 
     from datasets.format import DatasetFormatError
     from datasets.output_lock import OutputLocked
@@ -129,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             with output_lock(args.dir, "render merge"):
                 print(_summary(merge_parts(args.dir), args.dir))
             return 0
-        overrides = list(args.set) + ([f"size={args.size}"] if args.size is not None else [])
+        overrides = list(args.set) + dotted + ([f"size={args.size}"] if args.size is not None else [])
         cfg = load(RenderConfig, args.config, overrides)
         if args.command == "human-demos":
             from render.human_demos import render_human_demos

@@ -36,12 +36,13 @@ import numpy as np
 import pybullet as p
 
 from datasets import format as fmt
+from datasets.images import write_png, write_png_atomic
 from datasets.video import write_video
 from render.camera import Camera
 from render.config import RenderConfig
 from render.human import KEYPOINTS, Appearance, HumanBody, random_appearance
 from render.parallel import in_workers
-from render.robot_dataset import _episode_settings, _write_png
+from render.robot_dataset import episode_settings
 from render.robot_scene import RobotScene
 from render.scene import render_image
 from robot.ur_ik import follow_path, tcp_position
@@ -253,7 +254,7 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
     """Render demo `index` (kind "demo") or random-motion sequence `index` (kind "random") into its folder."""
     h = cfg.human
     rng = _sequence_rng(seed, 0 if kind == "demo" else 1, index)
-    settings = _episode_settings(cfg, rng, index)
+    settings = episode_settings(cfg, rng, index)
     appearance = random_appearance(rng, tuple(h.height_range), h.randomize_appearance)
     env = settings["env_setting"]
     start_xy = tuple(cfg.scene.block_locations[env])
@@ -317,7 +318,7 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
         inside = (uv[:, 0] >= 0) & (uv[:, 0] < cfg.size) & (uv[:, 1] >= 0) & (uv[:, 1] < cfg.size)
         truth["keypoints_visible"][i] = inside & grown[np.clip(uv[:, 1], 0, cfg.size - 1),
                                                        np.clip(uv[:, 0], 0, cfg.size - 1)]
-        _write_png(tmp / fmt.RGB_DIR / fmt.frame_name(i), rgb[:, :, ::-1])
+        write_png(tmp / fmt.RGB_DIR / fmt.frame_name(i), rgb[:, :, ::-1])
         frames.append(rgb)
     np.savez(tmp / fmt.MASKS, **fmt.pack_masks(masks))
     write_video(tmp / fmt.VIDEO, frames, h.fps)
@@ -333,7 +334,7 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
             p.resetBasePositionAndOrientation(sc.block, block[i], [0, 0, 0, 1], physicsClientId=scene.client)
             rgb, mask = robot.render(camera, light, view, proj)
             ref_masks[i] = mask
-            _write_png(tmp / fmt.REFERENCE_DIR / fmt.RGB_DIR / fmt.frame_name(i), rgb[:, :, ::-1])
+            write_png(tmp / fmt.REFERENCE_DIR / fmt.RGB_DIR / fmt.frame_name(i), rgb[:, :, ::-1])
             ref_frames.append(rgb)
         np.savez(tmp / fmt.REFERENCE_DIR / fmt.MASKS, **fmt.pack_masks(ref_masks))
         write_video(tmp / fmt.REFERENCE_VIDEO, ref_frames, h.fps)
@@ -502,6 +503,4 @@ def write_preview(out_dir: Path, manifest: dict, columns: int = 6) -> None:
         ref = cv2.imread(str(demo / fmt.REFERENCE_DIR / fmt.RGB_DIR / fmt.frame_name(int(i))))
         bottom.append(cv2.resize(ref, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_NEAREST))
     sheet = np.vstack([np.hstack(top), np.hstack(bottom)])
-    tmp = out_dir / f".{fmt.PREVIEW}.tmp.png"
-    cv2.imwrite(str(tmp), sheet)
-    os.replace(tmp, out_dir / fmt.PREVIEW)
+    write_png_atomic(out_dir / fmt.PREVIEW, sheet)

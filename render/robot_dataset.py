@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from datasets import format as fmt
+from datasets.images import write_png, write_png_atomic
 from datasets.output_lock import output_lock
 from render.camera import Camera
 from render.config import RenderConfig
@@ -58,7 +59,7 @@ class Plan:
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def _episode_settings(cfg: RenderConfig, rng: np.random.Generator, episode: int) -> dict:
+def episode_settings(cfg: RenderConfig, rng: np.random.Generator, episode: int) -> dict:
     """Per-episode environment setting, camera, light and colours (drawn in a fixed order)."""
     r = cfg.randomize
     n_env = len(cfg.scene.block_locations)
@@ -80,14 +81,6 @@ def _episode_settings(cfg: RenderConfig, rng: np.random.Generator, episode: int)
         "background_color": jitter(cfg.scene.background_color, r.background_color),
         "floor_color": jitter(cfg.scene.floor_color, r.background_color),
     }
-
-
-def _write_png(path: Path, image: np.ndarray) -> None:
-    # imencode + one write is about twice as fast as cv2.imwrite here (it reopens the file per call).
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise OSError(f"could not encode {path}")
-    path.write_bytes(buf.tobytes())
 
 
 def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> dict:
@@ -123,7 +116,7 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
     last_episode = (indices.stop - 1) // plan.episode_frames
     for episode in range(first_episode, last_episode + 1):
         rng = np.random.default_rng([plan.seed, episode])
-        settings = _episode_settings(cfg, rng, episode)
+        settings = episode_settings(cfg, rng, episode)
         ep_start = episode * plan.episode_frames
         ep_len = min(plan.episode_frames, plan.frames - ep_start)
         traj = random_trajectory(scene.joint_space, ep_len, cfg.motion, rng, scene.in_collision)
@@ -139,7 +132,7 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
             scene.set_joints(q)
             rgb, mask = scene.render(camera, light, view, proj)
             name = fmt.frame_name(index)
-            _write_png(tmp / fmt.RGB_DIR / name, rgb[:, :, ::-1])
+            write_png(tmp / fmt.RGB_DIR / name, rgb[:, :, ::-1])
             masks[i] = mask
             pos, quat = scene.link_pose(scene.flange)
             labels["frame_index"][i], labels["episode"][i], labels["frame_in_episode"][i] = index, episode, k
@@ -290,9 +283,7 @@ def _write_preview(out_dir: Path, manifest: dict, count: int = 16) -> None:
     while len(tiles) % 4:
         tiles.append(np.zeros_like(tiles[0]))
     rows = [np.hstack(tiles[r:r + 4]) for r in range(0, len(tiles), 4)]
-    tmp = out_dir / f".{fmt.PREVIEW}.tmp.png"
-    cv2.imwrite(str(tmp), np.vstack(rows))
-    os.replace(tmp, out_dir / fmt.PREVIEW)
+    write_png_atomic(out_dir / fmt.PREVIEW, np.vstack(rows))
 
 
 def merge(out_dir: Path) -> dict:

@@ -7,6 +7,16 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def wrap_angle(x: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi): the one wrapping of the project (IK solutions, joint errors)."""
+    return (np.asarray(x, float) + np.pi) % (2 * np.pi) - np.pi
+
+
+def angle_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a - b wrapped to [-pi, pi): a joint off by a whole turn is in the same place."""
+    return wrap_angle(np.asarray(a, float) - np.asarray(b, float))
+
+
 @dataclass(frozen=True)
 class JointSpace:
     names: tuple[str, ...]

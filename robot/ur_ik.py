@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot.joint_space import JointSpace
+from robot.joint_space import JointSpace, wrap_angle
 from robot.kinematics import BASE_LINK_T_DH_BASE, UR10_DH, DHParams, dh_chain, forward_kinematics
 
 # Elbow up, tool pointing down, wrist clear of the forearm: the UR's usual "home" for table-top work.
@@ -31,7 +31,7 @@ def _dh_matrix(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
 
 
 def ik_flange(T: np.ndarray, dh: DHParams = UR10_DH, tol: float = 1e-5) -> np.ndarray:
-    """All joint solutions [K, 6] (K <= 8, angles in (-pi, pi]) for the flange pose T in the DH base frame."""
+    """All joint solutions [K, 6] (K <= 8, angles in [-pi, pi)) for the flange pose T in the DH base frame."""
     d1, _, _, d4, d5, d6 = dh.d
     _, a2, a3, _, _, _ = dh.a
     T = np.asarray(T, float)
@@ -72,7 +72,7 @@ def ik_flange(T: np.ndarray, dh: DHParams = UR10_DH, tol: float = 1e-5) -> np.nd
                 out.append([t1, t2, t3, t4, t5, t6])
     if not out:
         return np.zeros((0, 6))
-    q = np.angle(np.exp(1j * np.asarray(out)))  # wrap to (-pi, pi]
+    q = wrap_angle(out)
     fk = dh_chain(q, dh)[:, -1]
     good = np.linalg.norm(fk - T, axis=(1, 2)) < tol  # drops the spurious branches the clipping let through
     return q[good]

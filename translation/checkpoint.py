@@ -64,9 +64,80 @@ def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
     return ckpt
 
 
-def check_joints(ckpt: dict, names: list[str], path: Path | str, where: str) -> None:
+class Checkpoint(dict):
+    """A loaded checkpoint: the plain dict `save` wrote (still indexable as one), with typed readers for what the
+    rest of the project asks of it, so that the schema is read here and nowhere else.
+
+        ck = Checkpoint.read("runs/quick_joint/checkpoints/final.pt")
+        ck.mode, ck.step, ck.robot, ck.joint_names, ck.joint_space, ck.preprocess, ck.joint_bank, ck.render_config
+    """
+
+    path: Path
+
+    @classmethod
+    def read(cls, path: str | Path, map_location: str | torch.device = "cpu") -> Checkpoint:
+        ck = cls(load(path, map_location))
+        ck.path = Path(path)
+        return ck
+
+    @property
+    def mode(self) -> str:
+        return self["mode"]
+
+    @property
+    def step(self) -> int:
+        return int(self["step"])
+
+    @property
+    def config(self) -> dict:
+        return self["config"]
+
+    @property
+    def robot(self) -> str:
+        """The robot the checkpoint is for ('ur10' for checkpoints that predate the field)."""
+        return self.get("robot") or "ur10"
+
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self.get("joints", {}).get("names", []))
+
+    @property
+    def joint_space(self):
+        """robot.joint_space.JointSpace of the [0, 1] normalisation, or None (a cyclegan checkpoint)."""
+        from robot.joint_space import JointSpace
+
+        j = self.get("joints")
+        if not j or not j.get("names"):
+            return None
+        return JointSpace(tuple(j["names"]), tuple(float(v) for v in j["lower"]), tuple(float(v) for v in j["upper"]))
+
+    @property
+    def preprocess(self) -> dict:
+        return dict(self.get("preprocess") or {})
+
+    @property
+    def joint_bank(self):
+        """The joint bank of L_real, [M, dof] float64 numpy, or None."""
+        import numpy as np
+
+        bank = self.get("joint_bank")
+        return None if bank is None else np.asarray(bank, float)
+
+    @property
+    def render_config(self) -> dict | None:
+        """The render config of the scene the robot frames were rendered in, when recorded."""
+        rc = self.get("render_config")
+        return rc if isinstance(rc, dict) else None
+
+    @property
+    def robot_dataset(self) -> str | None:
+        """The robot dataset the run trained on (its config's data.robot), if any."""
+        return (self.get("config") or {}).get("data", {}).get("robot") or None
+
+
+def check_joints(ckpt: Checkpoint, names: list[str], path: Path | str, where: str) -> None:
     """The checkpoint's robot joints must be `names` (from the data at `where`)."""
-    found = ckpt.get("joints", {}).get("names", [])
+    found = ckpt.joint_names
     if list(found) != list(names):
         raise CheckpointError(f"{path}: the checkpoint was trained for {len(found)} joints {list(found)}, "
                               f"{where} has {len(names)}: {list(names)}")

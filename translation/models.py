@@ -22,6 +22,7 @@ import contextlib
 import itertools
 from collections.abc import Callable
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -91,6 +92,16 @@ class TranslationModel(abc.ABC):
     @abc.abstractmethod
     def build_networks(self, cfg: TrainConfig, dof: int) -> dict[str, nn.Module]:
         """The named networks of this mode."""
+
+    # -- held-out monitoring (the trainer logs what `monitor` returns every log.val_every steps) ---------------
+    def monitor_data(self, data) -> object | None:
+        """What this mode watches on held-out data, drawn once from the TrainingData `data`; None: nothing."""
+        return None
+
+    @torch.no_grad()
+    def monitor(self, state) -> dict[str, float]:
+        """`val/*` figures on the held-out `state` of `monitor_data`."""
+        return {}
 
     def _generator(self) -> ResnetGenerator:
         return build_generator(self.cfg)
@@ -317,6 +328,16 @@ class JointDecoderPretrain(TranslationModel):
             fake = self.nets["J_D"](batch["joints"].to(self.device))
             return {"l2": float(L.image_l2(fake.float(), self.prepare_images(batch["robot"])))}
 
+    def monitor_data(self, data) -> list[dict]:
+        """Held-out robot frames (J_D's L2 on them)."""
+        return data.validation_batches(self.cfg.log.val_batches, 8)
+
+    @torch.no_grad()
+    def monitor(self, state) -> dict[str, float]:
+        if not state:
+            return {}
+        return {"val/l2": float(np.mean([self.validate(b)["l2"] for b in state]))}
+
     @torch.no_grad()
     def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
         with self.autocast():
@@ -404,6 +425,27 @@ class JointCycleGAN(CycleGAN):
     @torch.no_grad()
     def _monitor(self, batch: dict, out: dict) -> dict[str, float]:
         return self.plain_losses(out["joints"], out["joints_next"])
+
+    def monitor_data(self, data) -> dict:
+        """Held-out demo pairs with their reference joints, and the normalisation to read errors in radians."""
+        return {**data.held_out_pairs(), "limits": [torch.tensor(v) for v in data.joint_limits]}
+
+    @torch.no_grad()
+    def monitor(self, state) -> dict[str, float]:
+        """J_E on held-out demo pairs: is it tracking the person (spread, error against the reference joints) while
+        L_real and L_seq stay low? A collapsed encoder would have both losses near zero and no spread."""
+        enc = self.nets["J_E"]
+        enc.eval()
+        with self.autocast():
+            z = enc(self.prepare_images(state["human"])).float().cpu()
+            z_next = enc(self.prepare_images(state["human_next"])).float().cpu()
+        enc.train()
+        lower, upper = state["limits"]
+        err = (z - state["reference"]) * (upper - lower)
+        plain = self.plain_losses(z, z_next)
+        return {**{f"val/{k}": v for k, v in plain.items()},
+                "val/spread": float(z.std(0).mean()),
+                "val/joint_rmse_rad": float(err.pow(2).mean().sqrt())}
 
     @torch.no_grad()
     def plain_losses(self, z: torch.Tensor, z_next: torch.Tensor) -> dict[str, float]:

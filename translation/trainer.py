@@ -68,20 +68,20 @@ class Trainer:
             torch.set_num_threads(cfg.runtime.threads)
         torch.manual_seed(cfg.runtime.seed)
         mode = cfg.model.mode
-        resumed = ckpt_io.load(resume, "cpu") if resume else None
-        if resumed is not None and resumed["mode"] != mode:
-            raise ckpt_io.CheckpointError(f"{resume}: a '{resumed['mode']}' checkpoint cannot resume a '{mode}' run")
-        decoder = ckpt_io.load(cfg.model.joint_decoder, "cpu") if mode == "joint" else None
-        if decoder is not None and decoder["mode"] != "joint_decoder":
+        resumed = ckpt_io.Checkpoint.read(resume) if resume else None
+        if resumed is not None and resumed.mode != mode:
+            raise ckpt_io.CheckpointError(f"{resume}: a '{resumed.mode}' checkpoint cannot resume a '{mode}' run")
+        decoder = ckpt_io.Checkpoint.read(cfg.model.joint_decoder) if mode == "joint" else None
+        if decoder is not None and decoder.mode != "joint_decoder":
             raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: model.joint_decoder must be a joint_decoder "
-                                          f"checkpoint, found a '{decoder['mode']}' one")
+                                          f"checkpoint, found a '{decoder.mode}' one")
         self.data = TrainingData(cfg, self.ctx.rank)
         names = self.data.joint_names
         for other, path in ((resumed, resume), (decoder, cfg.model.joint_decoder)):
             if other is not None and mode != "cyclegan":
                 ckpt_io.check_joints(other, names, path, f"the robot dataset {cfg.data.robot}")
         if decoder is not None:
-            size = decoder["config"]["data"]["crop_size"]
+            size = decoder.config["data"]["crop_size"]
             if size != cfg.data.crop_size:
                 raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained at {size} px, this run "
                                               f"uses data.crop_size={cfg.data.crop_size}")
@@ -97,7 +97,7 @@ class Trainer:
         self.step = 0
         if resumed is not None:
             _load_or_explain(lambda: self.model.load_state_dict(resumed), resume, "the run")
-            self.step = int(resumed["step"])
+            self.step = resumed.step
             torch.set_rng_state(resumed["rng"]["torch"])
             if torch.cuda.is_available() and resumed["rng"].get("cuda"):
                 torch.cuda.set_rng_state_all(resumed["rng"]["cuda"])
@@ -114,8 +114,7 @@ class Trainer:
                 from torch.utils.tensorboard import SummaryWriter
 
                 self.writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
-        self._val = (self.data.validation_batches(cfg.log.val_batches, 8) if mode == "joint_decoder" else [])
-        self._held_out = self.data.held_out_pairs() if mode == "joint" else None
+        self._monitored = self.model.monitor_data(self.data)
         self._preview = self.data.batch(2**40, size=min(4, max(1, len(self.data.robot_train))))
 
     # -- checkpoints ----------------------------------------------------------------------------------------
@@ -159,11 +158,8 @@ class Trainer:
         line = {"step": self.step, **{f"loss/{k}": v for k, v in means.items()}, **{f"lr/{k}": v for k, v in
                                                                                     rates.items()}}
         due = self.step % self.cfg.log.val_every == 0 or self.step == self.cfg.optim.steps
-        if self._val and due:  # joint_decoder: held-out robot frames
-            val = [self.model.validate(b) for b in self._val]
-            line["val/l2"] = float(np.mean([v["l2"] for v in val]))
-        if self._held_out is not None and due:  # joint: held-out demo pairs
-            line.update(self._monitor_encoder())
+        if self._monitored is not None and due:  # the mode's own held-out figures
+            line.update(self.model.monitor(self._monitored))
         with open(self.out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(line) + "\n")
         if self.writer is not None:
@@ -171,24 +167,6 @@ class Trainer:
                 if k != "step":
                     self.writer.add_scalar(k, v, self.step)
         return means
-
-    @torch.no_grad()
-    def _monitor_encoder(self) -> dict[str, float]:
-        """J_E on held-out demo pairs: is it tracking the person (spread, error against the reference joints) while
-        L_real and L_seq stay low? A collapsed encoder would have both losses near zero and no spread."""
-        h = self._held_out
-        enc = self.model.nets["J_E"]
-        enc.eval()
-        with self.model.autocast():
-            z = enc(self.model.prepare_images(h["human"])).float().cpu()
-            z_next = enc(self.model.prepare_images(h["human_next"])).float().cpu()
-        enc.train()
-        lower, upper = (torch.tensor(v) for v in self.data.joint_limits)
-        err = (z - h["reference"]) * (upper - lower)
-        plain = self.model.plain_losses(z, z_next)
-        return {**{f"val/{k}": v for k, v in plain.items()},
-                "val/spread": float(z.std(0).mean()),
-                "val/joint_rmse_rad": float(err.pow(2).mean().sqrt())}
 
     def _images(self) -> None:
         import torchvision

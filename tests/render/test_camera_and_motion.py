@@ -6,7 +6,7 @@ from datasets import format as fmt
 from datasets.robot_frames import RobotFrames
 from render.camera import Camera
 from render.config import RenderConfig
-from render.robot_dataset import _episode_settings
+from render.robot_dataset import episode_settings
 from render.robot_scene import RobotScene
 from tests.conftest import tiny_config
 from typed_config import load
@@ -50,8 +50,8 @@ def test_recorded_configurations_are_collision_free(tiny_dataset):
 def test_randomisation_changes_episodes_only_when_enabled():
     plain = RenderConfig()
     randomized = load(RenderConfig, Path(__file__).resolve().parents[2] / "configs/render/randomized.yaml")
-    a, b = (_episode_settings(plain, np.random.default_rng([0, e]), e) for e in (0, 1))
+    a, b = (episode_settings(plain, np.random.default_rng([0, e]), e) for e in (0, 1))
     assert a["camera"].eye == b["camera"].eye and a["table_color"] == b["table_color"]
-    a, b = (_episode_settings(randomized, np.random.default_rng([0, e]), e) for e in (0, 1))
+    a, b = (episode_settings(randomized, np.random.default_rng([0, e]), e) for e in (0, 1))
     assert a["camera"].eye != b["camera"].eye and a["table_color"] != b["table_color"]
     assert a["light"].direction != b["light"].direction and a["env_setting"] != b["env_setting"]
