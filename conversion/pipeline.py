@@ -132,17 +132,12 @@ def _meta(model: Translator | PoseRoute, seq: Sequence, stage: RobotStage, traj:
         "scene": scene,
         "raw_joints_norm": np.round(res["joints"], 6).tolist(),
     }
-    if pose:  # what the estimator saw, per frame (NaN -> null where no person was found)
+    if pose:  # what the estimator saw, per frame (null where no person was found: write_json_atomic)
         lm = res["landmarks"]
         meta["landmarks"] = {"keypoints": list(KEYPOINTS), "estimator": lm.estimator,
                              "found": lm.found.tolist(), "score": np.round(lm.score, 4).tolist(),
-                             "uv": _nullable(lm.uv, 2), "world": _nullable(lm.world, 4)}
+                             "uv": np.round(lm.uv, 2).tolist(), "world": np.round(lm.world, 4).tolist()}
     return meta
-
-
-def _nullable(a: np.ndarray, digits: int) -> list:
-    """A float array as nested lists with NaN as None (JSON has no NaN)."""
-    return [None if not np.isfinite(row).all() else np.round(row, digits).tolist() for row in a]
 
 
 def _write_videos(folder: Path, model: Translator | PoseRoute, seq: Sequence, res: dict, traj: Trajectory | None,

@@ -34,7 +34,6 @@ class PoseRoute:
     cae: CycleAEMapping | None
     calib: object  # pose.calibration.Calibration
     stage: object  # conversion.robot.RobotStage
-    mode: str = "pose"
 
     @classmethod
     def build(cls, estimator: str, estimator_checkpoint: Path | None, mapping: str, cae_checkpoint: Path | None,
