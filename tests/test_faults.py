@@ -66,18 +66,21 @@ def alive(pid: int) -> bool:
 # -- 1-3: one writer per output folder ---------------------------------------------------------------------------
 def test_a_second_render_into_the_same_folder_is_refused_and_the_first_finishes_whole(tmp_path):
     out = tmp_path / "D"
-    first = subprocess.Popen(render_cmd(out), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # 1,600 frames: long enough (tens of seconds) that the second run starts while the first still renders.
+    first = subprocess.Popen(render_cmd(out, frames=1600), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
     try:
         wait_for(lambda: (tmp_path / ".D.lock").exists() and (out / fmt.SHARDS_DIR).is_dir())
         second = subprocess.run(render_cmd(out), cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert second.returncode == 2
         assert "another run is writing this folder" in second.stderr and "render robot" in second.stderr
         assert f"pid {first.pid}" in second.stderr
+        assert first.poll() is None, "the first render ended before the second was refused: no race was tested"
     finally:
         _, err = first.communicate(timeout=300)
     assert first.returncode == 0, err
     manifest = json.loads((out / fmt.MANIFEST).read_text())
-    assert manifest["complete"] and len(manifest["shards"]) == 10
+    assert manifest["complete"] and len(manifest["shards"]) == 40
     check = subprocess.run([PY, "-m", "render", "check", str(out), "--quiet"], cwd=ROOT, capture_output=True,
                            text=True)
     assert check.returncode == 0, check.stderr
