@@ -93,6 +93,7 @@ bench: $(STAMP)
 	$(PY) bench/convert_speed.py --out bench/results/convert_speed.json
 	$(PY) bench/report_speed.py --out bench/results/report_speed.json
 	$(PY) bench/pose_route.py --out bench/results/pose_route.json
+	$(PY) bench/compile_speed.py --out bench/results/compile_speed.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

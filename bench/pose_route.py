@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import typed_config  # noqa: E402
+from bench.machine import cpu_name  # noqa: E402
 from conversion.postprocess import PostprocessConfig, postprocess  # noqa: E402
 from conversion.robot import RobotStage  # noqa: E402
 from datasets import format as fmt  # noqa: E402
@@ -41,15 +42,6 @@ from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_err
 from pose.mapping import CycleAEMapping, fill_missing, retarget  # noqa: E402
 from render.config import RenderConfig  # noqa: E402
 from robot.ur_ik import follow_path  # noqa: E402
-
-
-def cpu_name() -> str:
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            flags = Path("/proc/cpuinfo").read_text()
-            amx = "amx_bf16" in flags
-            return f"{line.split(':', 1)[1].strip()} ({'AMX-BF16' if amx else 'no AMX'})"
-    return "unknown"
 
 
 def trajectory(q: np.ndarray, fps: float, stage: RobotStage) -> np.ndarray:
