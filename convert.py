@@ -43,7 +43,7 @@ from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence, write_index
 from conversion.pose_route import PoseRoute
 from conversion.postprocess import PostprocessConfig, derivatives
-from conversion.robot import COLLISION_FLAGS, RobotStage, scene_config
+from conversion.robot import COLLISION_FLAGS, RobotStage, dataset_scene, scene_config
 from datasets import format as fmt
 from datasets.format import DatasetFormatError, write_json_atomic
 from datasets.output_lock import OutputLocked, output_lock
@@ -181,23 +181,19 @@ def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
             f"{args.input}: the pose route maps the person into the robot's world and needs the camera that filmed "
             "it; give --camera FILE (YAML or JSON: width, height and eye/target/fov_deg or K and camera_T_world; "
             "see pose/calibration.py)")
-    if args.scene is not None:
-        rcfg = typed_config.load(RenderConfig, args.scene)
-    elif is_demos:
-        manifest = fmt.read_json(args.input / fmt.MANIFEST, "manifest")
-        rcfg = typed_config.from_dict(RenderConfig, manifest.get("config") or {}, f"{args.input} (config)")
-    else:
-        rcfg = RenderConfig()
+    rcfg = typed_config.load(RenderConfig, args.scene) if args.scene is not None else \
+        dataset_scene(args.input if is_demos else None)[0]
     if args.robot and args.robot != rcfg.robot.name:
         raise typed_config.ConfigError(f"the pose route maps to the scene's robot '{rcfg.robot.name}', not "
                                        f"'{args.robot}'")
     estimator = args.estimator
-    if estimator == "auto":
+    if estimator == "auto":  # the synthetic estimator where it knows the camera, else MediaPipe
         estimator = "mediapipe"
         if args.estimator_checkpoint is not None and args.estimator_checkpoint.is_file():
+            synthetic = SyntheticEstimator(args.estimator_checkpoint)
             try:
-                SyntheticEstimator(args.estimator_checkpoint).check_camera(calib, calib.height)
-                estimator = "synthetic"
+                synthetic.check_camera(calib, calib.height)
+                estimator = synthetic
             except EstimatorError:
                 pass
     stage = RobotStage(rcfg)
@@ -207,7 +203,8 @@ def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
     except BaseException:
         stage.close()
         raise
-    print(f"pose route: estimator {estimator}, mapping {args.mapping}, camera {calib.source}", file=sys.stderr)
+    print(f"pose route: estimator {route.estimator.name}, mapping {args.mapping}, camera {calib.source}",
+          file=sys.stderr)
     return route, stage, typed_config.to_dict(rcfg)
 
 

@@ -29,10 +29,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import typed_config  # noqa: E402
 from bench.machine import cpu_name  # noqa: E402
 from conversion.postprocess import PostprocessConfig, postprocess  # noqa: E402
-from conversion.robot import RobotStage  # noqa: E402
+from conversion.robot import RobotStage, dataset_scene  # noqa: E402
 from datasets import format as fmt  # noqa: E402
 from datasets.human_demos import load_truth  # noqa: E402
 from datasets.sequences import open_sequences  # noqa: E402
@@ -40,7 +39,6 @@ from evaluation.metrics import tcp_error_cm  # noqa: E402
 from pose import calibration  # noqa: E402
 from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays  # noqa: E402
 from pose.mapping import CycleAEMapping, fill_missing, retarget  # noqa: E402
-from render.config import RenderConfig  # noqa: E402
 from robot.ur_ik import follow_path  # noqa: E402
 
 
@@ -145,8 +143,7 @@ def main() -> int:
     cae_s = (time.perf_counter() - t0) / max(1, args.cae_seeds)
     results = {"cpu": cpu_name(), "estimator_checkpoint": str(args.estimator_checkpoint),
                "cycleae_seeds": args.cae_seeds, "cycleae_train_s_each": cae_s, "sets": {}}
-    manifest = fmt.read_json(args.demos[0] / fmt.MANIFEST, "manifest")
-    rcfg = typed_config.from_dict(RenderConfig, manifest["config"], "manifest")
+    rcfg, _ = dataset_scene(args.demos[0])
     with RobotStage(rcfg) as stage:
         for root in args.demos:
             split = "test" if root == args.demos[0] else "all"

@@ -36,9 +36,10 @@ class PoseRoute:
     stage: object  # conversion.robot.RobotStage
 
     @classmethod
-    def build(cls, estimator: str, estimator_checkpoint: Path | None, mapping: str, cae_checkpoint: Path | None,
+    def build(cls, estimator, estimator_checkpoint: Path | None, mapping: str, cae_checkpoint: Path | None,
               calib, stage, device: str = "cpu") -> PoseRoute:
-        est = load_estimator(estimator, estimator_checkpoint, device)
+        """`estimator`: a name of pose.estimators.ESTIMATORS, or an estimator already loaded."""
+        est = load_estimator(estimator, estimator_checkpoint, device) if isinstance(estimator, str) else estimator
         cae = None
         if mapping == "cycleae":
             cae = CycleAEMapping.load(cae_checkpoint) if cae_checkpoint else builtin_cycleae()

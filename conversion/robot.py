@@ -37,8 +37,13 @@ def scene_config(ckpt: Checkpoint | None, override: Path | None = None,
     if ckpt is not None and ckpt.render_config is not None:
         return typed_config.from_dict(RenderConfig, ckpt.render_config, "the checkpoint's render_config"), \
             "the checkpoint's render_config"
-    robot_dir = ckpt.robot_dataset if ckpt is not None else None
-    manifest = Path(robot_dir) / fmt.MANIFEST if robot_dir else None
+    return dataset_scene(ckpt.robot_dataset if ckpt is not None else None)
+
+
+def dataset_scene(root: Path | str | None) -> tuple[RenderConfig, str]:
+    """The render config a dataset's manifest records (robot frames or human demos), and where it came from; the
+    defaults when there is no such dataset or record."""
+    manifest = Path(root) / fmt.MANIFEST if root else None
     if manifest is not None and manifest.is_file():
         cfg = fmt.read_json(manifest, "manifest").get("config")
         if isinstance(cfg, dict):

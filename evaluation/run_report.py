@@ -12,7 +12,7 @@ import numpy as np
 from conversion.inference import Translator, check_robot
 from conversion.outputs import atomic_folder
 from conversion.pose_route import PoseRoute
-from conversion.robot import RobotStage, scene_config
+from conversion.robot import RobotStage, dataset_scene, scene_config
 from datasets import format as fmt
 from evaluation import report as rep
 from evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
@@ -103,7 +103,7 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
     if first is not None:
         rcfg, scene_from = scene_config(first.ckpt)
     else:
-        rcfg, scene_from = _demos_scene(demos_path)
+        rcfg, scene_from = dataset_scene(demos_path)
     robot_dir = (first.cfg.data.robot or None) if first is not None else None
     calib = _route_camera(opts.camera, demos_path) if routes else None
     if opts.judge is not None and opts.judge.is_file():
@@ -175,19 +175,6 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
             "judge": judge.info, "notes": notes, "image_size": size, "seconds": time.perf_counter() - t0,
             "metric_labels": {k: label for k, label, *_ in rep.METRICS}})
     return out / "index.html"
-
-
-def _demos_scene(demos_path: Path):
-    """The scene of a human-demos dataset (its manifest's render config), for a report of pose routes only."""
-    import typed_config
-    from render.config import RenderConfig
-
-    manifest = Path(demos_path) / fmt.MANIFEST
-    if manifest.is_file():
-        cfg = fmt.read_json(manifest, "manifest").get("config")
-        if isinstance(cfg, dict):
-            return typed_config.from_dict(RenderConfig, cfg, f"{manifest} (config)"), str(manifest)
-    return RenderConfig(), "defaults (configs/render/default.yaml)"
 
 
 def _route_camera(camera: Path | None, demos_path: Path):

@@ -216,17 +216,15 @@ def _photometric(x: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
 def train(data_dir: Path, out: Path, cfg: KeypointNetConfig, progress: bool = True) -> dict:
     """Train on every frame of the human-demos dataset `data_dir` (random motion with randomised appearance);
     save the estimator to `out`. Returns its info (losses, timings)."""
-    import typed_config
+    from conversion.robot import dataset_scene
     from pose.calibration import from_manifest
-    from render.config import RenderConfig
 
     t0 = time.perf_counter()
     torch.manual_seed(cfg.seed)
     gen = torch.Generator().manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     calib = from_manifest(data_dir)
-    manifest = fmt.read_json(Path(data_dir) / fmt.MANIFEST, "manifest")
-    render_cfg = typed_config.from_dict(RenderConfig, manifest["config"], f"{data_dir} (config)")
+    render_cfg, _ = dataset_scene(data_dir)
     data, crop = load_training_set(Path(data_dir), None, cfg, calib, progress)
     neg = crop.cut(negative_frames(render_cfg, cfg.negatives, cfg.seed), cfg.input_size) if cfg.negatives else None
     x_all, neg_all = torch.from_numpy(data.images), None if neg is None else torch.from_numpy(neg)
