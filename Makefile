@@ -37,8 +37,11 @@ demo: $(STAMP) $(RUNS)/converted/index.json $(RUNS)/converted_pose/index.json $(
 	@echo "converted test demos, pose route (synthetic estimator, retargeting): $(RUNS)/converted_pose/"
 	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
 
+# The robot domain: random motion within the task workspace (the paper's "designated workspace": the TCP over the
+# table, the gripper pointing down with a random tilt), in 60 episodes of 20 frames.
 $(DEMO_DIR)/robot/dataset.json: | $(STAMP)
-	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers 2 --seed 0
+	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers 2 --seed 0 \
+		--motion.space=workspace --motion.episode_frames=20
 
 $(DEMO_DIR)/human/dataset.json: | $(STAMP)
 	$(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers 2 --seed 0
@@ -67,14 +70,14 @@ $(RUNS)/converted_pose/index.json: $(RUNS)/pose_estimator/estimator.pt $(DEMO_DI
 	$(PY) convert.py --route pose --estimator synthetic --estimator-checkpoint $< --input $(DEMO_DIR)/human \
 		--out $(RUNS)/converted_pose --quiet
 
-# The judge of the artifact report: a joint regressor trained on 4,000 independent robot poses (1,000 episodes
-# of 4 frames), scored on the models' robot dataset. Then the report on the held-out test demos.
+# The judge of the artifact report: a joint regressor trained on 4,000 robot poses within the workspace (500
+# episodes of 8 frames, seed 1), reading the workspace crop, scored on the models' robot dataset. Then the report on the held-out test demos.
 $(DEMO_DIR)/judge/dataset.json: | $(STAMP)
 	$(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers 2 --seed 1 \
-		--motion.episode_frames=4
+		--motion.space=workspace --motion.episode_frames=8
 
 $(RUNS)/judge/judge.pt: $(DEMO_DIR)/judge/dataset.json $(DEMO_DIR)/robot/dataset.json
-	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --out $@
+	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --out $@
 
 $(RUNS)/report/index.html: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt \
 		$(RUNS)/pose_estimator/estimator.pt
@@ -93,7 +96,7 @@ bench: $(STAMP)
 	$(PY) bench/convert_speed.py --out bench/results/convert_speed.json
 	$(PY) bench/report_speed.py --out bench/results/report_speed.json
 	$(PY) bench/pose_route.py --out bench/results/pose_route.json
-	$(PY) bench/compile_speed.py --out bench/results/compile_speed.json
+	$(PY) bench/joint_ceiling.py --out bench/results/joint_ceiling.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -150,7 +150,13 @@ def cmd_report(args) -> int:
 def cmd_judge(args) -> int:
     from evaluation.judge import train_judge
 
-    judge = train_judge(args.robot, args.held_out, steps=args.steps, progress=not args.quiet)
+    box = None
+    if args.workspace_crop:
+        from conversion.robot import dataset_scene
+        from render.camera import workspace_crop
+
+        box = workspace_crop(dataset_scene(args.robot)[0])
+    judge = train_judge(args.robot, args.held_out, steps=args.steps, progress=not args.quiet, box=box)
     judge.save(args.out)
     print(f"judge: held-out joint RMSE {judge.info['held_out_joint_rmse_rad_mean']:.3f} rad "
           f"({judge.info['held_out_frames']} frames of held-out episodes), {judge.info['train_s']:.0f} s",
@@ -204,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     j.add_argument("--held-out", type=Path, default=None,
                    help="another robot dataset of the same scene to score it on (default: every 5th episode)")
     j.add_argument("--steps", type=int, default=1500)
+    j.add_argument("--workspace-crop", action="store_true",
+                   help="read the fixed box around the table workspace (render.camera.workspace_crop) of full frames")
     j.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
 

@@ -55,7 +55,7 @@ def per_joint_errors(checkpoint: Path, demos: Path) -> dict:
                        hidden=tuple(m["encoder_hidden"]))
     enc.load_state_dict(ckpt["networks"]["J_E"])
     enc.eval()
-    prep = Preprocess(pre["load_size"], pre["crop_size"])
+    prep = Preprocess.from_dict(pre, pre["load_size"], pre["crop_size"])
     z, ref = [], []
     with torch.no_grad():
         for seq in open_sequences(demos, split="test", random_frames=False):

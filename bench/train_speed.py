@@ -1,46 +1,97 @@
-"""Benchmark of one training iteration (a script, not a test): prints a table and writes JSON.
+"""Benchmark of one training step (a script, not a test): prints a table and writes JSON.
 
-    python bench/train_speed.py [--out bench/results/train_speed.json] [--size 128] [--iters 10]
+    .venv/bin/python bench/train_speed.py [--out bench/results/train_speed.json] [--only reference|quick]
+                                          [--iters 10] [--profile]
 
-Seconds per iteration at the reference CycleGAN's defaults (ResNet-9 generators with ngf 64, 70x70 PatchGANs with
-ndf 64, instance norm, batch 1) at 128x128, for `cyclegan` and `joint` (the same plus J_E and J_D), in fp32 and in
-bf16 autocast with channels-last. Each setting runs in its own process so that its peak memory (max RSS) is its
-own. Synthetic inputs: the data pipeline is not part of the figure (it is < 2 ms per step at this size).
+Two families of sizes, each in three settings:
+- `reference`: the reference CycleGAN's defaults (ResNet-9 generators with ngf 64, 70x70 PatchGANs with ndf 64,
+  instance norm, batch 1) at 128x128, for `cyclegan` and `joint` (the same plus J_E and J_D);
+- `quick`: the configs `make demo` trains (configs/quick_cyclegan.yaml, quick_joint.yaml, quick_joint_decoder.yaml;
+  64 px);
+- settings: fp32 eager (the reference's own step costs what ours does in fp32: "x times the reference" is "x times
+  fp32 eager"), bf16 autocast + channels-last eager (what the configs used before `runtime.compile`), and the same
+  compiled (`runtime.compile`: inductor, each network in place); for the quick configs also fp32 compiled and
+  bf16 compiled in the default (NCHW) layout, which choose the quick configs' setting.
+
+Each row runs in its own process with an empty inductor cache, so the compiled rows pay a cold compile, as a fresh
+machine does; the first step (where compilation happens) is timed apart from the median of `--iters` steps after
+2 warm-up steps. For the quick configs the table adds a 2,000-step run, compile included: first step + 1,999 x
+median. `--profile` adds, per row, the top operators of one step (torch.profiler, self CPU time), written to the
+JSON and printed for the rows named in PROFILED. L_real's cost for growing joint banks closes the table.
+Synthetic inputs: the data pipeline is not part of the figure (it is < 2 ms per step at these sizes).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import platform
+import os
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-SETTINGS = [("cyclegan", False), ("cyclegan", True), ("joint", False), ("joint", True)]
+# Every key set explicitly: the quick configs' own runtime section must not leak into the fp32 row.
+PRECISIONS = {"fp32": {"bf16": False, "channels_last": False, "compile": False},
+              "bf16": {"bf16": True, "channels_last": True, "compile": False},
+              "bf16+compile": {"bf16": True, "channels_last": True, "compile": True},
+              "fp32+compile": {"bf16": False, "channels_last": False, "compile": True},
+              "bf16 NCHW+compile": {"bf16": True, "channels_last": False, "compile": True}}
+REFERENCE_SETTINGS = ("fp32", "bf16", "bf16+compile")
+ROWS = [("reference", m, p) for m in ("cyclegan", "joint") for p in REFERENCE_SETTINGS] + \
+       [("quick", m, p) for m in ("cyclegan", "joint", "joint_decoder") for p in PRECISIONS]
+PROFILED = {("reference", "cyclegan"), ("quick", "joint")}
+RUN_STEPS = 2000  # a quick config's run (make demo), for the compile-included figure
 
 
-def one(mode: str, bf16: bool, size: int, iters: int, warmup: int) -> dict:
+def build(family: str, mode: str, precision: str):
     import torch
 
+    import typed_config
     from translation.models import MODELS
     from translation.train_config import TrainConfig
-    from typed_config import from_dict
 
-    cfg = from_dict(TrainConfig, {"data": {"load_size": size, "crop_size": size},
-                                  "model": {"mode": mode, "joint_decoder": "unused: weights are random here"},
-                                  "runtime": {"bf16": bf16, "channels_last": bf16}})
+    flags = [f"--runtime.{k}={v}" for k, v in PRECISIONS[precision].items()]
+    flags += ["--model.joint_decoder=unused (random weights)"] if mode == "joint" else []
+    if family == "quick":
+        cfg = typed_config.load(TrainConfig, ROOT / f"configs/quick_{mode}.yaml", flags)
+    else:
+        cfg = typed_config.load(TrainConfig, None, ["--data.load_size=128", "--data.crop_size=128",
+                                                    f"--model.mode={mode}", *flags])
     torch.manual_seed(0)
-    extra = {"bank": torch.rand(12_000, 6)} if mode == "joint" else {}
+    extra = {"bank": torch.rand(1200, 6), "bank_groups": torch.arange(1200) // 40} if mode == "joint" else {}
     model = MODELS[mode](cfg, 6, torch.device("cpu"), **extra)
-    batch = {k: torch.rand(1, 3, size, size) * 2 - 1 for k in ("human", "human_next", "robot")}
-    batch["joints"] = torch.rand(1, 6)
-    for _ in range(warmup):
+    size, b = cfg.data.crop_size, cfg.optim.batch_size
+    batch = {k: torch.rand(b, 3, size, size) * 2 - 1 for k in ("human", "human_next", "robot")}
+    batch["joints"] = torch.rand(b, 6)
+    return model, batch, cfg
+
+
+def top_ops(model, batch, n: int = 12) -> list[dict]:
+    from torch.profiler import ProfilerActivity, profile
+
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(3):
+            model.train_step(batch)
+    total = sum(e.self_cpu_time_total for e in prof.key_averages())
+    ops = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)[:n]
+    return [{"op": e.key[:60], "ms_per_step": e.self_cpu_time_total / 3e3, "share": e.self_cpu_time_total / total,
+             "calls_per_step": e.count / 3} for e in ops]
+
+
+def one(family: str, mode: str, precision: str, iters: int, profile: bool) -> dict:
+    import torch
+
+    model, batch, cfg = build(family, mode, precision)
+    t = time.perf_counter()
+    model.train_step(batch)
+    first = time.perf_counter() - t
+    for _ in range(2):
         model.train_step(batch)
     times = []
     for _ in range(iters):
@@ -48,10 +99,14 @@ def one(mode: str, bf16: bool, size: int, iters: int, warmup: int) -> dict:
         model.train_step(batch)
         times.append(time.perf_counter() - t)
     times.sort()
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return {"mode": mode, "precision": "bf16 + channels_last" if bf16 else "fp32", "s_per_iter": sum(times) / iters,
-            "median_s": times[len(times) // 2], "peak_rss_mb": peak,
-            "threads": torch.get_num_threads(), "parameters_m": sum(p.numel() for p in model.nets.parameters()) / 1e6}
+    row = {"family": family, "mode": mode, "precision": precision, "compiled": model.compiled,
+           "size": cfg.data.crop_size, "batch": cfg.optim.batch_size, "first_step_s": first,
+           "median_s": times[len(times) // 2], "mean_s": sum(times) / len(times),
+           "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+           "threads": torch.get_num_threads(), "parameters_m": sum(p.numel() for p in model.nets.parameters()) / 1e6}
+    if profile:
+        row["top_ops"] = top_ops(model, batch)
+    return row
 
 
 def l_real_speed(sizes=(12_000, 100_000, 1_000_000), batch: int = 2, repeats: int = 20) -> list[dict]:
@@ -74,42 +129,67 @@ def l_real_speed(sizes=(12_000, 100_000, 1_000_000), batch: int = 2, repeats: in
     return out
 
 
+def print_tables(rows: list[dict]) -> None:
+    print("| sizes | mode | precision | first step (s) | s/step (median) | x fp32 eager | x bf16 eager | "
+          f"{RUN_STEPS:,} steps (min) | peak RSS |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        same = [b for b in rows if b["family"] == r["family"] and b["mode"] == r["mode"]]
+        base = {b["precision"]: b["median_s"] for b in same}
+        r["x_fp32_eager"] = base["fp32"] / r["median_s"]
+        r["x_bf16_eager"] = base["bf16"] / r["median_s"]
+        r["run_s"] = r["first_step_s"] + (RUN_STEPS - 1) * r["median_s"]
+        run = f"{r['run_s'] / 60:.1f}" if r["family"] == "quick" else ""
+        name = r["precision"] if r["compiled"] or "compile" not in r["precision"] else r["precision"] + " (eager!)"
+        print(f"| {r['family']} {r['size']} px b{r['batch']} | {r['mode']} | {name} | {r['first_step_s']:.1f} | "
+              f"{r['median_s']:.3f} | {r['x_fp32_eager']:.2f} | {r['x_bf16_eager']:.2f} | {run} | "
+              f"{r['peak_rss_mb']:.0f} MB |")
+    for r in rows:
+        if r.get("top_ops") and (r["family"], r["mode"]) in PROFILED:
+            print(f"\nTop operators of one step, {r['family']} {r['mode']} {r['precision']} "
+                  f"({r['median_s'] * 1e3:.0f} ms/step):")
+            print("| op | ms/step | share | calls/step |")
+            print("|---|---|---|---|")
+            for o in r["top_ops"]:
+                print(f"| {o['op']} | {o['ms_per_step']:.1f} | {o['share']:.0%} | {o['calls_per_step']:.0f} |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "train_speed.json")
-    p.add_argument("--size", type=int, default=128)
+    p.add_argument("--only", choices=("reference", "quick"), help="one family of sizes")
     p.add_argument("--iters", type=int, default=10)
-    p.add_argument("--warmup", type=int, default=3)
-    p.add_argument("--l-real-only", action="store_true", help="only the L_real bank-size timing")
-    p.add_argument("--one", nargs=2, metavar=("MODE", "BF16"), help=argparse.SUPPRESS)
+    p.add_argument("--profile", action="store_true", help="the top operators of one step, per row")
+    p.add_argument("--one", nargs=3, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.one:
-        print(json.dumps(one(args.one[0], args.one[1] == "1", args.size, args.iters, args.warmup)))
+        print(json.dumps(one(*args.one, args.iters, args.profile)))
         return
-    bank_rows = l_real_speed()
-    print("L_real (forward + backward, J_E(x) and J_E(x_next)) per step: " +
-          ", ".join(f"{r['bank']:,} vectors {r['ms']:.2f} ms" for r in bank_rows))
-    if args.l_real_only:
-        return
+    from bench.machine import cpu_name
+    from datasets.format import write_json_atomic
+
     rows = []
-    for mode, bf16 in SETTINGS:
-        r = subprocess.run([sys.executable, __file__, "--one", mode, str(int(bf16)), "--size", str(args.size),
-                            "--iters", str(args.iters), "--warmup", str(args.warmup)], capture_output=True, text=True,
-                           check=True)
+    todo = [r for r in ROWS if args.only in (None, r[0])]
+    started = time.perf_counter()
+    for i, (family, mode, precision) in enumerate(todo):
+        with tempfile.TemporaryDirectory() as cache:  # a cold inductor cache for every row
+            env = {**os.environ, "TORCHINDUCTOR_CACHE_DIR": cache}
+            cmd = [sys.executable, __file__, "--one", family, mode, precision, "--iters", str(args.iters)]
+            r = subprocess.run(cmd + (["--profile"] if args.profile else []), capture_output=True, text=True,
+                               cwd=ROOT, env=env)
+        if r.returncode:
+            sys.exit(f"{family} {mode} {precision} failed:\n{r.stderr[-3000:]}")
         rows.append(json.loads(r.stdout.strip().splitlines()[-1]))
-        print(f"  {mode:9s} {rows[-1]['precision']:22s} {rows[-1]['s_per_iter']:.3f} s/iter", file=sys.stderr)
-    fp32 = {r["mode"]: r["s_per_iter"] for r in rows if r["precision"] == "fp32"}
-    print(f"\nTraining iteration, {args.size}x{args.size}, batch 1, reference sizes ({platform.processor() or 'CPU'}, "
-          f"{rows[0]['threads']} threads)")
-    print("| mode | precision | parameters | s / iter | median | speed-up vs fp32 | peak RSS |")
-    print("|---|---|---|---|---|---|---|")
-    for r in rows:
-        r["speedup_vs_fp32"] = fp32[r["mode"]] / r["s_per_iter"]
-        print(f"| {r['mode']} | {r['precision']} | {r['parameters_m']:.2f} M | {r['s_per_iter']:.3f} | "
-              f"{r['median_s']:.3f} | {r['speedup_vs_fp32']:.2f}x | {r['peak_rss_mb']:.0f} MB |")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"size": args.size, "iters": args.iters, "rows": rows, "l_real": bank_rows},
-                                   indent=2) + "\n")
+        left = (time.perf_counter() - started) / (i + 1) * (len(todo) - i - 1)
+        print(f"  [{i + 1}/{len(todo)}] {family} {mode} {precision}: first {rows[-1]['first_step_s']:.1f} s, "
+              f"{rows[-1]['median_s']:.3f} s/step (ETA {left / 60:.0f} min)", file=sys.stderr)
+    bank_rows = l_real_speed()
+    print(f"\nTraining step, batch as configured (CPU: {cpu_name()}, {rows[0]['threads']} threads)")
+    print_tables(rows)
+    print("\nL_real (forward + backward, J_E(x) and J_E(x_next)) per step: " +
+          ", ".join(f"{r['bank']:,} vectors {r['ms']:.2f} ms" for r in bank_rows))
+    write_json_atomic(args.out, {"cpu": cpu_name(), "iters": args.iters, "run_steps": RUN_STEPS, "rows": rows,
+                                 "l_real": bank_rows})
     print(f"\nwritten {args.out}")
 
 

@@ -4,6 +4,7 @@ data:
   robot: data/demo/robot
   human: data/demo/human  # its train split + random frames; the test demos are held out (the monitor uses them)
   load_size: 64
+  workspace_crop: true  # the fixed box around the table (render.camera.workspace_crop), both domains
   crop_size: 64
 model:
   mode: joint

@@ -29,7 +29,7 @@ from translation import checkpoint as ckpt_io
 from translation.models import build_decoder, build_encoder, build_generator
 from translation.train_config import TrainConfig
 
-_SUPPORTED_PREPROCESS = {"square": "center_crop", "interpolation": "area", "range": [-1, 1]}
+_SUPPORTED_PREPROCESS = {"square": ("center_crop", "box"), "interpolation": ("area",), "range": ([-1, 1],)}
 
 
 class NoJointBranch(ckpt_io.CheckpointError):
@@ -83,11 +83,10 @@ class Translator:
             check_robot(ckpt, path, robot)
         pre = ckpt.preprocess
         for k, v in _SUPPORTED_PREPROCESS.items():
-            if pre.get(k, v) != v:
+            if pre.get(k, v) not in v:
                 raise ckpt_io.CheckpointError(f"{path}: preprocessing {k}={pre.get(k)!r} is not one this version "
-                                              f"applies (expected {v!r})")
-        preprocess = Preprocess(int(pre.get("load_size", cfg.data.load_size)),
-                                int(pre.get("crop_size", cfg.data.crop_size)))
+                                              f"applies (expected one of {v!r})")
+        preprocess = Preprocess.from_dict(pre, cfg.data.load_size, cfg.data.crop_size)
         dev = pick_device(device)
         dof = len(ckpt.joint_names)
         builders = {"G": lambda: build_generator(cfg)}

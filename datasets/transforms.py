@@ -1,9 +1,10 @@
 """The one image preprocessing used for training and for conversion, so that a checkpoint sees at inference
 exactly what it saw in training.
 
-A frame (uint8 RGB [H, W, 3], any size) is centre-cropped to a square, resized to `load_size` with area
-interpolation, optionally cropped to `crop_size` (random in training, centred otherwise) and flipped, then
-scaled to [-1, 1] as the reference CycleGAN does (mean 0.5, std 0.5).
+A frame (uint8 RGB [H, W, 3], any size) is centre-cropped to a square (or cut to the fixed `box`, the workspace
+crop: `render.camera.workspace_crop`), resized to `load_size` with area interpolation, optionally cropped to
+`crop_size` (random in training, centred otherwise) and flipped, then scaled to [-1, 1] as the reference CycleGAN
+does (mean 0.5, std 0.5).
 """
 
 from __future__ import annotations
@@ -19,23 +20,51 @@ import torch
 class Preprocess:
     load_size: int
     crop_size: int
+    # (top, left, side) of a fixed square cut, in fractions of the frame's height (top, side) and width (left);
+    # None: the centred square.
+    box: tuple[float, float, float] | None = None
 
     def __post_init__(self):
         if self.crop_size > self.load_size or self.crop_size < 1:
             raise ValueError(f"crop_size must be in [1, load_size={self.load_size}], found {self.crop_size}")
+        if self.box is not None:
+            top, left, side = self.box
+            if not (0 <= top and 0 <= left and 0 < side and top + side <= 1 + 1e-6):
+                raise ValueError(f"box (top, left, side) must lie within the frame (fractions), found {self.box}")
 
     def to_dict(self) -> dict:
-        return {"load_size": self.load_size, "crop_size": self.crop_size, "square": "center_crop",
-                "interpolation": "area", "range": [-1, 1]}
+        out = {"load_size": self.load_size, "crop_size": self.crop_size, "square": "center_crop",
+               "interpolation": "area", "range": [-1, 1]}
+        if self.box is not None:
+            out.update(square="box", box=[float(v) for v in self.box])
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict, load_size: int, crop_size: int) -> Preprocess:
+        """A checkpoint's recorded preprocessing (`to_dict`); its sizes default to the given ones."""
+        box = d.get("box") if d.get("square") == "box" else None
+        return cls(int(d.get("load_size", load_size)), int(d.get("crop_size", crop_size)),
+                   tuple(float(v) for v in box) if box is not None else None)
+
+    def square(self, frame: np.ndarray) -> np.ndarray:
+        """The square part of `frame` that is resized: the centred square, or the box."""
+        h, w = frame.shape[:2]
+        if self.box is None:
+            side = min(h, w)
+            top, left = (h - side) // 2, (w - side) // 2
+        else:
+            side = max(1, round(self.box[2] * h))
+            top, left = min(round(self.box[0] * h), h - side), min(round(self.box[1] * w), max(0, w - side))
+            if left + side > w:
+                raise ValueError(f"the crop box {self.box} does not fit a {w}x{h} frame")
+        return np.ascontiguousarray(frame[top:top + side, left:left + side])
 
     def __call__(self, frame: np.ndarray, rng: np.random.Generator | None = None, flip: bool = False) -> torch.Tensor:
         """uint8 [H, W, 3] -> float [3, crop, crop] in [-1, 1]; `rng` draws the crop and (if `flip`) the flip."""
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             raise ValueError(f"expected an RGB uint8 frame [H, W, 3], found {frame.dtype} {list(frame.shape)}")
-        h, w = frame.shape[:2]
-        side = min(h, w)
-        top, left = (h - side) // 2, (w - side) // 2
-        img = np.ascontiguousarray(frame[top:top + side, left:left + side])
+        img = self.square(frame)
+        side = img.shape[0]
         if side != self.load_size:
             interp = cv2.INTER_AREA if side > self.load_size else cv2.INTER_LINEAR
             img = cv2.resize(img, (self.load_size, self.load_size), interpolation=interp)

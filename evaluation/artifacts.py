@@ -137,6 +137,7 @@ class Context:
     size: int  # evaluation image size
     empty: np.ndarray  # the empty scene at `size`
     real_features: np.ndarray  # judge features of real robot renders
+    empty_full: np.ndarray  # the empty scene at the render size (where a workspace-crop model's images go back)
 
 
 def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | None, demos: list[Demo],
@@ -144,7 +145,8 @@ def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | N
     """The real set for KID is the demos' reference renders where they have them: real robot images of the same
     poses, so that KID measures the images and not the difference between demo poses and random motion. Without
     them it is the robot dataset's frames (or, lacking that, renders of random poses)."""
-    empty = im.resize(stage.render_empty()[None], size)[0]
+    empty_full = stage.render_empty()
+    empty = im.resize(empty_full[None], size)[0]
     rng = np.random.default_rng(seed)
     if all(d.reference is not None for d in demos):
         real = np.concatenate([d.reference for d in demos])
@@ -159,7 +161,7 @@ def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | N
         lo, hi = stage.task_limits
         real = np.stack(list(stage.render(rng.uniform(lo, hi, (real_frames // 3, len(lo))))))
     _, feats = judge.read(real)
-    return Context(stage, judge, size, empty, feats)
+    return Context(stage, judge, size, empty, feats, empty_full)
 
 
 def _ee_error_cm(q: np.ndarray, hand: np.ndarray, ctx: Context) -> np.ndarray:
@@ -238,6 +240,10 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
     for demo in tqdm(demos, desc=label or model.path.stem, unit="demo",
                      disable=not progress, leave=False):
         res = infer_sequence(model, demo.seq, images=True, joints=True, batch_size=batch_size)
+        box = model.preprocess.box
+        if box is not None:  # a workspace-crop model: its images back into full frames over the empty scene
+            full = im.resize(ctx.empty_full[None], demo.frames.shape[1])[0]
+            res = {**res, **{k: im.paste_box(res[k], box, full) for k in ("G", "J") if k in res}}
         r = DemoResult(demo.name, res["G"], res.get("J"))
         G = im.resize(res["G"], size)
         r.q_judge, g_feats = judge.read(res["G"])

@@ -109,3 +109,17 @@ def kid(x: np.ndarray, y: np.ndarray, subsets: int = 50, subset_size: int = 200,
         mmd = ((kxx.sum() - np.trace(kxx)) + (kyy.sum() - np.trace(kyy))) / (m * (m - 1)) - 2 * kxy.mean()
         vals.append(mmd)
     return float(np.mean(vals)), float(np.std(vals))
+
+
+def paste_box(images: np.ndarray, box: tuple[float, float, float] | None, background: np.ndarray) -> np.ndarray:
+    """Images [N, s, s, 3] of a model that sees the fixed `box` of the frame (datasets.transforms.Preprocess),
+    put back where the box is in full frames like `background` [H, W, 3] (the empty scene): so that a workspace-crop
+    model's G(x) and J(x) compare with full-frame renders and the full-frame judge. No box: `images` unchanged."""
+    if box is None:
+        return images
+    h, w = background.shape[:2]
+    side = max(1, round(box[2] * h))
+    top, left = min(round(box[0] * h), h - side), min(round(box[1] * w), max(0, w - side))
+    out = np.repeat(background[None], len(images), axis=0)
+    out[:, top:top + side, left:left + side] = resize(images, side)
+    return out

@@ -27,15 +27,33 @@ from torch import nn
 from tqdm import tqdm
 
 from datasets.robot_frames import RobotFrames
+from datasets.transforms import Preprocess
 from robot.joint_space import angle_diff
 from translation import checkpoint as ckpt_io
 from translation.joint_branch import JointEncoder
 
 
-def to_input(images: np.ndarray, size: int) -> torch.Tensor:
-    """uint8 [N, H, W, 3] -> float [N, 3, size, size] in [-1, 1] (area resize when shrinking)."""
+def silhouette(img: np.ndarray, background: np.ndarray, threshold: int = 24) -> np.ndarray:
+    """uint8 [H, W, 3]: white where `img` differs from the empty scene `background` by more than `threshold` in
+    some channel, black elsewhere: what is in front of the scene, without its colours."""
+    if background.shape != img.shape:
+        background = cv2.resize(background, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_AREA)
+    fg = np.abs(img.astype(np.int16) - background.astype(np.int16)).max(-1) > threshold
+    return np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)
+
+
+def to_input(images: np.ndarray, size: int, box: tuple[float, float, float] | None = None,
+             background: np.ndarray | None = None) -> torch.Tensor:
+    """uint8 [N, H, W, 3] -> float [N, 3, size, size] in [-1, 1] (area resize when shrinking); `background` (the
+    empty scene) first turns each frame into its silhouette, `box` then cuts the fixed square (top, left, side
+    fractions: `datasets.transforms.Preprocess`)."""
     out = []
+    cut = Preprocess(size, size, box).square if box is not None else None
     for img in images:
+        if background is not None:
+            img = silhouette(img, background)
+        if cut is not None:
+            img = cut(img)
         if img.shape[0] != size or img.shape[1] != size:
             interp = cv2.INTER_AREA if img.shape[0] > size else cv2.INTER_LINEAR
             img = cv2.resize(img, (size, size), interpolation=interp)
@@ -46,17 +64,22 @@ def to_input(images: np.ndarray, size: int) -> torch.Tensor:
 
 class Judge:
     def __init__(self, net: JointEncoder, size: int, names: list[str], lower: np.ndarray, upper: np.ndarray,
-                 info: dict | None = None):
+                 info: dict | None = None, box: tuple[float, float, float] | None = None,
+                 background: np.ndarray | None = None):
         self.net, self.size, self.names = net.eval(), size, list(names)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
         self.info = info or {}
+        self.box = tuple(box) if box is not None else None  # the workspace crop of full frames, if it reads one
+        self.background = background  # the empty scene, if it reads silhouettes
 
     @torch.inference_mode()
-    def read(self, images: np.ndarray, batch: int = 64) -> tuple[np.ndarray, np.ndarray]:
-        """Joints in radians [N, dof] and penultimate features [N, F] of uint8 robot images [N, H, W, 3]."""
+    def read(self, images: np.ndarray, batch: int = 64, cut: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Joints in radians [N, dof] and penultimate features [N, F] of uint8 robot images [N, H, W, 3]. Full
+        frames are cut to the judge's box (if it has one); `cut=False` for images that already are that cut."""
         joints, feats = [], []
+        box = self.box if cut else None
         for i in range(0, len(images), batch):
-            h = self.net.features(to_input(images[i:i + batch], self.size)).flatten(1)
+            h = self.net.features(to_input(images[i:i + batch], self.size, box, self.background)).flatten(1)
             layers = self.net.head.layers
             for layer in layers[:-1]:
                 h = nn.functional.leaky_relu(layer(h.unsqueeze(0)).squeeze(0), self.net.head.negative_slope)
@@ -66,7 +89,9 @@ class Judge:
         return np.concatenate(joints), np.concatenate(feats)
 
     def save(self, path: Path) -> Path:
-        config = {"size": self.size, "ngf": self.net.ngf, "max_channels": self.net.max_channels}
+        config = {"size": self.size, "ngf": self.net.ngf, "max_channels": self.net.max_channels,
+                  "box": list(self.box) if self.box is not None else None,
+                  "background": None if self.background is None else torch.from_numpy(self.background)}
         return ckpt_io.save(path, {"mode": "judge", "step": self.info.get("steps", 0),
                                    "config": config, "networks": {"judge": self.net.state_dict()},
                                    "joints": {"names": self.names, "lower": self.lower.tolist(),
@@ -81,7 +106,8 @@ class Judge:
         j, c = ckpt["joints"], ckpt["config"]
         net = judge_network(len(j["names"]), int(c["size"]), int(c["ngf"]), int(c["max_channels"]))
         net.load_state_dict(ckpt["networks"]["judge"])
-        return cls(net, int(ckpt["config"]["size"]), j["names"], j["lower"], j["upper"], ckpt.get("info"))
+        return cls(net, int(ckpt["config"]["size"]), j["names"], j["lower"], j["upper"], ckpt.get("info"),
+                   c.get("box"), None if c.get("background") is None else c["background"].numpy())
 
 
 def judge_network(dof: int, size: int, ngf: int = 16, max_channels: int = 128) -> JointEncoder:
@@ -95,39 +121,101 @@ def _labelled(robot_dir: Path) -> tuple[RobotFrames, np.ndarray]:
     return data, np.stack([data.rgb(i) for i in range(len(data))])
 
 
+class _GradReverse(torch.autograd.Function):
+    """Identity forward, gradient times -scale backward (DANN's gradient reversal layer)."""
+
+    @staticmethod
+    def forward(ctx, x, scale: float):
+        ctx.scale = scale
+        return x.view_as(x)
+
+    @staticmethod
+    def backward(ctx, g):
+        return -ctx.scale * g, None
+
+
 def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 64, steps: int = 1500,
-                batch: int = 32, lr: float = 1e-3, ngf: int = 16, seed: int = 0, progress: bool = True) -> Judge:
+                batch: int = 32, lr: float = 1e-3, ngf: int = 16, seed: int = 0, progress: bool = True,
+                box: tuple[float, float, float] | None = None, tcp: nn.Module | None = None,
+                tcp_weight: float = 0.0, domain_images: np.ndarray | None = None,
+                dann_weight: float = 0.0, background: np.ndarray | None = None,
+                shape_augment: bool = False) -> Judge:
     """Train on the robot frames of `robot_dir` at `size` px, and score on `held_out_dir` (another robot dataset
-    of the same scene), or on every fifth episode of `robot_dir`, held out, when there is none."""
+    of the same scene), or on every fifth episode of `robot_dir`, held out, when there is none.
+
+    Options of the reader R (bench/joint_ceiling.py): `box` cuts the workspace crop first; `tcp` (a
+    `robot.kinematics_torch.TcpKinematics`) with `tcp_weight` adds the TCP distance (metres) between the read and
+    the true joints to the joint L1; `domain_images` (unlabelled uint8 frames of another domain: the person) with
+    `dann_weight` adds a domain-adversarial loss (DANN, Ganin et al. 2016): a discriminator tells robot features from
+    those of `domain_images` through a gradient reversal, so that the features stop telling the domains apart;
+    `background` (the empty scene, uint8 [H, W, 3]) makes it read silhouettes (`silhouette`) instead of colours;
+    `shape_augment` thickens them by a random 0-2 pixels and cuts out random patches, so that it reads where the
+    arm reaches rather than the robot's exact outline."""
     data, images = _labelled(robot_dir)
     episodes = np.asarray(data.labels["episode"])
     test = (episodes % 5 == 4) if held_out_dir is None else np.zeros(len(data), bool)
     if held_out_dir is None and not test.any():  # fewer than 5 episodes: hold out the last one
         test = episodes == episodes.max()
-    x_all = to_input(images, size)
+    x_all = to_input(images, size, box, background)
     z_all = torch.from_numpy(np.asarray(data.labels["joints_norm"], np.float32))
     tr = np.flatnonzero(~test)
     torch.manual_seed(seed)
     net = judge_network(z_all.shape[1], size, ngf, 8 * ngf)
-    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    params = list(net.parameters())
+    dann = domain_images is not None and dann_weight > 0
+    if dann:
+        x_dom = to_input(domain_images, size, box, background)
+        feat = net.features(x_all[:1]).flatten(1).shape[1]
+        critic = nn.Sequential(nn.Linear(feat, 256), nn.LeakyReLU(0.2), nn.Linear(256, 1))
+        params += list(critic.parameters())
+    opt = torch.optim.Adam(params, lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
     net.train()
-    for _ in tqdm(range(steps), desc="judge", unit="step", disable=not progress):
+
+    def jitter(xb):  # photometric jitter so that the reader reads geometry, not the renderer's exact colours
+        return (xb * torch.empty(len(xb), 1, 1, 1).uniform_(0.8, 1.2)
+                + torch.empty(len(xb), 3, 1, 1).uniform_(-0.1, 0.1)).clamp(-1, 1)
+
+    def reshape(xb):  # silhouettes: random thickening and cut-outs
+        k = int(rng.choice([1, 3, 5]))
+        if k > 1:
+            xb = nn.functional.max_pool2d(xb, k, stride=1, padding=k // 2)
+        for i in range(len(xb)):
+            if rng.random() < 0.5:
+                h, w = (int(v) for v in rng.integers(size // 8, size // 4, 2))
+                top, left = int(rng.integers(0, size - h)), int(rng.integers(0, size - w))
+                xb[i, :, top:top + h, left:left + w] = -1.0
+        return xb
+
+    for step in tqdm(range(steps), desc="judge", unit="step", disable=not progress):
         idx = rng.choice(tr, batch)
-        xb = x_all[idx]
-        # Photometric jitter so that the judge reads geometry, not the renderer's exact colours.
-        xb = (xb * torch.empty(len(idx), 1, 1, 1).uniform_(0.8, 1.2)
-              + torch.empty(len(idx), 3, 1, 1).uniform_(-0.1, 0.1)).clamp(-1, 1)
+        xb = jitter(x_all[idx]) if not shape_augment else reshape(x_all[idx].clone())
         with torch.autocast("cpu", dtype=torch.bfloat16):
-            loss = nn.functional.l1_loss(net(xb).float(), z_all[idx])
+            if dann:
+                xd = jitter(x_dom[rng.choice(len(x_dom), batch)])
+                h = net.features(torch.cat([xb, xd])).flatten(1)
+                z = torch.sigmoid(net.head(h[:batch]))
+                # DANN's schedule: the reversal's weight ramps from 0 to dann_weight over the run.
+                ramp = dann_weight * (2 / (1 + np.exp(-10 * step / steps)) - 1)
+                logits = critic(_GradReverse.apply(h, float(ramp)))
+                dom = torch.cat([torch.ones(batch, 1), torch.zeros(batch, 1)])
+                d_loss = nn.functional.binary_cross_entropy_with_logits(logits.float(), dom)
+            else:
+                z = net(xb)
+            z = z.float()
+            loss = nn.functional.l1_loss(z, z_all[idx])
+            if tcp is not None and tcp_weight > 0:
+                loss = loss + tcp_weight * (tcp(z) - tcp(z_all[idx])).norm(dim=-1).mean()
+            if dann:
+                loss = loss + d_loss
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
         sched.step()
     lower, upper = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
-    judge = Judge(net, size, data.joint_names, lower, upper)
+    judge = Judge(net, size, data.joint_names, lower, upper, box=box, background=background)
     if held_out_dir is not None:
         held, held_images = _labelled(held_out_dir)
         if held.joint_names != data.joint_names:
@@ -140,5 +228,7 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
     judge.info = {"robot_dataset": str(robot_dir), "held_out": str(held_out_dir or f"{robot_dir} (every 5th episode)"),
                   "steps": steps, "size": size, "ngf": ngf, "train_frames": int(len(tr)),
                   "held_out_frames": int(len(q_true)), "train_s": time.perf_counter() - t0,
+                  "box": list(box) if box is not None else None, "tcp_weight": tcp_weight if tcp is not None else 0.0,
+                  "dann_weight": dann_weight if dann else 0.0,
                   "held_out_joint_rmse_rad": rmse.tolist(), "held_out_joint_rmse_rad_mean": float(rmse.mean())}
     return judge

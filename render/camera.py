@@ -72,3 +72,22 @@ class Camera:
         depth = (self.extrinsics() @ np.r_[pts[0], 1.0])[2]
         u, v = self.project(pts)[0]
         return bool(depth > self.near and 0 <= u < self.width and 0 <= v < self.height)
+
+
+def workspace_crop(cfg, reach: float = 1.3, height: float = 0.45, margin: float = 0.04) -> tuple[float, float, float]:
+    """The fixed square cut around the task workspace, (top, left, side) in fractions of the frame, from the
+    scene's camera (`cfg`: a RenderConfig) and table: the bounding box of the table top and of the space `height`
+    above it, and of the robot's base up to `reach` above it (where the arm can be), padded by `margin` of the
+    frame, made square about its centre and moved (not shrunk) to lie within the frame. The same box serves both
+    domains: the person stands where the robot's base is."""
+    cam = Camera.from_config(cfg.camera, 1000)
+    s, base = cfg.scene, np.asarray(cfg.robot.base_position, float)
+    (cx, cy), (dx, dy) = s.table_center, (s.table_size[0] / 2, s.table_size[1] / 2)
+    pts = [[cx + a * dx, cy + b * dy, s.table_height + z] for a in (-1, 1) for b in (-1, 1) for z in (0.0, height)]
+    pts += [base.tolist(), (base + [0.0, 0.0, reach]).tolist()]
+    uv = cam.project(np.asarray(pts)) / 1000.0
+    lo, hi = uv.min(0) - margin, uv.max(0) + margin
+    side = float(min(1.0, max(hi - lo)))
+    centre = (lo + hi) / 2
+    left, top = (float(np.clip(c - side / 2, 0.0, 1.0 - side)) for c in centre)
+    return top, left, side

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Literal
 
 MAX_SIZE = 4096  # pixels per side: 48 MiB an RGB frame; TinyRenderer takes seconds per frame at this size
 Vec2 = tuple[float, float]
@@ -101,6 +102,16 @@ class MotionConfig:
     min_segment_s: float = 0.6
     clearance: float = 0.01  # metres kept from the table, floor and pedestal
     max_tries: int = 400  # rejected samples before the config is declared unsatisfiable
+    # Where the waypoints are drawn. "joint": uniformly within the joint limits (most of it in the air above the
+    # pedestal). "workspace": the paper's "within the designated workspace": a TCP position uniform in
+    # workspace_box (world x, y, z ranges: over the table, from just above it to 40 cm up), the gripper pointing
+    # down tilted by up to max_tilt_deg and turned by up to max_yaw_deg from the base-to-target direction, solved by
+    # the closed-form IK nearest the previous waypoint (the reference's elbow-up, wrist-down branch from home).
+    space: Literal["joint", "workspace"] = "joint"
+    workspace_box: list[Vec2] = field(default_factory=lambda: [(0.35, 1.0), (-0.55, 0.55), (0.76, 1.15)])
+    max_tilt_deg: float = 25.0
+    max_yaw_deg: float = 45.0
+    workspace_max_step: float = 2.0  # rad: a waypoint needing a larger change of any joint is drawn again
 
 
 @dataclass

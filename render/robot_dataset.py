@@ -119,7 +119,8 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
         settings = episode_settings(cfg, rng, episode)
         ep_start = episode * plan.episode_frames
         ep_len = min(plan.episode_frames, plan.frames - ep_start)
-        traj = random_trajectory(scene.joint_space, ep_len, cfg.motion, rng, scene.in_collision)
+        traj = random_trajectory(scene.joint_space, ep_len, cfg.motion, rng, scene.in_collision,
+                                 (scene.base_pose_matrix(), scene.spec.gripper_length))
         block = scene.scene.place_block(settings["env_setting"])
         scene.scene.set_colors(settings["table_color"], settings["background_color"], settings["floor_color"])
         camera, light = settings["camera"], settings["light"]
@@ -239,7 +240,8 @@ def _render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, wo
     # single-worker run then renders with it, and a multi-worker run closes it before starting the pool.
     with RobotScene(cfg) as scene:
         joint_space = scene.joint_space.to_dict()
-        random_trajectory(scene.joint_space, 2, cfg.motion, np.random.default_rng([seed, 0]), scene.in_collision)
+        random_trajectory(scene.joint_space, 2, cfg.motion, np.random.default_rng([seed, 0]), scene.in_collision,
+                          (scene.base_pose_matrix(), scene.spec.gripper_length))
         prepare_output(out_dir)
         finished = _finished_shards(out_dir, plan)
         todo = [s for s in range(plan.num_shards) if s % parts == part and s not in finished]

@@ -78,7 +78,7 @@ def ik_flange(T: np.ndarray, dh: DHParams = UR10_DH, tol: float = 1e-5) -> np.nd
     return q[good]
 
 
-def _nearest_in_limits(solutions: np.ndarray, ref: np.ndarray, space: JointSpace) -> np.ndarray | None:
+def nearest_in_limits(solutions: np.ndarray, ref: np.ndarray, space: JointSpace) -> np.ndarray | None:
     """For each solution, shift each joint by a multiple of 2 pi to be in limits and nearest `ref`; return the
     solution nearest `ref` overall (None if none fits the limits)."""
     lo, hi = np.asarray(space.lower), np.asarray(space.upper)
@@ -144,7 +144,7 @@ def follow_path(
     for i, target in enumerate(np.asarray(tcp_path, float)):
         T = dh_T_world @ tool_down_pose(target, base_xy, tcp_offset)
         sols = ik_flange(T, dh)
-        q = _nearest_in_limits(sols, prev, space) if len(sols) else None
+        q = nearest_in_limits(sols, prev, space) if len(sols) else None
         if q is None:
             reason[i] = "no IK solution" if not len(sols) else "no IK solution within the joint limits"
         elif in_collision is not None and in_collision(q):

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from translation import compiled
 from translation import losses as L
 from translation.discriminator import PatchDiscriminator
 from translation.generator import ResnetGenerator
@@ -84,6 +85,8 @@ class TranslationModel(abc.ABC):
         self.nets.to(device)
         if cfg.runtime.channels_last:
             self.nets.to(memory_format=torch.channels_last)
+        # Set by the subclass once its networks are final (`compile_now`): True when the training step is compiled.
+        self.compiled = False
         self.optimizers: dict[str, torch.optim.Optimizer] = {}
         self.pools: dict[str, ImagePool] = {}
         self.grad_sync: GradSync | None = None  # set by the trainer under torchrun: averages gradients over ranks
@@ -122,6 +125,12 @@ class TranslationModel(abc.ABC):
     def _finish_optimizers(self) -> None:
         o = self.cfg.optim
         self.schedulers = {k: linear_decay(opt, o.steps, o.decay_steps) for k, opt in self.optimizers.items()}
+        if self.cfg.runtime.compile:
+            self.compiled = compiled.compile_networks(self.nets, self.device)
+
+    def eager(self):
+        """A block in which the networks run eagerly even when the training step is compiled."""
+        return compiled.eager() if self.compiled else contextlib.nullcontext()
 
     # -- one step -------------------------------------------------------------------------------------------
     def autocast(self):

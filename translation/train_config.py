@@ -21,10 +21,14 @@ class DataConfig:
     folder_a: str = ""  # plain CycleGAN: any image folder as X (the reference's trainA/); overrides `human`
     folder_b: str = ""  # plain CycleGAN: any image folder as Y (trainB/); overrides `robot`
     load_size: int = 128  # frames are centre-cropped square and resized to this
+    # Cut every frame (both domains) to the fixed square around the table workspace instead of the centred square
+    # (render.camera.workspace_crop, from the robot dataset's camera and table); recorded in the checkpoint's
+    # preprocessing, so conversion and the report cut the same box.
+    workspace_crop: bool = False
     crop_size: int = 128  # then cropped to this (random crop in training when smaller than load_size)
     flip_human: bool = False  # random horizontal flips of X; off by default: a mirrored scene is not the robot's
     flip_robot: bool = False  # allowed only for unlabelled Y (cyclegan on folders): a flip breaks joint labels
-    val_fraction: float = 0.2  # joint_decoder: share of robot frames held out (the paper's 80/20 split)
+    val_fraction: float = 0.2  # joint_decoder: share of robot episodes held out (the paper's 80/20 split)
 
 
 @dataclass
@@ -89,6 +93,8 @@ class RuntimeConfig:
     device: str = "auto"  # auto: CUDA when available, else CPU
     bf16: bool = False  # bf16 autocast (CPU and CUDA); weights and optimiser state stay fp32
     channels_last: bool = False  # NHWC memory format for the convolutions
+    compile: bool = False  # torch.compile (inductor) each network for training; eager, with a warning, when the
+    #                        machine has no C++ compiler. Pays at 128 px and up; see docs/results.md
     seed: int = 0
     threads: int = 0  # torch intra-op threads on CPU (0: torch's default)
 

@@ -44,7 +44,13 @@ class TrainingData:
     def __init__(self, cfg: TrainConfig, rank: int = 0, expected_joints: list[str] | None = None):
         self.cfg, self.rank = cfg, rank
         d = cfg.data
-        self.preprocess = Preprocess(d.load_size, d.crop_size)
+        box = None
+        if d.workspace_crop:
+            from conversion.robot import dataset_scene
+            from render.camera import workspace_crop
+
+            box = workspace_crop(dataset_scene(d.robot)[0])
+        self.preprocess = Preprocess(d.load_size, d.crop_size, box)
         mode = cfg.model.mode
         self.robot: RobotFrames | None = None
         self.robot_folder: Sequence | None = None
@@ -68,9 +74,18 @@ class TrainingData:
         # (sequence, t) for every frame that has a successor; single-frame sequences pair a frame with itself.
         self.pairs = [(s, t) for s, seq in enumerate(self.human) for t in range(max(1, len(seq) - 1))]
         n_robot = len(self.robot) if self.robot is not None else len(self.robot_folder)
-        order = np.random.default_rng(cfg.runtime.seed).permutation(n_robot)
-        n_val = int(round(d.val_fraction * n_robot)) if mode == "joint_decoder" else 0
-        self.robot_val, self.robot_train = np.sort(order[:n_val]), np.sort(order[n_val:])
+        self.robot_val, self.robot_train = np.zeros(0, np.int64), np.arange(n_robot)
+        if mode == "joint_decoder" and d.val_fraction > 0:
+            # Held out by episode: frames of one random-motion episode are a few centimetres apart, so a frame
+            # split would score J_D on near-copies of its training frames and hide how it extrapolates.
+            episode = self.robot.labels["episode"].astype(np.int64)
+            episodes = np.unique(episode)
+            order = np.random.default_rng(cfg.runtime.seed).permutation(episodes)
+            n_val = int(round(d.val_fraction * len(episodes)))
+            if len(episodes) > 1:
+                n_val = min(max(n_val, 1), len(episodes) - 1)
+                val = np.isin(episode, order[:n_val])
+                self.robot_val, self.robot_train = np.flatnonzero(val), np.flatnonzero(~val)
 
     @property
     def joint_names(self) -> list[str]:

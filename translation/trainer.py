@@ -85,6 +85,13 @@ class Trainer:
             if size != cfg.data.crop_size:
                 raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained at {size} px, this run "
                                               f"uses data.crop_size={cfg.data.crop_size}")
+            theirs, ours = decoder.preprocess.get("box"), self.data.preprocess.to_dict().get("box")
+            if theirs != ours:
+                def view(box):
+                    return f"the box {box}" if box else "full frames"
+
+                raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained on {view(theirs)}, this run "
+                                              f"sees {view(ours)} (data.workspace_crop must match)")
         extra = {"bank": self.data.bank, "bank_groups": self.data.bank_groups} if mode == "joint" else {}
         self.model: TranslationModel = MODELS[mode](cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
         if decoder is not None:
@@ -152,14 +159,15 @@ class Trainer:
                     keep.append(ln)
             fmt.write_text_atomic(path, "".join(ln + "\n" for ln in keep))
 
-    def _log(self, window: list[dict[str, float]]) -> dict[str, float]:
+    def _log(self, window: list[dict[str, float]], timing: dict[str, float] | None = None) -> dict[str, float]:
         means = {k: float(np.mean([w[k] for w in window if k in w])) for k in window[-1]}
         rates = self.model.learning_rates()
         line = {"step": self.step, **{f"loss/{k}": v for k, v in means.items()}, **{f"lr/{k}": v for k, v in
-                                                                                    rates.items()}}
+                                                                                    rates.items()}, **(timing or {})}
         due = self.step % self.cfg.log.val_every == 0 or self.step == self.cfg.optim.steps
         if self._monitored is not None and due:  # the mode's own held-out figures
-            line.update(self.model.monitor(self._monitored))
+            with self.model.eager():
+                line.update(self.model.monitor(self._monitored))
         with open(self.out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(line) + "\n")
         if self.writer is not None:
@@ -172,7 +180,8 @@ class Trainer:
         import torchvision
 
         self.model.nets.eval()  # no batch-norm statistics updated by a picture: the run stays exactly resumable
-        vis = self.model.visuals(self._preview)
+        with self.model.eager():
+            vis = self.model.visuals(self._preview)
         self.model.nets.train()
         n = next(iter(vis.values())).shape[0]
         tiles = torch.stack([vis[k][i].cpu() for i in range(n) for k in vis])
@@ -199,12 +208,15 @@ class Trainer:
                        file=sys.stderr)
         window = self._window  # restored on resume: the first line after it averages the same steps as unbroken
         last, saved_at = None, -1
-        started = time.perf_counter()
+        started, started_at = time.perf_counter(), self.step
+        step_times: list[float] = []
         while self.step < until:
+            t0 = time.perf_counter()
             batch = self.data.batch(self.step)
             self.model.nets.train()
             losses = self.model.train_step(batch)
             self.model.end_step()
+            step_times.append(time.perf_counter() - t0)
             bad = [k for k, v in losses.items() if not math.isfinite(v)]
             if bad:
                 raise FloatingPointError(f"step {self.step}: loss {bad} is not finite; the last good checkpoint is in "
@@ -215,8 +227,13 @@ class Trainer:
                 on_step(self.step, losses)
             if self.ctx.main:
                 if self.step % log.every == 0 or self.step == until:
-                    means = self._log(window)
-                    window = []
+                    # Seconds per step over the window; the process's first window includes compilation (when
+                    # runtime.compile) and is logged apart as time/first_step_s.
+                    timing = {"time/step_s": float(np.median(step_times))}
+                    if len(step_times) == len(window) and self.step - len(window) == started_at:
+                        timing["time/first_step_s"] = step_times[0]
+                    means = self._log(window, timing)
+                    window, step_times = [], []
                     if bar is not None:
                         bar.set_postfix({k: f"{v:.3g}" for k, v in list(means.items())[:5]}, refresh=False)
                 if self.step % log.image_every == 0 or self.step == until:

@@ -162,3 +162,33 @@ def test_judge_round_trip(tiny_dataset, judge_path):
     lo, hi = np.array(judge.lower), np.array(judge.upper)
     assert np.all((q >= lo) & (q <= hi))
     assert "held_out_joint_rmse_rad" in judge.info
+
+
+def test_a_workspace_crop_model_trains_converts_and_is_reported(tmp_path, tiny_dataset, tiny_demos, judge_path):
+    """data.workspace_crop: J_D and the joint run cut the same box, the checkpoint records it, conversion cuts it
+    again, and the report puts its images back into full frames; a J_D of the other view is refused."""
+    from conversion.inference import Translator
+    from tests.conftest import tiny_train_config
+    from translation import checkpoint as ckpt_io
+    from translation.trainer import Trainer
+
+    crop = {"data": {"robot": str(tiny_dataset), "human": str(tiny_demos), "load_size": 32, "crop_size": 32,
+                     "workspace_crop": True}}
+    decoder = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder", **crop), tmp_path / "jd").run()
+    box = ckpt_io.load(decoder)["preprocess"]["box"]
+    assert len(box) == 3 and 0 < box[2] < 1
+    joint = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(decoder)},
+                                      **crop), tmp_path / "joint").run()
+    model = Translator.load(joint)
+    assert model.preprocess.box == tuple(box)
+    frame = np.zeros((64, 64, 3), np.uint8)
+    frame[int(box[0] * 64) - 1:, int(box[1] * 64) - 1:] = 255  # white from the box corner on: the cut sees only white
+    assert float(model.preprocess(frame).min()) == 1.0
+    out = tmp_path / "report"
+    assert report("--checkpoints", joint, "--demos", tiny_demos, "--out", out, "--judge", judge_path) == 0
+    m = json.loads((out / "metrics.json").read_text())["models"][0]["metrics"]
+    assert np.isfinite(m["ee_error_cm_median"]) and np.isfinite(m["ssim_G"])
+    with pytest.raises(ckpt_io.CheckpointError, match="data.workspace_crop must match"):
+        plain_decoder = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder"), tmp_path / "jd2").run()
+        Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(plain_decoder)},
+                                  **crop), tmp_path / "joint2")

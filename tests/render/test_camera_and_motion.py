@@ -55,3 +55,26 @@ def test_randomisation_changes_episodes_only_when_enabled():
     a, b = (episode_settings(randomized, np.random.default_rng([0, e]), e) for e in (0, 1))
     assert a["camera"].eye != b["camera"].eye and a["table_color"] != b["table_color"]
     assert a["light"].direction != b["light"].direction and a["env_setting"] != b["env_setting"]
+
+
+def test_workspace_motion_keeps_the_tcp_over_the_table_pointing_down():
+    """motion.space 'workspace': every frame (waypoints and the joint-space segments between them) in limits and
+    collision-free, the TCP near the workspace box, the tool axis within the tilt of straight down."""
+    from render.motion import random_trajectory
+    from robot.kinematics import forward_kinematics
+    from robot.ur_ik import tcp_position
+
+    cfg = tiny_config()
+    cfg.motion.space = "workspace"
+    box = np.asarray(cfg.motion.workspace_box)
+    with RobotScene(cfg) as scene:
+        base, offset = scene.base_pose_matrix(), scene.spec.gripper_length
+        q = np.concatenate([random_trajectory(scene.joint_space, 20, cfg.motion, np.random.default_rng(i),
+                                              scene.in_collision, (base, offset)) for i in range(8)])
+        assert scene.joint_space.within(q).all()
+        assert not any(scene.in_collision(qi) for qi in q[::5])
+    tcp = tcp_position(q, base, offset)
+    assert (tcp > box[:, 0] - 0.1).all() and (tcp < box[:, 1] + 0.1).all()  # segments bow a little between waypoints
+    down = -forward_kinematics(q, base)[:, :3, 2][:, 2]  # cos of the tool axis' angle from straight down
+    assert np.degrees(np.arccos(np.clip(down, -1, 1))).max() < cfg.motion.max_tilt_deg + 15
+    assert np.ptp(tcp[:, 0]) > 0.3 and np.ptp(tcp[:, 1]) > 0.5  # it does move across the table

@@ -45,3 +45,31 @@ def test_recorded_ee_pose_agrees_with_dh(tiny_dataset):
     fk = forward_kinematics(ds.labels["joints_rad"], base)
     err = np.linalg.norm(fk[:, :3, 3] - ds.labels["ee_position"], axis=1)
     assert err.max() < 1e-3
+
+
+def test_torch_tcp_kinematics_matches_numpy_and_has_gradients():
+    """The differentiable FK (robot.kinematics_torch) puts the TCP where robot.ur_ik.tcp_position does, for a
+    placed base, and its gradient matches a finite difference."""
+    import torch
+
+    from robot.joint_space import JointSpace
+    from robot.kinematics import pose_matrix
+    from robot.kinematics_torch import TcpKinematics
+    from robot.ur_ik import tcp_position
+
+    space = JointSpace.from_limits([f"j{i}" for i in range(6)], [(-2 * np.pi, 2 * np.pi)] * 6)
+    base = pose_matrix([0.1, -0.2, 0.7], [0, 0, np.sin(0.3), np.cos(0.3)])
+    fk = TcpKinematics(space, base, tcp_offset=0.16)
+    u = np.random.default_rng(0).uniform(0, 1, (64, 6))
+    want = tcp_position(space.denormalize(u), base, 0.16)
+    got = fk(torch.tensor(u, dtype=torch.float64)).double().numpy()
+    assert np.abs(got - want).max() < 1e-5  # float32 chain: micrometres
+    x = torch.tensor(u[:1], dtype=torch.float32, requires_grad=True)
+    fk(x)[0, 0].backward()
+    eps = 1e-3
+    for j in range(6):
+        d = np.zeros((1, 6))
+        d[0, j] = eps
+        fd = (tcp_position(space.denormalize(u[:1] + d), base, 0.16) -
+              tcp_position(space.denormalize(u[:1] - d), base, 0.16))[0, 0] / (2 * eps)
+        assert abs(float(x.grad[0, j]) - fd) < 1e-2 * max(1.0, abs(fd)), j

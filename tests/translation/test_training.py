@@ -102,3 +102,13 @@ def test_batches_are_a_function_of_seed_rank_and_step(tiny_dataset, tiny_demos):
     assert not torch.equal(a.batch(5)["robot"], other_rank.batch(5)["robot"])
     # Test-split demos never reach training.
     assert {s.name for s in a.human}.isdisjoint(set(a.robot.manifest.get("splits", {}).get("test", [])))
+
+
+def test_joint_decoder_holds_out_whole_episodes(tiny_dataset):
+    from translation.train_data import TrainingData
+
+    data = TrainingData(tiny_train_config(tiny_dataset, mode="joint_decoder"))
+    episode = data.robot.labels["episode"]
+    assert len(data.robot_val) and len(data.robot_train)
+    assert set(episode[data.robot_val]).isdisjoint(set(episode[data.robot_train]))
+    assert len(data.robot_val) + len(data.robot_train) == len(data.robot)
