@@ -71,13 +71,15 @@ $(RUNS)/converted_pose/index.json: $(RUNS)/pose_estimator/estimator.pt $(DEMO_DI
 		--out $(RUNS)/converted_pose --quiet
 
 # The judge of the artifact report: a joint regressor trained on 4,000 robot poses within the workspace (500
-# episodes of 8 frames, seed 1), reading the workspace crop, scored on the models' robot dataset. Then the report on the held-out test demos.
+# episodes of 8 frames, seed 1) for 3,000 steps, reading the workspace crop, scored on the models' robot dataset.
+# Then the report on the held-out test demos.
 $(DEMO_DIR)/judge/dataset.json: | $(STAMP)
 	$(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers 2 --seed 1 \
 		--motion.space=workspace --motion.episode_frames=8
 
 $(RUNS)/judge/judge.pt: $(DEMO_DIR)/judge/dataset.json $(DEMO_DIR)/robot/dataset.json
-	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --out $@
+	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --steps 3000 \
+		--out $@
 
 $(RUNS)/report/index.html: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt \
 		$(RUNS)/pose_estimator/estimator.pt

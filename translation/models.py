@@ -52,6 +52,17 @@ def _params(*nets: nn.Module) -> list[nn.Parameter]:
     return [p for p in itertools.chain(*(n.parameters() for n in nets)) if p.requires_grad]
 
 
+def _jitter(x: torch.Tensor, shift: int = 2) -> torch.Tensor:
+    """A random shift of up to `shift` pixels (reflected borders) and a per-image gain in [0.8, 1.2], drawn from
+    torch's CPU generator (whose state the checkpoints keep: a resumed run draws what an unbroken one would)."""
+    dy, dx = (int(v) for v in torch.randint(-shift, shift + 1, (2,)))
+    if dy or dx:
+        x = torch.roll(nn.functional.pad(x, (shift,) * 4, mode="reflect"), (dy, dx), (2, 3))[..., shift:-shift,
+                                                                                          shift:-shift]
+    gain = torch.empty(len(x), 1, 1, 1).uniform_(0.8, 1.2).to(x.device, x.dtype)
+    return (x * gain).clamp(-1, 1)
+
+
 def build_generator(cfg: TrainConfig) -> ResnetGenerator:
     m = cfg.model
     return ResnetGenerator(ngf=m.ngf, n_blocks=m.n_blocks, norm=m.norm, dropout=m.dropout)
@@ -423,6 +434,10 @@ class JointCycleGAN(CycleGAN):
                                                    + L.l_real(z_next, self.bank, sq, tol, self.bank_sq))
         if c.lambda_seq > 0:  # Eq. 8
             terms["seq"] = c.lambda_seq * L.l_seq(z, z_next, c.squared_joint_distance, self.seq_tolerance)
+        if c.lambda_label > 0:  # CyCADA: y's joints are the label of F(y)
+            fake = _jitter(out["fake_human"].detach())
+            terms["label"] = c.lambda_label * nn.functional.l1_loss(self.nets["J_E"](fake).float(),
+                                                                   batch["joints"].to(self.device))
         return terms
 
     def _generator_optimizers(self) -> list[str]:

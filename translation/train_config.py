@@ -56,6 +56,11 @@ class LossConfig:
     lambda_diff: float = 1.0  # L_diff (Eq. 6) in the generators' loss L_full (Eq. 9)
     lambda_joint_cycle: float = 0.0  # |F(J(x)) - x|: the cycle of Eq. 3 through J instead of G (our addition)
     diff_into: Literal["both", "encoder"] = "both"  # L_diff's gradient: G and J_E, or J_E only (G as the teacher)
+    # Labels through F (CyCADA, Hoffman et al. 2018; not in the paper, 0 = the paper's form): J_E also learns to
+    # read y's joints off F(y), the robot frame drawn as a person, so that the robot data's free labels reach the
+    # human domain. F(y) is detached (this trains J_E only) and jittered (random shift of up to 2 px and a photometric
+    # gain) so that J_E cannot read a code F hides in high frequencies.
+    lambda_label: float = 0.0
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

@@ -192,3 +192,34 @@ def test_a_workspace_crop_model_trains_converts_and_is_reported(tmp_path, tiny_d
         plain_decoder = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder"), tmp_path / "jd2").run()
         Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(plain_decoder)},
                                   **crop), tmp_path / "joint2")
+
+
+def test_reader_options_train_and_round_trip(tmp_path, tiny_dataset, tiny_demos):
+    """The reader R's options (bench/joint_ceiling.py) on tiny data: workspace box, silhouettes against the empty
+    scene, shape augmentation, the TCP-space loss and DANN against person frames; the box and background survive a
+    save and load, and the loaded judge reads what the trained one reads."""
+    from conversion.robot import RobotStage, dataset_scene
+    from datasets.robot_frames import RobotFrames
+    from evaluation.judge import silhouette
+    from render.camera import workspace_crop
+    from robot.joint_space import JointSpace
+    from robot.kinematics_torch import TcpKinematics
+
+    scene, _ = dataset_scene(tiny_dataset)
+    with RobotStage(scene) as stage:
+        empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
+        space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))
+    frames = RobotFrames(tiny_dataset, load_masks=False)
+    robot = np.stack([frames.rgb(i) for i in range(4)])
+    sil = silhouette(robot[0], empty)
+    assert sil.dtype == np.uint8 and set(np.unique(sil)) <= {0, 255} and sil.any()  # the robot stands out
+    assert not silhouette(empty, empty).any()
+    person = np.stack([seq.frame(0) for seq in open_sequences(tiny_demos, split="train", random_frames=False)])
+    box = workspace_crop(scene)
+    judge = train_judge(tiny_dataset, steps=3, batch=4, progress=False, box=box, background=empty,
+                        shape_augment=True, tcp=TcpKinematics(space, base, offset), tcp_weight=1.0,
+                        domain_images=person, dann_weight=0.3)
+    assert judge.info["dann_weight"] == 0.3 and judge.box == box
+    loaded = Judge.load(judge.save(tmp_path / "r.pt"))
+    assert loaded.box == box and np.array_equal(loaded.background, empty)
+    assert np.allclose(loaded.read(robot)[0], judge.read(robot)[0])

@@ -112,3 +112,20 @@ def test_joint_decoder_holds_out_whole_episodes(tiny_dataset):
     assert len(data.robot_val) and len(data.robot_train)
     assert set(episode[data.robot_val]).isdisjoint(set(episode[data.robot_train]))
     assert len(data.robot_val) + len(data.robot_train) == len(data.robot)
+
+
+def test_labels_through_f_train_j_e_only(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """loss.lambda_label (CyCADA): J_E learns y's joints off F(y); G and F take the same step as without it."""
+    def one_step(**loss):
+        cfg = joint_config(tiny_dataset, tiny_demos, tiny_decoder, loss=loss)
+        t = Trainer(cfg, tmp_path / str(sorted(loss.items())))
+        seen = run_recording(t, until=1)
+        return seen[1], {k: {n: p.detach().clone() for n, p in v.named_parameters()} for k, v in t.model.nets.items()}
+
+    base_losses, base = one_step()
+    label_losses, label = one_step(lambda_label=1.0)
+    assert "label" in label_losses and "label" not in base_losses and label_losses["label"] > 0
+    for net in ("G", "F"):
+        for n in base[net]:
+            assert torch.equal(base[net][n], label[net][n]), (net, n)
+    assert any(not torch.equal(base["J_E"][n], label["J_E"][n]) for n in base["J_E"])
