@@ -83,7 +83,7 @@ class Translator:
             check_robot(ckpt, path, robot)
         pre = ckpt.preprocess
         for k, v in _SUPPORTED_PREPROCESS.items():
-            if pre.get(k, v) not in v:
+            if pre.get(k, v[0]) not in v:
                 raise ckpt_io.CheckpointError(f"{path}: preprocessing {k}={pre.get(k)!r} is not one this version "
                                               f"applies (expected one of {v!r})")
         preprocess = Preprocess.from_dict(pre, cfg.data.load_size, cfg.data.crop_size)

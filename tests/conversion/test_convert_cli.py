@@ -198,3 +198,17 @@ def test_bad_inputs_name_the_file_and_write_nothing(tiny_joint, demo_video, tmp_
     assert "junk.pt" in capsys.readouterr().err
     for o in ("o2", "o3", "o4"):
         assert not (tmp_path / o).exists()
+
+
+def test_old_and_unknown_preprocessing_records(tiny_joint, tmp_path):
+    """A checkpoint from before the workspace box (its preprocess record without `square` or `box`) loads with the
+    centre square, as it was trained; a record this version does not apply is refused, naming the file."""
+    from translation import checkpoint as ckpt_io
+
+    ckpt = ckpt_io.load(tiny_joint)
+    old = dict(ckpt, preprocess={"load_size": ckpt["preprocess"]["load_size"],
+                                 "crop_size": ckpt["preprocess"]["crop_size"]})
+    assert Translator.load(ckpt_io.save(tmp_path / "old.pt", old)).preprocess.box is None
+    odd = dict(ckpt, preprocess={**ckpt["preprocess"], "square": "letterbox"})
+    with pytest.raises(ckpt_io.CheckpointError, match="odd.pt.*square='letterbox'"):
+        Translator.load(ckpt_io.save(tmp_path / "odd.pt", odd))
