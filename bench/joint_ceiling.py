@@ -135,7 +135,7 @@ def main() -> None:
         return out
 
     empty = stage.render_empty()
-    rows_spec = [  # name, robot data, crop, TCP loss weight, DANN weight, silhouettes (2: with shape augmentation)
+    rows_spec = [  # name, robot data, crop, TCP loss weight, DANN weight, silhouettes (> 1: shape augmentation, px)
         ("free motion, full frame", args.free, None, 0.0, 0.0, 0),
         ("workspace motion, full frame", args.workspace, None, 0.0, 0.0, 0),
         ("workspace motion, workspace crop", args.workspace, box, 0.0, 0.0, 0),
@@ -145,6 +145,7 @@ def main() -> None:
         ("crop, silhouettes", args.workspace, box, 0.0, 0.0, 1),
         ("crop, silhouettes, DANN 0.3", args.workspace, box, 0.0, 0.3, 1),
         ("crop, silhouettes, shape augmentation", args.workspace, box, 0.0, 0.0, 2),
+        ("crop, silhouettes, shape augmentation 4 px", args.workspace, box, 0.0, 0.0, 4),
     ]
     wanted = {r.strip() for r in args.rows.split(";") if r.strip()}
     rows = []
@@ -155,11 +156,11 @@ def main() -> None:
         judge = train_judge(ROOT / robot_dir, size=64, steps=args.steps, ngf=16, progress=False, box=crop,
                             tcp=fk if tcp_w > 0 else None, tcp_weight=tcp_w,
                             domain_images=human if dann_w > 0 else None, dann_weight=dann_w,
-                            background=empty if sil else None, shape_augment=sil == 2)
+                            background=empty if sil else None, shape_augment=sil if sil > 1 else 0)
         minutes = (time.perf_counter() - t0) / 60
         rows.append({"row": name, "robot_data": robot_dir, "crop": list(crop) if crop else None, "tcp_weight": tcp_w,
-                     "dann_weight": dann_w, "silhouettes": bool(sil), "shape_augment": sil == 2, "steps": args.steps,
-                     "cpu_minutes": minutes, **score(judge, ROOT / robot_dir)})
+                     "dann_weight": dann_w, "silhouettes": bool(sil), "shape_augment_px": sil if sil > 1 else 0,
+                     "steps": args.steps, "cpu_minutes": minutes, **score(judge, ROOT / robot_dir)})
         left = (time.perf_counter() - started) / (i + 1) * (len(todo) - i - 1)
         print(f"  [{i + 1}/{len(todo)}] {name}: reference renders {rows[-1]['reference_renders']['median']:.1f} cm, "
               f"human test {rows[-1]['human_test']['median']:.1f} cm ({minutes:.1f} min; ETA {left / 60:.0f} min)",

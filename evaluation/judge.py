@@ -139,7 +139,7 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
                 box: tuple[float, float, float] | None = None, tcp: nn.Module | None = None,
                 tcp_weight: float = 0.0, domain_images: np.ndarray | None = None,
                 dann_weight: float = 0.0, background: np.ndarray | None = None,
-                shape_augment: bool = False) -> Judge:
+                shape_augment: int = 0) -> Judge:
     """Train on the robot frames of `robot_dir` at `size` px, and score on `held_out_dir` (another robot dataset
     of the same scene), or on every fifth episode of `robot_dir`, held out, when there is none.
 
@@ -149,8 +149,8 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
     `dann_weight` adds a domain-adversarial loss (DANN, Ganin et al. 2016): a discriminator tells robot features from
     those of `domain_images` through a gradient reversal, so that the features stop telling the domains apart;
     `background` (the empty scene, uint8 [H, W, 3]) makes it read silhouettes (`silhouette`) instead of colours;
-    `shape_augment` thickens them by a random 0-2 pixels and cuts out random patches, so that it reads where the
-    arm reaches rather than the robot's exact outline."""
+    `shape_augment` (pixels) thickens them by a random 0 to that many pixels and cuts out random patches, so that it
+    reads where the arm reaches rather than the robot's exact outline."""
     data, images = _labelled(robot_dir)
     episodes = np.asarray(data.labels["episode"])
     test = (episodes % 5 == 4) if held_out_dir is None else np.zeros(len(data), bool)
@@ -179,7 +179,7 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
                 + torch.empty(len(xb), 3, 1, 1).uniform_(-0.1, 0.1)).clamp(-1, 1)
 
     def reshape(xb):  # silhouettes: random thickening and cut-outs
-        k = int(rng.choice([1, 3, 5]))
+        k = 2 * int(rng.integers(0, shape_augment + 1)) + 1
         if k > 1:
             xb = nn.functional.max_pool2d(xb, k, stride=1, padding=k // 2)
         for i in range(len(xb)):

@@ -217,7 +217,7 @@ def test_reader_options_train_and_round_trip(tmp_path, tiny_dataset, tiny_demos)
     person = np.stack([seq.frame(0) for seq in open_sequences(tiny_demos, split="train", random_frames=False)])
     box = workspace_crop(scene)
     judge = train_judge(tiny_dataset, steps=3, batch=4, progress=False, box=box, background=empty,
-                        shape_augment=True, tcp=TcpKinematics(space, base, offset), tcp_weight=1.0,
+                        shape_augment=2, tcp=TcpKinematics(space, base, offset), tcp_weight=1.0,
                         domain_images=person, dann_weight=0.3)
     assert judge.info["dann_weight"] == 0.3 and judge.box == box
     loaded = Judge.load(judge.save(tmp_path / "r.pt"))
