@@ -46,17 +46,21 @@ class Preprocess:
         return cls(int(d.get("load_size", load_size)), int(d.get("crop_size", crop_size)),
                    tuple(float(v) for v in box) if box is not None else None)
 
-    def square(self, frame: np.ndarray) -> np.ndarray:
-        """The square part of `frame` that is resized: the centred square, or the box."""
-        h, w = frame.shape[:2]
+    def square_pixels(self, h: int, w: int) -> tuple[int, int, int]:
+        """(top, left, side) in pixels of the square that is resized, in an h x w frame: the centred square, or the
+        box."""
         if self.box is None:
             side = min(h, w)
-            top, left = (h - side) // 2, (w - side) // 2
-        else:
-            side = max(1, round(self.box[2] * h))
-            top, left = min(round(self.box[0] * h), h - side), min(round(self.box[1] * w), max(0, w - side))
-            if left + side > w:
-                raise ValueError(f"the crop box {self.box} does not fit a {w}x{h} frame")
+            return (h - side) // 2, (w - side) // 2, side
+        side = max(1, round(self.box[2] * h))
+        top, left = min(round(self.box[0] * h), h - side), min(round(self.box[1] * w), max(0, w - side))
+        if left + side > w:
+            raise ValueError(f"the crop box {self.box} does not fit a {w}x{h} frame")
+        return top, left, side
+
+    def square(self, frame: np.ndarray) -> np.ndarray:
+        """The square part of `frame` that is resized: the centred square, or the box."""
+        top, left, side = self.square_pixels(*frame.shape[:2])
         return np.ascontiguousarray(frame[top:top + side, left:left + side])
 
     def __call__(self, frame: np.ndarray, rng: np.random.Generator | None = None, flip: bool = False) -> torch.Tensor:

@@ -23,6 +23,8 @@ import cv2
 import numpy as np
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
+from datasets.transforms import Preprocess
+
 
 def resize(images: np.ndarray, size: int, nearest: bool = False) -> np.ndarray:
     """[N, H, W(, 3)] -> [N, size, size(, 3)]."""
@@ -57,9 +59,10 @@ def masked_l1(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
-def silhouette(images: np.ndarray, empty: np.ndarray, threshold: float = 12.0) -> np.ndarray:
-    """Boolean [N, H, W]: pixels that differ from the empty scene `empty` [H, W, 3] (same size)."""
-    return np.abs(images.astype(np.int16) - empty.astype(np.int16)[None]).mean(-1) > threshold
+def silhouette(images: np.ndarray, empty: np.ndarray, threshold: float = 12.0, channels=np.mean) -> np.ndarray:
+    """Boolean [N, H, W]: pixels that differ from the empty scene `empty` [H, W, 3] (same size) by more than
+    `threshold`, the colour difference taken over the channels by `channels` (the mean; the reader R uses the max)."""
+    return channels(np.abs(images.astype(np.int16) - empty.astype(np.int16)[None]), axis=-1) > threshold
 
 
 def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -117,9 +120,7 @@ def paste_box(images: np.ndarray, box: tuple[float, float, float] | None, backgr
     model's G(x) and J(x) compare with full-frame renders and the full-frame judge. No box: `images` unchanged."""
     if box is None:
         return images
-    h, w = background.shape[:2]
-    side = max(1, round(box[2] * h))
-    top, left = min(round(box[0] * h), h - side), min(round(box[1] * w), max(0, w - side))
+    top, left, side = Preprocess(1, 1, tuple(box)).square_pixels(*background.shape[:2])
     out = np.repeat(background[None], len(images), axis=0)
     out[:, top:top + side, left:left + side] = resize(images, side)
     return out

@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 from datasets.robot_frames import RobotFrames
 from datasets.transforms import Preprocess
+from evaluation import images as im
 from robot.joint_space import angle_diff
 from translation import checkpoint as ckpt_io
 from translation.joint_branch import JointEncoder
@@ -38,7 +39,7 @@ def silhouette(img: np.ndarray, background: np.ndarray, threshold: int = 24) -> 
     some channel, black elsewhere: what is in front of the scene, without its colours."""
     if background.shape != img.shape:
         background = cv2.resize(background, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_AREA)
-    fg = np.abs(img.astype(np.int16) - background.astype(np.int16)).max(-1) > threshold
+    fg = im.silhouette(img[None], background, threshold, channels=np.max)[0]
     return np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)
 
 
