@@ -8,6 +8,8 @@ types. Nothing here knows about any particular config.
 
 from __future__ import annotations
 
+import contextlib
+
 import dataclasses
 import difflib
 import types
@@ -73,6 +75,9 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
     if hint is Any:
         return value
     if hint is float:
+        if isinstance(value, str):  # YAML 1.1 reads 1e-3 (no dot) as a string: take it as the number it spells
+            with contextlib.suppress(ValueError):
+                value = float(value)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where}: expected a number, found {type(value).__name__} {value!r}")
         return float(value)

@@ -14,9 +14,15 @@ model:
   joint_ngf: 32
   joint_max_channels: 256
   joint_decoder: runs/quick_joint_decoder/checkpoints/final.pt
+  # J_E reads silhouettes against the empty scene and learns from the robot frames' own joints (below): the one
+  # way of crossing from the robot to the person we measured to beat a constant pose (docs/results.md).
+  encoder_input: silhouette
 loss:
-  diff_into: encoder  # G(x) teaches J_E through L_diff; G is not pulled towards J(x) (see the README)
-  lambda_joint_cycle: 10.0  # x -> J -> F -> x: the joint path must carry the person's pose
+  lambda_robot_label: 1.0  # J_E reads 16 labelled robot silhouettes per step, changed in shape (0-2 px, cut-outs)
+  # J(x) grounds G(x) through L_diff, not the other way: G(x) pulling J_E (diff_into: encoder) and the x -> J -> F
+  # cycle (lambda_joint_cycle) held J_E near one pose whatever the person did (78 cm; docs/results.md).
+  diff_into: generator
+  lambda_joint_cycle: 0.0
 optim:
   steps: 2000
   decay_steps: 1000

@@ -6,8 +6,10 @@
     out["G"], out["J"]                 # uint8 [N, S, S, 3] robot images G(x) and J(x) = J_D(J_E(x))
 
 Frames are preprocessed exactly as in training, from the checkpoint's own record of it (`preprocess`), with the
-centred crop. Checks that the checkpoint fits the job fail before anything is written: a checkpoint without a
-joint branch cannot give joints (only images), and one trained for another robot is refused.
+centred crop. A J_E trained on silhouettes (`model.encoder_input: silhouette`) reads each frame's silhouette
+against the empty scene stored in the checkpoint (`encoder_input`). Checks that the checkpoint fits the job fail
+before anything is written: a checkpoint without a joint branch cannot give joints (only images), and one trained
+for another robot is refused.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 import torch
 
 import typed_config
-from datasets.transforms import Preprocess, to_uint8
+from datasets.transforms import Preprocess, Silhouette, to_uint8
 from robot.assets import robot_spec
 from translation import checkpoint as ckpt_io
 from translation.models import build_decoder, build_encoder, build_generator
@@ -59,6 +61,7 @@ class Translator:
     nets: dict[str, torch.nn.Module]
     device: torch.device
     bf16: bool
+    silhouette: Silhouette | None = None  # what J_E reads, when it reads silhouettes
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto", bf16: bool | None = None, robot: str | None = None,
@@ -103,7 +106,13 @@ class Translator:
                                               f"{str(exc).splitlines()[0]}") from exc
             nets[name] = net.to(dev).eval()
         use_bf16 = cfg.runtime.bf16 if bf16 is None else bf16
-        return cls(path, ckpt, cfg, preprocess, nets, dev, use_bf16)
+        sil = None
+        if mode == "joint" and cfg.model.encoder_input == "silhouette":
+            if ckpt.encoder_silhouette is None:
+                raise ckpt_io.CheckpointError(f"{path}: its J_E reads silhouettes (model.encoder_input: silhouette) "
+                                              "but the checkpoint holds no empty scene to compute them against")
+            sil = Silhouette(*ckpt.encoder_silhouette)
+        return cls(path, ckpt, cfg, preprocess, nets, dev, use_bf16, sil)
 
     # -- what the checkpoint says ---------------------------------------------------------------------------
     @property
@@ -144,7 +153,10 @@ class Translator:
             return contextlib.nullcontext()
         return torch.autocast(self.device.type, dtype=torch.bfloat16)
 
-    def prepare(self, frames: Sequence[np.ndarray]) -> torch.Tensor:
+    def prepare(self, frames: Sequence[np.ndarray], silhouettes: bool = False) -> torch.Tensor:
+        """Frames as the networks saw them in training; `silhouettes`: as J_E saw them (its silhouettes)."""
+        if silhouettes:
+            frames = [self.silhouette(f, f"frame {i}") for i, f in enumerate(frames)]
         x = torch.stack([self.preprocess(f) for f in frames]).to(self.device)
         return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
 
@@ -155,7 +167,8 @@ class Translator:
         out: dict[str, np.ndarray] = {}
         with self._autocast():
             if joints and self.has_joints:
-                z = self.nets["J_E"](x, fp32_head=True)
+                x_enc = self.prepare(frames, silhouettes=True) if self.silhouette is not None else x
+                z = self.nets["J_E"](x_enc, fp32_head=True)
                 out["joints"] = z.float().cpu().numpy().astype(np.float64)
                 if images:
                     out["J"] = to_uint8(self.nets["J_D"](z))

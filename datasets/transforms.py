@@ -5,6 +5,9 @@ A frame (uint8 RGB [H, W, 3], any size) is centre-cropped to a square (or cut to
 crop: `render.camera.workspace_crop`), resized to `load_size` with area interpolation, optionally cropped to
 `crop_size` (random in training, centred otherwise) and flipped, then scaled to [-1, 1] as the reference CycleGAN
 does (mean 0.5, std 0.5).
+
+A model whose J_E reads silhouettes (`model.encoder_input: silhouette`) first turns the frame into its
+`Silhouette` against the empty scene, then preprocesses that the same way.
 """
 
 from __future__ import annotations
@@ -80,6 +83,46 @@ class Preprocess:
             img = img[:, ::-1]
         t = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float()
         return t / 127.5 - 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class Silhouette:
+    """What stands in front of the empty scene, without its colours: uint8 [H, W, 3] white where a frame differs
+    from `background` (the empty scene, uint8 [H, W, 3]) by more than `threshold` in some channel, black elsewhere.
+    A person and the robot are then the same kind of picture, a white shape over black, which is what lets a reader
+    trained on robot frames read a person (bench/joint_ceiling.py measures it)."""
+
+    background: np.ndarray
+    threshold: int = 24
+
+    def __call__(self, frame: np.ndarray, source: str = "the frame") -> np.ndarray:
+        from evaluation.images import silhouette
+
+        bg = self.background
+        if bg.shape != frame.shape:
+            h, w = frame.shape[:2]
+            if abs(bg.shape[1] / bg.shape[0] - w / h) > 0.01:
+                raise ValueError(f"{source}: a {w}x{h} frame cannot be compared with the {bg.shape[1]}x{bg.shape[0]} "
+                                 "empty scene the model's J_E reads silhouettes against (another camera?)")
+            bg = cv2.resize(bg, (w, h), interpolation=cv2.INTER_AREA)
+        fg = silhouette(frame[None], bg, self.threshold, channels=np.max)[0]
+        return np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)
+
+
+def silhouette_augment(x: torch.Tensor, max_px: int, rng: np.random.Generator) -> torch.Tensor:
+    """Silhouettes [N, C, S, S] in [-1, 1], changed in shape: thickened by a random 0 to `max_px` pixels (one draw
+    for the batch) and, in half of them, a random patch of 1/8 to 1/4 of the side cut out. A reader trained on such
+    robot silhouettes reads where the arm reaches rather than the robot's exact outline (a person's arm is thicker,
+    and parts of it are hidden). Returns a new tensor."""
+    size = x.shape[-1]
+    k = 2 * int(rng.integers(0, max_px + 1)) + 1
+    x = torch.nn.functional.max_pool2d(x, k, stride=1, padding=k // 2) if k > 1 else x.clone()
+    for i in range(len(x)):
+        if rng.random() < 0.5:
+            h, w = (int(v) for v in rng.integers(size // 8, size // 4, 2))
+            top, left = int(rng.integers(0, size - h)), int(rng.integers(0, size - w))
+            x[i, :, top:top + h, left:left + w] = -1.0
+    return x
 
 
 def to_uint8(images: torch.Tensor) -> np.ndarray:

@@ -27,20 +27,10 @@ from torch import nn
 from tqdm import tqdm
 
 from datasets.robot_frames import RobotFrames
-from datasets.transforms import Preprocess
-from evaluation import images as im
+from datasets.transforms import Preprocess, Silhouette, silhouette_augment
 from robot.joint_space import angle_diff
 from translation import checkpoint as ckpt_io
 from translation.joint_branch import JointEncoder
-
-
-def silhouette(img: np.ndarray, background: np.ndarray, threshold: int = 24) -> np.ndarray:
-    """uint8 [H, W, 3]: white where `img` differs from the empty scene `background` by more than `threshold` in
-    some channel, black elsewhere: what is in front of the scene, without its colours."""
-    if background.shape != img.shape:
-        background = cv2.resize(background, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_AREA)
-    fg = im.silhouette(img[None], background, threshold, channels=np.max)[0]
-    return np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)
 
 
 def to_input(images: np.ndarray, size: int, box: tuple[float, float, float] | None = None,
@@ -52,7 +42,7 @@ def to_input(images: np.ndarray, size: int, box: tuple[float, float, float] | No
     cut = Preprocess(size, size, box).square if box is not None else None
     for img in images:
         if background is not None:
-            img = silhouette(img, background)
+            img = Silhouette(background)(img)
         if cut is not None:
             img = cut(img)
         if img.shape[0] != size or img.shape[1] != size:
@@ -149,9 +139,9 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
     the true joints to the joint L1; `domain_images` (unlabelled uint8 frames of another domain: the person) with
     `dann_weight` adds a domain-adversarial loss (DANN, Ganin et al. 2016): a discriminator tells robot features from
     those of `domain_images` through a gradient reversal, so that the features stop telling the domains apart;
-    `background` (the empty scene, uint8 [H, W, 3]) makes it read silhouettes (`silhouette`) instead of colours;
-    `shape_augment` (pixels) thickens them by a random 0 to that many pixels and cuts out random patches, so that it
-    reads where the arm reaches rather than the robot's exact outline."""
+    `background` (the empty scene, uint8 [H, W, 3]) makes it read silhouettes (`datasets.transforms.Silhouette`)
+    instead of colours;
+    `shape_augment` (pixels) changes their shape (`datasets.transforms.silhouette_augment`)."""
     data, images = _labelled(robot_dir)
     episodes = np.asarray(data.labels["episode"])
     test = (episodes % 5 == 4) if held_out_dir is None else np.zeros(len(data), bool)
@@ -179,20 +169,9 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
         return (xb * torch.empty(len(xb), 1, 1, 1).uniform_(0.8, 1.2)
                 + torch.empty(len(xb), 3, 1, 1).uniform_(-0.1, 0.1)).clamp(-1, 1)
 
-    def reshape(xb):  # silhouettes: random thickening and cut-outs
-        k = 2 * int(rng.integers(0, shape_augment + 1)) + 1
-        if k > 1:
-            xb = nn.functional.max_pool2d(xb, k, stride=1, padding=k // 2)
-        for i in range(len(xb)):
-            if rng.random() < 0.5:
-                h, w = (int(v) for v in rng.integers(size // 8, size // 4, 2))
-                top, left = int(rng.integers(0, size - h)), int(rng.integers(0, size - w))
-                xb[i, :, top:top + h, left:left + w] = -1.0
-        return xb
-
     for step in tqdm(range(steps), desc="judge", unit="step", disable=not progress):
         idx = rng.choice(tr, batch)
-        xb = jitter(x_all[idx]) if not shape_augment else reshape(x_all[idx].clone())
+        xb = jitter(x_all[idx]) if not shape_augment else silhouette_augment(x_all[idx], shape_augment, rng)
         with torch.autocast("cpu", dtype=torch.bfloat16):
             if dann:
                 xd = jitter(x_dom[rng.choice(len(x_dom), batch)])

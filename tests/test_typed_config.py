@@ -7,6 +7,7 @@ from typed_config import ConfigError, load
 def test_defaults_and_overrides(tmp_path):
     cfg = load(RenderConfig, None, ["--motion.fps=30", "size=64", "camera.eye=[1, 2, 3]"])
     assert cfg.motion.fps == 30.0 and cfg.size == 64 and cfg.camera.eye == (1.0, 2.0, 3.0)
+    assert load(RenderConfig, None, ["--motion.fps=3e1"]).motion.fps == 30.0  # YAML 1.1 reads 3e1 as a string
 
 
 def test_unknown_key_names_the_closest(tmp_path):

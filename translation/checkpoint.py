@@ -124,6 +124,17 @@ class Checkpoint(dict):
         return None if bank is None else np.asarray(bank, float)
 
     @property
+    def encoder_silhouette(self):
+        """(empty scene uint8 [H, W, 3], threshold) that J_E's silhouettes are computed against, or None (J_E reads
+        the frames)."""
+        import numpy as np
+
+        enc = self.get("encoder_input") or {}
+        if enc.get("kind") != "silhouette" or enc.get("background") is None:
+            return None
+        return np.asarray(enc["background"].numpy(), np.uint8), int(enc["threshold"])
+
+    @property
     def render_config(self) -> dict | None:
         """The render config of the scene the robot frames were rendered in, when recorded."""
         rc = self.get("render_config")

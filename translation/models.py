@@ -11,6 +11,9 @@ Where each gradient flows in `joint` mode (one training step):
 - L_JE = L_real + L_seq (Eq. 10) is back-propagated separately; its graph holds only J_E, so it reaches J_E alone.
   J_E's Adam steps on the sum of what L_diff and L_JE gave it; G and F step on L_full's gradient.
 - The discriminators then step on their own loss (Eq. 1-2) against pooled fakes, with the fakes detached.
+- Our additions, off by default: J_E may read the frame's silhouette instead of the frame (`model.encoder_input`;
+  the batch's `*_enc` images), and learn the robot frames' own joints (`loss.lambda_robot_label`) or y's joints off
+  F(y) (`loss.lambda_label`). They train J_E only.
 
 A model's `train_step(batch)` returns its losses as a dict of floats; the trainer logs whatever comes back.
 """
@@ -221,7 +224,7 @@ class CycleGAN(TranslationModel):
     def _generators(self) -> list[nn.Module]:
         return [self.nets["G"], self.nets["F"]]
 
-    def _translate(self, x: torch.Tensor, y: torch.Tensor) -> dict[str, torch.Tensor]:
+    def _translate(self, batch: dict, x: torch.Tensor, y: torch.Tensor) -> dict[str, torch.Tensor]:
         G, F = self.nets["G"], self.nets["F"]
         fake_y = G(x)
         fake_x = F(y)
@@ -264,7 +267,7 @@ class CycleGAN(TranslationModel):
         for name in self._generator_optimizers():
             self.optimizers[name].zero_grad(set_to_none=True)
         with self.autocast():
-            out = self._translate(x, y)
+            out = self._translate(batch, x, y)
             terms = self._generator_terms(batch, x, y, out)
         sum(terms.values()).backward()
         logged = _floats(terms)
@@ -287,13 +290,13 @@ class CycleGAN(TranslationModel):
     def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
         x, y = self.prepare_images(batch["human"]), self.prepare_images(batch["robot"])
         with self.autocast():
-            out = self._translate(x, y)
+            out = self._translate(batch, x, y)
             vis = {"human": x, "G(x)": out["fake_robot"]}
-            vis.update(self._extra_visuals(x))
+            vis.update(self._extra_visuals(batch, x))
             vis.update({"F(G(x))": out["rec_human"], "robot": y, "F(robot)": out["fake_human"]})
         return {k: v.float() for k, v in vis.items()}
 
-    def _extra_visuals(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+    def _extra_visuals(self, batch: dict, x: torch.Tensor) -> dict[str, torch.Tensor]:
         return {}
 
 
@@ -407,9 +410,13 @@ class JointCycleGAN(CycleGAN):
         nets = [self.nets["G"], self.nets["F"]]
         return nets + ([self.nets["J_D"]] if self.cfg.model.finetune_decoder else [])
 
-    def _translate(self, x, y):
-        out = super()._translate(x, y)
-        out["joints"] = self.nets["J_E"](x)  # J_E(x)
+    def encoder_view(self, batch: dict, key: str = "human") -> torch.Tensor:
+        """What J_E reads of batch[key]: the frames, or their silhouettes (batch[key + '_enc'])."""
+        return self.prepare_images(batch[key + "_enc"] if self.cfg.model.encoder_input == "silhouette" else batch[key])
+
+    def _translate(self, batch, x, y):
+        out = super()._translate(batch, x, y)
+        out["joints"] = self.nets["J_E"](self.encoder_view(batch))  # J_E(x)
         out["J(x)"] = self.nets["J_D"](out["joints"])  # J(x) = J_D(J_E(x))
         return out
 
@@ -420,14 +427,15 @@ class JointCycleGAN(CycleGAN):
         c = self.cfg.loss
         terms = self._cycle_losses(x, y, out)
         if c.lambda_diff > 0:
-            g = out["fake_robot"] if c.diff_into == "both" else out["fake_robot"].detach()
-            terms["diff"] = c.lambda_diff * L.image_l2(g, out["J(x)"])  # Eq. 6
+            g = out["fake_robot"] if c.diff_into != "encoder" else out["fake_robot"].detach()
+            j = out["J(x)"] if c.diff_into != "generator" else out["J(x)"].detach()
+            terms["diff"] = c.lambda_diff * L.image_l2(g, j)  # Eq. 6
         if c.lambda_joint_cycle > 0:
             # x -> J -> F should come back to x. J(x) can only carry the 6 joint values J_E chose (J_D renders
             # nothing else), so this cannot be met by a constant encoding: it keeps J_E from collapsing.
             terms["cycle_joint"] = c.lambda_joint_cycle * L.reconstruction_loss(self.nets["F"](out["J(x)"]), x)
         z = out["joints"].float()
-        out["joints_next"] = z_next = self.nets["J_E"](self.prepare_images(batch["human_next"])).float()
+        out["joints_next"] = z_next = self.nets["J_E"](self.encoder_view(batch, "human_next")).float()
         if c.lambda_real > 0:  # Eq. 7, on both frames of the pair
             sq, tol = c.squared_joint_distance, self.tolerance
             terms["real"] = c.lambda_real * 0.5 * (L.l_real(z, self.bank, sq, tol, self.bank_sq)
@@ -438,6 +446,12 @@ class JointCycleGAN(CycleGAN):
             fake = _jitter(out["fake_human"].detach())
             terms["label"] = c.lambda_label * nn.functional.l1_loss(self.nets["J_E"](fake).float(),
                                                                    batch["joints"].to(self.device))
+        if c.lambda_robot_label > 0:  # the robot frames' own joints, read directly (the reader R's loss)
+            y_label = self.prepare_images(batch["label_robot"])
+            if self.cfg.model.encoder_input == "rgb":
+                y_label = _jitter(y_label)
+            terms["robot_label"] = c.lambda_robot_label * nn.functional.l1_loss(
+                self.nets["J_E"](y_label).float(), batch["label_joints"].to(self.device))
         return terms
 
     def _generator_optimizers(self) -> list[str]:
@@ -461,8 +475,8 @@ class JointCycleGAN(CycleGAN):
         enc = self.nets["J_E"]
         enc.eval()
         with self.autocast():
-            z = enc(self.prepare_images(state["human"])).float().cpu()
-            z_next = enc(self.prepare_images(state["human_next"])).float().cpu()
+            z = enc(self.encoder_view(state)).float().cpu()
+            z_next = enc(self.encoder_view(state, "human_next")).float().cpu()
         enc.train()
         lower, upper = state["limits"]
         err = (z - state["reference"]) * (upper - lower)
@@ -479,8 +493,8 @@ class JointCycleGAN(CycleGAN):
         return {"plain_real": float(L.joint_distance(z, nearest, False).mean()),
                 "plain_seq": float(L.joint_distance(z, z_next, False).mean())}
 
-    def _extra_visuals(self, x):
-        return {"J(x)": self.nets["J_D"](self.nets["J_E"](x))}
+    def _extra_visuals(self, batch, x):
+        return {"J(x)": self.nets["J_D"](self.nets["J_E"](self.encoder_view(batch)))}
 
     def load_decoder(self, state: dict) -> None:
         self.nets["J_D"].load_state_dict(state)

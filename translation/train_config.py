@@ -46,6 +46,12 @@ class ModelConfig:
     decoder_hidden: list[int] = field(default_factory=lambda: [64, 256])  # J_D's fully connected stem
     joint_decoder: str = ""  # joint mode: checkpoint of a `joint_decoder` run that provides the pre-trained J_D
     finetune_decoder: bool = False  # joint mode: let L_diff update J_D too (the paper keeps it as pre-trained)
+    # What J_E reads: the frame (rgb, the paper), or its silhouette against the empty scene (silhouette: white where
+    # the frame differs from the scene without robot or person by more than silhouette_threshold in some channel;
+    # datasets.transforms.Silhouette). The empty scene is rendered from the robot dataset's scene and stored in the
+    # checkpoint, so conversion computes the same silhouettes. G, F and the discriminators always see the frame.
+    encoder_input: Literal["rgb", "silhouette"] = "rgb"
+    silhouette_threshold: int = 24
 
 
 @dataclass
@@ -55,12 +61,22 @@ class LossConfig:
     lambda_identity: float = 0.5  # times lambda_cycle, as in the reference
     lambda_diff: float = 1.0  # L_diff (Eq. 6) in the generators' loss L_full (Eq. 9)
     lambda_joint_cycle: float = 0.0  # |F(J(x)) - x|: the cycle of Eq. 3 through J instead of G (our addition)
-    diff_into: Literal["both", "encoder"] = "both"  # L_diff's gradient: G and J_E, or J_E only (G as the teacher)
+    # L_diff's gradient: G and J_E (the paper), J_E only (G as the teacher), or G only (J as the teacher: for a J_E
+    # that learns from the robot frames' labels, so that J(x) grounds G(x) and G cannot pull J_E off them)
+    diff_into: Literal["both", "encoder", "generator"] = "both"
     # Labels through F (CyCADA, Hoffman et al. 2018; not in the paper, 0 = the paper's form): J_E also learns to
     # read y's joints off F(y), the robot frame drawn as a person, so that the robot data's free labels reach the
     # human domain. F(y) is detached (this trains J_E only) and jittered (random shift of up to 2 px and a photometric
     # gain) so that J_E cannot read a code F hides in high frequencies.
     lambda_label: float = 0.0
+    # The robot frames' own labels (not in the paper, 0 = the paper's form): each step J_E also learns the joints of
+    # robot_label_batch robot frames read directly (L1 on normalised joints), the supervised reader R of
+    # bench/joint_ceiling.py inside the joint model. With encoder_input: silhouette the frames are silhouettes changed
+    # in shape (thickened by up to robot_label_augment px, patches cut out: datasets.transforms.silhouette_augment);
+    # with rgb, photometrically jittered. This trains J_E only.
+    lambda_robot_label: float = 0.0
+    robot_label_batch: int = 16
+    robot_label_augment: int = 2
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

@@ -10,6 +10,12 @@ Domains (DataConfig):
   plain CycleGAN, any image folder `data.folder_a`.
 - Y, robot: the joint-labelled frames of `data.robot` (their normalised joints feed J_D and the bank of L_real),
   or any image folder `data.folder_b` for plain CycleGAN.
+
+When J_E reads silhouettes (`model.encoder_input: silhouette`), a batch also holds `human_enc` and
+`human_next_enc`: the same frames' silhouettes against the empty scene, preprocessed with the same draw. With
+`loss.lambda_robot_label`, it holds `label_robot` (robot frames for J_E, silhouettes or frames as J_E reads them)
+and `label_joints`, a second robot draw of `loss.robot_label_batch` frames (silhouettes changed in shape here,
+from the batch's own generator, so that resumed runs draw the same).
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import torch
 from datasets import format as fmt
 from datasets.robot_frames import RobotFrames
 from datasets.sequences import Sequence, image_files, open_sequences
-from datasets.transforms import Preprocess
+from datasets.transforms import Preprocess, Silhouette, silhouette_augment
 from translation.train_config import TrainConfig
 
 
@@ -52,6 +58,12 @@ class TrainingData:
             box = workspace_crop(dataset_scene(d.robot)[0])
         self.preprocess = Preprocess(d.load_size, d.crop_size, box)
         mode = cfg.model.mode
+        self.silhouette: Silhouette | None = None
+        if mode == "joint" and cfg.model.encoder_input == "silhouette":
+            from conversion.robot import RobotStage, dataset_scene
+
+            with RobotStage(dataset_scene(d.robot)[0]) as stage:
+                self.silhouette = Silhouette(stage.render_empty(), cfg.model.silhouette_threshold)
         self.robot: RobotFrames | None = None
         self.robot_folder: Sequence | None = None
         if d.folder_b and mode == "cyclegan":
@@ -112,10 +124,22 @@ class TrainingData:
         img = self.preprocess(self.robot.rgb(i), rng, flip=False)  # never flip joint-labelled frames
         return img, torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32))
 
+    def _views(self, frame: np.ndarray, rng: np.random.Generator | None, flip: bool, source: str,
+               out: dict[str, list], key: str) -> None:
+        """`frame` preprocessed into out[key], and its silhouette with the same draw into out[key + '_enc'] when J_E
+        reads silhouettes."""
+        state = rng.bit_generator.state if rng is not None else None
+        out[key].append(self.preprocess(frame, rng, flip))
+        if self.silhouette is not None:
+            if rng is not None:
+                rng.bit_generator.state = state
+            out[key + "_enc"].append(self.preprocess(self.silhouette(frame, source), rng, flip))
+
     def batch(self, step: int, size: int | None = None) -> dict[str, torch.Tensor]:
         size = size or self.cfg.optim.batch_size
         rng = np.random.default_rng([self.cfg.runtime.seed, self.rank, step])
-        out: dict[str, list] = {"robot": [], "joints": [], "human": [], "human_next": []}
+        out: dict[str, list] = {k: [] for k in ("robot", "joints", "human", "human_next", "human_enc",
+                                                "human_next_enc", "label_robot", "label_joints")}
         for i in rng.choice(self.robot_train, size):
             img, j = self._robot(int(i), rng)
             out["robot"].append(img)
@@ -127,10 +151,20 @@ class TrainingData:
             seq = self.human[s]
             # One draw for both frames of a pair: the same crop and flip, so L_seq compares like with like.
             state = rng.bit_generator.state
-            out["human"].append(self.preprocess(seq.frame(t), rng, flip))
+            self._views(seq.frame(t), rng, flip, f"{seq.name} frame {t}", out, "human")
             rng.bit_generator.state = state
-            out["human_next"].append(self.preprocess(seq.frame(min(t + 1, len(seq) - 1)), rng, flip))
-        return {k: torch.stack(v) for k, v in out.items() if v}
+            t_next = min(t + 1, len(seq) - 1)
+            self._views(seq.frame(t_next), rng, flip, f"{seq.name} frame {t_next}", out, "human_next")
+        if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_label > 0:
+            for i in rng.choice(self.robot_train, self.cfg.loss.robot_label_batch):
+                rgb = self.robot.rgb(int(i))
+                frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
+                out["label_robot"].append(self.preprocess(frame, rng, flip=False))
+                out["label_joints"].append(torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32)))
+        batch = {k: torch.stack(v) for k, v in out.items() if v}
+        if self.silhouette is not None and "label_robot" in batch:
+            batch["label_robot"] = silhouette_augment(batch["label_robot"], self.cfg.loss.robot_label_augment, rng)
+        return batch
 
     def held_out_pairs(self, count: int = 64) -> dict[str, torch.Tensor] | None:
         """joint mode's monitor: `count` consecutive-frame pairs spread over the test-split demos of a demos
@@ -146,16 +180,16 @@ class TrainingData:
             return None
         pairs = [(s, t) for s in seqs for t in range(len(s) - 1)]
         pick = np.linspace(0, len(pairs) - 1, min(count, len(pairs))).round().astype(int)
-        out: dict[str, list] = {"human": [], "human_next": [], "reference": []}
+        out: dict[str, list] = {"human": [], "human_next": [], "human_enc": [], "human_next_enc": [], "reference": []}
         truths = {}
         for k in pick:
             seq, t = pairs[k]
-            out["human"].append(self.preprocess(seq.frame(t)))
-            out["human_next"].append(self.preprocess(seq.frame(t + 1)))
+            self._views(seq.frame(t), None, False, f"{seq.name} frame {t}", out, "human")
+            self._views(seq.frame(t + 1), None, False, f"{seq.name} frame {t + 1}", out, "human_next")
             if seq.name not in truths:
                 truths[seq.name] = load_truth(root, seq.name)["robot_joints_norm"]
             out["reference"].append(torch.as_tensor(truths[seq.name][t], dtype=torch.float32))
-        return {k: torch.stack(v) for k, v in out.items()}
+        return {k: torch.stack(v) for k, v in out.items() if v}
 
     def validation_batches(self, count: int, size: int) -> list[dict[str, torch.Tensor]]:
         """Held-out robot frames (joint_decoder), centre-cropped, unflipped: fixed across the run."""

@@ -138,6 +138,9 @@ class Trainer:
             out["joints"] = {"names": d.joint_names, "lower": lower, "upper": upper}
             out["joint_bank"] = d.bank
             out["render_config"] = d.robot.manifest.get("config")  # the scene the robot frames were rendered in
+        if d.silhouette is not None:  # what J_E reads: silhouettes against this empty scene
+            out["encoder_input"] = {"kind": "silhouette", "threshold": d.silhouette.threshold,
+                                    "background": torch.from_numpy(d.silhouette.background.copy())}
         return out
 
     def save(self, path: Path) -> Path:

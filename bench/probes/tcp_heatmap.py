@@ -25,7 +25,7 @@ def main(kind: str = "sil", steps: int = 2000, width: int = 32) -> None:
     from bench.joint_ceiling import SEED1, WORKSPACE, frames_and_truth
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
-    from evaluation.judge import silhouette
+    from datasets.transforms import Silhouette
     from pose.calibration import from_render_config
     from pose.keypoint_net import Crop, KeypointNet, WorldPoints, _photometric, to_tensor
     from render.camera import workspace_crop
@@ -42,7 +42,7 @@ def main(kind: str = "sil", steps: int = 2000, width: int = 32) -> None:
     cal = from_render_config(scene, "scene").for_image(SIZE, SIZE)
 
     def prep(frames: np.ndarray) -> np.ndarray:
-        return np.stack([silhouette(f, empty) for f in frames]) if sil else frames
+        return np.stack([Silhouette(empty)(f) for f in frames]) if sil else frames
 
     data = RobotFrames(ROOT / WORKSPACE, load_masks=False)
     frames = np.stack([data.rgb(i) for i in range(len(data))])

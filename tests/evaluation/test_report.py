@@ -200,7 +200,7 @@ def test_reader_options_train_and_round_trip(tmp_path, tiny_dataset, tiny_demos)
     save and load, and the loaded judge reads what the trained one reads."""
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
-    from evaluation.judge import silhouette
+    from datasets.transforms import Silhouette
     from render.camera import workspace_crop
     from robot.joint_space import JointSpace
     from robot.kinematics_torch import TcpKinematics
@@ -211,9 +211,9 @@ def test_reader_options_train_and_round_trip(tmp_path, tiny_dataset, tiny_demos)
         space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))
     frames = RobotFrames(tiny_dataset, load_masks=False)
     robot = np.stack([frames.rgb(i) for i in range(4)])
-    sil = silhouette(robot[0], empty)
+    sil = Silhouette(empty)(robot[0])
     assert sil.dtype == np.uint8 and set(np.unique(sil)) <= {0, 255} and sil.any()  # the robot stands out
-    assert not silhouette(empty, empty).any()
+    assert not Silhouette(empty)(empty).any()
     person = np.stack([seq.frame(0) for seq in open_sequences(tiny_demos, split="train", random_frames=False)])
     box = workspace_crop(scene)
     judge = train_judge(tiny_dataset, steps=3, batch=4, progress=False, box=box, background=empty,

@@ -129,3 +129,67 @@ def test_labels_through_f_train_j_e_only(tmp_path, tiny_dataset, tiny_demos, tin
         for n in base[net]:
             assert torch.equal(base[net][n], label[net][n]), (net, n)
     assert any(not torch.equal(base["J_E"][n], label["J_E"][n]) for n in base["J_E"])
+
+
+def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_path, tiny_dataset, tiny_demos,
+                                                                         tiny_decoder):
+    """model.encoder_input: silhouette with loss.lambda_robot_label: J_E reads silhouettes against the empty scene
+    and learns the robot frames' joints (J_E only: G and F take the same step as without the label); the checkpoint
+    carries the empty scene, and conversion feeds J_E the silhouettes training fed it."""
+    import numpy as np
+
+    from conversion.inference import Translator
+    from datasets.transforms import Silhouette
+    from translation.train_data import TrainingData
+
+    def one_step(name, **loss):
+        cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", loss=loss, model={
+            "joint_decoder": str(tiny_decoder), "encoder_input": "silhouette"})
+        t = Trainer(cfg, tmp_path / name)
+        seen = run_recording(t, until=1)
+        params = {k: {n: p.detach().clone() for n, p in v.named_parameters()} for k, v in t.model.nets.items()}
+        return t, seen[1], params
+
+    _, base_losses, base = one_step("base")
+    trainer, losses, after = one_step("label", lambda_robot_label=1.0, robot_label_batch=3)
+    assert "robot_label" in losses and "robot_label" not in base_losses and losses["robot_label"] > 0
+    for net in ("G", "F"):
+        for n in base[net]:
+            assert torch.equal(base[net][n], after[net][n]), (net, n)
+    assert any(not torch.equal(base["J_E"][n], after["J_E"][n]) for n in base["J_E"])
+
+    data: TrainingData = trainer.data
+    batch = data.batch(3)
+    assert batch["label_robot"].shape == (3, 3, 32, 32) and batch["label_joints"].shape == (3, 6)
+    assert set(torch.unique(batch["human_enc"]).tolist()) - {-1.0, 1.0}  # area-resized silhouettes: grey edges
+    assert batch["human_enc"].shape == batch["human"].shape
+    assert (batch["human_enc"] > 0).any()  # the person stands out of the empty scene
+
+    path = trainer.run()
+    model = Translator.load(path, device="cpu", bf16=False)
+    assert model.silhouette is not None and model.silhouette.background.shape == data.silhouette.background.shape
+    frames = [data.human[0].frame(t) for t in range(3)]
+    x = torch.stack([data.preprocess(Silhouette(data.silhouette.background)(f)) for f in frames])
+    with torch.inference_mode():
+        direct = model.nets["J_E"](x, fp32_head=True).numpy()
+    np.testing.assert_allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
+    with pytest.raises(ValueError, match="empty scene"):  # a frame of another camera's shape is refused, clearly
+        model.infer([np.zeros((40, 90, 3), np.uint8)], images=False)
+
+
+def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """loss.diff_into: generator: L_diff pulls G(x) towards J(x) and does not reach J_E (J as the teacher)."""
+    def one_step(name, **loss):
+        cfg = joint_config(tiny_dataset, tiny_demos, tiny_decoder, loss={"lambda_real": 0.0, "lambda_seq": 0.0,
+                                                                         **loss})
+        t = Trainer(cfg, tmp_path / name)
+        before = {k: {n: p.detach().clone() for n, p in v.named_parameters()} for k, v in t.model.nets.items()}
+        seen = run_recording(t, until=1)
+        after = {k: {n: p.detach().clone() for n, p in v.named_parameters()} for k, v in t.model.nets.items()}
+        return seen[1], before, after
+
+    losses, before, after = one_step("generator", diff_into="generator")
+    assert losses["diff"] > 0
+    assert all(torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])  # no gradient reached J_E
+    _, before, after = one_step("both", diff_into="both")
+    assert any(not torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])
