@@ -19,14 +19,19 @@ model:
   encoder_input: silhouette
 loss:
   lambda_robot_label: 1.0  # J_E reads 16 labelled robot silhouettes per step, changed in shape (0-2 px, cut-outs)
-  # J(x) grounds G(x) through L_diff, not the other way: G(x) pulling J_E (diff_into: encoder) and the x -> J -> F
-  # cycle (lambda_joint_cycle) held J_E near one pose whatever the person did (78 cm; docs/results.md).
+  # J_E's one teacher is the robot labels. J(x) grounds G(x) through L_diff, not the other way: G(x) pulling J_E
+  # (diff_into: encoder) and the x -> J -> F cycle held J_E near one pose whatever the person did (78 cm), and
+  # L_real and L_seq, which pull it towards the nearest robot pose and the previous frame's, at the constant's
+  # level (27-31 cm); without them it is at 17 cm (docs/results.md).
   diff_into: generator
   lambda_joint_cycle: 0.0
+  lambda_real: 0.0
+  lambda_seq: 0.0
 optim:
   steps: 2000
   decay_steps: 1000
   batch_size: 1
+  encoder_lr: 0.001  # J_E's own Adam: a reader's learning rate, not the GAN's (17 cm against 21 cm at 2e-4)
 log:
   every: 25
   image_every: 200
