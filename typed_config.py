@@ -9,7 +9,6 @@ types. Nothing here knows about any particular config.
 from __future__ import annotations
 
 import contextlib
-
 import dataclasses
 import difflib
 import types

@@ -1,8 +1,9 @@
 """Checkpoints: one plain dict per file, written atomically, read without executing code.
 
 A checkpoint describes itself: `format_version`, `mode`, `step`, the full config, the robot, its joint names and
-limits (the [0, 1] normalisation), the preprocessing, the joint bank, and the complete training state (networks,
-optimisers, schedulers, image pools, RNG states), so that a resumed run continues exactly. It is read with
+limits (the [0, 1] normalisation), the preprocessing (and J_E's empty scene when it reads silhouettes), the joint
+bank, and the complete training state (networks, optimisers, schedulers, image pools, RNG states), so that a resumed
+run continues exactly. It is read with
 `torch.load(weights_only=True)`, which only rebuilds tensors and plain containers and never runs code.
 """
 
