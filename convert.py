@@ -77,6 +77,8 @@ def parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--replay", type=Path, help="render a trajectory (.json, .csv or .npy) instead of converting")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--robot", help="the robot the trajectory is for (default: the checkpoint's)")
+    p.add_argument("--background", type=Path, help="joint route, a J_E that reads silhouettes: an image of your "
+                   "camera's empty scene (no person), to compute them against (default: the checkpoint's render)")
     p.add_argument("--scene", type=Path, help="render config YAML for the re-render (default: the checkpoint's)")
     p.add_argument("--fps", type=float, help="frame rate of the input (default: the video's; 15 for frames)")
     p.add_argument("--split", default="test", choices=["test", "train", "all"], help="for a demos dataset")
@@ -145,6 +147,8 @@ def convert(args: argparse.Namespace) -> int:
         seqs = _open_inputs(args)
         return _convert(args, opts, seqs, *pose_route(args))
     model = Translator.load(args.checkpoint, args.device, bf16, robot=args.robot, need_joints=not args.images_only)
+    if args.background is not None:
+        model.use_background(args.background)
     seqs = _open_inputs(args)
     stage, scene = None, None
     if not opts.images_only:

@@ -147,6 +147,17 @@ class Translator:
                 "step": self.ckpt.step, "format_version": self.ckpt["format_version"],
                 "preprocess": self.preprocess.to_dict(), "config": self.ckpt.config}
 
+    def use_background(self, path: Path) -> None:
+        """Compute J_E's silhouettes against the empty scene in the image at `path` (the user's own camera, without
+        the person) instead of the render stored in the checkpoint."""
+        from datasets.images import read_image
+
+        if self.silhouette is None:
+            raise ckpt_io.CheckpointError(f"{path}: a background is for a J_E that reads silhouettes; the J_E of "
+                                          f"{self.path} reads the frames (model.encoder_input: "
+                                          f"{self.cfg.model.encoder_input})")
+        self.silhouette = Silhouette(read_image(Path(path)), self.silhouette.threshold)
+
     # -- inference ------------------------------------------------------------------------------------------
     def _autocast(self):
         if not self.bf16:

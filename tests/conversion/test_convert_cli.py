@@ -196,7 +196,12 @@ def test_bad_inputs_name_the_file_and_write_nothing(tiny_joint, demo_video, tmp_
     junk.write_bytes(b"junk")
     assert run("--checkpoint", junk, "--input", demo_video, "--out", tmp_path / "o4") == 2
     assert "junk.pt" in capsys.readouterr().err
-    for o in ("o2", "o3", "o4"):
+    # A background for a J_E that reads the frames, not silhouettes.
+    png = tmp_path / "empty.png"
+    cv2.imwrite(str(png), np.zeros((32, 32, 3), np.uint8))
+    assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", tmp_path / "o5", "--background", png) == 2
+    assert "reads the frames" in capsys.readouterr().err
+    for o in ("o2", "o3", "o4", "o5"):
         assert not (tmp_path / o).exists()
 
 

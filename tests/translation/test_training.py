@@ -175,6 +175,15 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     np.testing.assert_allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
     with pytest.raises(ValueError, match="empty scene"):  # a frame of another camera's shape is refused, clearly
         model.infer([np.zeros((40, 90, 3), np.uint8)], images=False)
+    # convert.py --background: the user's own empty scene replaces the stored render.
+    import cv2
+
+    cv2.imwrite(str(tmp_path / "same.png"), data.silhouette.background[:, :, ::-1])
+    model.use_background(tmp_path / "same.png")
+    np.testing.assert_allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
+    cv2.imwrite(str(tmp_path / "other.png"), np.zeros_like(data.silhouette.background))
+    model.use_background(tmp_path / "other.png")
+    assert not np.allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
 
 
 def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
