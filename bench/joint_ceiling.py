@@ -73,6 +73,25 @@ def human_train_frames(path: Path, limit: int = 3000) -> np.ndarray:
     return np.stack([frames[i] for i in pick])
 
 
+def scored_sets(root: Path = ROOT, demos: str = "data/demo/human", seed1: str = SEED1) -> dict:
+    """{name: (frames, hand positions)} of the sets the probes score readers on: the test demos' reference renders,
+    the test demos, and all demos of the seed-1 set."""
+    test_x, test_ref, test_hand, _ = frames_and_truth(root / demos, "test")
+    s1_x, _, s1_hand, _ = frames_and_truth(root / seed1, "all")
+    return {"reference renders": (test_ref, test_hand), "test": (test_x, test_hand), "seed 1": (s1_x, s1_hand)}
+
+
+def reader_line(reader, sets: dict, base: np.ndarray, offset: float) -> str:
+    """A reader's TCP error on each of `scored_sets`, median and p90 in cm, as one line."""
+    from evaluation.metrics import tcp_error_cm
+
+    out = []
+    for name, (x, hand) in sets.items():
+        e = tcp_error_cm(reader.read(x)[0], hand, base, offset)
+        out.append(f"{name} {np.median(e):.1f} (p90 {np.percentile(e, 90):.1f})")
+    return ", ".join(out)
+
+
 def summary(err_cm: np.ndarray) -> dict:
     return {"median": float(np.median(err_cm)), "p90": float(np.percentile(err_cm, 90)), "mean": float(err_cm.mean())}
 

@@ -63,12 +63,11 @@ def main(mode: str, p_stick: float, steps: int = 1500, picture: str | None = Non
     import torch
     from torch import nn
 
-    from bench.joint_ceiling import SEED1, frames_and_truth
+    from bench.joint_ceiling import reader_line, scored_sets
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Preprocess, Silhouette, silhouette_augment
     from evaluation.judge import Judge, judge_network
-    from evaluation.metrics import tcp_error_cm
     from render.camera import Camera, workspace_crop
     from robot.ur_ik import tcp_position
 
@@ -117,14 +116,8 @@ def main(mode: str, p_stick: float, steps: int = 1500, picture: str | None = Non
         sched.step()
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
-    test_x, test_ref, test_hand, _ = frames_and_truth(ROOT / "data/demo/human", "test")
-    s1_x, _, s1_hand, _ = frames_and_truth(ROOT / SEED1, "all")
-    out = []
-    for name, x, hand in (("reference renders", test_ref, test_hand), ("test", test_x, test_hand),
-                          ("seed 1", s1_x, s1_hand)):
-        e = tcp_error_cm(reader.read(x)[0], hand, base, offset)
-        out.append(f"{name} {np.median(e):.1f} (p90 {np.percentile(e, 90):.1f})")
-    print(f"{mode} {p_stick} {steps} steps: " + ", ".join(out) + f"; {(time.perf_counter() - t0) / 60:.1f} min")
+    line = reader_line(reader, scored_sets(), base, offset)
+    print(f"{mode} {p_stick} {steps} steps: {line}; {(time.perf_counter() - t0) / 60:.1f} min")
 
 
 if __name__ == "__main__":
