@@ -31,6 +31,10 @@ from translation import checkpoint as ckpt_io
 from translation.models import build_decoder, build_encoder, build_generator
 from translation.train_config import TrainConfig
 
+# A silhouette J_E's frame is flagged `scene_mismatch` when more than this share of what J_E reads stands out of the
+# empty scene: a person covers a few percent of the workspace crop, a wrong empty scene most of it.
+SCENE_MISMATCH_FOREGROUND = 0.5
+
 _SUPPORTED_PREPROCESS = {"square": ("center_crop", "box"), "interpolation": ("area",), "range": ([-1, 1],)}
 
 
@@ -173,12 +177,16 @@ class Translator:
 
     @torch.inference_mode()
     def infer(self, frames: Sequence[np.ndarray], images: bool = True, joints: bool = True) -> dict[str, np.ndarray]:
-        """`images`: G(x) (and J(x) when there is a joint branch); `joints`: J_E(x)."""
+        """`images`: G(x) (and J(x) when there is a joint branch); `joints`: J_E(x), and for a J_E that reads
+        silhouettes `foreground`, the share of each frame's J_E input that stands out of the empty scene."""
         x = self.prepare(frames)
         out: dict[str, np.ndarray] = {}
         with self._autocast():
             if joints and self.has_joints:
-                x_enc = self.prepare(frames, silhouettes=True) if self.silhouette is not None else x
+                x_enc = x
+                if self.silhouette is not None:
+                    x_enc = self.prepare(frames, silhouettes=True)
+                    out["foreground"] = (x_enc > 0).float().mean((1, 2, 3)).cpu().numpy()
                 z = self.nets["J_E"](x_enc, fp32_head=True)
                 out["joints"] = z.float().cpu().numpy().astype(np.float64)
                 if images:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from conversion.inference import Translator
+from conversion.inference import SCENE_MISMATCH_FOREGROUND, Translator
 from conversion.outputs import atomic_folder, plot_trajectory, side_by_side, write_trajectory
 from conversion.pose_route import PoseRoute, draw_landmarks
 from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
@@ -92,6 +92,8 @@ def convert_sequence(model: Translator | PoseRoute, seq: Sequence, out: Path, op
             timings["postprocess_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()
             traj.flags.update(res.get("flags", {}))
+            if "foreground" in res:  # a silhouette J_E read against an empty scene that is not this camera's
+                traj.flags["scene_mismatch"] = res["foreground"] > SCENE_MISMATCH_FOREGROUND
             traj.flags.update(stage.collision_flags(traj.q, opts.post.clearance))
             timings["collision_check_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()

@@ -180,10 +180,24 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
 
     cv2.imwrite(str(tmp_path / "same.png"), data.silhouette.background[:, :, ::-1])
     model.use_background(tmp_path / "same.png")
-    np.testing.assert_allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
+    same = model.infer(frames, images=False)
+    np.testing.assert_allclose(same["joints"], direct, atol=1e-5)
     cv2.imwrite(str(tmp_path / "other.png"), np.zeros_like(data.silhouette.background))
     model.use_background(tmp_path / "other.png")
-    assert not np.allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
+    other = model.infer(frames, images=False)
+    assert not np.allclose(other["joints"], direct, atol=1e-5)
+    # A wrong empty scene makes most of the crop foreground: conversion flags those frames `scene_mismatch`.
+    assert (same["foreground"] < 0.5).all() and (other["foreground"] > 0.5).all()
+    import json
+
+    import convert
+
+    for name, extra, flagged in (("right", [], False), ("wrong", ["--background", tmp_path / "other.png"], True)):
+        argv = ["--checkpoint", path, "--input", tiny_demos, "--out", tmp_path / name, "--no-videos", "--quiet", *extra]
+        assert convert.main([str(a) for a in argv]) == 0
+        meta = json.loads(next((tmp_path / name).glob("*/trajectory.json")).read_text())
+        n = len(meta["raw_joints_norm"])
+        assert meta["flag_counts"].get("scene_mismatch", 0) == (n if flagged else 0), name
 
 
 def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
