@@ -73,6 +73,15 @@ def human_train_frames(path: Path, limit: int = 3000) -> np.ndarray:
     return np.stack([frames[i] for i in pick])
 
 
+def hand_constant(demos: Path, base: np.ndarray, space, offset: float) -> np.ndarray:
+    """The constant baseline's joints: the IK of the train demos' mean hand position (an oracle of the person's
+    average reach; the test demos are never read)."""
+    from robot.ur_ik import follow_path
+
+    _, _, train_hand, _ = frames_and_truth(demos, "train")
+    return follow_path(train_hand.mean(0, keepdims=True), base, space, offset).joints[0]
+
+
 def scored_sets(root: Path = ROOT, demos: str = "data/demo/human", seed1: str = SEED1) -> dict:
     """{name: (frames, hand positions)} of the sets the probes score readers on: the test demos' reference renders,
     the test demos, and all demos of the seed-1 set."""
@@ -120,7 +129,7 @@ def main() -> None:
     from render.camera import workspace_crop
     from robot.joint_space import JointSpace
     from robot.kinematics_torch import TcpKinematics
-    from robot.ur_ik import follow_path, tcp_position
+    from robot.ur_ik import tcp_position
 
     torch.set_num_threads(2)
     scene, _ = dataset_scene(args.demos)
@@ -186,9 +195,7 @@ def main() -> None:
               file=sys.stderr)
 
     # Constants: the train demos' mean hand position through the IK, and the robot bank's mean pose.
-    _, _, train_hand, _ = frames_and_truth(ROOT / args.demos, "train")
-    q_hand = follow_path(train_hand.mean(0, keepdims=True), base, space, offset).joints[0]
-    consts = [("constant: mean hand position through IK", q_hand)]
+    consts = [("constant: mean hand position through IK", hand_constant(ROOT / args.demos, base, space, offset))]
     for what, path in (("free motion", args.free), ("workspace motion", args.workspace)):
         bank = RobotFrames(ROOT / path, load_masks=False)
         consts.append((f"constant: mean pose of the {what} robot data",

@@ -19,12 +19,11 @@ sys.path.insert(0, str(ROOT))
 def main(paths: list[str]) -> None:
     import torch
 
-    from bench.joint_ceiling import SEED1, frames_and_truth
+    from bench.joint_ceiling import SEED1, frames_and_truth, hand_constant
     from conversion.inference import Translator
     from conversion.robot import RobotStage, dataset_scene
     from evaluation.metrics import tcp_error_cm
     from robot.joint_space import JointSpace
-    from robot.ur_ik import follow_path
 
     torch.set_num_threads(2)
     demos = ROOT / "data/demo/human"
@@ -33,8 +32,7 @@ def main(paths: list[str]) -> None:
     with RobotStage(scene) as stage:
         base, offset = stage.base_pose(), stage.tcp_offset
         space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))
-        _, _, train_hand, _ = frames_and_truth(demos, "train")
-        q_const = follow_path(train_hand.mean(0, keepdims=True), base, space, offset).joints[0]
+        q_const = hand_constant(demos, base, space, offset)
         for name, (_, _, hand, _) in sets.items():
             e = tcp_error_cm(np.tile(q_const, (len(hand), 1)), hand, base, offset)
             print(f"constant (mean train hand through IK), {name}: median {np.median(e):.1f} cm, "
