@@ -48,6 +48,7 @@ from datasets import format as fmt
 from datasets.format import DatasetFormatError, write_json_atomic
 from datasets.output_lock import OutputLocked, output_lock
 from datasets.sequences import open_sequences
+from datasets.transforms import MEDIAN_MIN_FRAMES
 from datasets.video import VideoError, write_video
 from pose import calibration
 from pose.estimators import EstimatorError, SyntheticEstimator
@@ -77,8 +78,10 @@ def parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--replay", type=Path, help="render a trajectory (.json, .csv or .npy) instead of converting")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--robot", help="the robot the trajectory is for (default: the checkpoint's)")
-    p.add_argument("--background", type=Path, help="joint route, a J_E that reads silhouettes: an image of your "
-                   "camera's empty scene (no person), to compute them against (default: the checkpoint's render)")
+    p.add_argument("--background", help="joint route, a J_E that reads silhouettes: an image of your camera's empty "
+                   "scene (no person), to compute them against; 'median': estimate each input's empty scene from "
+                   "its own frames (their per-pixel median; written as background.png); default: the checkpoint's "
+                   "render, which is right only for the scene it was rendered from")
     p.add_argument("--scene", type=Path, help="render config YAML for the re-render (default: the checkpoint's)")
     p.add_argument("--fps", type=float, help="frame rate of the input (default: the video's; 15 for frames)")
     p.add_argument("--split", default="test", choices=["test", "train", "all"], help="for a demos dataset")
@@ -122,6 +125,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
             p.error("with --route pose, --checkpoint is a CycleAutoencoder for --mapping cycleae")
     if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
         p.error(f"--fps must be a positive number of frames per second, found {args.fps:g}")
+    if args.background is not None and (args.route == "pose" or args.images_only):
+        p.error("--background is the empty scene a joint-route J_E reads silhouettes against; "
+                + ("the pose route has no J_E" if args.route == "pose" else "--images-only does not run J_E"))
     if args.batch_size < 1 or args.video_height < 16:
         p.error("--batch-size must be at least 1 and --video-height at least 16")
     return args
@@ -147,9 +153,18 @@ def convert(args: argparse.Namespace) -> int:
         seqs = _open_inputs(args)
         return _convert(args, opts, seqs, *pose_route(args))
     model = Translator.load(args.checkpoint, args.device, bf16, robot=args.robot, need_joints=not args.images_only)
-    if args.background is not None:
-        model.use_background(args.background)
+    if args.background == "median":
+        model.need_silhouettes("--background median")  # refused before any input is read
+        opts.median_background = True
+    elif args.background is not None:
+        model.use_background(Path(args.background))
     seqs = _open_inputs(args)
+    if opts.median_background:
+        short = [s for s in seqs if 0 < len(s) < MEDIAN_MIN_FRAMES]
+        if short:
+            raise ValueError(f"{short[0].source}: --background median estimates the empty scene from each input's "
+                             f"frames and needs at least {MEDIAN_MIN_FRAMES}, found {len(short[0])}; give an image of "
+                             "the empty scene instead (--background FILE)")
     stage, scene = None, None
     if not opts.images_only:
         rcfg, where = scene_config(model.ckpt, args.scene)

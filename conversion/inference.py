@@ -66,6 +66,7 @@ class Translator:
     device: torch.device
     bf16: bool
     silhouette: Silhouette | None = None  # what J_E reads, when it reads silhouettes
+    empty_scene: str = "the checkpoint's render"  # where the silhouettes' empty scene comes from (use_background)
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto", bf16: bool | None = None, robot: str | None = None,
@@ -151,16 +152,27 @@ class Translator:
                 "step": self.ckpt.step, "format_version": self.ckpt["format_version"],
                 "preprocess": self.preprocess.to_dict(), "config": self.ckpt.config}
 
-    def use_background(self, path: Path) -> None:
-        """Compute J_E's silhouettes against the empty scene in the image at `path` (the user's own camera, without
-        the person) instead of the render stored in the checkpoint."""
-        from datasets.images import read_image
-
+    def need_silhouettes(self, where: str) -> None:
+        """Refuse an empty scene (named `where`) for a J_E that reads the frames themselves."""
         if self.silhouette is None:
-            raise ckpt_io.CheckpointError(f"{path}: a background is for a J_E that reads silhouettes; the J_E of "
+            raise ckpt_io.CheckpointError(f"{where}: a background is for a J_E that reads silhouettes; the J_E of "
                                           f"{self.path} reads the frames (model.encoder_input: "
                                           f"{self.cfg.model.encoder_input})")
-        self.silhouette = Silhouette(read_image(Path(path)), self.silhouette.threshold)
+
+    def use_background(self, background: Path | np.ndarray, source: str | None = None) -> None:
+        """Compute J_E's silhouettes against another empty scene instead of the render stored in the checkpoint: the
+        image at `background` (the user's own camera, without the person), or an image already in memory (uint8
+        [H, W, 3]; `source` names it in messages), e.g. `datasets.transforms.median_background` of the video."""
+        from datasets.images import read_image
+
+        where = source or (str(background) if isinstance(background, Path) else "the empty scene")
+        self.need_silhouettes(where)
+        image = read_image(background) if isinstance(background, Path) else np.asarray(background)
+        if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+            raise ValueError(f"{where}: an empty scene is a uint8 RGB image [H, W, 3], found {image.dtype} "
+                             f"{list(image.shape)}")
+        self.silhouette = Silhouette(image, self.silhouette.threshold)
+        self.empty_scene = where
 
     # -- inference ------------------------------------------------------------------------------------------
     def _autocast(self):

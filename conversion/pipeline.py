@@ -23,7 +23,9 @@ from conversion.pose_route import PoseRoute, draw_landmarks
 from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
 from conversion.robot import RobotStage
 from datasets import format as fmt
+from datasets.images import write_png
 from datasets.sequences import Sequence
+from datasets.transforms import median_background
 from datasets.video import write_video
 from render.human import KEYPOINTS
 
@@ -39,6 +41,9 @@ class ConvertOptions:
     batch_size: int = 16
     video_height: int = 256  # height of each panel of side_by_side.mp4
     progress: bool = True
+    # A silhouette J_E's empty scene for each input estimated from the input itself (the per-pixel median of its
+    # frames, `datasets.transforms.median_background`), written beside the trajectory as background.png.
+    median_background: bool = False
 
 
 def _batches(frames: Iterator[np.ndarray], size: int) -> Iterator[list[np.ndarray]]:
@@ -74,17 +79,25 @@ def convert_sequence(model: Translator | PoseRoute, seq: Sequence, out: Path, op
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     want_joints = not opts.images_only
+    empty = None
+    if opts.median_background and want_joints and not isinstance(model, PoseRoute):
+        count = len(seq) or sum(1 for _ in seq.frames())  # a video whose header lists no frame count: count them
+        empty = median_background(seq.frames(), count, str(seq.source))
+        model.use_background(empty, f"{seq.source} (the median of its frames)")
+        timings["empty_scene_s"] = time.perf_counter() - t0
     if isinstance(model, PoseRoute):
         res = model.infer_sequence(seq, progress=opts.progress)
     else:
         res = infer_sequence(model, seq, images=opts.videos, joints=want_joints, batch_size=opts.batch_size,
                              progress=opts.progress)
-    timings["decode_infer_s"] = time.perf_counter() - t0
+    timings["decode_infer_s"] = time.perf_counter() - t0 - timings.get("empty_scene_s", 0.0)
     n = len(next(iter(res.values())))
     fps = float(opts.fps or seq.fps or DEFAULT_FPS)
     result = {"name": seq.name, "source": str(seq.source), "frames": n, "fps": fps, "folder": str(out)}
     with atomic_folder(out) as tmp:
         traj = None
+        if empty is not None:
+            write_png(tmp / "background.png", empty[:, :, ::-1])  # inside the atomic folder
         if want_joints:
             t1 = time.perf_counter()
             traj = postprocess(res["joints"], fps, model.joint_limits, stage.robot_limits, stage.max_velocity,
@@ -132,6 +145,7 @@ def _meta(model: Translator | PoseRoute, seq: Sequence, stage: RobotStage, traj:
         "max_acceleration_reached": traj.max_acceleration.tolist(),
         "flags": traj.flagged(), "flag_counts": _summary(traj),
         "scene": scene,
+        **({"empty_scene": model.empty_scene} if not pose and model.silhouette is not None else {}),
         "raw_joints_norm": np.round(res["joints"], 6).tolist(),
     }
     if pose:  # what the estimator saw, per frame (null where no person was found: write_json_atomic)

@@ -12,6 +12,7 @@ A model whose J_E reads silhouettes (`model.encoder_input: silhouette`) first tu
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import cv2
@@ -107,6 +108,30 @@ class Silhouette:
             bg = cv2.resize(bg, (w, h), interpolation=cv2.INTER_AREA)
         fg = silhouette(frame[None], bg, self.threshold, channels=np.max)[0]
         return np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)
+
+
+# The empty scene estimated from a video is the per-pixel median of this many of its frames at most (evenly spaced),
+# and of no fewer than MEDIAN_MIN_FRAMES: with fewer, a person who stands still is most of the "empty" scene.
+MEDIAN_FRAMES = 101
+MEDIAN_MIN_FRAMES = 15
+
+
+def median_background(frames: Iterable[np.ndarray], count: int, source: str = "the input") -> np.ndarray:
+    """The empty scene of a fixed camera estimated from `count` frames (uint8 [H, W, 3], streamed): the per-pixel
+    median of up to MEDIAN_FRAMES of them, evenly spaced. Where the person moves, the median is the scene behind
+    them; what stays still for more than half the video (a torso that hardly moves) becomes part of the scene, so
+    the silhouettes hold what moves (bench/probes/score_joint.py --background median measures what that costs)."""
+    if count < MEDIAN_MIN_FRAMES:
+        raise ValueError(f"{source}: estimating the empty scene from the video needs at least {MEDIAN_MIN_FRAMES} "
+                         f"frames, found {count}; give an image of the empty scene instead (--background FILE)")
+    keep = set(np.linspace(0, count - 1, min(count, MEDIAN_FRAMES)).round().astype(int).tolist())
+    picked = [f for i, f in enumerate(frames) if i in keep]
+    if len(picked) < MEDIAN_MIN_FRAMES:
+        raise ValueError(f"{source}: estimating the empty scene needs at least {MEDIAN_MIN_FRAMES} frames, "
+                         f"{len(picked)} could be read (of {count} listed)")
+    if any(f.shape != picked[0].shape for f in picked):
+        raise ValueError(f"{source}: the frames differ in size; one camera's frames share one")
+    return np.median(np.stack(picked), axis=0).round().astype(np.uint8)
 
 
 def silhouette_augment(x: torch.Tensor, max_px: int, rng: np.random.Generator) -> torch.Tensor:

@@ -1,12 +1,15 @@
 """A probe: joint-route checkpoints' J_E(x) scored in TCP centimetres against the person's hand, on the built-in
 test demos and on a second demo set (all demos of `data/bench/demos_seed1`), next to the constant at the train
 demos' mean hand position through the IK; plus the share of frames within limits and free of collision.
+`--background median`: a silhouette J_E reads each demo against the median of its own frames
+(`convert.py --background median`) instead of the empty scene stored in the checkpoint.
 
-    .venv/bin/python bench/probes/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...]
+    .venv/bin/python bench/probes/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -16,40 +19,55 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 
-def main(paths: list[str]) -> None:
+def main(paths: list[str], background: str | None = None) -> None:
     import torch
 
-    from bench.joint_ceiling import SEED1, frames_and_truth, hand_constant
+    from bench.joint_ceiling import SEED1, hand_constant
     from conversion.inference import Translator
     from conversion.robot import RobotStage, dataset_scene
+    from datasets.transforms import median_background
+    from evaluation.artifacts import load_demos
     from evaluation.metrics import tcp_error_cm
     from robot.joint_space import JointSpace
 
     torch.set_num_threads(2)
     demos = ROOT / "data/demo/human"
     scene, _ = dataset_scene(demos)
-    sets = {"test": frames_and_truth(demos, "test"), "seed 1": frames_and_truth(ROOT / SEED1, "all")}
+    sets = {"test": load_demos(demos, "test")[0], "seed 1": load_demos(ROOT / SEED1, "all")[0]}
     with RobotStage(scene) as stage:
         base, offset = stage.base_pose(), stage.tcp_offset
         space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))
         q_const = hand_constant(demos, base, space, offset)
-        for name, (_, _, hand, _) in sets.items():
+        for name, ds in sets.items():
+            hand = np.concatenate([d.truth["hand_position"] for d in ds])
             e = tcp_error_cm(np.tile(q_const, (len(hand), 1)), hand, base, offset)
             print(f"constant (mean train hand through IK), {name}: median {np.median(e):.1f} cm, "
                   f"p90 {np.percentile(e, 90):.1f}")
         for path in paths:
             model = Translator.load(path, device="cpu")
             lo, hi = model.joint_limits
-            for name, (frames, _, hand, _) in sets.items():
-                z = np.concatenate([model.infer(frames[i:i + 64], images=False)["joints"]
-                                    for i in range(0, len(frames), 64)])
+            for name, ds in sets.items():
+                z, hand, fg = [], [], []
+                for d in ds:
+                    if background == "median":
+                        model.use_background(median_background(iter(d.frames), len(d.frames), d.name))
+                    out = model.infer(d.frames, images=False)
+                    z.append(out["joints"])
+                    fg.append(out.get("foreground", np.zeros(len(d.frames))))
+                    hand.append(d.truth["hand_position"])
+                z, hand = np.concatenate(z), np.concatenate(hand)
                 q = lo + z * (hi - lo)
                 e = tcp_error_cm(q, hand, base, offset)
                 flags = stage.collision_flags(q, 0.0)
                 free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
-                print(f"{path}, {name}: median {np.median(e):.1f} cm, p90 {np.percentile(e, 90):.1f}, "
-                      f"spread {z.std(0).mean():.3f}, collision-free {free:.0%}", flush=True)
+                print(f"{path}{' (median background)' if background else ''}, {name}: median {np.median(e):.1f} cm, "
+                      f"p90 {np.percentile(e, 90):.1f}, spread {z.std(0).mean():.3f}, collision-free {free:.0%}, "
+                      f"foreground {np.concatenate(fg).mean():.3f}", flush=True)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("checkpoints", nargs="+")
+    p.add_argument("--background", choices=["median"])
+    a = p.parse_args()
+    main(a.checkpoints, a.background)

@@ -201,7 +201,13 @@ def test_bad_inputs_name_the_file_and_write_nothing(tiny_joint, demo_video, tmp_
     cv2.imwrite(str(png), np.zeros((32, 32, 3), np.uint8))
     assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", tmp_path / "o5", "--background", png) == 2
     assert "reads the frames" in capsys.readouterr().err
-    for o in ("o2", "o3", "o4", "o5"):
+    assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", tmp_path / "o6", "--background",
+               "median") == 2
+    assert "--background median" in (err := capsys.readouterr().err) and "reads the frames" in err
+    with pytest.raises(SystemExit) as exc:  # the pose route has no J_E to give a background to
+        run("--route", "pose", "--input", demo_video, "--out", tmp_path / "o7", "--background", png)
+    assert exc.value.code == 2 and "pose route has no J_E" in capsys.readouterr().err
+    for o in ("o2", "o3", "o4", "o5", "o6", "o7"):
         assert not (tmp_path / o).exists()
 
 

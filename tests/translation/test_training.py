@@ -198,6 +198,33 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
         meta = json.loads(next((tmp_path / name).glob("*/trajectory.json")).read_text())
         n = len(meta["raw_joints_norm"])
         assert meta["flag_counts"].get("scene_mismatch", 0) == (n if flagged else 0), name
+    # --background median: each input's empty scene is the median of its own frames, written beside the trajectory.
+    from datasets.images import read_image
+    from datasets.transforms import MEDIAN_MIN_FRAMES, median_background
+
+    seq = data.human[0]
+    clip = [seq.frame(t % len(seq)) for t in range(MEDIAN_MIN_FRAMES + 5)]
+    folder = tmp_path / "clip"
+    folder.mkdir()
+    for t, f in enumerate(clip):
+        cv2.imwrite(str(folder / f"{t:03d}.png"), f[:, :, ::-1])
+    argv = ["--checkpoint", path, "--input", folder, "--out", tmp_path / "median", "--no-videos", "--quiet",
+            "--background", "median"]
+    assert convert.main([str(a) for a in argv]) == 0
+    empty = median_background(iter(clip), len(clip))
+    assert np.array_equal(read_image(tmp_path / "median/clip/background.png"), empty)
+    meta = json.loads((tmp_path / "median/clip/trajectory.json").read_text())
+    assert "median of its frames" in meta["empty_scene"]
+    model.use_background(empty)
+    np.testing.assert_allclose(meta["raw_joints_norm"], model.infer(clip, images=False)["joints"], atol=1e-5)
+    # Too few frames to estimate a scene from: refused before anything is written.
+    argv[argv.index(folder)] = folder_short = tmp_path / "short"
+    folder_short.mkdir()
+    for t in range(3):
+        cv2.imwrite(str(folder_short / f"{t:03d}.png"), clip[t][:, :, ::-1])
+    argv[argv.index(tmp_path / "median")] = tmp_path / "median_short"
+    assert convert.main([str(a) for a in argv]) == 2
+    assert not (tmp_path / "median_short").exists()
 
 
 def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
