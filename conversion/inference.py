@@ -189,8 +189,9 @@ class Translator:
 
     @torch.inference_mode()
     def infer(self, frames: Sequence[np.ndarray], images: bool = True, joints: bool = True) -> dict[str, np.ndarray]:
-        """`images`: G(x) (and J(x) when there is a joint branch); `joints`: J_E(x), and for a J_E that reads
-        silhouettes `foreground`, the share of each frame's J_E input that stands out of the empty scene."""
+        """`images`: G(x) (and J(x) when there is a joint branch; for a J_E that reads silhouettes, `J_E_input`,
+        the silhouettes it read); `joints`: J_E(x), and for a J_E that reads silhouettes `foreground`, the share of
+        each frame's J_E input that stands out of the empty scene."""
         x = self.prepare(frames)
         out: dict[str, np.ndarray] = {}
         with self._autocast():
@@ -203,6 +204,8 @@ class Translator:
                 out["joints"] = z.float().cpu().numpy().astype(np.float64)
                 if images:
                     out["J"] = to_uint8(self.nets["J_D"](z))
+                    if self.silhouette is not None:  # what J_E read, for the side-by-side video
+                        out["J_E_input"] = to_uint8(x_enc)
             if images:
                 out["G"] = to_uint8(self.nets["G"](x))
         return out

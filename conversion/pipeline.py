@@ -159,6 +159,8 @@ def _meta(model: Translator | PoseRoute, seq: Sequence, stage: RobotStage, traj:
 def _write_videos(folder: Path, model: Translator | PoseRoute, seq: Sequence, res: dict, traj: Trajectory | None,
                   stage: RobotStage | None, fps: float, opts: ConvertOptions) -> None:
     columns = {}
+    if "J_E_input" in res:  # a silhouette J_E: what it read, against which empty scene
+        columns["J_E reads"] = res["J_E_input"]
     if "G" in res:
         write_video(folder / "G.mp4", res["G"], fps)
         columns["G(x)"] = res["G"]

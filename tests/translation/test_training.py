@@ -173,6 +173,9 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     with torch.inference_mode():
         direct = model.nets["J_E"](x, fp32_head=True).numpy()
     np.testing.assert_allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
+    from datasets.transforms import to_uint8
+
+    assert np.array_equal(model.infer(frames)["J_E_input"], to_uint8(x))  # the silhouettes J_E read, as pictures
     with pytest.raises(ValueError, match="empty scene"):  # a frame of another camera's shape is refused, clearly
         model.infer([np.zeros((40, 90, 3), np.uint8)], images=False)
     # convert.py --background: the user's own empty scene replaces the stored render.
@@ -208,9 +211,15 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     folder.mkdir()
     for t, f in enumerate(clip):
         cv2.imwrite(str(folder / f"{t:03d}.png"), f[:, :, ::-1])
-    argv = ["--checkpoint", path, "--input", folder, "--out", tmp_path / "median", "--no-videos", "--quiet",
-            "--background", "median"]
+    argv = ["--checkpoint", path, "--input", folder, "--out", tmp_path / "median", "--quiet", "--background",
+            "median"]
     assert convert.main([str(a) for a in argv]) == 0
+    from datasets.video import read_video  # the side-by-side video shows what J_E read: one panel more
+
+    sbs = next(iter(read_video(tmp_path / "median/clip/side_by_side.mp4")))
+    h, w = clip[0].shape[:2]
+    width = round(w * 256 / h) + 4 * 256
+    assert sbs.shape[:2] == (256, width + width % 2)
     empty = median_background(iter(clip), len(clip))
     assert np.array_equal(read_image(tmp_path / "median/clip/background.png"), empty)
     meta = json.loads((tmp_path / "median/clip/trajectory.json").read_text())
