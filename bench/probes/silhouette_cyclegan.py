@@ -5,8 +5,9 @@ on the translated robot silhouettes, binarised (no faint hidden code survives a 
 own at share MIX, and scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90).
 GEO > 0 adds a geometry loss: within a Gaussian window (3 px) around the TCP's pixel, the translation must keep the
 robot's silhouette, so the person's hand is drawn where the gripper is (the TCP's pixel comes from the robot's own
-labels). Writes a picture of robot silhouettes, their translations, and the TCP marked
-(runs/exp2/silhouette_cyclegan_GEO.png).
+labels). The same reader also reads the person's silhouettes translated to the robot's by F (R(F(x)), the
+paper's R(G(x)) in silhouette space). Writes a picture of robot silhouettes, their translations, and the TCP
+marked (runs/exp2/silhouette_cyclegan_GEO.png).
 
     .venv/bin/python bench/probes/silhouette_cyclegan.py [GAN_STEPS] [MIX] [SEED] [GEO]
 """
@@ -127,9 +128,20 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     net.eval()
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
-    line = reader_line(reader, scored_sets(), base, offset)
+    sets = scored_sets()
+    line = reader_line(reader, sets, base, offset)
+    # The other direction, the paper's R(G(x)) in silhouette space: the person's silhouettes translated to the robot's
+    # by F, binarised, and read by the same reader.
+    F.eval()
+    as_robot = {}
+    for name, (x, hand) in sets.items():
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+            fx = torch.cat([F(to_input(x[i:i + 64], 64, box, empty)[:, :1]).float() for i in range(0, len(x), 64)])
+        fx = ((torch.where(fx > 0, 1.0, -1.0) + 1) * 127.5).to(torch.uint8).expand(-1, 3, -1, -1)
+        as_robot[name] = (fx.permute(0, 2, 3, 1).contiguous().numpy(), hand)
+    line_f = reader_line(Judge(net, 64, data.joint_names, lo, hi), as_robot, base, offset)
     print(f"silhouette CycleGAN {gan_steps} steps ({gan_min:.1f} min), geometry {geo}, mix {mix}, seed {seed}: {line}; "
-          f"{(time.perf_counter() - t0) / 60:.1f} min", flush=True)
+          f"{(time.perf_counter() - t0) / 60:.1f} min; reading F(x): {line_f}", flush=True)
 
 
 if __name__ == "__main__":
