@@ -101,6 +101,30 @@ def reader_line(reader, sets: dict, base: np.ndarray, offset: float) -> str:
     return ", ".join(out)
 
 
+def fit_reader(batch, dof: int, steps: int = 1500):
+    """The probes' reader R: J_E's architecture at 64 px (`evaluation.judge.judge_network`, ngf 16) fitted by the L1
+    on normalised joints, Adam at 1e-3 with a cosine decay, in bf16. `batch()` gives each step's inputs [B, 3, 64, 64]
+    and joints [B, dof] in [0, 1]. Seed torch first for a reproducible start. Returns the network, in eval mode."""
+    import torch
+    from torch import nn
+
+    from evaluation.judge import judge_network
+
+    net = judge_network(dof, 64, 16, 128)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
+    for _ in range(steps):
+        xb, zb = batch()
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            z = net(xb).float()
+        loss = nn.functional.l1_loss(z, zb)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+    return net.eval()
+
+
 def summary(err_cm: np.ndarray) -> dict:
     return {"median": float(np.median(err_cm)), "p90": float(np.percentile(err_cm, 90)), "mean": float(err_cm.mean())}
 

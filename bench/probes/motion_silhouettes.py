@@ -24,14 +24,13 @@ sys.path.insert(0, str(ROOT))
 
 def main(mode: str, steps: int = 1500, seed: int = 0) -> None:
     import torch
-    from torch import nn
 
-    from bench.joint_ceiling import SEED1
+    from bench.joint_ceiling import SEED1, fit_reader
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Silhouette, median_background, silhouette_augment
     from evaluation.artifacts import load_demos
-    from evaluation.judge import Judge, judge_network, to_input
+    from evaluation.judge import Judge, to_input
     from evaluation.metrics import tcp_error_cm
     from render.camera import workspace_crop
 
@@ -57,22 +56,13 @@ def main(mode: str, steps: int = 1500, seed: int = 0) -> None:
     z_all = torch.from_numpy(np.asarray(data.labels["joints_norm"], np.float32))
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    net = judge_network(z_all.shape[1], 64, 16, 128)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
-    t0 = time.perf_counter()
-    for _ in range(steps):
+
+    def batch():
         idx = rng.integers(0, len(frames), 32)
-        x = kinds[int(rng.integers(len(kinds)))][idx]
-        xb = silhouette_augment(x, 2, rng)
-        with torch.autocast("cpu", dtype=torch.bfloat16):
-            z = net(xb).float()
-        loss = nn.functional.l1_loss(z, z_all[idx])
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-    net.eval()
+        return silhouette_augment(kinds[int(rng.integers(len(kinds)))][idx], 2, rng), z_all[idx]
+
+    t0 = time.perf_counter()
+    net = fit_reader(batch, z_all.shape[1], steps)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box)
     out = []

@@ -22,13 +22,12 @@ sys.path.insert(0, str(ROOT))
 
 def main(mode: str = "sil", seed: int = 0) -> None:
     import torch
-    from torch import nn
 
-    from bench.joint_ceiling import frames_and_truth, reader_line, scored_sets
+    from bench.joint_ceiling import fit_reader, frames_and_truth, reader_line, scored_sets
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import silhouette_augment
-    from evaluation.judge import Judge, judge_network, to_input
+    from evaluation.judge import Judge, to_input
     from render.camera import workspace_crop
 
     torch.set_num_threads(2)
@@ -44,21 +43,13 @@ def main(mode: str = "sil", seed: int = 0) -> None:
     z_all = torch.from_numpy(((q - lo) / (hi - lo)).clip(0, 1).astype(np.float32))
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    net = judge_network(z_all.shape[1], 64, 16, 128)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, 1500)
-    t0 = time.perf_counter()
-    for _ in range(1500):
+
+    def batch():
         idx = rng.integers(0, len(x_all), 32)
-        xb = silhouette_augment(x_all[idx], 2, rng) if mode == "sil" else x_all[idx]
-        with torch.autocast("cpu", dtype=torch.bfloat16):
-            z = net(xb).float()
-        loss = nn.functional.l1_loss(z, z_all[idx])
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-    net.eval()
+        return (silhouette_augment(x_all[idx], 2, rng) if mode == "sil" else x_all[idx]), z_all[idx]
+
+    t0 = time.perf_counter()
+    net = fit_reader(batch, z_all.shape[1])
     reader = Judge(net, 64, robot.joint_names, lo, hi, box=box, background=background)
     sets = {k: v for k, v in scored_sets().items() if k != "reference renders"}
     print(f"person-trained reader ({mode}, {len(x_all)} frames, seed {seed}): "

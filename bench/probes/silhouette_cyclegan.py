@@ -29,11 +29,11 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     import torch
     from torch import nn
 
-    from bench.joint_ceiling import human_train_frames, reader_line, scored_sets
+    from bench.joint_ceiling import fit_reader, human_train_frames, reader_line, scored_sets
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import silhouette_augment
-    from evaluation.judge import Judge, judge_network, to_input
+    from evaluation.judge import Judge, to_input
     from render.camera import Camera, workspace_crop
     from robot.ur_ik import tcp_position
     from translation.discriminator import PatchDiscriminator
@@ -111,21 +111,13 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     cv2.imwrite(str(out), cv2.resize(grid, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST))
 
     robot3, translated3 = robot.expand(-1, 3, -1, -1), translated.expand(-1, 3, -1, -1)
-    net = judge_network(z_all.shape[1], 64, 16, 128)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, reader_steps)
-    for _ in range(reader_steps):
+
+    def batch():
         idx = torch.from_numpy(rng.integers(0, len(robot), 32))
         use = torch.from_numpy(rng.random(32) < mix)[:, None, None, None]
-        xb = silhouette_augment(torch.where(use, translated3[idx], robot3[idx]), 2, rng)
-        with torch.autocast("cpu", dtype=torch.bfloat16):
-            z = net(xb).float()
-        loss = nn.functional.l1_loss(z, z_all[idx])
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-    net.eval()
+        return silhouette_augment(torch.where(use, translated3[idx], robot3[idx]), 2, rng), z_all[idx]
+
+    net = fit_reader(batch, z_all.shape[1], reader_steps)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
     sets = scored_sets()

@@ -61,13 +61,12 @@ class StickPerson:
 
 def main(mode: str, p_stick: float, steps: int = 1500, picture: str | None = None) -> None:
     import torch
-    from torch import nn
 
-    from bench.joint_ceiling import reader_line, scored_sets
+    from bench.joint_ceiling import fit_reader, reader_line, scored_sets
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Preprocess, Silhouette, silhouette_augment
-    from evaluation.judge import Judge, judge_network
+    from evaluation.judge import Judge
     from render.camera import Camera, workspace_crop
     from robot.ur_ik import tcp_position
 
@@ -99,21 +98,13 @@ def main(mode: str, p_stick: float, steps: int = 1500, picture: str | None = Non
     if picture:
         grid = np.concatenate([((sample(i)[0].numpy() + 1) * 127.5).astype(np.uint8) for i in range(0, 400, 50)], 1)
         cv2.imwrite(picture, cv2.resize(grid, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST))
-    torch.manual_seed(0)
-    net = judge_network(z_all.shape[1], 64, 16, 128)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
-    t0 = time.perf_counter()
-    for _ in range(steps):
+    def batch():
         idx = rng.integers(0, n, 32)
-        xb = silhouette_augment(torch.stack([sample(int(i)) for i in idx]), 2, rng)
-        with torch.autocast("cpu", dtype=torch.bfloat16):
-            z = net(xb).float()
-        loss = nn.functional.l1_loss(z, z_all[idx])
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
+        return silhouette_augment(torch.stack([sample(int(i)) for i in idx]), 2, rng), z_all[idx]
+
+    torch.manual_seed(0)
+    t0 = time.perf_counter()
+    net = fit_reader(batch, z_all.shape[1], steps)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
     line = reader_line(reader, scored_sets(), base, offset)
