@@ -5,11 +5,13 @@ on the translated robot silhouettes, binarised (no faint hidden code survives a 
 own at share MIX, and scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90).
 GEO > 0 adds a geometry loss: within a Gaussian window (3 px) around the TCP's pixel, the translation must keep the
 robot's silhouette, so the person's hand is drawn where the gripper is (the TCP's pixel comes from the robot's own
-labels). The same reader also reads the person's silhouettes translated to the robot's by F (R(F(x)), the
-paper's R(G(x)) in silhouette space). Writes a picture of robot silhouettes, their translations, and the TCP
-marked (runs/exp2/silhouette_cyclegan_GEO.png).
+labels). The same reader also reads the person's silhouettes translated to the robot's by F (R(F(x)), the paper's
+R(G(x)) in silhouette space). Writes a picture of robot silhouettes, their translations, and the TCP marked
+(runs/exp2/silhouette_cyclegan_SOURCE_GEO.png). SOURCE `stick`: the translation starts from the robot silhouettes
+with the robot erased and a stick person drawn reaching its TCP (`bench/probes/stick_person.py`), so the geometry is a
+person's already and the CycleGAN only has to make it look like one.
 
-    .venv/bin/python bench/probes/silhouette_cyclegan.py [GAN_STEPS] [MIX] [SEED] [GEO]
+    .venv/bin/python bench/probes/silhouette_cyclegan.py [GAN_STEPS] [MIX] [SEED] [GEO] [robot|stick]
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 
-def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.0, reader_steps: int = 1500) -> None:
+def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.0, source: str = "robot",
+         reader_steps: int = 1500) -> None:
     import cv2
     import torch
     from torch import nn
@@ -32,7 +35,7 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     from bench.joint_ceiling import fit_reader, human_train_frames, reader_line, scored_sets
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
-    from datasets.transforms import silhouette_augment
+    from datasets.transforms import Silhouette, silhouette_augment
     from evaluation.judge import Judge, to_input
     from render.camera import Camera, workspace_crop
     from robot.ur_ik import tcp_position
@@ -46,15 +49,29 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     box = workspace_crop(scene)
     with RobotStage(scene) as stage:
         empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
-    data = RobotFrames(ROOT / "data/demo/robot", load_masks=False)
-    robot = to_input(np.stack([data.rgb(i) for i in range(len(data))]), 64, box, empty)[:, :1]
+    data = RobotFrames(ROOT / "data/demo/robot", load_masks=source == "stick")
+    tcp = tcp_position(np.asarray(data.labels["joints_rad"]), base, offset)
+    frames = np.stack([data.rgb(i) for i in range(len(data))])
+    if source == "stick":  # the robot erased and a stick person drawn reaching its TCP (bench/probes/stick_person.py)
+        from bench.probes.stick_person import StickPerson
+
+        to_sil = Silhouette(empty)
+        person_prior = StickPerson(Camera.from_config(scene.camera, frames.shape[1]),
+                                   np.array([*scene.human.stand_position, 0.0]), rng)
+        drawn = []
+        for i in range(len(data)):
+            img = to_sil(frames[i])[..., 0].copy()
+            img[np.asarray(data[i]["mask"][0]) > 0] = 0
+            drawn.append(np.repeat(person_prior.draw(img, tcp[i])[..., None], 3, -1))
+        robot = to_input(np.stack(drawn), 64, box)[:, :1]
+    else:
+        robot = to_input(frames, 64, box, empty)[:, :1]
     person = to_input(human_train_frames(ROOT / "data/demo/human"), 64, box, empty)[:, :1]
     z_all = torch.from_numpy(np.asarray(data.labels["joints_norm"], np.float32))
     # Where the TCP is in each robot input (64 px crop), and a Gaussian window around it: with GEO > 0 the
     # translation must keep the robot's silhouette there, so that the person's hand is drawn where the gripper is.
-    frame = data.rgb(0).shape[0]
-    uv = Camera.from_config(scene.camera, frame).project(tcp_position(np.asarray(data.labels["joints_rad"]), base,
-                                                                       offset))
+    frame = frames.shape[1]
+    uv = Camera.from_config(scene.camera, frame).project(tcp)
     top, left, side = box
     uv = (uv - [left * frame, top * frame]) * 64 / (side * frame)
     yy, xx = np.mgrid[0:64, 0:64]
@@ -106,7 +123,7 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     for k, i in enumerate(pick):  # the TCP, red, on the translations
         u, v = int(round(uv[i, 0])) + 64 * k, int(round(uv[i, 1])) + 64
         grid[max(v - 1, 64):v + 2, max(u - 1, 0):u + 2] = (0, 0, 255)
-    out = ROOT / f"runs/exp2/silhouette_cyclegan_{geo:g}.png"
+    out = ROOT / f"runs/exp2/silhouette_cyclegan_{source}_{geo:g}.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(out), cv2.resize(grid, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST))
 
@@ -132,11 +149,12 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
         fx = ((torch.where(fx > 0, 1.0, -1.0) + 1) * 127.5).to(torch.uint8).expand(-1, 3, -1, -1)
         as_robot[name] = (fx.permute(0, 2, 3, 1).contiguous().numpy(), hand)
     line_f = reader_line(Judge(net, 64, data.joint_names, lo, hi), as_robot, base, offset)
-    print(f"silhouette CycleGAN {gan_steps} steps ({gan_min:.1f} min), geometry {geo}, mix {mix}, seed {seed}: {line}; "
+    print(f"silhouette CycleGAN from {source} {gan_steps} steps ({gan_min:.1f} min), geometry {geo}, mix {mix}, "
+          f"seed {seed}: {line}; "
           f"{(time.perf_counter() - t0) / 60:.1f} min; reading F(x): {line_f}", flush=True)
 
 
 if __name__ == "__main__":
     a = sys.argv[1:]
     main(int(a[0]) if a else 3000, float(a[1]) if len(a) > 1 else 0.5, int(a[2]) if len(a) > 2 else 0,
-         float(a[3]) if len(a) > 3 else 0.0)
+         float(a[3]) if len(a) > 3 else 0.0, a[4] if len(a) > 4 else "robot")
