@@ -1,7 +1,7 @@
 """Convert one human sequence into a robot trajectory and robot videos (the work behind `convert.py`).
 
-Two passes over the input (three with `--background median`, whose first pass samples frames for the empty
-scene). The first streams its frames through the route: J_E (and G and J_D when videos are
+Two passes over the input, after a third with `--background median` that samples frames for the empty scene.
+The first of the two streams its frames through the route: J_E (and G and J_D when videos are
 wanted) in batches for the joint route, the pose estimator and the mapping for the pose route
 (conversion/pose_route.py); the trajectory is post-processed, checked for collisions and written. The second
 decodes the input again for the side-by-side video, next to G(x), J(x) (or the landmarks drawn on the input) and
