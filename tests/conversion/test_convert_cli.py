@@ -207,6 +207,10 @@ def test_bad_inputs_name_the_file_and_write_nothing(tiny_joint, demo_video, tmp_
     with pytest.raises(SystemExit) as exc:  # the pose route has no J_E to give a background to
         run("--route", "pose", "--input", demo_video, "--out", tmp_path / "o7", "--background", png)
     assert exc.value.code == 2 and "pose route has no J_E" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # nor --images-only, which does not run J_E
+        run("--checkpoint", tiny_joint, "--input", demo_video, "--out", tmp_path / "o7", "--images-only",
+            "--background", "median")
+    assert exc.value.code == 2 and "--images-only does not run J_E" in capsys.readouterr().err
     for o in ("o2", "o3", "o4", "o5", "o6", "o7"):
         assert not (tmp_path / o).exists()
 
