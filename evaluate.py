@@ -139,7 +139,8 @@ def cmd_report(args) -> int:
     opts = ReportOptions(split=args.split, max_frames=args.max_frames, videos=args.videos, judge=args.judge,
                          judge_steps=args.judge_steps, device=args.device, progress=not args.quiet,
                          routes=tuple(args.routes), estimator_checkpoint=args.estimator_checkpoint,
-                         cycleae_checkpoint=args.cycleae_checkpoint, camera=args.camera)
+                         cycleae_checkpoint=args.cycleae_checkpoint, camera=args.camera,
+                         background=args.background)
     start = time.perf_counter()
     index = run(args.checkpoints, args.demos, args.out, opts)
     print(f"report written in {time.perf_counter() - start:.0f} s", file=sys.stderr)
@@ -198,6 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--demos", type=Path, required=True, help="a human-demos dataset, or videos / frame folders")
     r.add_argument("--out", type=Path, required=True, help="report folder (replaced when the new one is whole)")
     r.add_argument("--split", default="test", choices=["test", "train", "all"])
+    r.add_argument("--background", default=None, metavar="median|FILE",
+                   help="the empty scene a silhouette J_E reads against, as in convert.py: 'median' estimates each "
+                   "demo's own from its frames, FILE is an image of it (default: the render in the checkpoint)")
     r.add_argument("--max-frames", type=int, default=None, help="evaluate at most this many frames in all")
     r.add_argument("--videos", type=int, default=2, help="demos per model with an embedded video")
     r.add_argument("--judge", type=Path, default=None, help="judge checkpoint (trained and saved here if missing)")

@@ -38,6 +38,7 @@ from datasets import format as fmt
 from datasets.human_demos import load_truth, read_manifest, sequence_dir
 from datasets.images import read_image
 from datasets.sequences import Sequence, image_files, open_sequences
+from datasets.transforms import median_background as median_background_of
 from evaluation import images as im
 from evaluation.judge import Judge
 from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, tcp_error_cm
@@ -228,8 +229,10 @@ def _summarise(acc: dict[str, list], demos: list[Demo]) -> tuple[dict, dict]:
 
 
 def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: dict, batch_size: int = 32,
-                   progress: bool = True, label: str = "") -> tuple[dict, dict, list[DemoResult]]:
-    """(metrics, absent: group -> reason, per-demo results) of one model on `demos`."""
+                   progress: bool = True, label: str = "",
+                   median_background: bool = False) -> tuple[dict, dict, list[DemoResult]]:
+    """(metrics, absent: group -> reason, per-demo results) of one model on `demos`. `median_background`: its
+    silhouette J_E reads each demo against that demo's own estimated empty scene (`convert.py --background median`)."""
     stage, judge, size = ctx.stage, ctx.judge, ctx.size
     acc: dict[str, list] = {}
     results = []
@@ -239,6 +242,9 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
 
     for demo in tqdm(demos, desc=label or model.path.stem, unit="demo",
                      disable=not progress, leave=False):
+        if median_background:
+            model.use_background(median_background_of(iter(demo.frames), len(demo.frames), demo.name),
+                                 f"{demo.name} (the median of its frames)")
         res = infer_sequence(model, demo.seq, images=True, joints=True, batch_size=batch_size)
         box = model.preprocess.box
         if box is not None:  # a workspace-crop model: its images back into full frames over the empty scene

@@ -14,6 +14,7 @@ from conversion.outputs import atomic_folder
 from conversion.pose_route import PoseRoute
 from conversion.robot import RobotStage, dataset_scene, scene_config
 from datasets import format as fmt
+from datasets.transforms import MEDIAN_MIN_FRAMES
 from evaluation import report as rep
 from evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
 from evaluation.judge import Judge, train_judge
@@ -35,6 +36,9 @@ class ReportOptions:
     estimator_checkpoint: Path | None = None  # the synthetic pose estimator
     cycleae_checkpoint: Path | None = None  # the CycleAutoencoder of `pose:*:cycleae` (default: the built-in one)
     camera: Path | None = None  # camera file for the pose routes (default: the demos dataset's manifest)
+    # The empty scene a silhouette J_E reads against: None (the render stored in its checkpoint), "median" (each
+    # demo's own, `datasets.transforms.median_background`, as `convert.py --background median`) or an image file.
+    background: str | None = None
 
 
 def parse_models(specs: list[str]) -> list[tuple[str, Path]]:
@@ -99,6 +103,7 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         check_same_robot(models)
         check_robot(models[0][1].ckpt, models[0][1].path, None)
     demos, notes = load_demos(demos_path, opts.split, opts.max_frames)
+    median = _use_background(models, demos, opts.background, notes)
     first = models[0][1] if models else None
     if first is not None:
         rcfg, scene_from = scene_config(first.ckpt)
@@ -125,9 +130,13 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         ctx = make_context(stage, judge, size, robot_dir, demos)
         entries = []
         for name, m in models:
-            metrics, absent, results = evaluate_model(m, demos, ctx, notes, progress=opts.progress, label=name)
+            metrics, absent, results = evaluate_model(m, demos, ctx, notes, progress=opts.progress, label=name,
+                                                      median_background=median and m.silhouette is not None)
             entries.append({"name": name, "checkpoint": str(m.path), "mode": m.mode, "step": m.ckpt.step,
+                            "empty_scene": _empty_scene(m, median),
                             "metrics": metrics, "absent": absent, "results": results})
+            if entries[-1]["empty_scene"]:
+                notes[f"empty scene {name}"] = f"{name}'s J_E read silhouettes against {entries[-1]['empty_scene']}"
         for name, route in built:
             metrics, absent, results = evaluate_route(route, demos, ctx, notes, progress=opts.progress, label=name)
             identity = route.identity()
@@ -175,6 +184,39 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
             "judge": judge.info, "notes": notes, "image_size": size, "seconds": time.perf_counter() - t0,
             "metric_labels": {k: label for k, label, *_ in rep.METRICS}})
     return out / "index.html"
+
+
+def _use_background(models: list[tuple[str, Translator]], demos: list, background: str | None,
+                    notes: dict) -> bool:
+    """Give the models whose J_E reads silhouettes `background` (ReportOptions.background); True for "median",
+    which `evaluate_model` estimates per demo. Refused before anything is scored: a background and no such model,
+    and "median" for a demo too short to estimate it."""
+    if background is None:
+        return False
+    readers = [m for _, m in models if m.silhouette is not None]
+    if not readers:
+        raise ConfigError(f"--background {background}: a background is for a J_E that reads silhouettes, and no "
+                          "checkpoint given has one (model.encoder_input: silhouette)")
+    for name, m in models:
+        if m.silhouette is None:
+            notes[f"background {name}"] = f"--background does not apply to {name}: its J_E reads the frames"
+    if background != "median":
+        for m in readers:
+            m.use_background(Path(background))
+        return False
+    short = [d for d in demos if len(d.frames) < MEDIAN_MIN_FRAMES]
+    if short:
+        raise ConfigError(f"{short[0].name}: --background median estimates each demo's empty scene from its frames "
+                          f"and needs at least {MEDIAN_MIN_FRAMES}, found {len(short[0].frames)}; give an image of "
+                          "the empty scene instead (--background FILE)")
+    return True
+
+
+def _empty_scene(m: Translator, median: bool) -> str | None:
+    """What a model's silhouettes were computed against, for the report (None: its J_E reads the frames)."""
+    if m.silhouette is None:
+        return None
+    return "the median of each demo's frames" if median else m.empty_scene
 
 
 def _route_camera(camera: Path | None, demos_path: Path):

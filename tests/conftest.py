@@ -87,6 +87,17 @@ def tiny_joint(tmp_path_factory, tiny_dataset, tiny_demos, tiny_decoder) -> Path
 
 
 @pytest.fixture(scope="session")
+def tiny_silhouette_joint(tmp_path_factory, tiny_dataset, tiny_demos, tiny_decoder) -> Path:
+    """A `joint` checkpoint whose J_E reads silhouettes against the empty scene, taught by the robot labels."""
+    from translation.trainer import Trainer
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={
+        "joint_decoder": str(tiny_decoder), "encoder_input": "silhouette"},
+        loss={"lambda_robot_label": 1.0, "robot_label_batch": 3})
+    return Trainer(cfg, tmp_path_factory.mktemp("sil_joint")).run()
+
+
+@pytest.fixture(scope="session")
 def tiny_cyclegan(tmp_path_factory, tiny_dataset, tiny_demos) -> Path:
     from translation.trainer import Trainer
 

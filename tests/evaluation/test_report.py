@@ -132,6 +132,47 @@ def test_videos_without_ground_truth_get_the_metrics_that_need_none(tiny_joint, 
     assert "without ground truth" in (out / "index.html").read_text()
 
 
+def test_a_silhouette_model_is_reported_against_each_demos_median_scene(
+        tiny_silhouette_joint, tiny_joint, tiny_demos, judge_path, tmp_path, capsys):
+    """--background median: the silhouette J_E reads each demo against the median of its own frames, as
+    `convert.py --background median` does; the report says so. A model whose J_E reads frames is scored as it is,
+    with a note; with no silhouette model, or demos too short for a median, nothing is written."""
+    from conversion.inference import Translator
+    from datasets.transforms import MEDIAN_MIN_FRAMES, median_background
+    from evaluation.artifacts import load_demos
+
+    demos, _ = load_demos(tiny_demos, "test")
+    assert all(len(d.frames) >= MEDIAN_MIN_FRAMES for d in demos)
+    plain, median = tmp_path / "plain", tmp_path / "median"
+    assert report("--checkpoints", f"sil={tiny_silhouette_joint}", "--demos", tiny_demos, "--out", plain, "--judge",
+                  judge_path, "--videos", "0") == 0
+    assert report("--checkpoints", f"sil={tiny_silhouette_joint}", f"rgb={tiny_joint}", "--demos", tiny_demos,
+                  "--out", median, "--judge", judge_path, "--videos", "0", "--background", "median") == 0
+    (p_sil,), (m_sil, m_rgb) = (json.loads((f / "metrics.json").read_text())["models"] for f in (plain, median))
+    assert p_sil["empty_scene"] == "the checkpoint's render"
+    assert m_sil["empty_scene"] == "the median of each demo's frames" and m_rgb["empty_scene"] is None
+    # The report's trajectory is J_E's reading against each demo's median, not against the stored render.
+    model = Translator.load(tiny_silhouette_joint, device="cpu")
+    stored = np.concatenate([model.infer(d.frames, images=False)["joints"] for d in demos])
+    own = []
+    for d in demos:
+        model.use_background(median_background(iter(d.frames), len(d.frames)))
+        own.append(model.infer(d.frames, images=False)["joints"])
+    assert not np.allclose(stored, np.concatenate(own), atol=1e-4)
+    assert m_sil["metrics"]["ee_error_cm"] != p_sil["metrics"]["ee_error_cm"]
+    page = (median / "index.html").read_text()
+    assert "the median of each demo&#x27;s frames" in page or "the median of each demo's frames" in page
+    assert "does not apply to rgb" in page
+    # Refused, nothing written: no model that reads silhouettes; demos too short to estimate a scene from.
+    assert report("--checkpoints", tiny_joint, "--demos", tiny_demos, "--out", tmp_path / "r1", "--judge",
+                  judge_path, "--background", "median") == 2
+    assert "reads silhouettes" in capsys.readouterr().err
+    assert report("--checkpoints", tiny_silhouette_joint, "--demos", tiny_demos, "--out", tmp_path / "r2", "--judge",
+                  judge_path, "--background", "median", "--max-frames", str(MEDIAN_MIN_FRAMES - 1)) == 2
+    assert f"needs at least {MEDIAN_MIN_FRAMES}" in capsys.readouterr().err
+    assert not (tmp_path / "r1").exists() and not (tmp_path / "r2").exists()
+
+
 def test_bad_inputs_are_refused_before_a_report_is_written(tiny_joint, tiny_demos, judge_path, tmp_path, capsys):
     ckpt = torch.load(tiny_joint, weights_only=True)
     ckpt["robot"] = "ur5"
