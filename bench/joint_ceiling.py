@@ -101,16 +101,17 @@ def reader_line(reader, sets: dict, base: np.ndarray, offset: float) -> str:
     return ", ".join(out)
 
 
-def fit_reader(batch, dof: int, steps: int = 1500):
+def fit_reader(batch, dof: int, steps: int = 1500, norm: str = "instance"):
     """The probes' reader R: J_E's architecture at 64 px (`evaluation.judge.judge_network`, ngf 16) fitted by the L1
     on normalised joints, Adam at 1e-3 with a cosine decay, in bf16. `batch()` gives each step's inputs [B, 3, 64, 64]
-    and joints [B, dof] in [0, 1]. Seed torch first for a reproducible start. Returns the network, in eval mode."""
+    and joints [B, dof] in [0, 1]; `norm` is its feature maps' normalisation (`translation.conv_blocks.NORMS`). Seed
+    torch first for a reproducible start. Returns the network, in eval mode."""
     import torch
     from torch import nn
 
     from evaluation.judge import judge_network
 
-    net = judge_network(dof, 64, 16, 128)
+    net = judge_network(dof, 64, 16, 128, norm)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
     for _ in range(steps):

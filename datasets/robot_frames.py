@@ -110,6 +110,12 @@ class RobotFrames(Dataset):
         """Frame i as uint8 RGB [H, W, 3]."""
         return read_image(self._files[i], self.size)
 
+    def mask(self, i: int) -> np.ndarray:
+        """Frame i's robot mask, bool [H, W] (the dataset opened with load_masks)."""
+        if not self.load_masks:
+            raise ValueError(f"{self.root}: the robot masks were not loaded (RobotFrames(..., load_masks=True))")
+        return np.asarray(self._masks[i], bool)
+
     def __getitem__(self, i: int) -> dict:
         rgb_path = self._files[i]
         img = self.rgb(i)

@@ -101,8 +101,9 @@ class Judge:
                    c.get("box"), None if c.get("background") is None else c["background"].numpy())
 
 
-def judge_network(dof: int, size: int, ngf: int = 16, max_channels: int = 128) -> JointEncoder:
-    net = JointEncoder(dof, size, ngf=ngf, max_channels=max_channels)
+def judge_network(dof: int, size: int, ngf: int = 16, max_channels: int = 128,
+                  norm: str = "instance") -> JointEncoder:
+    net = JointEncoder(dof, size, ngf=ngf, max_channels=max_channels, norm=norm)
     net.ngf, net.max_channels = ngf, max_channels
     return net
 

@@ -77,6 +77,15 @@ class LossConfig:
     lambda_robot_label: float = 0.0
     robot_label_batch: int = 16
     robot_label_augment: int = 2
+    # With encoder_input: silhouette, make those robot silhouettes solid with the frames' render masks (their union):
+    # the robot's grey links match the grey wall, so its silhouette against the empty scene is often an outline with
+    # holes, a person's is solid (bench/probes/solid_silhouettes.py measures it). Needs the robot dataset's masks.
+    robot_label_mask: bool = False
+    # With encoder_input: silhouette, this share of those robot silhouettes is made to look like the person
+    # (datasets/person_prior.py): the robot erased (render mask), the static body of one of data.human's unlabelled
+    # videos laid in, and an arm of a person's proportions drawn from a shoulder to the robot's TCP; the label stays
+    # the robot's joints. Needs the robot dataset's masks, and the person standing where the scene says.
+    robot_label_person: float = 0.0
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

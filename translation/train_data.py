@@ -15,7 +15,8 @@ When J_E reads silhouettes (`model.encoder_input: silhouette`), a batch also hol
 `human_next_enc`: the same frames' silhouettes against the empty scene, preprocessed with the same draw. With
 `loss.lambda_robot_label`, it holds `label_robot` (robot frames for J_E, silhouettes or frames as J_E reads them)
 and `label_joints`, a second robot draw of `loss.robot_label_batch` frames (silhouettes changed in shape here,
-from the batch's own generator, so that resumed runs draw the same).
+from the batch's own generator, so that resumed runs draw the same; made solid with the render masks under
+`loss.robot_label_mask`).
 """
 
 from __future__ import annotations
@@ -59,11 +60,23 @@ class TrainingData:
         self.preprocess = Preprocess(d.load_size, d.crop_size, box)
         mode = cfg.model.mode
         self.silhouette: Silhouette | None = None
+        labels = mode == "joint" and cfg.loss.lambda_robot_label > 0
+        if not 0 <= cfg.loss.robot_label_person <= 1:
+            raise DataError(f"loss.robot_label_person is a share of frames in [0, 1], found "
+                            f"{cfg.loss.robot_label_person}")
+        if (cfg.loss.robot_label_person > 0 or cfg.loss.robot_label_mask) and (
+                not labels or cfg.model.encoder_input != "silhouette"):
+            raise DataError("loss.robot_label_person and loss.robot_label_mask change J_E's labelled robot "
+                            "silhouettes: they need model.mode: joint, model.encoder_input: silhouette and "
+                            "loss.lambda_robot_label > 0")
         if mode == "joint" and cfg.model.encoder_input == "silhouette":
             from conversion.robot import RobotStage, dataset_scene
 
-            with RobotStage(dataset_scene(d.robot)[0]) as stage:
+            scene = dataset_scene(d.robot)[0]
+            with RobotStage(scene) as stage:
                 self.silhouette = Silhouette(stage.render_empty(), cfg.model.silhouette_threshold)
+                self._tcp_frame = (stage.base_pose(), stage.tcp_offset)
+            self._scene = scene
         self.robot: RobotFrames | None = None
         self.robot_folder: Sequence | None = None
         if d.folder_b and mode == "cyclegan":
@@ -73,7 +86,8 @@ class TrainingData:
             if not (root / fmt.MANIFEST).is_file():
                 raise DataError(f"data.robot: expected a robot dataset (render it with `python -m render robot --out "
                                 f"{root}`), found no {fmt.MANIFEST} in {root}")
-            self.robot = RobotFrames(root, expected_joints=expected_joints, load_masks=False)
+            masks = labels and (cfg.loss.robot_label_mask or cfg.loss.robot_label_person > 0)
+            self.robot = RobotFrames(root, expected_joints=expected_joints, load_masks=masks)
         self.human: list[Sequence] = []
         if mode != "joint_decoder":
             if d.folder_a and mode == "cyclegan":
@@ -83,6 +97,7 @@ class TrainingData:
                     self.human = open_sequences(d.human, split="train", random_frames=d.random_human)
                 except (fmt.DatasetFormatError, ValueError) as exc:
                     raise DataError(f"data.human: {exc}") from exc
+        self.person = self._person_prior() if labels and cfg.loss.robot_label_person > 0 else None
         # (sequence, t) for every frame that has a successor; single-frame sequences pair a frame with itself.
         self.pairs = [(s, t) for s, seq in enumerate(self.human) for t in range(max(1, len(seq) - 1))]
         n_robot = len(self.robot) if self.robot is not None else len(self.robot_folder)
@@ -98,6 +113,24 @@ class TrainingData:
                 n_val = min(max(n_val, 1), len(episodes) - 1)
                 val = np.isin(episode, order[:n_val])
                 self.robot_val, self.robot_train = np.flatnonzero(val), np.flatnonzero(~val)
+
+    def _person_prior(self):
+        """loss.robot_label_person's drawer: the static body of every human video long enough to tell, the scene
+        camera at the robot frames' size, and each robot frame's TCP (the drawn hand)."""
+        from datasets.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
+        from render.camera import Camera
+        from robot.ur_ik import tcp_position
+
+        bodies = [static_body(np.stack([self.silhouette(seq.frame(t), f"{seq.name} frame {t}")[..., 0]
+                                        for t in range(len(seq))]))
+                  for seq in self.human if len(seq) >= STATIC_MIN_FRAMES]
+        if not bodies:
+            raise DataError(f"loss.robot_label_person: the person's static body needs a video of at least "
+                            f"{STATIC_MIN_FRAMES} frames in data.human ({self.cfg.data.human}), found none")
+        size = self.robot.size[0]
+        camera = Camera.from_config(self._scene.camera, size)
+        self._tcp = tcp_position(np.asarray(self.robot.labels["joints_rad"], float), *self._tcp_frame)
+        return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]))
 
     @property
     def joint_names(self) -> list[str]:
@@ -159,6 +192,10 @@ class TrainingData:
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_label_batch):
                 rgb = self.robot.rgb(int(i))
                 frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
+                if self.cfg.loss.robot_label_mask:  # the robot solid, as a person's silhouette is
+                    frame = np.where(self.robot.mask(int(i))[..., None], np.uint8(255), frame)
+                if self.person is not None and rng.random() < self.cfg.loss.robot_label_person:
+                    frame = self.person.frame(frame, self.robot.mask(int(i)), self._tcp[i], rng)
                 out["label_robot"].append(self.preprocess(frame, rng, flip=False))
                 out["label_joints"].append(torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32)))
         batch = {k: torch.stack(v) for k, v in out.items() if v}

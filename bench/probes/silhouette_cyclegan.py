@@ -53,16 +53,16 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     tcp = tcp_position(np.asarray(data.labels["joints_rad"]), base, offset)
     frames = np.stack([data.rgb(i) for i in range(len(data))])
     if source == "stick":  # the robot erased and a stick person drawn reaching its TCP (bench/probes/stick_person.py)
-        from bench.probes.stick_person import StickPerson
+        from datasets.person_prior import StickPerson
 
         to_sil = Silhouette(empty)
         person_prior = StickPerson(Camera.from_config(scene.camera, frames.shape[1]),
-                                   np.array([*scene.human.stand_position, 0.0]), rng)
+                                   np.array([*scene.human.stand_position, 0.0]))
         drawn = []
         for i in range(len(data)):
             img = to_sil(frames[i])[..., 0].copy()
             img[np.asarray(data[i]["mask"][0]) > 0] = 0
-            drawn.append(np.repeat(person_prior.draw(img, tcp[i])[..., None], 3, -1))
+            drawn.append(np.repeat(person_prior.draw(img, tcp[i], rng)[..., None], 3, -1))
         robot = to_input(np.stack(drawn), 64, box)[:, :1]
     else:
         robot = to_input(frames, 64, box, empty)[:, :1]

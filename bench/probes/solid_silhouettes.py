@@ -6,7 +6,9 @@ silhouette, robot and person, with its enclosed holes filled (`fill_holes`, a tr
 `mask_fill`: both. The reader R of the other probes (64 px, workspace crop, `data/demo/robot`, 1,500 steps of batch
 32, 0-2 px thickening and cut-outs), scored on the reference renders, the test demos and the seed-1 demos (TCP cm,
 median and p90); with K > 1, K readers of seeds SEED.. are trained and their mean reading is scored too (an
-ensemble); PICTURE saves robot and person inputs.
+ensemble); PICTURE saves robot and person inputs. MODE+NORM changes the reader's normalisation from instance norm
+(per image: a person's larger silhouette shifts every feature's statistics) to `batch` or `none`; `adabn` is batch
+norm whose statistics are then recomputed on 1,000 of the person's unlabelled train silhouettes (AdaBN).
 
     .venv/bin/python bench/probes/solid_silhouettes.py MODE [SEED] [K] [PICTURE.png]
 """
@@ -36,7 +38,7 @@ def fill_holes(sil: np.ndarray) -> np.ndarray:
 def main(mode: str, seed: int = 0, k: int = 1, picture: str | None = None) -> None:
     import torch
 
-    from bench.joint_ceiling import fit_reader, reader_line, scored_sets
+    from bench.joint_ceiling import fit_reader, human_train_frames, reader_line, scored_sets
     from conversion.robot import RobotStage, dataset_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Preprocess, Silhouette, silhouette_augment
@@ -44,6 +46,8 @@ def main(mode: str, seed: int = 0, k: int = 1, picture: str | None = None) -> No
     from render.camera import workspace_crop
 
     torch.set_num_threads(2)
+    mode, _, norm = mode.partition("+")
+    norm = norm or "instance"
     scene, _ = dataset_scene(ROOT / "data/demo/human")
     box = workspace_crop(scene)
     with RobotStage(scene) as stage:
@@ -76,19 +80,38 @@ def main(mode: str, seed: int = 0, k: int = 1, picture: str | None = None) -> No
         idx = torch.from_numpy(rng.integers(0, n, 32))
         return silhouette_augment(x_all[idx], 2, rng), z_all[idx]
 
+    if norm == "adabn":
+        people = torch.stack([pre(s) for s in silhouettes(human_train_frames(ROOT / "data/demo/human", 1000))])
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     readers = []
     for s in range(seed, seed + k):
         torch.manual_seed(s)
         rng = np.random.default_rng(s)
         t0 = time.perf_counter()
-        net = fit_reader(batch, z_all.shape[1])
+        net = fit_reader(batch, z_all.shape[1], norm="batch" if norm == "adabn" else norm)
+        if norm == "adabn":
+            adapt_batch_norm(net, people)
         readers.append(Judge(net, 64, data.joint_names, lo, hi, box=box, background=None))  # reads `sets`' silhouettes
-        print(f"{mode}, seed {s}: {reader_line(readers[-1], sets, base, offset)}; "
+        print(f"{mode}+{norm}, seed {s}: {reader_line(readers[-1], sets, base, offset)}; "
               f"{(time.perf_counter() - t0) / 60:.1f} min", flush=True)
     if k > 1:
-        print(f"{mode}, mean of seeds {seed}-{seed + k - 1}: {reader_line(Mean(readers), sets, base, offset)}",
+        print(f"{mode}+{norm}, mean of seeds {seed}-{seed + k - 1}: {reader_line(Mean(readers), sets, base, offset)}",
               flush=True)
+
+
+def adapt_batch_norm(net, x) -> None:
+    """AdaBN: every batch norm's statistics recomputed on the inputs `x` [N, 3, S, S] (the target domain's)."""
+    import torch
+
+    for m in net.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.reset_running_stats()
+            m.momentum = None  # a cumulative average over all of x
+    net.train()
+    with torch.no_grad():
+        for i in range(0, len(x), 100):
+            net.features(x[i:i + 100])
+    net.eval()
 
 
 class Mean:

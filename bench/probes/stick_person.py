@@ -1,11 +1,14 @@
-"""A probe: the silhouette reader R trained with a stick person drawn into the robot silhouettes, its hand at the
-robot's TCP (a prior with no human data in it: a person stands where the robot is mounted and reaches with one
-arm). MODE `union` draws it over the robot, `replace` erases the robot first (its mask); P is the share of frames
-that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace crop for
-STEPS steps of batch 32, scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median and
-p90); PICTURE saves eight of the training inputs.
+"""A probe: the silhouette reader R trained with a person drawn into the robot silhouettes, its hand at the robot's
+TCP (`datasets.person_prior`: a prior with no human label in it; a person stands where the robot is mounted and
+reaches with one arm). MODE `union` draws a whole stick person over the robot, `replace` erases the robot first (its
+mask), `static_arm` erases the robot, lays the static body of an unlabelled train video of the person (the pixels
+set in at least half its frames) and draws an arm alone (`datasets.person_prior.PersonPrior`, what
+`loss.robot_label_person` trains J_E with); MODE:right (or :left) draws every arm from that shoulder instead of
+either. P is the share of frames that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at
+64 px in the workspace crop for 1,500 steps of batch 32 (training seed SEED), scored on the reference renders, the
+test demos and the seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the training inputs.
 
-    .venv/bin/python bench/probes/stick_person.py MODE P [STEPS] [PICTURE.png]
+    .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png]
 """
 
 from __future__ import annotations
@@ -21,55 +24,22 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 
-class StickPerson:
-    """Draws a person of random height, lean and elbow bend as thick lines into a silhouette, reaching `hand`."""
-
-    def __init__(self, camera, stand: np.ndarray, rng: np.random.Generator):
-        self.cam, self.stand, self.rng = camera, stand, rng
-
-    def _px_per_m(self, at: np.ndarray) -> float:
-        a, b = self.cam.project(np.stack([at, at + [0, 0.1, 0]]))
-        return float(np.linalg.norm(a - b) / 0.1)
-
-    def draw(self, img: np.ndarray, hand: np.ndarray) -> np.ndarray:
-        r = self.rng
-        h = r.uniform(1.6, 1.88)
-        c = self.stand + [r.uniform(-0.05, 0.05), r.uniform(-0.05, 0.05), 0]
-        scale = self._px_per_m(c + [0, 0, 1.0])
-        side = r.choice([-1, 1]) * 0.18 * h / 1.75
-        hip, neck = c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
-        neck = neck + r.uniform(0, 0.25) * (hand - neck) * [1, 1, 0]  # the torso leans towards the hand a little
-        reach, other = neck + [0, side, -0.02], neck - [0, side, 0.02]
-        elbow = 0.5 * (reach + hand) + [0, 0, -r.uniform(0, 0.15)]
-        named = {"hip": hip, "neck": neck, "head": neck + [0, 0, 0.11 * h], "reach": reach, "other": other,
-                 "elbow": elbow, "hand": hand, "foot_l": c + [0, 0.1, 0], "foot_r": c + [0, -0.1, 0],
-                 "other_hand": other + [0.05, 0, -0.55 * h / 1.75]}
-        uv = dict(zip(named, self.cam.project(np.stack(list(named.values()))), strict=True))
-
-        def pt(k):
-            return tuple(int(round(v)) for v in uv[k])
-
-        def width(m):
-            return max(1, int(round(m * scale)))
-
-        for a, b, m in (("hip", "neck", 0.32), ("hip", "foot_l", 0.13), ("hip", "foot_r", 0.13),
-                        ("other", "other_hand", 0.09), ("reach", "elbow", 0.09), ("elbow", "hand", 0.08)):
-            cv2.line(img, pt(a), pt(b), 255, width(m))
-        cv2.circle(img, pt("head"), width(0.1), 255, -1)
-        return img
-
-
-def main(mode: str, p_stick: float, steps: int = 1500, picture: str | None = None) -> None:
+def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -> None:
     import torch
 
     from bench.joint_ceiling import fit_reader, reader_line, scored_sets
     from conversion.robot import RobotStage, dataset_scene
+    from datasets.person_prior import PersonPrior, StickPerson, static_body
     from datasets.robot_frames import RobotFrames
+    from datasets.sequences import open_sequences
     from datasets.transforms import Preprocess, Silhouette, silhouette_augment
     from evaluation.judge import Judge
     from render.camera import Camera, workspace_crop
     from robot.ur_ik import tcp_position
 
+    mode, _, arm = mode.partition(":")
+    if mode not in ("union", "replace", "static_arm"):
+        raise SystemExit(f"MODE is union, replace or static_arm (:right or :left for one arm), found {mode!r}")
     torch.set_num_threads(2)
     scene, _ = dataset_scene(ROOT / "data/demo/human")
     box = workspace_crop(scene)
@@ -78,39 +48,75 @@ def main(mode: str, p_stick: float, steps: int = 1500, picture: str | None = Non
     data = RobotFrames(ROOT / "data/demo/robot", load_masks=True)
     n = len(data)
     to_sil = Silhouette(empty)
-    sil = np.stack([to_sil(data.rgb(i))[..., 0] for i in range(n)])
-    masks = np.stack([np.asarray(data[i]["mask"][0]) for i in range(n)]) > 0
+    sil = np.stack([to_sil(data.rgb(i)) for i in range(n)])
+    masks = np.stack([data.mask(i) for i in range(n)])
     tcp = tcp_position(np.asarray(data.labels["joints_rad"]), base, offset)
     z_all = torch.from_numpy(np.asarray(data.labels["joints_norm"], np.float32))
     pre = Preprocess(64, 64, box)
-    rng = np.random.default_rng(0)
-    person = StickPerson(Camera.from_config(scene.camera, sil.shape[1]),
-                         np.array([*scene.human.stand_position, 0.0]), rng)
+    rng = np.random.default_rng(seed)
+    camera, stand = Camera.from_config(scene.camera, sil.shape[1]), np.array([*scene.human.stand_position, 0.0])
+    person = StickPerson(camera, stand, arm or "either")
+    if mode == "static_arm":
+        bodies = [static_body(np.stack([to_sil(s.frame(t))[..., 0] for t in range(len(s))]))
+                  for s in open_sequences(ROOT / "data/demo/human", split="train", random_frames=False)]
+        prior = PersonPrior(bodies, camera, stand, arm or "either")
 
-    def sample(i: int) -> torch.Tensor:
-        img = sil[i].copy()
-        if rng.random() < p_stick:
-            if mode == "replace":
-                img[masks[i]] = 0
-            img = person.draw(img, tcp[i])
-        return pre(np.repeat(img[..., None], 3, -1))
+    def sample(i: int, r: np.random.Generator | None = None, force: bool = False) -> torch.Tensor:
+        r = rng if r is None else r
+        img = sil[i]
+        if force or r.random() < p_stick:
+            if mode == "static_arm":
+                img = prior.frame(img, masks[i], tcp[i], r)
+            else:
+                img = img[..., 0].copy()
+                if mode == "replace":
+                    img[masks[i]] = 0
+                img = np.repeat(person.draw(img, tcp[i], r)[..., None], 3, -1)
+        return pre(img)
 
-    if picture:
-        grid = np.concatenate([((sample(i)[0].numpy() + 1) * 127.5).astype(np.uint8) for i in range(0, 400, 50)], 1)
-        cv2.imwrite(picture, cv2.resize(grid, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST))
+    if picture:  # its own generator: the training draws are the same with or without a picture
+        own = np.random.default_rng(99)
+        save_picture(picture, sil, [sample(i, own, True) for i in range(0, 400, 50)], tcp, camera, pre, to_sil)
+
     def batch():
         idx = rng.integers(0, n, 32)
         return silhouette_augment(torch.stack([sample(int(i)) for i in idx]), 2, rng), z_all[idx]
 
-    torch.manual_seed(0)
+    torch.manual_seed(seed)
     t0 = time.perf_counter()
-    net = fit_reader(batch, z_all.shape[1], steps)
+    net = fit_reader(batch, z_all.shape[1])
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
     line = reader_line(reader, scored_sets(), base, offset)
-    print(f"{mode} {p_stick} {steps} steps: {line}; {(time.perf_counter() - t0) / 60:.1f} min")
+    name = f"{mode}:{arm}" if arm else mode
+    print(f"{name} {p_stick}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
+
+
+def save_picture(path: str, sil, drawn, tcp, camera, pre, to_sil) -> None:
+    """Three rows at J_E's input (64 px, 3x): robot silhouettes, the same frames as training drew them (the TCP in
+    red), and the person's own silhouettes (test demos)."""
+    from bench.joint_ceiling import frames_and_truth
+
+    def tile(x, point=None):
+        img = cv2.cvtColor(((x[0].numpy() + 1) * 127.5).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+        img = cv2.resize(img, None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST)
+        if point is not None:
+            cv2.circle(img, tuple(int(3 * v) for v in point), 3, (0, 0, 255), -1)
+        return img
+
+    def crop_px(world, i):  # the TCP's pixel in J_E's 64 px input
+        u, v = camera.project(world[None])[0]
+        top, left, side = pre.square_pixels(*sil.shape[1:3])
+        return (u - left) * 64 / side, (v - top) * 64 / side
+
+    idx = list(range(0, 400, 50))
+    people = frames_and_truth(ROOT / "data/demo/human", "test")[0]
+    rows = [[tile(pre(sil[i]), crop_px(tcp[i], i)) for i in idx],
+            [tile(d, crop_px(tcp[i], i)) for d, i in zip(drawn, idx, strict=True)],
+            [tile(pre(to_sil(f))) for f in people[:: max(1, len(people) // 8)][:8]]]
+    cv2.imwrite(path, np.concatenate([np.concatenate(r, 1) for r in rows], 0))
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 1500,
+    main(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 0,
          sys.argv[4] if len(sys.argv) > 4 else None)

@@ -131,6 +131,66 @@ def test_labels_through_f_train_j_e_only(tmp_path, tiny_dataset, tiny_demos, tin
     assert any(not torch.equal(base["J_E"][n], label["J_E"][n]) for n in base["J_E"])
 
 
+def test_robot_label_mask_makes_the_robot_silhouettes_solid(tiny_dataset, tiny_demos, tiny_decoder):
+    """loss.robot_label_mask: J_E's labelled robot silhouettes are their union with the render masks (the same draw
+    otherwise), so every robot pixel is white; the plain silhouette misses some where the robot matches the scene."""
+    from datasets.robot_frames import RobotFrames
+    from translation.train_data import TrainingData
+
+    def labelled(solid: bool) -> torch.Tensor:
+        cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={
+            "joint_decoder": str(tiny_decoder), "encoder_input": "silhouette"},
+            loss={"lambda_robot_label": 1.0, "robot_label_batch": 8, "robot_label_augment": 0,
+                  "robot_label_mask": solid})
+        return TrainingData(cfg).batch(5)["label_robot"]
+
+    plain, solid = labelled(False), labelled(True)
+    assert (solid >= plain).all() and (solid > plain).any()
+    assert not RobotFrames(tiny_dataset, load_masks=False).load_masks
+    with pytest.raises(ValueError, match="masks were not loaded"):
+        RobotFrames(tiny_dataset, load_masks=False).mask(0)
+
+
+def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_frames(tiny_dataset, tiny_demos,
+                                                                                       tiny_decoder):
+    """loss.robot_label_person: that share of J_E's labelled robot silhouettes shows the person's static body (from
+    the unlabelled human videos) with an arm drawn to the robot's TCP; the same step draws the same batch; 0 leaves
+    the batch as it was; a share outside [0, 1] or a J_E that reads frames is refused."""
+    from translation.train_data import DataError, TrainingData
+
+    def data(**loss) -> TrainingData:
+        cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={
+            "joint_decoder": str(tiny_decoder), "encoder_input": "silhouette"},
+            loss={"lambda_robot_label": 1.0, "robot_label_batch": 8, "robot_label_augment": 0, **loss})
+        return TrainingData(cfg)
+
+    plain = data().batch(5)["label_robot"]
+    assert torch.equal(data(robot_label_person=0.0).batch(5)["label_robot"], plain)
+    person = data(robot_label_person=1.0)
+    body = person.person.bodies[0]
+    assert body.any()
+    drawn = person.batch(5)["label_robot"]
+    assert torch.equal(person.batch(5)["label_robot"], drawn) and not torch.equal(drawn, plain)
+    # The body is where the person stood in every frame: white there in the labelled frames (at the crop's size),
+    # but for the cut-outs; the robot's own silhouettes cover much less of it.
+    import cv2
+    import numpy as np
+
+    h, w = person.robot.size  # the body laid into a robot frame, at its size
+    full = np.repeat(cv2.resize(body.astype(np.uint8) * 255, (w, h), interpolation=cv2.INTER_NEAREST)[..., None], 3, -1)
+    seen = person.preprocess(full)[0] > 0
+    on_body = lambda x: (x[:, 0][:, seen] > 0).float().mean().item()  # noqa: E731
+    assert on_body(drawn) > 0.85 and on_body(plain) < 0.5
+    for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"), ({"robot_label_person": 0.5,
+                                                                         "lambda_robot_label": 0.0}, "need")):
+        with pytest.raises(DataError, match=match):
+            data(**bad)
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)},
+                            loss={"lambda_robot_label": 1.0, "robot_label_person": 0.5})
+    with pytest.raises(DataError, match="encoder_input: silhouette"):
+        TrainingData(cfg)
+
+
 def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_path, tiny_dataset, tiny_demos,
                                                                          tiny_decoder):
     """model.encoder_input: silhouette with loss.lambda_robot_label: J_E reads silhouettes against the empty scene
