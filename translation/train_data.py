@@ -16,7 +16,8 @@ When J_E reads silhouettes (`model.encoder_input: silhouette`), a batch also hol
 `loss.lambda_robot_label`, it holds `label_robot` (robot frames for J_E, silhouettes or frames as J_E reads them)
 and `label_joints`, a second robot draw of `loss.robot_label_batch` frames (silhouettes changed in shape here,
 from the batch's own generator, so that resumed runs draw the same; made solid with the render masks under
-`loss.robot_label_mask`).
+`loss.robot_label_mask`; a share `loss.robot_label_person` of them turned into the person's static body with an arm
+drawn to the robot's TCP, datasets/person_prior.py).
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ class TrainingData:
                     self.human = open_sequences(d.human, split="train", random_frames=d.random_human)
                 except (fmt.DatasetFormatError, ValueError) as exc:
                     raise DataError(f"data.human: {exc}") from exc
-        self.person = self._person_prior() if labels and cfg.loss.robot_label_person > 0 else None
+        self.person, self._tcp = self._person_prior() if labels and cfg.loss.robot_label_person > 0 else (None, None)
         # (sequence, t) for every frame that has a successor; single-frame sequences pair a frame with itself.
         self.pairs = [(s, t) for s, seq in enumerate(self.human) for t in range(max(1, len(seq) - 1))]
         n_robot = len(self.robot) if self.robot is not None else len(self.robot_folder)
@@ -115,8 +116,8 @@ class TrainingData:
                 self.robot_val, self.robot_train = np.flatnonzero(val), np.flatnonzero(~val)
 
     def _person_prior(self):
-        """loss.robot_label_person's drawer: the static body of every human video long enough to tell, the scene
-        camera at the robot frames' size, and each robot frame's TCP (the drawn hand)."""
+        """loss.robot_label_person's drawer (the static body of every human video long enough to tell, the scene
+        camera at the robot frames' size) and each robot frame's TCP, world [N, 3] (where it draws the hand)."""
         from datasets.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
         from render.camera import Camera
         from robot.ur_ik import tcp_position
@@ -129,8 +130,8 @@ class TrainingData:
                             f"{STATIC_MIN_FRAMES} frames in data.human ({self.cfg.data.human}), found none")
         size = self.robot.size[0]
         camera = Camera.from_config(self._scene.camera, size)
-        self._tcp = tcp_position(np.asarray(self.robot.labels["joints_rad"], float), *self._tcp_frame)
-        return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]))
+        tcp = tcp_position(np.asarray(self.robot.labels["joints_rad"], float), *self._tcp_frame)
+        return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0])), tcp
 
     @property
     def joint_names(self) -> list[str]:
