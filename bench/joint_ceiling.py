@@ -90,6 +90,17 @@ def scored_sets(root: Path = ROOT, demos: str = "data/demo/human", seed1: str = 
     return {"reference renders": (test_ref, test_hand), "test": (test_x, test_hand), "seed 1": (s1_x, s1_hand)}
 
 
+def probe_scene(demos: str = "data/demo/human"):
+    """What the probes set up first: (scene config, workspace box, empty scene uint8 [H, W, 3], robot base pose,
+    TCP offset) of the built-in demos' scene."""
+    from conversion.robot import RobotStage, dataset_scene
+    from render.camera import workspace_crop
+
+    scene, _ = dataset_scene(ROOT / demos)
+    with RobotStage(scene) as stage:
+        return scene, workspace_crop(scene), stage.render_empty(), stage.base_pose(), stage.tcp_offset
+
+
 def reader_line(reader, sets: dict, base: np.ndarray, offset: float) -> str:
     """A reader's TCP error on each of `scored_sets`, median and p90 in cm, as one line."""
     from evaluation.metrics import tcp_error_cm

@@ -25,20 +25,15 @@ sys.path.insert(0, str(ROOT))
 def main(mode: str, steps: int = 1500, seed: int = 0) -> None:
     import torch
 
-    from bench.joint_ceiling import SEED1, fit_reader
-    from conversion.robot import RobotStage, dataset_scene
+    from bench.joint_ceiling import SEED1, fit_reader, probe_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Silhouette, median_background, silhouette_augment
     from evaluation.artifacts import load_demos
     from evaluation.judge import Judge, to_input
     from evaluation.metrics import tcp_error_cm
-    from render.camera import workspace_crop
 
     torch.set_num_threads(2)
-    scene, _ = dataset_scene(ROOT / "data/demo/human")
-    box = workspace_crop(scene)
-    with RobotStage(scene) as stage:
-        empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
+    scene, box, empty, base, offset = probe_scene()
     data = RobotFrames(ROOT / "data/demo/robot", load_masks=False)
     frames = np.stack([data.rgb(i) for i in range(len(data))])
 

@@ -23,18 +23,13 @@ sys.path.insert(0, str(ROOT))
 def main(mode: str = "sil", seed: int = 0) -> None:
     import torch
 
-    from bench.joint_ceiling import fit_reader, frames_and_truth, reader_line, scored_sets
-    from conversion.robot import RobotStage, dataset_scene
+    from bench.joint_ceiling import fit_reader, frames_and_truth, probe_scene, reader_line, scored_sets
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import silhouette_augment
     from evaluation.judge import Judge, to_input
-    from render.camera import workspace_crop
 
     torch.set_num_threads(2)
-    scene, _ = dataset_scene(ROOT / "data/demo/human")
-    box = workspace_crop(scene)
-    with RobotStage(scene) as stage:
-        empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
+    scene, box, empty, base, offset = probe_scene()
     robot = RobotFrames(ROOT / "data/demo/robot", load_masks=False)  # its joint names and normalisation only
     lo, hi = np.asarray(robot.manifest["joints"]["lower"]), np.asarray(robot.manifest["joints"]["upper"])
     frames, _, _, q = frames_and_truth(ROOT / "data/demo/human", "train")

@@ -23,21 +23,16 @@ def main(rounds: int = 2, sigma: float = 2.0) -> None:
     import torch
     from scipy.ndimage import gaussian_filter1d
 
-    from bench.joint_ceiling import fit_reader, reader_line, scored_sets
-    from conversion.robot import RobotStage, dataset_scene
+    from bench.joint_ceiling import fit_reader, probe_scene, reader_line, scored_sets
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import silhouette_augment
     from evaluation.artifacts import load_demos
     from evaluation.judge import Judge, to_input
-    from render.camera import workspace_crop
 
     torch.set_num_threads(2)
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    scene, _ = dataset_scene(ROOT / "data/demo/human")
-    box = workspace_crop(scene)
-    with RobotStage(scene) as stage:
-        empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
+    scene, box, empty, base, offset = probe_scene()
     data = RobotFrames(ROOT / "data/demo/robot", load_masks=False)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     x_robot = to_input(np.stack([data.rgb(i) for i in range(len(data))]), 64, box, empty)

@@ -32,12 +32,11 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     import torch
     from torch import nn
 
-    from bench.joint_ceiling import fit_reader, human_train_frames, reader_line, scored_sets
-    from conversion.robot import RobotStage, dataset_scene
+    from bench.joint_ceiling import fit_reader, human_train_frames, probe_scene, reader_line, scored_sets
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Silhouette, silhouette_augment
     from evaluation.judge import Judge, to_input
-    from render.camera import Camera, workspace_crop
+    from render.camera import Camera
     from robot.ur_ik import tcp_position
     from translation.discriminator import PatchDiscriminator
     from translation.generator import ResnetGenerator
@@ -45,10 +44,7 @@ def main(gan_steps: int = 3000, mix: float = 0.5, seed: int = 0, geo: float = 0.
     torch.set_num_threads(2)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    scene, _ = dataset_scene(ROOT / "data/demo/human")
-    box = workspace_crop(scene)
-    with RobotStage(scene) as stage:
-        empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
+    scene, box, empty, base, offset = probe_scene()
     data = RobotFrames(ROOT / "data/demo/robot", load_masks=source == "stick")
     tcp = tcp_position(np.asarray(data.labels["joints_rad"]), base, offset)
     frames = np.stack([data.rgb(i) for i in range(len(data))])

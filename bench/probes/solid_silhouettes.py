@@ -38,20 +38,15 @@ def fill_holes(sil: np.ndarray) -> np.ndarray:
 def main(mode: str, seed: int = 0, k: int = 1, picture: str | None = None) -> None:
     import torch
 
-    from bench.joint_ceiling import fit_reader, human_train_frames, reader_line, scored_sets
-    from conversion.robot import RobotStage, dataset_scene
+    from bench.joint_ceiling import fit_reader, human_train_frames, probe_scene, reader_line, scored_sets
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Preprocess, Silhouette, silhouette_augment
     from evaluation.judge import Judge
-    from render.camera import workspace_crop
 
     torch.set_num_threads(2)
     mode, _, norm = mode.partition("+")
     norm = norm or "instance"
-    scene, _ = dataset_scene(ROOT / "data/demo/human")
-    box = workspace_crop(scene)
-    with RobotStage(scene) as stage:
-        empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
+    scene, box, empty, base, offset = probe_scene()
     to_sil = Silhouette(empty)
     fill = fill_holes if "fill" in mode else (lambda s: s)
 

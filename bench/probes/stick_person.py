@@ -27,24 +27,20 @@ sys.path.insert(0, str(ROOT))
 def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -> None:
     import torch
 
-    from bench.joint_ceiling import fit_reader, reader_line, scored_sets
-    from conversion.robot import RobotStage, dataset_scene
+    from bench.joint_ceiling import fit_reader, probe_scene, reader_line, scored_sets
     from datasets.person_prior import PersonPrior, StickPerson, static_body
     from datasets.robot_frames import RobotFrames
     from datasets.sequences import open_sequences
     from datasets.transforms import Preprocess, Silhouette, silhouette_augment
     from evaluation.judge import Judge
-    from render.camera import Camera, workspace_crop
+    from render.camera import Camera
     from robot.ur_ik import tcp_position
 
     mode, _, arm = mode.partition(":")
     if mode not in ("union", "replace", "static_arm"):
         raise SystemExit(f"MODE is union, replace or static_arm (:right or :left for one arm), found {mode!r}")
     torch.set_num_threads(2)
-    scene, _ = dataset_scene(ROOT / "data/demo/human")
-    box = workspace_crop(scene)
-    with RobotStage(scene) as stage:
-        empty, base, offset = stage.render_empty(), stage.base_pose(), stage.tcp_offset
+    scene, box, empty, base, offset = probe_scene()
     data = RobotFrames(ROOT / "data/demo/robot", load_masks=True)
     n = len(data)
     to_sil = Silhouette(empty)
