@@ -22,6 +22,37 @@ import numpy as np
 ARMS = {"either": 0, "right": -1, "left": 1}
 STATIC_SHARE = 0.5  # a pixel set in at least this share of a video's silhouettes is the body's
 STATIC_MIN_FRAMES = 10  # fewer frames than this say too little about what stays still
+ARM_REACH = 0.38  # shoulder to the middle of the palm, as a share of the body's height (upper arm, forearm, hand)
+LEAN_MAX = np.radians(45)  # the most a person leans in from the hips to reach
+
+
+def body_height(body: np.ndarray, camera, stand: np.ndarray) -> float:
+    """The height in metres (1.5-2.0) of a person standing at `stand` whose static body (bool [H, W], at the camera's
+    size) reaches up to its top row; 1.75 for an empty body."""
+    rows = np.flatnonzero(body.any(1))
+    if not rows.size:
+        return 1.75
+    z = np.linspace(1.5, 2.0, 51)
+    v = camera.project(np.asarray(stand, float) + z[:, None] * [0, 0, 1])[:, 1]
+    return float(z[np.argmin(np.abs(v - rows[0]))])
+
+
+def lean_in(hip: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, reach: float) -> np.ndarray:
+    """The rotation [3, 3] about the hips that tilts the trunk towards `hand` (horizontally) by the least angle, up
+    to LEAN_MAX, that brings `shoulder` within `reach` of it: near hands need none, far ones a lean, as people do."""
+    d = (hand - hip) * [1, 1, 0]
+    d = d / max(np.linalg.norm(d), 1e-9)
+    k = np.cross([0.0, 0.0, 1.0], d)  # tilting +z towards d
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    best = None
+    for a in np.linspace(0, LEAN_MAX, 31):
+        rot = np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx
+        gap = np.linalg.norm(hip + rot @ (shoulder - hip) - hand)
+        if gap <= reach:
+            return rot
+        if best is None or gap < best[0]:
+            best = (gap, rot)
+    return best[1]
 
 
 def static_body(silhouettes: np.ndarray) -> np.ndarray:
@@ -43,6 +74,19 @@ class StickPerson:
         a, b = self.cam.project(np.stack([at, at + [0, 0.1, 0]]))
         return float(np.linalg.norm(a - b) / 0.1)
 
+    @staticmethod
+    def elbow(shoulder: np.ndarray, hand: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """A bent elbow between a shoulder and a hand (world): their midpoint, up to 15 cm lower."""
+        return 0.5 * (shoulder + hand) + [0, 0, -rng.uniform(0, 0.15)]
+
+    def draw_arm(self, img: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, elbow: np.ndarray,
+                 px_per_m: float) -> np.ndarray:
+        """An upper arm and a forearm (9 and 8 cm thick at `px_per_m`) through three world points, into `img`."""
+        a, b, c = (tuple(int(round(v)) for v in uv) for uv in self.cam.project(np.stack([shoulder, elbow, hand])))
+        cv2.line(img, a, b, 255, max(1, int(round(0.09 * px_per_m))))
+        cv2.line(img, b, c, 255, max(1, int(round(0.08 * px_per_m))))
+        return img
+
     def draw(self, img: np.ndarray, hand: np.ndarray, rng: np.random.Generator, arm_only: bool = False) -> np.ndarray:
         """`img` (changed in place and returned) with the person drawn in reaching `hand`; `arm_only`: the reaching
         arm alone, shoulder to hand."""
@@ -54,9 +98,9 @@ class StickPerson:
         hip, neck = c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
         neck = neck + r.uniform(0, 0.25) * (hand - neck) * [1, 1, 0]  # the torso leans towards the hand a little
         reach, other = neck + [0, side, -0.02], neck - [0, side, 0.02]
-        elbow = 0.5 * (reach + hand) + [0, 0, -r.uniform(0, 0.15)]
-        named = {"hip": hip, "neck": neck, "head": neck + [0, 0, 0.11 * h], "reach": reach, "other": other,
-                 "elbow": elbow, "hand": hand, "foot_l": c + [0, 0.1, 0], "foot_r": c + [0, -0.1, 0],
+        elbow = self.elbow(reach, hand, r)
+        named = {"hip": hip, "neck": neck, "head": neck + [0, 0, 0.11 * h], "other": other,
+                 "foot_l": c + [0, 0.1, 0], "foot_r": c + [0, -0.1, 0],
                  "other_hand": other + [0.05, 0, -0.55 * h / 1.75]}
         uv = dict(zip(named, self.cam.project(np.stack(list(named.values()))), strict=True))
 
@@ -66,13 +110,13 @@ class StickPerson:
         def width(m):
             return max(1, int(round(m * scale)))
 
-        limbs = [("reach", "elbow", 0.09), ("elbow", "hand", 0.08)]
+        limbs = [] if arm_only else [("hip", "neck", 0.32), ("hip", "foot_l", 0.13), ("hip", "foot_r", 0.13),
+                                     ("other", "other_hand", 0.09)]
         if not arm_only:
-            limbs += [("hip", "neck", 0.32), ("hip", "foot_l", 0.13), ("hip", "foot_r", 0.13),
-                      ("other", "other_hand", 0.09)]
             cv2.circle(img, pt("head"), width(0.1), 255, -1)
         for a, b, m in limbs:
             cv2.line(img, pt(a), pt(b), 255, width(m))
+        self.draw_arm(img, reach, hand, elbow, scale)
         return img
 
 
@@ -80,10 +124,11 @@ class PersonPrior:
     """Labelled person-like silhouettes from robot frames: `frame(silhouette, robot_mask, tcp, rng)` erases the robot,
     lays one of `bodies` (static_body of each unlabelled person video) and draws an arm to the TCP."""
 
-    def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either"):
+    def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either", lean: bool = False):
         if not bodies:
             raise ValueError("the person prior needs the static body of at least one person video")
-        self.bodies, self.person = bodies, StickPerson(camera, stand, arm)
+        self.bodies, self.person, self.lean = bodies, StickPerson(camera, stand, arm), lean
+        self.heights = [body_height(b, camera, stand) for b in bodies] if lean else None
 
     def frame(self, silhouette: np.ndarray, robot_mask: np.ndarray, tcp: np.ndarray,
               rng: np.random.Generator) -> np.ndarray:
@@ -91,9 +136,35 @@ class PersonPrior:
         whose hand is at `tcp` (world), everything else of the frame kept."""
         img = np.ascontiguousarray(silhouette[..., 0]).copy()
         img[robot_mask] = 0
-        body = self.bodies[int(rng.integers(len(self.bodies)))]
+        k = int(rng.integers(len(self.bodies)))
+        body = self.bodies[k]
         if body.shape != img.shape:
             body = cv2.resize(body.astype(np.uint8), img.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0
-        img[body] = 255
-        self.person.draw(img, np.asarray(tcp, float), rng, arm_only=True)
+        if self.lean:
+            self._leaning(img, body, self.heights[k], np.asarray(tcp, float), rng)
+        else:
+            img[body] = 255
+            self.person.draw(img, np.asarray(tcp, float), rng, arm_only=True)
         return np.repeat(img[..., None], 3, axis=-1)
+
+    def _leaning(self, img: np.ndarray, body: np.ndarray, h: float, hand: np.ndarray, rng) -> None:
+        """Lays `body` (a person `h` m tall) into `img` with its trunk leant in as far as the hand needs (lean_in),
+        and draws the arm from the leant shoulder: the static body's pixels above the hips turn about the hips'
+        pixel as the projected trunk does (a rotation and scale in the image), those below stay."""
+        p = self.person
+        c = p.stand + [rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0]
+        side = (rng.choice([-1, 1]) if p.arm == "either" else ARMS[p.arm]) * 0.18 * h / 1.75
+        hip, neck = c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
+        shoulder = neck + [0, side, -0.02]
+        rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * ARM_REACH * h)
+        leant = hip + rot @ (neck - hip)
+        (hu, hv), (nu, nv), (lu, lv) = p.cam.project(np.stack([hip, neck, leant]))
+        a = complex(lu - hu, lv - hv) / complex(nu - hu, nv - hv)  # the image similarity about the hips' pixel
+        m = np.array([[a.real, -a.imag, hu - a.real * hu + a.imag * hv],
+                      [a.imag, a.real, hv - a.imag * hu - a.real * hv]])
+        upper = body.copy()
+        upper[max(0, int(round(hv))):] = False
+        turned = cv2.warpAffine(upper.astype(np.uint8), m, img.shape[::-1], flags=cv2.INTER_NEAREST) > 0
+        img[(body & ~upper) | turned] = 255
+        shoulder = hip + rot @ (shoulder - hip)
+        p.draw_arm(img, shoulder, hand, p.elbow(shoulder, hand, rng), p._px_per_m(c + [0, 0, 1.0]))

@@ -86,6 +86,10 @@ class LossConfig:
     # videos laid in, and an arm of a person's proportions drawn from a shoulder to the robot's TCP; the label stays
     # the robot's joints. Needs the robot dataset's masks, and the person standing where the scene says.
     robot_label_person: float = 0.0
+    # How that person's trunk stands: "upright" (the static body as it is) or "lean" (the static body's upper half
+    # turned about the hips, leant in towards the TCP as far as an arm of the person's proportions needs, up to 45
+    # degrees: near hands move the arm alone, far ones make the person lean in, as people do).
+    robot_label_person_trunk: str = "upright"
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

@@ -65,6 +65,9 @@ class TrainingData:
         if not 0 <= cfg.loss.robot_label_person <= 1:
             raise DataError(f"loss.robot_label_person is a share of frames in [0, 1], found "
                             f"{cfg.loss.robot_label_person}")
+        if cfg.loss.robot_label_person_trunk not in ("upright", "lean"):
+            raise DataError(f"loss.robot_label_person_trunk is upright or lean, found "
+                            f"{cfg.loss.robot_label_person_trunk!r}")
         if (cfg.loss.robot_label_person > 0 or cfg.loss.robot_label_mask) and (
                 not labels or cfg.model.encoder_input != "silhouette"):
             raise DataError("loss.robot_label_person and loss.robot_label_mask change J_E's labelled robot "
@@ -131,7 +134,8 @@ class TrainingData:
         size = self.robot.size[0]
         camera = Camera.from_config(self._scene.camera, size)
         tcp = tcp_position(np.asarray(self.robot.labels["joints_rad"], float), *self._tcp_frame)
-        return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0])), tcp
+        return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
+                           lean=self.cfg.loss.robot_label_person_trunk == "lean"), tcp
 
     @property
     def joint_names(self) -> list[str]:

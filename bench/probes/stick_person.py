@@ -3,10 +3,12 @@ TCP (`datasets.person_prior`: a prior with no human label in it; a person stands
 reaches with one arm). MODE `union` draws a whole stick person over the robot, `replace` erases the robot first (its
 mask), `static_arm` erases the robot, lays the static body of an unlabelled train video of the person (the pixels
 set in at least half its frames) and draws an arm alone (`datasets.person_prior.PersonPrior`, what
-`loss.robot_label_person` trains J_E with); MODE:right (or :left) draws every arm from that shoulder instead of
-either. P is the share of frames that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at
-64 px in the workspace crop for 1,500 steps of batch 32 (training seed SEED), scored on the reference renders, the
-test demos and the seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the training inputs.
+`loss.robot_label_person` trains J_E with); `lean` does the same with the trunk leant in from the hips as far as
+the hand needs (`PersonPrior(lean=True)`, `loss.robot_label_person_trunk: lean`; the person's height told by the
+static body's top row); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the share
+of frames that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace
+crop for 1,500 steps of batch 32 (training seed SEED), scored on the reference renders, the test demos and the
+seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the training inputs.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png]
 """
@@ -37,8 +39,8 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     from robot.ur_ik import tcp_position
 
     mode, _, arm = mode.partition(":")
-    if mode not in ("union", "replace", "static_arm"):
-        raise SystemExit(f"MODE is union, replace or static_arm (:right or :left for one arm), found {mode!r}")
+    if mode not in ("union", "replace", "static_arm", "lean"):
+        raise SystemExit(f"MODE is union, replace, static_arm or lean (:right or :left for one arm), found {mode!r}")
     torch.set_num_threads(2)
     scene, box, empty, base, offset = probe_scene()
     data = RobotFrames(ROOT / "data/demo/robot", load_masks=True)
@@ -52,16 +54,16 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     rng = np.random.default_rng(seed)
     camera, stand = Camera.from_config(scene.camera, sil.shape[1]), np.array([*scene.human.stand_position, 0.0])
     person = StickPerson(camera, stand, arm or "either")
-    if mode == "static_arm":
+    if mode in ("static_arm", "lean"):
         bodies = [static_body(np.stack([to_sil(s.frame(t))[..., 0] for t in range(len(s))]))
                   for s in open_sequences(ROOT / "data/demo/human", split="train", random_frames=False)]
-        prior = PersonPrior(bodies, camera, stand, arm or "either")
+        prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean")
 
     def sample(i: int, r: np.random.Generator | None = None, force: bool = False) -> torch.Tensor:
         r = rng if r is None else r
         img = sil[i]
         if force or r.random() < p_stick:
-            if mode == "static_arm":
+            if mode in ("static_arm", "lean"):
                 img = prior.frame(img, masks[i], tcp[i], r)
             else:
                 img = img[..., 0].copy()

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from datasets.person_prior import PersonPrior, StickPerson, static_body
+from datasets.person_prior import PersonPrior, StickPerson, body_height, lean_in, static_body
 from render.camera import Camera
 from render.config import RenderConfig
 
@@ -47,3 +47,47 @@ def test_the_drawn_arm_reaches_the_point_and_the_robot_is_erased(camera):
     assert (whole >= arm).all() and (whole > 0).sum() > 2 * (arm > 0).sum()
     with pytest.raises(ValueError, match="static body"):
         PersonPrior([], camera, np.zeros(3))
+
+
+def test_body_height_is_read_from_the_static_bodys_top_row(camera):
+    stand = np.zeros(3)
+    for h in (1.62, 1.8):
+        body = np.zeros((128, 128), bool)
+        u, v = (int(round(c)) for c in camera.project((stand + [0, 0, h])[None])[0])
+        body[v:v + 30, u - 3:u + 3] = True
+        assert body_height(body, camera, stand) == pytest.approx(h, abs=0.03)
+
+
+def test_the_trunk_leans_in_for_a_far_hand_and_not_for_a_near_one(camera):
+    hip, shoulder = np.array([0, 0, 0.93]), np.array([0, -0.18, 1.41])
+    assert np.allclose(lean_in(hip, shoulder, shoulder + [0.3, 0, -0.3], reach=0.6), np.eye(3))
+    far = np.array([0.75, -0.18, 0.85])
+    rot = lean_in(hip, shoulder, far, reach=0.6)
+    leant = hip + rot @ (shoulder - hip)
+    assert np.allclose(rot @ rot.T, np.eye(3)) and leant[0] > shoulder[0] + 0.1 and leant[2] < shoulder[2]
+    assert np.linalg.norm(leant - far) <= 0.6 + 1e-9
+    assert np.degrees(np.arccos(rot[2, 2])) <= 45 + 1e-6  # never more than LEAN_MAX, even out of reach
+    assert np.degrees(np.arccos(lean_in(hip, shoulder, far + [2, 0, 0], 0.6)[2, 2])) == pytest.approx(45)
+
+
+def test_the_leaning_prior_turns_the_upper_body_towards_a_far_hand(camera):
+    size, stand = 128, np.zeros(3)
+    top = camera.project((stand + [0, 0, 1.75])[None])[0]
+    foot = camera.project(stand[None])[0]
+    body = np.zeros((size, size), bool)
+    u = int(round(top[0]))
+    body[int(round(top[1])):int(round(foot[1])), u - 3:u + 3] = True  # a standing person, a column of pixels
+    sil = np.zeros((size, size, 3), np.uint8)
+    no_robot = np.zeros((size, size), bool)
+    prior = PersonPrior([body], camera, stand, lean=True)
+    assert prior.heights[0] == pytest.approx(1.75, abs=0.03)
+    far, near = np.array([1.0, -0.2, 0.8]), np.array([0.35, -0.25, 1.1])
+    out_far = prior.frame(sil, no_robot, far, np.random.default_rng(0))[..., 0] > 0
+    out_near = prior.frame(sil, no_robot, near, np.random.default_rng(0))[..., 0] > 0
+    for out, hand in ((out_far, far), (out_near, near)):
+        hu, hv = (int(c) for c in camera.project(hand[None])[0])
+        assert out[hv, hu]  # the hand is drawn where it was asked for
+    head_row = int(round(top[1])) + 2
+    assert out_near[head_row, u - 3:u + 3].all()  # near: the trunk stays upright
+    assert not out_far[head_row, u - 3:u + 3].any()  # far: the head has left its upright place
+    assert out_far[int(round(foot[1])) - 2, u - 3:u + 3].all()  # the legs stay

@@ -181,8 +181,14 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     seen = person.preprocess(full)[0] > 0
     on_body = lambda x: (x[:, 0][:, seen] > 0).float().mean().item()  # noqa: E731
     assert on_body(drawn) > 0.85 and on_body(plain) < 0.5
+    # A leant trunk: the same frames drawn otherwise, the body's legs still in them.
+    lean = data(robot_label_person=1.0, robot_label_person_trunk="lean")
+    assert lean.person.lean and not person.person.lean
+    leant = lean.batch(5)["label_robot"]
+    assert not torch.equal(leant, drawn) and on_body(leant) > on_body(plain)
     for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"), ({"robot_label_person": 0.5,
-                                                                         "lambda_robot_label": 0.0}, "need")):
+                                                                         "lambda_robot_label": 0.0}, "need"),
+                       ({"robot_label_person": 0.5, "robot_label_person_trunk": "bent"}, "upright or lean")):
         with pytest.raises(DataError, match=match):
             data(**bad)
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)},
