@@ -19,11 +19,13 @@ model:
   encoder_input: silhouette
 loss:
   lambda_robot_label: 1.0  # J_E reads 16 labelled robot silhouettes per step, changed in shape (0-2 px, cut-outs)
-  # Half of them made to look like the person (datasets/person_prior.py): the robot erased, the person's static body
-  # from an unlabelled train video laid in, an arm drawn to the robot's TCP; no human label. 16.2 and 16.5 cm
-  # against 17.4 and 17.8 on the test demos, 14.7 and 14.0 against 16.8 and 19.3 on the seed-1 demos, two training
-  # seeds each; its p90 is worse, 36 against 31-35 cm (docs/results.md).
-  robot_label_person: 0.5
+  # 30% of them made to look like the person (datasets/person_prior.py): the robot erased, the person's static body
+  # from an unlabelled train video laid in, its trunk leant in from the hips as far as an arm of a person's
+  # proportions needs to reach the robot's TCP, the arm drawn to it; no human label. Upright and on half of them,
+  # it took the median from 17-18 to 16 cm and the p90 from 31-35 to 36; leant in, on 30%, the p90 falls to 27-28
+  # cm (docs/results.md).
+  robot_label_person: 0.3
+  robot_label_person_trunk: lean
   # J_E's one teacher is the robot labels. J(x) grounds G(x) through L_diff, not the other way: G(x) pulling J_E
   # (diff_into: encoder) and the x -> J -> F cycle held J_E near one pose whatever the person did (78 cm), and
   # L_real and L_seq, which pull it towards the nearest robot pose and the previous frame's, at the constant's

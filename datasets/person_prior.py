@@ -37,15 +37,17 @@ def body_height(body: np.ndarray, camera, stand: np.ndarray) -> float:
     return float(z[np.argmin(np.abs(v - rows[0]))])
 
 
-def lean_in(hip: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, reach: float) -> np.ndarray:
+def lean_in(hip: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, reach: float,
+            most: float = LEAN_MAX) -> np.ndarray:
     """The rotation [3, 3] about the hips that tilts the trunk towards `hand` (horizontally) by the least angle, up
-    to LEAN_MAX, that brings `shoulder` within `reach` of it: near hands need none, far ones a lean, as people do."""
+    to `most` (radians), that brings `shoulder` within `reach` of it: near hands need none, far ones a lean, as people
+    do."""
     d = (hand - hip) * [1, 1, 0]
     d = d / max(np.linalg.norm(d), 1e-9)
     k = np.cross([0.0, 0.0, 1.0], d)  # tilting +z towards d
     kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     best = None
-    for a in np.linspace(0, LEAN_MAX, 31):
+    for a in np.linspace(0, most, 31):
         rot = np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx
         gap = np.linalg.norm(hip + rot @ (shoulder - hip) - hand)
         if gap <= reach:
@@ -124,10 +126,12 @@ class PersonPrior:
     """Labelled person-like silhouettes from robot frames: `frame(silhouette, robot_mask, tcp, rng)` erases the robot,
     lays one of `bodies` (static_body of each unlabelled person video) and draws an arm to the TCP."""
 
-    def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either", lean: bool = False):
+    def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either", lean: bool = False,
+                 reach: float = ARM_REACH, lean_max: float = LEAN_MAX):
         if not bodies:
             raise ValueError("the person prior needs the static body of at least one person video")
         self.bodies, self.person, self.lean = bodies, StickPerson(camera, stand, arm), lean
+        self.reach, self.lean_max = reach, lean_max  # with lean: the arm's reach (share of height), the most lean
         self.heights = [body_height(b, camera, stand) for b in bodies] if lean else None
 
     def frame(self, silhouette: np.ndarray, robot_mask: np.ndarray, tcp: np.ndarray,
@@ -150,18 +154,21 @@ class PersonPrior:
     def _leaning(self, img: np.ndarray, body: np.ndarray, h: float, hand: np.ndarray, rng) -> None:
         """Lays `body` (a person `h` m tall) into `img` with its trunk leant in as far as the hand needs (lean_in),
         and draws the arm from the leant shoulder: the static body's pixels above the hips turn about the hips'
-        pixel as the projected trunk does (a rotation and scale in the image), those below stay."""
+        pixel as the projected trunk does (an affine map in the image), those below stay."""
         p = self.person
         c = p.stand + [rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0]
         side = (rng.choice([-1, 1]) if p.arm == "either" else ARMS[p.arm]) * 0.18 * h / 1.75
         hip, neck = c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
         shoulder = neck + [0, side, -0.02]
-        rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * ARM_REACH * h)
-        leant = hip + rot @ (neck - hip)
-        (hu, hv), (nu, nv), (lu, lv) = p.cam.project(np.stack([hip, neck, leant]))
-        a = complex(lu - hu, lv - hv) / complex(nu - hu, nv - hv)  # the image similarity about the hips' pixel
-        m = np.array([[a.real, -a.imag, hu - a.real * hu + a.imag * hv],
-                      [a.imag, a.real, hv - a.imag * hu - a.real * hv]])
+        rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * self.reach * h, self.lean_max)
+        # The image map of the trunk's turn: the one affine map that takes the hips', the neck's and a point on the
+        # shoulder line's pixels to where they go (foreshortening included: a lean towards the camera shortens the
+        # trunk in the image, not the shoulders).
+        side_pt = neck + [0, 0.15, 0]
+        src = p.cam.project(np.stack([hip, neck, side_pt]))
+        dst = p.cam.project(np.stack([hip, hip + rot @ (neck - hip), hip + rot @ (side_pt - hip)]))
+        m = cv2.getAffineTransform(src.astype(np.float32), dst.astype(np.float32))
+        hv = src[0, 1]
         upper = body.copy()
         upper[max(0, int(round(hv))):] = False
         turned = cv2.warpAffine(upper.astype(np.uint8), m, img.shape[::-1], flags=cv2.INTER_NEAREST) > 0

@@ -5,12 +5,16 @@ mask), `static_arm` erases the robot, lays the static body of an unlabelled trai
 set in at least half its frames) and draws an arm alone (`datasets.person_prior.PersonPrior`, what
 `loss.robot_label_person` trains J_E with); `lean` does the same with the trunk leant in from the hips as far as
 the hand needs (`PersonPrior(lean=True)`, `loss.robot_label_person_trunk: lean`; the person's height told by the
-static body's top row); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the share
+static body's top row; `lean@REACH,DEG`: an arm's reach of REACH times the height, at most DEG degrees of lean,
+0.38 and 45 by default); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the share
 of frames that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace
 crop for 1,500 steps of batch 32 (training seed SEED), scored on the reference renders, the test demos and the
-seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the training inputs.
+seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the training inputs. With --shape, nothing is trained:
+it prints how the drawn silhouettes' shape (at J_E's input) compares with the person's unlabelled train frames and
+the robot's (`silhouette_shape`), a check of the prior that needs no label.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png]
+    .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     import torch
 
     from bench.joint_ceiling import fit_reader, probe_scene, reader_line, scored_sets
-    from datasets.person_prior import PersonPrior, StickPerson, static_body
+    from datasets.person_prior import ARM_REACH, LEAN_MAX, PersonPrior, StickPerson, static_body
     from datasets.robot_frames import RobotFrames
     from datasets.sequences import open_sequences
     from datasets.transforms import Preprocess, Silhouette, silhouette_augment
@@ -38,6 +42,8 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     from render.camera import Camera
     from robot.ur_ik import tcp_position
 
+    label = mode
+    mode, _, shape = mode.partition("@")
     mode, _, arm = mode.partition(":")
     if mode not in ("union", "replace", "static_arm", "lean"):
         raise SystemExit(f"MODE is union, replace, static_arm or lean (:right or :left for one arm), found {mode!r}")
@@ -57,7 +63,9 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     if mode in ("static_arm", "lean"):
         bodies = [static_body(np.stack([to_sil(s.frame(t))[..., 0] for t in range(len(s))]))
                   for s in open_sequences(ROOT / "data/demo/human", split="train", random_frames=False)]
-        prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean")
+        reach, most = (float(v) for v in shape.split(",")) if shape else (ARM_REACH, np.degrees(LEAN_MAX))
+        prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean", reach=reach,
+                            lean_max=np.radians(most))
 
     def sample(i: int, r: np.random.Generator | None = None, force: bool = False) -> torch.Tensor:
         r = rng if r is None else r
@@ -72,6 +80,14 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
                 img = np.repeat(person.draw(img, tcp[i], r)[..., None], 3, -1)
         return pre(img)
 
+    if picture == "--shape":
+        own = np.random.default_rng(99)
+        people = [to_sil(q.frame(t)) for q in open_sequences(ROOT / "data/demo/human", split="train",
+                                                             random_frames=False) for t in range(len(q))]
+        rows = {"robot": [pre(sil[i]) for i in range(n)], label: [sample(i, own) for i in range(n)],
+                "the person (train videos)": [pre(f) for f in people]}
+        print(silhouette_shape(rows))
+        return
     if picture:  # its own generator: the training draws are the same with or without a picture
         own = np.random.default_rng(99)
         save_picture(picture, sil, [sample(i, own, True) for i in range(0, 400, 50)], tcp, camera, pre, to_sil)
@@ -86,8 +102,26 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
     line = reader_line(reader, scored_sets(), base, offset)
-    name = f"{mode}:{arm}" if arm else mode
-    print(f"{name} {p_stick}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
+    print(f"{label} {p_stick}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
+
+
+def silhouette_shape(rows: dict) -> str:
+    """A table of silhouette shape at J_E's input ([-1, 1] tensors [1, 64, 64] per row name): the share of pixels set,
+    the top row set (where the head is), the width and height of what is set, each as median (IQR)."""
+    out = ["| silhouettes | frames | pixels set, % | top row | width, px | height, px |", "|---|---|---|---|---|---|"]
+    for name, xs in rows.items():
+        m = np.stack([x[0].numpy() > 0 for x in xs])
+        rows_set, cols_set = m.any(2), m.any(1)
+        top = np.array([np.argmax(r) if r.any() else m.shape[1] for r in rows_set])
+        height = rows_set.sum(1)
+        width = np.array([(np.flatnonzero(c)[-1] - np.flatnonzero(c)[0] + 1) if c.any() else 0 for c in cols_set])
+
+        def q(v):
+            a, b, c = np.percentile(v, [25, 50, 75])
+            return f"{b:.1f} ({a:.1f}-{c:.1f})"
+
+        out.append(f"| {name} | {len(m)} | {q(100 * m.mean((1, 2)))} | {q(top)} | {q(width)} | {q(height)} |")
+    return "\n".join(out)
 
 
 def save_picture(path: str, sil, drawn, tcp, camera, pre, to_sil) -> None:
@@ -116,5 +150,8 @@ def save_picture(path: str, sil, drawn, tcp, camera, pre, to_sil) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 0,
-         sys.argv[4] if len(sys.argv) > 4 else None)
+    if "--shape" in sys.argv:
+        main(sys.argv[1], float(sys.argv[2]), 0, "--shape")
+    else:
+        main(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 0,
+             sys.argv[4] if len(sys.argv) > 4 else None)

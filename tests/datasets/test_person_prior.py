@@ -68,6 +68,7 @@ def test_the_trunk_leans_in_for_a_far_hand_and_not_for_a_near_one(camera):
     assert np.linalg.norm(leant - far) <= 0.6 + 1e-9
     assert np.degrees(np.arccos(rot[2, 2])) <= 45 + 1e-6  # never more than LEAN_MAX, even out of reach
     assert np.degrees(np.arccos(lean_in(hip, shoulder, far + [2, 0, 0], 0.6)[2, 2])) == pytest.approx(45)
+    assert np.degrees(np.arccos(lean_in(hip, shoulder, far, 0.6, most=np.radians(20))[2, 2])) == pytest.approx(20)
 
 
 def test_the_leaning_prior_turns_the_upper_body_towards_a_far_hand(camera):
