@@ -7,9 +7,13 @@ person, from two things the joint route has without human labels:
 - the person's **static body** (`static_body`): the pixels set in at least half of an unlabelled video's
   silhouettes, the torso and head that hardly move;
 - a **drawn arm** (`StickPerson.draw(..., arm_only=True)`): two thick segments of a person's proportions from a
-  shoulder to the robot frame's TCP, the robot erased from its frame by its render mask.
+  shoulder to the robot frame's TCP, the robot erased from its frame by its render mask;
+- with `lean`, a **leant trunk** (`PersonPrior(lean=True)`): the static body's upper half turned about the hips
+  towards the TCP, as far as an arm of ARM_REACH of the person's height needs (`lean_in`, at most LEAN_MAX), the
+  height read from the static body's top row (`body_height`), and the arm drawn from the leant shoulder.
 The robot frame's joints are the label: the robot reaches where the drawn hand is. The person is assumed to stand
-where the scene says (`human.stand_position`, the robot base's place by default), and to be 1.60-1.88 m tall.
+where the scene says (`human.stand_position`, the robot base's place by default), and (upright) to be 1.60-1.88 m
+tall.
 `loss.robot_label_person` mixes such frames into J_E's robot labels (translation/train_data.py).
 """
 
