@@ -22,8 +22,8 @@ loss:
   # 30% of them made to look like the person (datasets/person_prior.py): the robot erased, the person's static body
   # from an unlabelled train video laid in, its trunk leant in from the hips as far as an arm of a person's
   # proportions needs to reach the robot's TCP, the arm drawn to it; no human label. Upright and on half of them,
-  # it took the median from 17-18 to 16 cm and the p90 from 31-35 to 36; leant in, on 30%, the p90 falls to 27-28
-  # cm (docs/results.md).
+  # it took make demo's median from 17 to 16 cm and its p90 from 31 to 35; leant in, on 30%, to 12.4 cm (p90 26.3)
+  # on the test demos and 13.4 (27.6) on the seed-1 demos (docs/results.md).
   robot_label_person: 0.3
   robot_label_person_trunk: lean
   # J_E's one teacher is the robot labels. J(x) grounds G(x) through L_diff, not the other way: G(x) pulling J_E
