@@ -42,23 +42,23 @@ def body_height(body: np.ndarray, camera, stand: np.ndarray) -> float:
 
 
 def lean_in(hip: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, reach: float,
-            most: float = LEAN_MAX) -> np.ndarray:
+            most: float = LEAN_MAX, extra: float = 0.0) -> np.ndarray:
     """The rotation [3, 3] about the hips that tilts the trunk towards `hand` (horizontally) by the least angle, up
-    to `most` (radians), that brings `shoulder` within `reach` of it: near hands need none, far ones a lean, as people
-    do."""
+    to `most` (radians), that brings `shoulder` within `reach` of it, plus `extra` (up to `most` again): near hands
+    need none, far ones a lean, as people do."""
     d = (hand - hip) * [1, 1, 0]
     d = d / max(np.linalg.norm(d), 1e-9)
     k = np.cross([0.0, 0.0, 1.0], d)  # tilting +z towards d
     kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    best = None
-    for a in np.linspace(0, most, 31):
-        rot = np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx
-        gap = np.linalg.norm(hip + rot @ (shoulder - hip) - hand)
-        if gap <= reach:
-            return rot
-        if best is None or gap < best[0]:
-            best = (gap, rot)
-    return best[1]
+
+    def tilt(a):
+        return np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx
+
+    angles = np.linspace(0, most, 31)
+    gaps = np.array([np.linalg.norm(hip + tilt(a) @ (shoulder - hip) - hand) for a in angles])
+    within = np.flatnonzero(gaps <= reach)
+    a = angles[within[0]] if within.size else angles[np.argmin(gaps)]
+    return tilt(min(a + extra, most))
 
 
 def static_body(silhouettes: np.ndarray) -> np.ndarray:
@@ -131,11 +131,13 @@ class PersonPrior:
     lays one of `bodies` (static_body of each unlabelled person video) and draws an arm to the TCP."""
 
     def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either", lean: bool = False,
-                 reach: float = ARM_REACH, lean_max: float = LEAN_MAX):
+                 reach: float = ARM_REACH, lean_max: float = LEAN_MAX, lean_extra: float = 0.0):
         if not bodies:
             raise ValueError("the person prior needs the static body of at least one person video")
         self.bodies, self.person, self.lean = bodies, StickPerson(camera, stand, arm), lean
-        self.reach, self.lean_max = reach, lean_max  # with lean: the arm's reach (share of height), the most lean
+        # With lean: the arm's reach (share of the height), the most lean, and up to how much more than the reach
+        # needs (radians, drawn per frame: people lean in a little for near hands too).
+        self.reach, self.lean_max, self.lean_extra = reach, lean_max, lean_extra
         self.heights = [body_height(b, camera, stand) for b in bodies] if lean else None
 
     def frame(self, silhouette: np.ndarray, robot_mask: np.ndarray, tcp: np.ndarray,
@@ -164,7 +166,8 @@ class PersonPrior:
         side = (rng.choice([-1, 1]) if p.arm == "either" else ARMS[p.arm]) * 0.18 * h / 1.75
         hip, neck = c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
         shoulder = neck + [0, side, -0.02]
-        rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * self.reach * h, self.lean_max)
+        extra = rng.uniform(0, self.lean_extra) if self.lean_extra > 0 else 0.0
+        rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * self.reach * h, self.lean_max, extra)
         # The image map of the trunk's turn: the one affine map that takes the hips', the neck's and a point on the
         # shoulder line's pixels to where they go (foreshortening included: a lean towards the camera shortens the
         # trunk in the image, not the shoulders).
