@@ -6,13 +6,14 @@ least half its frames) and draws an arm alone (`datasets.person_prior.PersonPrio
 trains J_E with); `lean` does the same with the trunk leant in from the hips as far as the hand needs
 (`PersonPrior(lean=True)`, `loss.robot_label_person_trunk: lean`; the person's height told by the static body's top
 row; `lean@REACH,DEG[,EXTRA]`: an arm's reach of REACH times the height, at most DEG degrees of lean, 0.38 and 45 by
-default, and up to EXTRA degrees more than the reach needs, 0 by default); MODE:right (or :left) draws every arm
-from that shoulder instead of either. P is the share of frames that get one (0: the plain reader of this loop).
-Trained on `data/demo/robot` at 64 px in the workspace crop for 1,500 steps of batch 32 (training seed SEED), scored
-on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the
-training inputs. With --shape, nothing is trained: it prints how the drawn silhouettes' shape (at J_E's input)
-compares with the person's unlabelled train frames and the robot's (`silhouette_shape`), a check of the prior that
-needs no label.
+default, and up to EXTRA degrees more than the reach needs, 0 by default; MODE+own takes the static bodies from the
+scored videos themselves, unlabelled, instead of the train videos: what a prior fitted to the video being converted
+would see); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the share of frames
+that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace crop for
+1,500 steps of batch 32 (training seed SEED), scored on the reference renders, the test demos and the seed-1 demos
+(TCP cm, median and p90); PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints
+how the drawn silhouettes' shape (at J_E's input) compares with the person's unlabelled train frames and the robot's
+(`silhouette_shape`), a check of the prior that needs no label.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png]
     .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
@@ -44,6 +45,7 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     from robot.ur_ik import tcp_position
 
     label = mode
+    mode, transductive = (mode[:-len("+own")], True) if mode.endswith("+own") else (mode, False)
     mode, _, shape = mode.partition("@")
     mode, _, arm = mode.partition(":")
     if mode not in ("union", "replace", "static_arm", "lean"):
@@ -62,8 +64,13 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     camera, stand = Camera.from_config(scene.camera, sil.shape[1]), np.array([*scene.human.stand_position, 0.0])
     person = StickPerson(camera, stand, arm or "either")
     if mode in ("static_arm", "lean"):
-        bodies = [static_body(np.stack([to_sil(s.frame(t))[..., 0] for t in range(len(s))]))
-                  for s in open_sequences(ROOT / "data/demo/human", split="train", random_frames=False)]
+        videos = open_sequences(ROOT / "data/demo/human", split="train", random_frames=False)
+        if transductive:  # the videos to be read, unlabelled, as a user converting them has them
+            from bench.joint_ceiling import SEED1
+
+            videos = (open_sequences(ROOT / "data/demo/human", split="test", random_frames=False)
+                      + open_sequences(ROOT / SEED1, split="all", random_frames=False))
+        bodies = [static_body(np.stack([to_sil(s.frame(t))[..., 0] for t in range(len(s))])) for s in videos]
         reach, most, extra = ARM_REACH, np.degrees(LEAN_MAX), 0.0
         if shape:
             reach, most, extra = ([float(v) for v in shape.split(",")] + [0.0])[:3]
