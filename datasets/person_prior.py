@@ -86,11 +86,15 @@ class StickPerson:
         return 0.5 * (shoulder + hand) + [0, 0, -rng.uniform(0, 0.15)]
 
     def draw_arm(self, img: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, elbow: np.ndarray,
-                 px_per_m: float) -> np.ndarray:
-        """An upper arm and a forearm (9 and 8 cm thick at `px_per_m`) through three world points, into `img`."""
-        a, b, c = (tuple(int(round(v)) for v in uv) for uv in self.cam.project(np.stack([shoulder, elbow, hand])))
-        cv2.line(img, a, b, 255, max(1, int(round(0.09 * px_per_m))))
-        cv2.line(img, b, c, 255, max(1, int(round(0.08 * px_per_m))))
+                 px_per_m: float, beyond: float = 0.0) -> np.ndarray:
+        """An upper arm and a forearm (9 and 8 cm thick at `px_per_m`) through three world points, into `img`; with
+        `beyond` (m), the hand goes on past `hand` (the palm's middle) along the forearm by that much, 6 cm thick."""
+        ends = [shoulder, elbow, hand]
+        if beyond > 0:
+            ends.append(hand + beyond * (hand - elbow) / max(np.linalg.norm(hand - elbow), 1e-9))
+        px = [tuple(int(round(v)) for v in uv) for uv in self.cam.project(np.stack(ends))]
+        for a, b, m in zip(px, px[1:], (0.09, 0.08, 0.06)):  # noqa: B905 (the widths outnumber the segments)
+            cv2.line(img, a, b, 255, max(1, int(round(m * px_per_m))))
         return img
 
     def draw(self, img: np.ndarray, hand: np.ndarray, rng: np.random.Generator, arm_only: bool = False) -> np.ndarray:
@@ -131,13 +135,15 @@ class PersonPrior:
     lays one of `bodies` (static_body of each unlabelled person video) and draws an arm to the TCP."""
 
     def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either", lean: bool = False,
-                 reach: float = ARM_REACH, lean_max: float = LEAN_MAX, lean_extra: float = 0.0):
+                 reach: float = ARM_REACH, lean_max: float = LEAN_MAX, lean_extra: float = 0.0,
+                 hand_beyond: float = 0.0):
         if not bodies:
             raise ValueError("the person prior needs the static body of at least one person video")
         self.bodies, self.person, self.lean = bodies, StickPerson(camera, stand, arm), lean
         # With lean: the arm's reach (share of the height), the most lean, and up to how much more than the reach
         # needs (radians, drawn per frame: people lean in a little for near hands too).
         self.reach, self.lean_max, self.lean_extra = reach, lean_max, lean_extra
+        self.hand_beyond = hand_beyond  # with lean: how far (m) the drawn hand goes on past the TCP (fingers)
         self.heights = [body_height(b, camera, stand) for b in bodies] if lean else None
 
     def frame(self, silhouette: np.ndarray, robot_mask: np.ndarray, tcp: np.ndarray,
@@ -181,4 +187,4 @@ class PersonPrior:
         turned = cv2.warpAffine(upper.astype(np.uint8), m, img.shape[::-1], flags=cv2.INTER_NEAREST) > 0
         img[(body & ~upper) | turned] = 255
         shoulder = hip + rot @ (shoulder - hip)
-        p.draw_arm(img, shoulder, hand, p.elbow(shoulder, hand, rng), p._px_per_m(c + [0, 0, 1.0]))
+        p.draw_arm(img, shoulder, hand, p.elbow(shoulder, hand, rng), p._px_per_m(c + [0, 0, 1.0]), self.hand_beyond)

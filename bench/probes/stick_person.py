@@ -5,15 +5,16 @@ with one arm). MODE `union` draws a whole stick person over the robot, `replace`
 least half its frames) and draws an arm alone (`datasets.person_prior.PersonPrior`, what `loss.robot_label_person`
 trains J_E with); `lean` does the same with the trunk leant in from the hips as far as the hand needs
 (`PersonPrior(lean=True)`, `loss.robot_label_person_trunk: lean`; the person's height told by the static body's top
-row; `lean@REACH,DEG[,EXTRA]`: an arm's reach of REACH times the height, at most DEG degrees of lean, 0.38 and 45 by
-default, and up to EXTRA degrees more than the reach needs, 0 by default; MODE+own takes the static bodies from the
-scored videos themselves, unlabelled, instead of the train videos: what a prior fitted to the video being converted
-would see); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the share of frames
-that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace crop for
-1,500 steps of batch 32 (training seed SEED), scored on the reference renders, the test demos and the seed-1 demos
-(TCP cm, median and p90); PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints
-how the drawn silhouettes' shape (at J_E's input) compares with the person's unlabelled train frames and the robot's
-(`silhouette_shape`), a check of the prior that needs no label.
+row; `lean@REACH,DEG[,EXTRA[,BEYOND]]`: an arm's reach of REACH times the height, at most DEG degrees of lean, 0.38
+and 45 by default, up to EXTRA degrees more than the reach needs, 0 by default, and the hand drawn on BEYOND m past
+the TCP, 0 by default; MODE+own takes the static bodies from the scored videos themselves, unlabelled, instead of
+the train videos: what a prior fitted to the video being converted would see); MODE:right (or :left) draws every arm
+from that shoulder instead of either. P is the share of frames that get one (0: the plain reader of this loop).
+Trained on `data/demo/robot` at 64 px in the workspace crop for 1,500 steps of batch 32 (training seed SEED), scored
+on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the
+training inputs. With --shape, nothing is trained: it prints how the drawn silhouettes' shape (at J_E's input)
+compares with the person's unlabelled train frames and the robot's (`silhouette_shape`), a check of the prior that
+needs no label.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png]
     .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
@@ -71,11 +72,11 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
             videos = (open_sequences(ROOT / "data/demo/human", split="test", random_frames=False)
                       + open_sequences(ROOT / SEED1, split="all", random_frames=False))
         bodies = [static_body(np.stack([to_sil(s.frame(t))[..., 0] for t in range(len(s))])) for s in videos]
-        reach, most, extra = ARM_REACH, np.degrees(LEAN_MAX), 0.0
+        reach, most, extra, beyond = ARM_REACH, np.degrees(LEAN_MAX), 0.0, 0.0
         if shape:
-            reach, most, extra = ([float(v) for v in shape.split(",")] + [0.0])[:3]
+            reach, most, extra, beyond = ([float(v) for v in shape.split(",")] + [0.0, 0.0])[:4]
         prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean", reach=reach,
-                            lean_max=np.radians(most), lean_extra=np.radians(extra))
+                            lean_max=np.radians(most), lean_extra=np.radians(extra), hand_beyond=beyond)
 
     def sample(i: int, r: np.random.Generator | None = None, force: bool = False) -> torch.Tensor:
         r = rng if r is None else r

@@ -92,3 +92,13 @@ def test_the_leaning_prior_turns_the_upper_body_towards_a_far_hand(camera):
     assert out_near[head_row, u - 3:u + 3].all()  # near: the trunk stays upright
     assert not out_far[head_row, u - 3:u + 3].any()  # far: the head has left its upright place
     assert out_far[int(round(foot[1])) - 2, u - 3:u + 3].all()  # the legs stay
+
+
+def test_the_drawn_hand_can_go_on_past_the_point(camera):
+    person = StickPerson(camera, np.zeros(3))
+    shoulder, elbow, hand = np.array([0, -0.2, 1.4]), np.array([0.3, -0.2, 1.1]), np.array([0.6, -0.2, 0.9])
+    plain = person.draw_arm(np.zeros((128, 128), np.uint8), shoulder, hand, elbow, 40.0)
+    longer = person.draw_arm(np.zeros((128, 128), np.uint8), shoulder, hand, elbow, 40.0, beyond=0.15)
+    tip = hand + 0.15 * (hand - elbow) / np.linalg.norm(hand - elbow)
+    u, v = (int(round(c)) for c in camera.project(tip[None])[0])
+    assert longer[v, u] == 255 and plain[v, u] == 0 and (longer >= plain).all()
