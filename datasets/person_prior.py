@@ -80,6 +80,13 @@ class StickPerson:
         a, b = self.cam.project(np.stack([at, at + [0, 0.1, 0]]))
         return float(np.linalg.norm(a - b) / 0.1)
 
+    def stance(self, h: float, rng: np.random.Generator) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+        """Where a person `h` m tall stands (world, up to 5 cm off `stand`), the reaching shoulder's side offset (m,
+        +y left), and the hips' and the neck's points, the trunk upright."""
+        c = self.stand + [rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0]
+        side = (rng.choice([-1, 1]) if self.arm == "either" else ARMS[self.arm]) * 0.18 * h / 1.75
+        return c, side, c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
+
     @staticmethod
     def elbow(shoulder: np.ndarray, hand: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """A bent elbow between a shoulder and a hand (world): their midpoint, up to 15 cm lower."""
@@ -102,10 +109,8 @@ class StickPerson:
         arm alone, shoulder to hand."""
         r = rng
         h = r.uniform(1.6, 1.88)
-        c = self.stand + [r.uniform(-0.05, 0.05), r.uniform(-0.05, 0.05), 0]
+        c, side, hip, neck = self.stance(h, r)
         scale = self._px_per_m(c + [0, 0, 1.0])
-        side = (r.choice([-1, 1]) if self.arm == "either" else ARMS[self.arm]) * 0.18 * h / 1.75
-        hip, neck = c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
         neck = neck + r.uniform(0, 0.25) * (hand - neck) * [1, 1, 0]  # the torso leans towards the hand a little
         reach, other = neck + [0, side, -0.02], neck - [0, side, 0.02]
         elbow = self.elbow(reach, hand, r)
@@ -168,9 +173,7 @@ class PersonPrior:
         and draws the arm from the leant shoulder: the static body's pixels above the hips turn about the hips'
         pixel as the projected trunk does (an affine map in the image), those below stay."""
         p = self.person
-        c = p.stand + [rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0]
-        side = (rng.choice([-1, 1]) if p.arm == "either" else ARMS[p.arm]) * 0.18 * h / 1.75
-        hip, neck = c + [0, 0, 0.53 * h], c + [0, 0, 0.82 * h]
+        c, side, hip, neck = p.stance(h, rng)
         shoulder = neck + [0, side, -0.02]
         extra = rng.uniform(0, self.lean_extra) if self.lean_extra > 0 else 0.0
         rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * self.reach * h, self.lean_max, extra)
