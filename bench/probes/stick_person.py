@@ -7,14 +7,15 @@ trains J_E with); `lean` does the same with the trunk leant in from the hips as 
 (`PersonPrior(lean=True)`, `loss.robot_label_person_trunk: lean`; the person's height told by the static body's top
 row; `lean@REACH,DEG[,EXTRA[,BEYOND]]`: an arm's reach of REACH times the height, at most DEG degrees of lean, 0.38
 and 45 by default, up to EXTRA degrees more than the reach needs, 0 by default, and the hand drawn on BEYOND m past
-the TCP, 0 by default; MODE+own takes the static bodies from the scored videos themselves, unlabelled, instead of
-the train videos: what a prior fitted to the video being converted would see); MODE:right (or :left) draws every arm
-from that shoulder instead of either. P is the share of frames that get one (0: the plain reader of this loop).
-Trained on `data/demo/robot` at 64 px in the workspace crop for 1,500 steps of batch 32 (training seed SEED), scored
-on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90); PICTURE saves eight of the
-training inputs. With --shape, nothing is trained: it prints how the drawn silhouettes' shape (at J_E's input)
-compares with the person's unlabelled train frames and the robot's (`silhouette_shape`), a check of the prior that
-needs no label.
+the TCP, 0 by default; MODE+reach draws the prior only into frames whose TCP a standing person reaches within the
+lean's cap (P of all frames, as before); MODE+own takes the static bodies from the scored videos themselves,
+unlabelled, instead of the train videos: what a prior fitted to the video being converted would see); MODE:right (or
+:left) draws every arm from that shoulder instead of either. P is the share of frames that get one (0: the plain
+reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace crop for 1,500 steps of batch 32
+(training seed SEED), scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90);
+PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints how the drawn silhouettes'
+shape (at J_E's input) compares with the person's unlabelled train frames and the robot's (`silhouette_shape`), a
+check of the prior that needs no label.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png]
     .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
@@ -46,6 +47,7 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     from robot.ur_ik import tcp_position
 
     label = mode
+    mode, reachable_only = (mode[:-len("+reach")], True) if mode.endswith("+reach") else (mode, False)
     mode, transductive = (mode[:-len("+own")], True) if mode.endswith("+own") else (mode, False)
     mode, _, shape = mode.partition("@")
     mode, _, arm = mode.partition(":")
@@ -78,10 +80,21 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
         prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean", reach=reach,
                             lean_max=np.radians(most), lean_extra=np.radians(extra), hand_beyond=beyond)
 
+    reachable = np.ones(n, bool)
+    if reachable_only:  # frames whose TCP a standing person of 1.75 m reaches with either arm within the lean's cap
+        from datasets.person_prior import lean_in
+
+        hip = stand + [0, 0, 0.53 * 1.75]
+        arm = ARM_REACH * 1.75
+        for i in range(n):
+            reachable[i] = any(np.linalg.norm(hip + lean_in(hip, sh, tcp[i], arm) @ (sh - hip) - tcp[i]) <= arm
+                               for sh in (stand + [0, 0.18, 1.41], stand + [0, -0.18, 1.41]))
+        print(f"{reachable.mean():.0%} of the robot frames reachable; the prior draws only those", flush=True)
+
     def sample(i: int, r: np.random.Generator | None = None, force: bool = False) -> torch.Tensor:
         r = rng if r is None else r
         img = sil[i]
-        if force or r.random() < p_stick:
+        if force or (r.random() < p_stick / reachable.mean() and reachable[i]):
             if mode in ("static_arm", "lean"):
                 img = prior.frame(img, masks[i], tcp[i], r)
             else:
