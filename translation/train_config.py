@@ -89,7 +89,7 @@ class LossConfig:
     # How that person's trunk stands: "upright" (the static body as it is) or "lean" (the static body's upper half
     # turned about the hips, leant in towards the TCP as far as an arm of the person's proportions needs, up to 45
     # degrees: near hands move the arm alone, far ones make the person lean in, as people do).
-    robot_label_person_trunk: str = "upright"
+    robot_label_person_trunk: Literal["upright", "lean"] = "upright"
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

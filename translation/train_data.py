@@ -65,9 +65,6 @@ class TrainingData:
         if not 0 <= cfg.loss.robot_label_person <= 1:
             raise DataError(f"loss.robot_label_person is a share of frames in [0, 1], found "
                             f"{cfg.loss.robot_label_person}")
-        if cfg.loss.robot_label_person_trunk not in ("upright", "lean"):
-            raise DataError(f"loss.robot_label_person_trunk is upright or lean, found "
-                            f"{cfg.loss.robot_label_person_trunk!r}")
         if (cfg.loss.robot_label_person > 0 or cfg.loss.robot_label_mask) and (
                 not labels or cfg.model.encoder_input != "silhouette"):
             raise DataError("loss.robot_label_person and loss.robot_label_mask change J_E's labelled robot "
@@ -197,10 +194,11 @@ class TrainingData:
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_label_batch):
                 rgb = self.robot.rgb(int(i))
                 frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
+                mask = self.robot.mask(int(i)) if self.robot.load_masks else None
                 if self.cfg.loss.robot_label_mask:  # the robot solid, as a person's silhouette is
-                    frame = np.where(self.robot.mask(int(i))[..., None], np.uint8(255), frame)
+                    frame = np.where(mask[..., None], np.uint8(255), frame)
                 if self.person is not None and rng.random() < self.cfg.loss.robot_label_person:
-                    frame = self.person.frame(frame, self.robot.mask(int(i)), self._tcp[i], rng)
+                    frame = self.person.frame(frame, mask, self._tcp[i], rng)
                 out["label_robot"].append(self.preprocess(frame, rng, flip=False))
                 out["label_joints"].append(torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32)))
         batch = {k: torch.stack(v) for k, v in out.items() if v}

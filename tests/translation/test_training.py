@@ -187,10 +187,13 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     leant = lean.batch(5)["label_robot"]
     assert not torch.equal(leant, drawn) and on_body(leant) > on_body(plain)
     for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"), ({"robot_label_person": 0.5,
-                                                                         "lambda_robot_label": 0.0}, "need"),
-                       ({"robot_label_person": 0.5, "robot_label_person_trunk": "bent"}, "upright or lean")):
+                                                                         "lambda_robot_label": 0.0}, "need")):
         with pytest.raises(DataError, match=match):
             data(**bad)
+    from typed_config import ConfigError
+
+    with pytest.raises(ConfigError, match="robot_label_person_trunk: expected one of \\['upright', 'lean'\\]"):
+        data(robot_label_person=0.5, robot_label_person_trunk="bent")
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)},
                             loss={"lambda_robot_label": 1.0, "robot_label_person": 0.5})
     with pytest.raises(DataError, match="encoder_input: silhouette"):
