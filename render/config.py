@@ -104,11 +104,12 @@ class MotionConfig:
     max_tries: int = 400  # rejected samples before the config is declared unsatisfiable
     # Where the waypoints are drawn. "joint": uniformly within the joint limits (most of it in the air above the
     # pedestal). "workspace": the paper's "within the designated workspace": a TCP position uniform in
-    # workspace_box (world x, y, z ranges: over the table, from just above it to 40 cm up), the gripper pointing
+    # workspace_box (world x, y, z ranges: over the table, from just above it to 28 cm up, where a tabletop task's
+    # hand works; 43 cm up before, which set the reader's mean TCP 10 cm above the hands'), the gripper pointing
     # down tilted by up to max_tilt_deg and turned by up to max_yaw_deg from the base-to-target direction, solved by
     # the closed-form IK nearest the previous waypoint (the reference's elbow-up, wrist-down branch from home).
     space: Literal["joint", "workspace"] = "joint"
-    workspace_box: list[Vec2] = field(default_factory=lambda: [(0.35, 1.0), (-0.55, 0.55), (0.76, 1.15)])
+    workspace_box: list[Vec2] = field(default_factory=lambda: [(0.35, 1.0), (-0.55, 0.55), (0.76, 1.0)])
     max_tilt_deg: float = 25.0
     max_yaw_deg: float = 45.0
     workspace_max_step: float = 2.0  # rad: a waypoint needing a larger change of any joint is drawn again

@@ -15,9 +15,11 @@ reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace cro
 (training seed SEED), scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90);
 PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints how the drawn silhouettes'
 shape (at J_E's input) compares with the person's unlabelled train frames and the robot's (`silhouette_shape`), a
-check of the prior that needs no label.
+check of the prior that needs no label. --steps sets the training steps; --tcp-z-max Z trains only on the robot
+frames whose TCP is at most Z m high (what robot data rendered in a lower workspace box would give, fewer frames);
+--robot DIR trains on other labelled robot data than `data/demo/robot`.
 
-    .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png]
+    .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png] [--steps N] [--tcp-z-max Z] [--robot DIR]
     .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
 """
 
@@ -34,7 +36,8 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 
-def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -> None:
+def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, steps: int = 1500,
+         tcp_z_max: float | None = None, robot: str = "data/demo/robot") -> None:
     import torch
 
     from bench.joint_ceiling import fit_reader, probe_scene, reader_line, scored_sets
@@ -55,7 +58,7 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
         raise SystemExit(f"MODE is union, replace, static_arm or lean (:right or :left for one arm), found {mode!r}")
     torch.set_num_threads(2)
     scene, box, empty, base, offset = probe_scene()
-    data = RobotFrames(ROOT / "data/demo/robot", load_masks=True)
+    data = RobotFrames(ROOT / robot, load_masks=True)
     n = len(data)
     to_sil = Silhouette(empty)
     sil = np.stack([to_sil(data.rgb(i)) for i in range(n)])
@@ -64,6 +67,11 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
     z_all = torch.from_numpy(np.asarray(data.labels["joints_norm"], np.float32))
     pre = Preprocess(64, 64, box)
     rng = np.random.default_rng(seed)
+    pool = np.arange(n)  # the frames training draws from
+    if tcp_z_max is not None:  # as robot data rendered in a lower workspace box would be
+        pool = np.flatnonzero(tcp[:, 2] <= tcp_z_max)
+        print(f"{len(pool)} of {n} robot frames have the TCP at most {tcp_z_max} m high; training draws only those "
+              f"(TCP height mean {tcp[pool, 2].mean():.3f} m against {tcp[:, 2].mean():.3f})", flush=True)
     camera, stand = Camera.from_config(scene.camera, sil.shape[1]), np.array([*scene.human.stand_position, 0.0])
     person = StickPerson(camera, stand, arm or "either")
     if mode in ("static_arm", "lean"):
@@ -117,16 +125,17 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None) -
         save_picture(picture, sil, [sample(i, own, True) for i in range(0, 400, 50)], tcp, camera, pre, to_sil)
 
     def batch():
-        idx = rng.integers(0, n, 32)
+        idx = pool[rng.integers(0, len(pool), 32)]
         return silhouette_augment(torch.stack([sample(int(i)) for i in idx]), 2, rng), z_all[idx]
 
     torch.manual_seed(seed)
     t0 = time.perf_counter()
-    net = fit_reader(batch, z_all.shape[1])
+    net = fit_reader(batch, z_all.shape[1], steps)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
     line = reader_line(reader, scored_sets(), base, offset)
-    print(f"{label} {p_stick}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
+    extra = (f", {steps} steps" if steps != 1500 else "") + (f", robot data {robot}" if robot != "data/demo/robot" else "") + (f", TCP z <= {tcp_z_max}" if tcp_z_max is not None else "")
+    print(f"{label} {p_stick}{extra}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
 
 
 def silhouette_shape(rows: dict) -> str:
@@ -174,8 +183,16 @@ def save_picture(path: str, sil, drawn, tcp, camera, pre, to_sil) -> None:
 
 
 if __name__ == "__main__":
-    if "--shape" in sys.argv:
-        main(sys.argv[1], float(sys.argv[2]), 0, "--shape")
-    else:
-        main(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 0,
-             sys.argv[4] if len(sys.argv) > 4 else None)
+    import argparse
+
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mode")
+    p.add_argument("p", type=float)
+    p.add_argument("seed", nargs="?", type=int, default=0)
+    p.add_argument("picture", nargs="?")
+    p.add_argument("--shape", action="store_true", help="print the silhouettes' shape table; train nothing")
+    p.add_argument("--steps", type=int, default=1500, help="training steps of batch 32 (default 1500)")
+    p.add_argument("--tcp-z-max", type=float, help="train only on the robot frames whose TCP is at most this high (m)")
+    p.add_argument("--robot", default="data/demo/robot", help="the labelled robot data (default data/demo/robot)")
+    a = p.parse_args()
+    main(a.mode, a.p, a.seed, "--shape" if a.shape else a.picture, a.steps, a.tcp_z_max, a.robot)
