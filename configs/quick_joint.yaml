@@ -23,7 +23,8 @@ loss:
   # from an unlabelled train video laid in, its trunk leant in from the hips as far as an arm of a person's
   # proportions needs to reach the robot's TCP, the arm drawn to it; no human label. Upright and on half of them,
   # it took make demo's median from 17 to 16 cm and its p90 from 31 to 35; leant in, on 30%, to 12.4 cm (p90 26.3)
-  # on the test demos and 13.4 (27.6) on the seed-1 demos (docs/results.md).
+  # on the test demos and 13.4 (27.6) on the seed-1 demos; with the robot data's workspace box lowered to where a
+  # tabletop hand works (render/config.py), to 10.1 (19.9) and 10.1 (19.3) (docs/results.md).
   robot_label_person: 0.3
   robot_label_person_trunk: lean
   # J_E's one teacher is the robot labels. J(x) grounds G(x) through L_diff, not the other way: G(x) pulling J_E

@@ -134,7 +134,9 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
     line = reader_line(reader, scored_sets(), base, offset)
-    extra = (f", {steps} steps" if steps != 1500 else "") + (f", robot data {robot}" if robot != "data/demo/robot" else "") + (f", TCP z <= {tcp_z_max}" if tcp_z_max is not None else "")
+    extra = ((f", {steps} steps" if steps != 1500 else "")
+             + (f", robot data {robot}" if robot != "data/demo/robot" else "")
+             + (f", TCP z <= {tcp_z_max}" if tcp_z_max is not None else ""))
     print(f"{label} {p_stick}{extra}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
 
 

@@ -1,0 +1,146 @@
+"""The joint route's accuracy, trained and scored on this machine: the evidence table of the joint-route issue.
+
+    .venv/bin/python bench/joint_route.py --row quick=runs/quick_joint/checkpoints/final.pt \
+        --row bench=configs/bench_joint.yaml [--runs runs/bench] [--out bench/results/joint_route.json]
+
+A row is NAME=CONFIG.yaml, trained by `train.py` into RUNS/NAME unless RUNS/NAME/checkpoints/final.pt is already
+there (a second run only scores it; training's wall and CPU minutes are kept in RUNS/NAME/bench_train.json), or
+NAME=CHECKPOINT.pt, scored as it is. Every row is scored by `evaluate.py report` (the report's own figures, the
+judge `runs/judge/judge.pt`, made by `make demo`) on the built-in test demos and on all demos of a second set
+rendered with seed 1 (`data/bench/demos_seed1`, rendered when missing): the TCP-to-hand error, median and p90 in cm,
+the wrapped joint RMSE, the share of frames within the joint limits and free of self-collision, G(x)'s silhouette
+IoU against the reference renders. Baselines: the train demos' mean hand position through the IK, and the robot
+data's mean pose (`data/demo/robot`). Prints a table and writes JSON (atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+PY = sys.executable
+SETS = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all")}
+
+
+def child_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def train(name: str, config: Path, runs: Path) -> tuple[Path, dict]:
+    """RUNS/NAME/checkpoints/final.pt, trained from `config` when missing; and its training's cost."""
+    out = runs / name
+    ckpt, cost_file = out / "checkpoints" / "final.pt", out / "bench_train.json"
+    if not ckpt.is_file():
+        t0, c0 = time.perf_counter(), child_cpu_s()
+        subprocess.run([PY, "train.py", "--config", str(config), "--out", str(out)], check=True, cwd=ROOT)
+        from datasets.format import write_json_atomic
+
+        write_json_atomic(cost_file, {"config": str(config), "wall_min": (time.perf_counter() - t0) / 60,
+                                      "cpu_min": (child_cpu_s() - c0) / 60})
+    cost = json.loads(cost_file.read_text()) if cost_file.is_file() else {}
+    return ckpt, cost
+
+
+def report(ckpt: Path, out: Path) -> tuple[dict, int]:
+    """({set name: the joint model's metrics} of `evaluate.py report` on each of SETS, the checkpoint's step)."""
+    scores, step = {}, 0
+    for name, (demos, split) in SETS.items():
+        folder = out / ("report_" + name.replace(" ", ""))
+        subprocess.run([PY, "evaluate.py", "report", "--checkpoints", str(ckpt), "--demos", demos, "--split", split,
+                        "--judge", "runs/judge/judge.pt", "--out", str(folder), "--videos", "0"], check=True,
+                       cwd=ROOT, stdout=subprocess.DEVNULL)
+        metrics = json.loads((folder / "metrics.json").read_text())
+        model = next(m for m in metrics["models"] if m["mode"] == "joint")
+        scores[name], step = model["metrics"], int(model.get("step") or 0)
+    return scores, step
+
+
+def constants() -> dict:
+    """{baseline name: {set name: {median, p90}}}: one pose for every frame."""
+    from bench.joint_ceiling import frames_and_truth, hand_constant
+    from conversion.robot import RobotStage, dataset_scene
+    from datasets.robot_frames import RobotFrames
+    from evaluation.metrics import tcp_error_cm
+    from robot.joint_space import JointSpace
+
+    scene, _ = dataset_scene(ROOT / SETS["test"][0])
+    with RobotStage(scene) as stage:
+        base, offset = stage.base_pose(), stage.tcp_offset
+        space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))
+    bank = np.asarray(RobotFrames(ROOT / "data/demo/robot").labels["joints_rad"])
+    poses = {"constant: the train demos' mean hand through the IK": hand_constant(ROOT / SETS["test"][0], base, space,
+                                                                                  offset),
+             "constant: the robot data's mean pose": bank.mean(0)}
+    out = {}
+    for label, q in poses.items():
+        out[label] = {}
+        for name, (demos, split) in SETS.items():
+            hand = frames_and_truth(ROOT / demos, split)[2]
+            e = tcp_error_cm(np.tile(q, (len(hand), 1)), hand, base, offset)
+            out[label][name] = {"median": float(np.median(e)), "p90": float(np.percentile(e, 90))}
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--row", action="append", required=True, metavar="NAME=CONFIG.yaml|CHECKPOINT.pt")
+    p.add_argument("--runs", type=Path, default=ROOT / "runs" / "bench")
+    p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "joint_route.json")
+    args = p.parse_args()
+    rows = []
+    for spec in args.row:
+        name, sep, path = spec.partition("=")
+        if not sep or not name or Path(path).suffix not in (".yaml", ".pt"):
+            raise SystemExit(f"--row: expected NAME=CONFIG.yaml or NAME=CHECKPOINT.pt, found {spec!r}")
+        rows.append((name, Path(path)))
+    if not (ROOT / SETS["seed 1"][0] / "dataset.json").is_file():
+        subprocess.run([PY, "-m", "render", "human-demos", "--out", SETS["seed 1"][0], "--demos", "10",
+                        "--random-frames", "0", "--size", "128", "--workers", "2", "--seed", "1", "--quiet"],
+                       check=True, cwd=ROOT)
+
+    from bench.machine import cpu_name
+    from datasets.format import write_json_atomic
+
+    results = []
+    for name, path in rows:
+        ckpt, cost = train(name, path, args.runs) if path.suffix == ".yaml" else (path, {})
+        scores, steps = report(ckpt, args.runs / name)
+        results.append({"name": name, "source": str(path), "checkpoint": str(ckpt), "steps": steps, **cost,
+                        "sets": {s: {k: scores[s].get(k) for k in (
+                            "ee_error_cm_median", "ee_error_cm_p90", "joint_rmse_rad", "within_limits",
+                            "free_of_self_collision", "iou_G")} for s in SETS}})
+    base = constants()
+
+    def f(v, fmt="{:.1f}"):
+        return "" if v is None else fmt.format(v)
+
+    lines = [f"Joint route, TCP-to-hand error in cm, median (p90) (CPU: {cpu_name()})", "",
+             "| row | test demos | seed-1 demos | joint RMSE, rad (test) | within limits / collision-free (test) | "
+             "G(x) IoU (test) | steps | training, wall / CPU min |", "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        t, s1 = r["sets"]["test"], r["sets"]["seed 1"]
+        lines.append(f"| {r['name']} | {f(t['ee_error_cm_median'])} ({f(t['ee_error_cm_p90'])}) | "
+                     f"{f(s1['ee_error_cm_median'])} ({f(s1['ee_error_cm_p90'])}) | "
+                     f"{f(t['joint_rmse_rad'], '{:.3f}')} | "
+                     f"{f(t['within_limits'], '{:.0%}')} / {f(t['free_of_self_collision'], '{:.0%}')} | "
+                     f"{f(t['iou_G'], '{:.3f}')} | {r['steps']} | {f(r.get('wall_min'))} / {f(r.get('cpu_min'))} |")
+    for label, v in base.items():
+        lines.append(f"| {label} | {v['test']['median']:.1f} ({v['test']['p90']:.1f}) | "
+                     f"{v['seed 1']['median']:.1f} ({v['seed 1']['p90']:.1f}) | | | | | |")
+    print("\n".join(lines))
+    write_json_atomic(args.out, {"cpu": cpu_name(), "rows": results, "constants": base})
+
+
+if __name__ == "__main__":
+    main()
