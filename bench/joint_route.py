@@ -9,7 +9,8 @@ NAME=CHECKPOINT.pt, scored as it is. Every row is scored by `evaluate.py report`
 judge `runs/judge/judge.pt`, made by `make demo`) on the built-in test demos and on all demos of a second set
 rendered with seed 1 (`data/bench/demos_seed1`, rendered when missing): the TCP-to-hand error, median and p90 in cm,
 the wrapped joint RMSE, the share of frames within the joint limits and free of self-collision, G(x)'s silhouette
-IoU against the reference renders. Baselines: the train demos' mean hand position through the IK, and the robot
+IoU against the reference renders; a checkpoint without the joint branch (plain CycleGAN) is scored by the judge
+reading its G(x), R(G(x)), the median only. Baselines: the train demos' mean hand position through the IK, and the robot
 data's mean pose (`data/demo/robot`). Prints a table and writes JSON (atomically).
 """
 
@@ -61,8 +62,10 @@ def report(ckpt: Path, out: Path) -> tuple[dict, int]:
                         "--judge", "runs/judge/judge.pt", "--out", str(folder), "--videos", "0"], check=True,
                        cwd=ROOT, stdout=subprocess.DEVNULL)
         metrics = json.loads((folder / "metrics.json").read_text())
-        model = next(m for m in metrics["models"] if m["mode"] == "joint")
-        scores[name], step = model["metrics"], int(model.get("step") or 0)
+        model = metrics["models"][0]  # the one checkpoint named
+        scores[name], step = dict(model["metrics"]), int(model.get("step") or 0)
+        if model["mode"] != "joint":  # no J_E (plain CycleGAN): the judge reading G(x), R(G(x)), is its trajectory
+            scores[name]["ee_error_cm_median"] = scores[name].get("judge_ee_error_cm_median")
     return scores, step
 
 
