@@ -128,13 +128,16 @@ def main() -> None:
     def f(v, fmt="{:.1f}"):
         return "" if v is None else fmt.format(v)
 
+    def cm(m):  # median (p90), or the median alone where there is no p90 (R(G(x)))
+        return f(m["ee_error_cm_median"]) + (f" ({f(m['ee_error_cm_p90'])})" if m.get("ee_error_cm_p90") else "")
+
     lines = [f"Joint route, TCP-to-hand error in cm, median (p90) (CPU: {cpu_name()})", "",
              "| row | test demos | seed-1 demos | joint RMSE, rad (test) | within limits / collision-free (test) | "
              "G(x) IoU (test) | steps | training, wall / CPU min |", "|---|---|---|---|---|---|---|---|"]
     for r in results:
         t, s1 = r["sets"]["test"], r["sets"]["seed 1"]
-        lines.append(f"| {r['name']} | {f(t['ee_error_cm_median'])} ({f(t['ee_error_cm_p90'])}) | "
-                     f"{f(s1['ee_error_cm_median'])} ({f(s1['ee_error_cm_p90'])}) | "
+        name = r["name"] + ("" if t.get("joint_rmse_rad") is not None else ", R(G(x))")
+        lines.append(f"| {name} | {cm(t)} | {cm(s1)} | "
                      f"{f(t['joint_rmse_rad'], '{:.3f}')} | "
                      f"{f(t['within_limits'], '{:.0%}')} / {f(t['free_of_self_collision'], '{:.0%}')} | "
                      f"{f(t['iou_G'], '{:.3f}')} | {r['steps']} | {f(r.get('wall_min'))} / {f(r.get('cpu_min'))} |")
