@@ -85,11 +85,11 @@ def constants() -> dict:
     poses = {"constant: the train demos' mean hand through the IK": hand_constant(ROOT / SETS["test"][0], base, space,
                                                                                   offset),
              "constant: the robot data's mean pose": bank.mean(0)}
+    hands = {name: frames_and_truth(ROOT / demos, split)[2] for name, (demos, split) in SETS.items()}  # read once
     out = {}
     for label, q in poses.items():
         out[label] = {}
-        for name, (demos, split) in SETS.items():
-            hand = frames_and_truth(ROOT / demos, split)[2]
+        for name, hand in hands.items():
             e = tcp_error_cm(np.tile(q, (len(hand), 1)), hand, base, offset)
             out[label][name] = {"median": float(np.median(e)), "p90": float(np.percentile(e, 90))}
     return out
