@@ -27,7 +27,18 @@ ARMS = {"either": 0, "right": -1, "left": 1}
 STATIC_SHARE = 0.5  # a pixel set in at least this share of a video's silhouettes is the body's
 STATIC_MIN_FRAMES = 10  # fewer frames than this say too little about what stays still
 ARM_REACH = 0.38  # shoulder to the middle of the palm, as a share of the body's height (upper arm, forearm, hand)
+UPPER_ARM, FOREARM = 0.186, 0.196  # its two bones: shoulder to elbow; elbow to the palm's middle (forearm, half a hand)
 LEAN_MAX = np.radians(45)  # the most a person leans in from the hips to reach
+
+
+def twist_in(neck: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, most: float) -> np.ndarray:
+    """`shoulder` turned about the vertical through `neck` towards `hand` (horizontally) by up to `most` radians: a
+    person reaching turns the trunk so that the reaching shoulder comes forward, before (and as well as) leaning in."""
+    s, d = (shoulder - neck) * [1, 1, 0], (hand - neck) * [1, 1, 0]
+    gap = np.arctan2(s[0] * d[1] - s[1] * d[0], s @ d)  # signed angle from the shoulder's side to the hand
+    a = np.clip(gap, -most, most)
+    c, n = np.cos(a), np.sin(a)
+    return neck + np.array([c * s[0] - n * s[1], n * s[0] + c * s[1], shoulder[2] - neck[2]])
 
 
 def body_height(body: np.ndarray, camera, stand: np.ndarray) -> float:
@@ -92,6 +103,27 @@ class StickPerson:
         """A bent elbow between a shoulder and a hand (world): their midpoint, up to 15 cm lower."""
         return 0.5 * (shoulder + hand) + [0, 0, -rng.uniform(0, 0.15)]
 
+    @staticmethod
+    def elbow_ik(shoulder: np.ndarray, hand: np.ndarray, h: float, side: float, rng: np.random.Generator) -> np.ndarray:
+        """The elbow of an arm of a person's proportions (upper arm UPPER_ARM, forearm and hand to the palm's middle
+        FOREARM, of the height `h`) from `shoulder` to `hand` (world): where the two bones meet, hanging down and a
+        little out to the arm's side (`side`, +y left), turned about the shoulder-hand line by up to 20 degrees; on
+        the line when the hand is beyond the arm's reach (the arm straight, stretched to it)."""
+        a, b = UPPER_ARM * h, FOREARM * h
+        v = hand - shoulder
+        d = float(np.linalg.norm(v))
+        u = v / max(d, 1e-9)
+        if d >= a + b:
+            return shoulder + a / (a + b) * v
+        d = max(d, abs(a - b) + 1e-6)
+        cos = np.clip((a * a + d * d - b * b) / (2 * a * d), -1.0, 1.0)
+        pole = np.array([0.0, 0.3 * np.sign(side), -1.0])
+        w = pole - (pole @ u) * u
+        w /= max(np.linalg.norm(w), 1e-9)
+        t = np.radians(rng.uniform(-20, 20))  # turn w about u
+        w = np.cos(t) * w + np.sin(t) * np.cross(u, w)
+        return shoulder + a * (cos * u + np.sqrt(1 - cos * cos) * w)
+
     def draw_arm(self, img: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, elbow: np.ndarray,
                  px_per_m: float, beyond: float = 0.0) -> np.ndarray:
         """An upper arm and a forearm (9 and 8 cm thick at `px_per_m`) through three world points, into `img`; with
@@ -141,7 +173,7 @@ class PersonPrior:
 
     def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either", lean: bool = False,
                  reach: float = ARM_REACH, lean_max: float = LEAN_MAX, lean_extra: float = 0.0,
-                 hand_beyond: float = 0.0):
+                 hand_beyond: float = 0.0, twist_max: float = 0.0, elbow: str = "midpoint"):
         if not bodies:
             raise ValueError("the person prior needs the static body of at least one person video")
         self.bodies, self.person, self.lean = bodies, StickPerson(camera, stand, arm), lean
@@ -149,6 +181,10 @@ class PersonPrior:
         # needs (radians, drawn per frame: people lean in a little for near hands too).
         self.reach, self.lean_max, self.lean_extra = reach, lean_max, lean_extra
         self.hand_beyond = hand_beyond  # with lean: how far (m) the drawn hand goes on past the TCP (fingers)
+        self.twist_max = twist_max  # with lean: the most (radians) the trunk turns the reaching shoulder to the hand
+        if elbow not in ("midpoint", "bones"):
+            raise ValueError(f"the prior's elbow is 'midpoint' or 'bones', found {elbow!r}")
+        self.elbow = elbow  # with lean: 'midpoint' (StickPerson.elbow) or 'bones' (StickPerson.elbow_ik)
         self.heights = [body_height(b, camera, stand) for b in bodies] if lean else None
 
     def frame(self, silhouette: np.ndarray, robot_mask: np.ndarray, tcp: np.ndarray,
@@ -175,6 +211,8 @@ class PersonPrior:
         p = self.person
         c, side, hip, neck = p.stance(h, rng)
         shoulder = neck + [0, side, -0.02]
+        if self.twist_max > 0:
+            shoulder = twist_in(neck, shoulder, hand, self.twist_max)
         extra = rng.uniform(0, self.lean_extra) if self.lean_extra > 0 else 0.0
         rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * self.reach * h, self.lean_max, extra)
         # The image map of the trunk's turn: the one affine map that takes the hips', the neck's and a point on the
@@ -190,4 +228,5 @@ class PersonPrior:
         turned = cv2.warpAffine(upper.astype(np.uint8), m, img.shape[::-1], flags=cv2.INTER_NEAREST) > 0
         img[(body & ~upper) | turned] = 255
         shoulder = hip + rot @ (shoulder - hip)
-        p.draw_arm(img, shoulder, hand, p.elbow(shoulder, hand, rng), p._px_per_m(c + [0, 0, 1.0]), self.hand_beyond)
+        elbow = p.elbow_ik(shoulder, hand, h, side, rng) if self.elbow == "bones" else p.elbow(shoulder, hand, rng)
+        p.draw_arm(img, shoulder, hand, elbow, p._px_per_m(c + [0, 0, 1.0]), self.hand_beyond)

@@ -62,6 +62,9 @@ class TrainingData:
         mode = cfg.model.mode
         self.silhouette: Silhouette | None = None
         labels = mode == "joint" and cfg.loss.lambda_robot_label > 0
+        if not 0 <= cfg.loss.robot_label_person_twist <= 90:
+            raise DataError(f"loss.robot_label_person_twist is the trunk's most turn in degrees, in [0, 90], found "
+                            f"{cfg.loss.robot_label_person_twist}")
         if not 0 <= cfg.loss.robot_label_person <= 1:
             raise DataError(f"loss.robot_label_person is a share of frames in [0, 1], found "
                             f"{cfg.loss.robot_label_person}")
@@ -131,8 +134,10 @@ class TrainingData:
         size = self.robot.size[0]
         camera = Camera.from_config(self._scene.camera, size)
         tcp = tcp_position(np.asarray(self.robot.labels["joints_rad"], float), *self._tcp_frame)
+        loss = self.cfg.loss
         return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
-                           lean=self.cfg.loss.robot_label_person_trunk == "lean"), tcp
+                           lean=loss.robot_label_person_trunk == "lean",
+                           twist_max=np.radians(loss.robot_label_person_twist)), tcp
 
     @property
     def joint_names(self) -> list[str]:

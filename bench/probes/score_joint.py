@@ -2,9 +2,11 @@
 test demos and on a second demo set (all demos of `data/bench/demos_seed1`), next to the constant at the train
 demos' mean hand position through the IK; plus the share of frames within limits and free of collision.
 `--background median`: a silhouette J_E reads each demo against the median of its own frames
-(`convert.py --background median`) instead of the empty scene stored in the checkpoint.
+(`convert.py --background median`) instead of the empty scene stored in the checkpoint. `--ensemble` adds a row for
+the mean of the checkpoints' J_E(x) in normalised joints (an ensemble of training seeds).
 
     .venv/bin/python bench/probes/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
+        [--ensemble]
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 
-def main(paths: list[str], background: str | None = None) -> None:
+def main(paths: list[str], background: str | None = None, ensemble: bool = False) -> None:
     import torch
 
     from bench.joint_ceiling import SEED1, hand_constant
@@ -43,31 +45,34 @@ def main(paths: list[str], background: str | None = None) -> None:
             e = tcp_error_cm(np.tile(q_const, (len(hand), 1)), hand, base, offset)
             print(f"constant (mean train hand through IK), {name}: median {np.median(e):.1f} cm, "
                   f"p90 {np.percentile(e, 90):.1f}")
+        readings = {}
         for path in paths:
             model = Translator.load(path, device="cpu")
-            lo, hi = model.joint_limits
             for name, ds in sets.items():
-                z, hand, fg = [], [], []
+                z = []
                 for d in ds:
                     if background == "median":
                         model.use_background(median_background(iter(d.frames), len(d.frames), d.name))
-                    out = model.infer(d.frames, images=False)
-                    z.append(out["joints"])
-                    fg.append(out.get("foreground", np.zeros(len(d.frames))))
-                    hand.append(d.truth["hand_position"])
-                z, hand = np.concatenate(z), np.concatenate(hand)
+                    z.append(model.infer(d.frames, images=False)["joints"])
+                readings[path, name] = np.concatenate(z)
+        rows = [(p, [p]) for p in paths] + ([(f"ensemble of {len(paths)}", paths)] if ensemble else [])
+        lo, hi = model.joint_limits
+        for label, members in rows:
+            for name, ds in sets.items():
+                z = np.mean([readings[m, name] for m in members], axis=0)
+                hand = np.concatenate([d.truth["hand_position"] for d in ds])
                 q = lo + z * (hi - lo)
                 e = tcp_error_cm(q, hand, base, offset)
                 flags = stage.collision_flags(q, 0.0)
                 free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
-                print(f"{path}{' (median background)' if background else ''}, {name}: median {np.median(e):.1f} cm, "
-                      f"p90 {np.percentile(e, 90):.1f}, spread {z.std(0).mean():.3f}, collision-free {free:.0%}, "
-                      f"foreground {np.concatenate(fg).mean():.3f}", flush=True)
-
+                print(f"{label}{' (median background)' if background else ''}, {name}: median {np.median(e):.1f} cm, "
+                      f"p90 {np.percentile(e, 90):.1f}, spread {z.std(0).mean():.3f}, collision-free {free:.0%}",
+                      flush=True)
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("checkpoints", nargs="+")
     p.add_argument("--background", choices=["median"])
+    p.add_argument("--ensemble", action="store_true")
     a = p.parse_args()
-    main(a.checkpoints, a.background)
+    main(a.checkpoints, a.background, a.ensemble)

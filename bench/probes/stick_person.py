@@ -1,23 +1,24 @@
 """A probe: the silhouette reader R trained with a person drawn into the robot silhouettes, its hand at the robot's TCP
-(`datasets.person_prior`: a prior with no human label in it; a person stands where the robot is mounted and reaches
-with one arm). MODE `union` draws a whole stick person over the robot, `replace` erases the robot first (its mask),
+(`datasets.person_prior`: a prior with no human label in it; a person stands where the robot is mounted and reaches with
+one arm). MODE `union` draws a whole stick person over the robot, `replace` erases the robot first (its mask),
 `static_arm` erases the robot, lays the static body of an unlabelled train video of the person (the pixels set in at
 least half its frames) and draws an arm alone (`datasets.person_prior.PersonPrior`, what `loss.robot_label_person`
 trains J_E with); `lean` does the same with the trunk leant in from the hips as far as the hand needs
-(`PersonPrior(lean=True)`, `loss.robot_label_person_trunk: lean`; the person's height told by the static body's top
-row; `lean@REACH,DEG[,EXTRA[,BEYOND]]`: an arm's reach of REACH times the height, at most DEG degrees of lean, 0.38
-and 45 by default, up to EXTRA degrees more than the reach needs, 0 by default, and the hand drawn on BEYOND m past
-the TCP, 0 by default; MODE+reach draws the prior only into frames whose TCP a standing person reaches within the
-lean's cap (P of all frames, as before); MODE+own takes the static bodies from the scored videos themselves,
-unlabelled, instead of the train videos: what a prior fitted to the video being converted would see); MODE:right (or
-:left) draws every arm from that shoulder instead of either. P is the share of frames that get one (0: the plain
-reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace crop for 1,500 steps of batch 32
-(training seed SEED), scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median and p90);
-PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints how the drawn silhouettes'
-shape (at J_E's input) compares with the person's unlabelled train frames and the robot's (`silhouette_shape`), a
-check of the prior that needs no label. --steps sets the training steps; --tcp-z-max Z trains only on the robot
-frames whose TCP is at most Z m high (what robot data rendered in a lower workspace box would give, fewer frames);
---robot DIR trains on other labelled robot data than `data/demo/robot`.
+(`PersonPrior(lean=True)`, `loss.robot_label_person_trunk: lean`; the person's height told by the static body's top row;
+`lean@REACH,DEG[,EXTRA[,BEYOND[,TWIST]]]`: an arm's reach of REACH times the height, at most DEG degrees of lean, 0.38
+and 45 by default, up to EXTRA degrees more than the reach needs, the hand drawn on BEYOND m past the TCP, and the trunk
+turned by up to TWIST degrees to bring the reaching shoulder forward, each 0 by default; lean+bones puts the elbow where
+a person's upper arm and forearm meet instead of half-way); MODE+reach draws the prior only into frames whose TCP a
+standing person reaches within the lean's cap (P of all frames, as before); MODE+own takes the static bodies from the
+scored videos themselves, unlabelled, instead of the train videos: what a prior fitted to the video being converted
+would see); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the share of frames that
+get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace crop for 1,500 steps
+of batch 32 (training seed SEED), scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median
+and p90); PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints how the drawn
+silhouettes' shape (at J_E's input) compares with the person's unlabelled train frames and the robot's
+(`silhouette_shape`), a check of the prior that needs no label. --steps sets the training steps; --tcp-z-max Z trains
+only on the robot frames whose TCP is at most Z m high (what robot data rendered in a lower workspace box would give,
+fewer frames); --robot DIR trains on other labelled robot data than `data/demo/robot`.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png] [--steps N] [--tcp-z-max Z] [--robot DIR]
     .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
@@ -54,6 +55,7 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
     mode, transductive = (mode[:-len("+own")], True) if mode.endswith("+own") else (mode, False)
     mode, _, shape = mode.partition("@")
     mode, _, arm = mode.partition(":")
+    mode, bones = (mode[:-len("+bones")], True) if mode.endswith("+bones") else (mode, False)
     if mode not in ("union", "replace", "static_arm", "lean"):
         raise SystemExit(f"MODE is union, replace, static_arm or lean (:right or :left for one arm), found {mode!r}")
     torch.set_num_threads(2)
@@ -82,11 +84,12 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
             videos = (open_sequences(ROOT / "data/demo/human", split="test", random_frames=False)
                       + open_sequences(ROOT / SEED1, split="all", random_frames=False))
         bodies = [static_body(np.stack([to_sil(s.frame(t))[..., 0] for t in range(len(s))])) for s in videos]
-        reach, most, extra, beyond = ARM_REACH, np.degrees(LEAN_MAX), 0.0, 0.0
+        reach, most, extra, beyond, twist = ARM_REACH, np.degrees(LEAN_MAX), 0.0, 0.0, 0.0
         if shape:
-            reach, most, extra, beyond = ([float(v) for v in shape.split(",")] + [0.0, 0.0])[:4]
+            reach, most, extra, beyond, twist = ([float(v) for v in shape.split(",")] + [0.0, 0.0, 0.0])[:5]
         prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean", reach=reach,
-                            lean_max=np.radians(most), lean_extra=np.radians(extra), hand_beyond=beyond)
+                            lean_max=np.radians(most), lean_extra=np.radians(extra), hand_beyond=beyond,
+                            twist_max=np.radians(twist), elbow="bones" if bones else "midpoint")
 
     reachable = np.ones(n, bool)
     if reachable_only:  # frames whose TCP a standing person of 1.75 m reaches with either arm within the lean's cap

@@ -3,7 +3,16 @@
 import numpy as np
 import pytest
 
-from datasets.person_prior import PersonPrior, StickPerson, body_height, lean_in, static_body
+from datasets.person_prior import (
+    FOREARM,
+    UPPER_ARM,
+    PersonPrior,
+    StickPerson,
+    body_height,
+    lean_in,
+    static_body,
+    twist_in,
+)
 from render.camera import Camera
 from render.config import RenderConfig
 
@@ -102,3 +111,36 @@ def test_the_drawn_hand_can_go_on_past_the_point(camera):
     tip = hand + 0.15 * (hand - elbow) / np.linalg.norm(hand - elbow)
     u, v = (int(round(c)) for c in camera.project(tip[None])[0])
     assert longer[v, u] == 255 and plain[v, u] == 0 and (longer >= plain).all()
+
+
+def test_the_trunk_twists_the_reaching_shoulder_towards_the_hand_by_at_most_its_cap():
+    neck = np.array([0.0, 0.0, 1.43])
+    right, left = neck + [0, -0.18, -0.02], neck + [0, 0.18, -0.02]
+    ahead = np.array([0.7, -0.1, 0.8])
+    for shoulder in (right, left):
+        turned = twist_in(neck, shoulder, ahead, np.radians(30))
+        assert turned[2] == pytest.approx(shoulder[2])  # about the vertical: the height stays
+        assert np.linalg.norm((turned - neck)[:2]) == pytest.approx(0.18)  # and the shoulders' width
+        assert np.linalg.norm(turned - ahead) < np.linalg.norm(shoulder - ahead)  # it comes forward
+        s, t = (shoulder - neck)[:2], (turned - neck)[:2]
+        assert np.degrees(np.arccos(s @ t / (s @ s))) == pytest.approx(30)  # by the cap: the hand is 90 deg away
+    assert np.allclose(twist_in(neck, right, ahead, 0.0), right)
+    beside = neck + [0.0, -0.6, -0.5]  # straight out to the shoulder's own side: nothing to turn
+    assert np.allclose(twist_in(neck, right, beside, np.radians(30)), right)
+
+
+def test_the_bones_elbow_keeps_a_persons_arm_lengths_and_hangs_down():
+    rng = np.random.default_rng(0)
+    h, shoulder = 1.75, np.array([0.0, -0.18, 1.41])
+    a, b = UPPER_ARM * h, FOREARM * h
+    for hand in (np.array([0.45, -0.2, 1.0]), np.array([0.3, -0.3, 1.2]), np.array([0.5, 0.0, 1.3])):
+        elbow = StickPerson.elbow_ik(shoulder, hand, h, -1.0, rng)
+        assert np.linalg.norm(elbow - shoulder) == pytest.approx(a)
+        assert np.linalg.norm(hand - elbow) == pytest.approx(b)
+        mid = 0.5 * (shoulder + hand)
+        assert elbow[2] < mid[2]  # the elbow hangs below the shoulder-hand line
+    far = shoulder + [1.0, 0.0, -0.3]  # beyond the arm's reach: straight, stretched to the hand
+    elbow = StickPerson.elbow_ik(shoulder, far, h, -1.0, rng)
+    assert np.allclose(elbow, shoulder + a / (a + b) * (far - shoulder))
+    with pytest.raises(ValueError, match="'midpoint' or 'bones'"):
+        PersonPrior([np.ones((8, 8), bool)], None, np.zeros(3), elbow="knee")

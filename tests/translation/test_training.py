@@ -186,8 +186,13 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     assert lean.person.lean and not person.person.lean
     leant = lean.batch(5)["label_robot"]
     assert not torch.equal(leant, drawn) and on_body(leant) > on_body(plain)
-    for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"), ({"robot_label_person": 0.5,
-                                                                         "lambda_robot_label": 0.0}, "need")):
+    # The trunk turned as well, to bring the reaching shoulder forward: other frames again.
+    twist = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_twist=30)
+    assert twist.person.twist_max == pytest.approx(np.radians(30)) and lean.person.twist_max == 0
+    assert not torch.equal(twist.batch(5)["label_robot"], leant)
+    for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"),
+                       ({"robot_label_person_twist": 120}, "in \\[0, 90\\]"),
+                       ({"robot_label_person": 0.5, "lambda_robot_label": 0.0}, "need")):
         with pytest.raises(DataError, match=match):
             data(**bad)
     from typed_config import ConfigError
