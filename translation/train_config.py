@@ -91,8 +91,10 @@ class LossConfig:
     # degrees: near hands move the arm alone, far ones make the person lean in, as people do).
     robot_label_person_trunk: Literal["upright", "lean"] = "upright"
     # With lean: the most (degrees) the trunk also turns about the vertical to bring the reaching shoulder towards the
-    # hand, as a reaching person twists (0: no turn).
+    # hand, as a reaching person twists (0: no turn); and where the elbow goes: "midpoint" (half-way, up to 15 cm
+    # lower) or "bones" (where an upper arm and a forearm of a person's proportions meet, hanging down and out).
     robot_label_person_twist: float = 0.0
+    robot_label_person_elbow: Literal["midpoint", "bones"] = "midpoint"
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

@@ -137,7 +137,8 @@ class TrainingData:
         loss = self.cfg.loss
         return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
                            lean=loss.robot_label_person_trunk == "lean",
-                           twist_max=np.radians(loss.robot_label_person_twist)), tcp
+                           twist_max=np.radians(loss.robot_label_person_twist),
+                           elbow=loss.robot_label_person_elbow), tcp
 
     @property
     def joint_names(self) -> list[str]:

@@ -190,6 +190,9 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     twist = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_twist=30)
     assert twist.person.twist_max == pytest.approx(np.radians(30)) and lean.person.twist_max == 0
     assert not torch.equal(twist.batch(5)["label_robot"], leant)
+    bones = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_elbow="bones")
+    assert bones.person.elbow == "bones" and lean.person.elbow == "midpoint"
+    assert not torch.equal(bones.batch(5)["label_robot"], leant)
     for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"),
                        ({"robot_label_person_twist": 120}, "in \\[0, 90\\]"),
                        ({"robot_label_person": 0.5, "lambda_robot_label": 0.0}, "need")):
