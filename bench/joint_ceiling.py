@@ -112,11 +112,13 @@ def reader_line(reader, sets: dict, base: np.ndarray, offset: float) -> str:
     return ", ".join(out)
 
 
-def fit_reader(batch, dof: int, steps: int = 1500, norm: str = "instance"):
+def fit_reader(batch, dof: int, steps: int = 1500, norm: str = "instance", tcp=None, tcp_weight: float = 0.0):
     """The probes' reader R: J_E's architecture at 64 px (`evaluation.judge.judge_network`, ngf 16) fitted by the L1
     on normalised joints, Adam at 1e-3 with a cosine decay, in bf16. `batch()` gives each step's inputs [B, 3, 64, 64]
-    and joints [B, dof] in [0, 1]; `norm` is its feature maps' normalisation (`translation.conv_blocks.NORMS`). Seed
-    torch first for a reproducible start. Returns the network, in eval mode."""
+    and joints [B, dof] in [0, 1]; `norm` is its feature maps' normalisation (`translation.conv_blocks.NORMS`); with
+    `tcp` (`robot.kinematics_torch.TcpKinematics`) and `tcp_weight`, the TCP distance in metres is added to the loss,
+    as `evaluation.judge.train_judge` does. Seed torch first for a reproducible start. Returns the network, in eval
+    mode."""
     import torch
     from torch import nn
 
@@ -130,6 +132,8 @@ def fit_reader(batch, dof: int, steps: int = 1500, norm: str = "instance"):
         with torch.autocast("cpu", dtype=torch.bfloat16):
             z = net(xb).float()
         loss = nn.functional.l1_loss(z, zb)
+        if tcp is not None and tcp_weight > 0:
+            loss = loss + tcp_weight * (tcp(z) - tcp(zb)).norm(dim=-1).mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

@@ -23,6 +23,7 @@ loss:
   lambda_robot_label: 1.0
   robot_label_person: 0.3
   robot_label_person_trunk: lean
+  robot_label_person_twist: 30
   diff_into: generator
   lambda_joint_cycle: 0.0
   lambda_real: 0.0

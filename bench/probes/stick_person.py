@@ -18,9 +18,11 @@ and p90); PICTURE saves eight of the training inputs. With --shape, nothing is t
 silhouettes' shape (at J_E's input) compares with the person's unlabelled train frames and the robot's
 (`silhouette_shape`), a check of the prior that needs no label. --steps sets the training steps; --tcp-z-max Z trains
 only on the robot frames whose TCP is at most Z m high (what robot data rendered in a lower workspace box would give,
-fewer frames); --robot DIR trains on other labelled robot data than `data/demo/robot`.
+fewer frames); --robot DIR trains on other labelled robot data than `data/demo/robot`; --tcp-weight W adds the TCP
+distance (metres, the differentiable forward kinematics) times W to the L1 on joints.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png] [--steps N] [--tcp-z-max Z] [--robot DIR]
+        [--tcp-weight W]
     .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
 """
 
@@ -38,7 +40,7 @@ sys.path.insert(0, str(ROOT))
 
 
 def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, steps: int = 1500,
-         tcp_z_max: float | None = None, robot: str = "data/demo/robot") -> None:
+         tcp_z_max: float | None = None, robot: str = "data/demo/robot", tcp_weight: float = 0.0) -> None:
     import torch
 
     from bench.joint_ceiling import fit_reader, probe_scene, reader_line, scored_sets
@@ -133,13 +135,22 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
 
     torch.manual_seed(seed)
     t0 = time.perf_counter()
-    net = fit_reader(batch, z_all.shape[1], steps)
+    fk = None
+    if tcp_weight > 0:
+        from robot.joint_space import JointSpace
+        from robot.kinematics_torch import TcpKinematics
+
+        joints = data.manifest["joints"]
+        fk = TcpKinematics(JointSpace.from_limits(data.joint_names, list(zip(joints["lower"], joints["upper"],
+                                                                              strict=True))), base, offset)
+    net = fit_reader(batch, z_all.shape[1], steps, tcp=fk, tcp_weight=tcp_weight)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
     line = reader_line(reader, scored_sets(), base, offset)
     extra = ((f", {steps} steps" if steps != 1500 else "")
              + (f", robot data {robot}" if robot != "data/demo/robot" else "")
-             + (f", TCP z <= {tcp_z_max}" if tcp_z_max is not None else ""))
+             + (f", TCP z <= {tcp_z_max}" if tcp_z_max is not None else "")
+             + (f", TCP loss {tcp_weight:g}" if tcp_weight > 0 else ""))
     print(f"{label} {p_stick}{extra}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
 
 
@@ -199,5 +210,6 @@ if __name__ == "__main__":
     p.add_argument("--steps", type=int, default=1500, help="training steps of batch 32 (default 1500)")
     p.add_argument("--tcp-z-max", type=float, help="train only on the robot frames whose TCP is at most this high (m)")
     p.add_argument("--robot", default="data/demo/robot", help="the labelled robot data (default data/demo/robot)")
+    p.add_argument("--tcp-weight", type=float, default=0.0, help="weight of the TCP distance (m) in the loss")
     a = p.parse_args()
-    main(a.mode, a.p, a.seed, "--shape" if a.shape else a.picture, a.steps, a.tcp_z_max, a.robot)
+    main(a.mode, a.p, a.seed, "--shape" if a.shape else a.picture, a.steps, a.tcp_z_max, a.robot, a.tcp_weight)
