@@ -106,6 +106,13 @@ class RobotFrames(Dataset):
         """Every recorded normalised joint vector [N, dof]: the set J_Ag of L_real (paper Eq. 7)."""
         return self.labels["joints_norm"].astype(np.float32)
 
+    def joint_space(self):
+        """The joint limits the frames were normalised with (the manifest's), as a `robot.joint_space.JointSpace`."""
+        from robot.joint_space import JointSpace
+
+        joints = self.manifest["joints"]
+        return JointSpace.from_limits(self.joint_names, list(zip(joints["lower"], joints["upper"], strict=True)))
+
     def rgb(self, i: int) -> np.ndarray:
         """Frame i as uint8 RGB [H, W, 3]."""
         return read_image(self._files[i], self.size)

@@ -19,14 +19,12 @@ sys.path.insert(0, str(ROOT))
 def main(roots: list[str]) -> None:
     from datasets.robot_frames import RobotFrames
     from evaluation.artifacts import load_demos
-    from robot.joint_space import JointSpace
 
     demos = load_demos(ROOT / "data/demo/human", "test")[0]
     ref = np.concatenate([d.truth["robot_joints_rad"] for d in demos])
     for root in roots:
         data = RobotFrames(ROOT / root)
-        limits = zip(data.manifest["joints"]["lower"], data.manifest["joints"]["upper"], strict=True)
-        space = JointSpace.from_limits(data.joint_names, list(limits))
+        space = data.joint_space()
         bank = np.asarray(data.labels["joints_norm"])
         dist = np.linalg.norm(space.normalize(ref)[:, None] - bank[None], axis=2).min(1)
         print(f"{root} ({len(bank)} frames): reference poses to the nearest frame, median {np.median(dist):.3f}, "

@@ -137,12 +137,9 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
     t0 = time.perf_counter()
     fk = None
     if tcp_weight > 0:
-        from robot.joint_space import JointSpace
         from robot.kinematics_torch import TcpKinematics
 
-        joints = data.manifest["joints"]
-        fk = TcpKinematics(JointSpace.from_limits(data.joint_names, list(zip(joints["lower"], joints["upper"],
-                                                                              strict=True))), base, offset)
+        fk = TcpKinematics(data.joint_space(), base, offset)
     net = fit_reader(batch, z_all.shape[1], steps, tcp=fk, tcp_weight=tcp_weight)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)

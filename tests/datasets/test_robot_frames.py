@@ -26,6 +26,9 @@ def test_items_have_image_joints_mask_and_meta(tiny_dataset):
     assert item["meta"]["frame_index"] == 13 and item["meta"]["episode"] == 1
     assert item["meta"]["frame_in_episode"] == 3
     assert ds.joint_bank.shape == (40, 6)
+    space = ds.joint_space()  # the limits the labels were normalised with: the radians map back onto them
+    assert list(space.names) == ds.joint_names
+    assert np.allclose(space.normalize(ds.labels["joints_rad"]), ds.labels["joints_norm"], atol=1e-5)
 
 
 def test_missing_image_names_the_file(copy):
