@@ -29,7 +29,8 @@ loss:
   robot_label_person_trunk: lean
   # The trunk also turns (up to 30 degrees) to bring the reaching shoulder towards the hand, as a reaching person
   # twists: over three training seeds, 10.3 and 9.7 cm median on the test and seed-1 demos against 10.7 and 10.9
-  # without it, better on every seed; the p90 1.6 cm worse on the test demos, 1.5 better on the seed-1 demos.
+  # without it, better on every seed; the p90 1.6 cm worse on the test demos, 1.5 better on the seed-1 demos. With
+  # convert.py --background median it loses 0.9 and 0.1 cm (docs/results.md).
   robot_label_person_twist: 30
   # J_E's one teacher is the robot labels. J(x) grounds G(x) through L_diff, not the other way: G(x) pulling J_E
   # (diff_into: encoder) and the x -> J -> F cycle held J_E near one pose whatever the person did (78 cm), and
