@@ -45,9 +45,14 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
             e = tcp_error_cm(np.tile(q_const, (len(hand), 1)), hand, base, offset)
             print(f"constant (mean train hand through IK), {name}: median {np.median(e):.1f} cm, "
                   f"p90 {np.percentile(e, 90):.1f}")
-        readings = {}
+        readings, limits = {}, None
         for path in paths:
             model = Translator.load(path, device="cpu")
+            lo, hi = (np.asarray(v, float) for v in model.joint_limits)
+            if limits is not None and not (np.allclose(lo, limits[0]) and np.allclose(hi, limits[1])):
+                raise SystemExit(f"{path}: expected the joint limits of {paths[0]}, found others: the checkpoints "
+                                 f"must read the same robot to be scored (or averaged) alike")
+            limits = lo, hi
             for name, ds in sets.items():
                 z = []
                 for d in ds:
@@ -56,18 +61,19 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                     z.append(model.infer(d.frames, images=False)["joints"])
                 readings[path, name] = np.concatenate(z)
         rows = [(p, [p]) for p in paths] + ([(f"ensemble of {len(paths)}", paths)] if ensemble else [])
-        lo, hi = model.joint_limits
+        hands = {name: np.concatenate([d.truth["hand_position"] for d in ds]) for name, ds in sets.items()}
+        lo, hi = limits
         for label, members in rows:
-            for name, ds in sets.items():
+            for name in sets:
                 z = np.mean([readings[m, name] for m in members], axis=0)
-                hand = np.concatenate([d.truth["hand_position"] for d in ds])
                 q = lo + z * (hi - lo)
-                e = tcp_error_cm(q, hand, base, offset)
+                e = tcp_error_cm(q, hands[name], base, offset)
                 flags = stage.collision_flags(q, 0.0)
                 free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
                 print(f"{label}{' (median background)' if background else ''}, {name}: median {np.median(e):.1f} cm, "
                       f"p90 {np.percentile(e, 90):.1f}, spread {z.std(0).mean():.3f}, collision-free {free:.0%}",
                       flush=True)
+
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
