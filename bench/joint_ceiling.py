@@ -82,6 +82,15 @@ def hand_constant(demos: Path, base: np.ndarray, space, offset: float) -> np.nda
     return follow_path(train_hand.mean(0, keepdims=True), base, space, offset).joints[0]
 
 
+def median_sets(root: Path = ROOT, demos: str = "data/demo/human", seed1: str = SEED1) -> dict:
+    """{name: [(one demo's frames, its hand positions), ...]}: the test demos and the seed-1 demos, per demo, for
+    `reader_line` to read each against its own median background (`convert.py --background median`)."""
+    from evaluation.artifacts import load_demos
+
+    return {f"{name} (median)": [(d.frames, d.truth["hand_position"]) for d in load_demos(root / path, split)[0]]
+            for name, path, split in (("test", demos, "test"), ("seed 1", seed1, "all"))}
+
+
 def scored_sets(root: Path = ROOT, demos: str = "data/demo/human", seed1: str = SEED1) -> dict:
     """{name: (frames, hand positions)} of the sets the probes score readers on: the test demos' reference renders,
     the test demos, and all demos of the seed-1 set."""
@@ -102,12 +111,23 @@ def probe_scene(demos: str = "data/demo/human"):
 
 
 def reader_line(reader, sets: dict, base: np.ndarray, offset: float) -> str:
-    """A reader's TCP error on each of `scored_sets`, median and p90 in cm, as one line."""
+    """A reader's TCP error on each of `scored_sets` (or `median_sets`: per demo, each read against its own median
+    background), median and p90 in cm, as one line."""
+    from datasets.transforms import median_background
     from evaluation.metrics import tcp_error_cm
 
     out = []
-    for name, (x, hand) in sets.items():
-        e = tcp_error_cm(reader.read(x)[0], hand, base, offset)
+    for name, value in sets.items():
+        if isinstance(value, list):
+            own, q = reader.background, []
+            for x, _ in value:
+                reader.background = median_background(iter(x), len(x), name)
+                q.append(reader.read(x)[0])
+            reader.background = own
+            e = tcp_error_cm(np.concatenate(q), np.concatenate([h for _, h in value]), base, offset)
+        else:
+            x, hand = value
+            e = tcp_error_cm(reader.read(x)[0], hand, base, offset)
         out.append(f"{name} {np.median(e):.1f} (p90 {np.percentile(e, 90):.1f})")
     return ", ".join(out)
 

@@ -29,6 +29,11 @@ STATIC_MIN_FRAMES = 10  # fewer frames than this say too little about what stays
 ARM_REACH = 0.38  # shoulder to the middle of the palm, as a share of the body's height (upper arm, forearm, hand)
 UPPER_ARM, FOREARM = 0.186, 0.196  # its two bones: shoulder to elbow; elbow to the palm's middle (forearm, half a hand)
 LEAN_MAX = np.radians(45)  # the most a person leans in from the hips to reach
+# How the leaning prior turns the static body's upper half in the image. "flat": as a flat cut-out in the person's
+# frontal plane (the world y-z plane) would turn: from this camera, a lean towards the table turns that plane edge-on
+# and the trunk narrows to a streak. "round": as a round body about the trunk's axis would: the axis turns and
+# foreshortens as it does in 3D, the width across it stays, as a torso's does.
+TRUNKS = ("flat", "round")
 
 
 def twist_in(neck: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, most: float) -> np.ndarray:
@@ -39,6 +44,19 @@ def twist_in(neck: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, most: flo
     a = np.clip(gap, -most, most)
     c, n = np.cos(a), np.sin(a)
     return neck + np.array([c * s[0] - n * s[1], n * s[0] + c * s[1], shoulder[2] - neck[2]])
+
+
+def axis_map(pivot: np.ndarray, tip: np.ndarray, to: np.ndarray) -> np.ndarray:
+    """The image map [2, 3] that keeps `pivot` (pixels), takes `tip` to `to` and keeps distances across the
+    pivot-tip line: a rotation about `pivot` with a stretch along the line only (a round body's axis turning)."""
+    a, b = tip - pivot, to - pivot
+    la, lb = max(float(np.linalg.norm(a)), 1e-9), float(np.linalg.norm(b))
+    u = a / la
+    n = np.array([-u[1], u[0]])
+    ang = np.arctan2(b[1], b[0]) - np.arctan2(a[1], a[0])
+    rot = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+    lin = rot @ (lb / la * np.outer(u, u) + np.outer(n, n))
+    return np.hstack([lin, (pivot - lin @ pivot)[:, None]])
 
 
 def body_height(body: np.ndarray, camera, stand: np.ndarray) -> float:
@@ -70,6 +88,14 @@ def lean_in(hip: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, reach: floa
     within = np.flatnonzero(gaps <= reach)
     a = angles[within[0]] if within.size else angles[np.argmin(gaps)]
     return tilt(min(a + extra, most))
+
+
+def moving_silhouette(person: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """bool [H, W]: what a silhouette against a video's own median (datasets.transforms.median_background) shows of a
+    person drawn as `person` whose video's static body is `body`: where the person covers the body, the median is
+    the person too and nothing shows; where the body is uncovered (the trunk leant out of its place), the median's
+    person differs from the scene behind and shows; the rest of the person shows as against the empty scene."""
+    return person ^ body
 
 
 def static_body(silhouettes: np.ndarray) -> np.ndarray:
@@ -173,7 +199,8 @@ class PersonPrior:
 
     def __init__(self, bodies: list[np.ndarray], camera, stand: np.ndarray, arm: str = "either", lean: bool = False,
                  reach: float = ARM_REACH, lean_max: float = LEAN_MAX, lean_extra: float = 0.0,
-                 hand_beyond: float = 0.0, twist_max: float = 0.0, elbow: str = "midpoint"):
+                 hand_beyond: float = 0.0, twist_max: float = 0.0, elbow: str = "midpoint", trunk: str = "flat",
+                 moving: float = 0.0):
         if not bodies:
             raise ValueError("the person prior needs the static body of at least one person video")
         self.bodies, self.person, self.lean = bodies, StickPerson(camera, stand, arm), lean
@@ -185,29 +212,41 @@ class PersonPrior:
         if elbow not in ("midpoint", "bones"):
             raise ValueError(f"the prior's elbow is 'midpoint' or 'bones', found {elbow!r}")
         self.elbow = elbow  # with lean: 'midpoint' (StickPerson.elbow) or 'bones' (StickPerson.elbow_ik)
+        if trunk not in TRUNKS:
+            raise ValueError(f"the prior's leant trunk is one of {list(TRUNKS)}, found {trunk!r}")
+        self.trunk = trunk  # with lean: how the static body's upper half turns in the image (TRUNKS)
+        if not 0 <= moving <= 1:
+            raise ValueError(f"the prior's share of moving silhouettes is in [0, 1], found {moving}")
+        self.moving = moving  # the share of frames drawn as against the video's own median (moving_silhouette)
         self.heights = [body_height(b, camera, stand) for b in bodies] if lean else None
 
     def frame(self, silhouette: np.ndarray, robot_mask: np.ndarray, tcp: np.ndarray,
               rng: np.random.Generator) -> np.ndarray:
         """uint8 [H, W, 3] silhouette (white on black, the robot frame's) -> the person's body with a drawn arm
-        whose hand is at `tcp` (world), everything else of the frame kept."""
+        whose hand is at `tcp` (world), everything else of the frame kept; in a share `moving` of the frames, the
+        body as a silhouette against the video's own median shows it (`moving_silhouette`), the arm whole: a moving
+        arm differs from the still torso behind it."""
         img = np.ascontiguousarray(silhouette[..., 0]).copy()
         img[robot_mask] = 0
         k = int(rng.integers(len(self.bodies)))
         body = self.bodies[k]
         if body.shape != img.shape:
             body = cv2.resize(body.astype(np.uint8), img.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0
+        trunk, arm = np.zeros_like(img), np.zeros_like(img)  # the body laid in, and the arm drawn
         if self.lean:
-            self._leaning(img, body, self.heights[k], np.asarray(tcp, float), rng)
+            self._leaning(trunk, arm, body, self.heights[k], np.asarray(tcp, float), rng)
         else:
-            img[body] = 255
-            self.person.draw(img, np.asarray(tcp, float), rng, arm_only=True)
+            trunk[body] = 255
+            self.person.draw(arm, np.asarray(tcp, float), rng, arm_only=True)
+        if self.moving > 0 and rng.random() < self.moving:
+            trunk = moving_silhouette(trunk > 0, body).astype(np.uint8) * 255
+        np.maximum(img, np.maximum(trunk, arm), out=img)
         return np.repeat(img[..., None], 3, axis=-1)
 
-    def _leaning(self, img: np.ndarray, body: np.ndarray, h: float, hand: np.ndarray, rng) -> None:
+    def _leaning(self, img: np.ndarray, arm: np.ndarray, body: np.ndarray, h: float, hand: np.ndarray, rng) -> None:
         """Lays `body` (a person `h` m tall) into `img` with its trunk leant in as far as the hand needs (lean_in),
-        and draws the arm from the leant shoulder: the static body's pixels above the hips turn about the hips'
-        pixel as the projected trunk does (an affine map in the image), those below stay."""
+        and draws the arm from the leant shoulder into `arm`: the static body's pixels above the hips turn about the
+        hips' pixel as the projected trunk does (an affine map in the image, TRUNKS), those below stay."""
         p = self.person
         c, side, hip, neck = p.stance(h, rng)
         shoulder = neck + [0, side, -0.02]
@@ -215,13 +254,16 @@ class PersonPrior:
             shoulder = twist_in(neck, shoulder, hand, self.twist_max)
         extra = rng.uniform(0, self.lean_extra) if self.lean_extra > 0 else 0.0
         rot = lean_in(hip, shoulder, hand, rng.uniform(0.85, 1.0) * self.reach * h, self.lean_max, extra)
-        # The image map of the trunk's turn: the one affine map that takes the hips', the neck's and a point on the
-        # shoulder line's pixels to where they go (foreshortening included: a lean towards the camera shortens the
-        # trunk in the image, not the shoulders).
+        # The image map of the trunk's turn (TRUNKS). flat: the one affine map that takes the hips', the neck's and a
+        # point on the shoulder line's pixels to where they go (foreshortening included: a lean towards the camera
+        # shortens the trunk in the image, not the shoulders); round: the hips' and the neck's only, the width kept.
         side_pt = neck + [0, 0.15, 0]
         src = p.cam.project(np.stack([hip, neck, side_pt]))
         dst = p.cam.project(np.stack([hip, hip + rot @ (neck - hip), hip + rot @ (side_pt - hip)]))
-        m = cv2.getAffineTransform(src.astype(np.float32), dst.astype(np.float32))
+        if self.trunk == "round":
+            m = axis_map(src[0], src[1], dst[1])
+        else:
+            m = cv2.getAffineTransform(src.astype(np.float32), dst.astype(np.float32))
         hv = src[0, 1]
         upper = body.copy()
         upper[max(0, int(round(hv))):] = False
@@ -229,4 +271,4 @@ class PersonPrior:
         img[(body & ~upper) | turned] = 255
         shoulder = hip + rot @ (shoulder - hip)
         elbow = p.elbow_ik(shoulder, hand, h, side, rng) if self.elbow == "bones" else p.elbow(shoulder, hand, rng)
-        p.draw_arm(img, shoulder, hand, elbow, p._px_per_m(c + [0, 0, 1.0]), self.hand_beyond)
+        p.draw_arm(arm, shoulder, hand, elbow, p._px_per_m(c + [0, 0, 1.0]), self.hand_beyond)

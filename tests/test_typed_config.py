@@ -27,3 +27,18 @@ def test_wrong_types_are_errors(tmp_path):
         load(RenderConfig, None, ["camera.eye=[1, 2]"])
     with pytest.raises(ConfigError, match="shard_frames .* multiple of motion.episode_frames"):
         load(RenderConfig, None, ["shard_frames=30"])
+
+
+def test_every_shipped_config_loads():
+    """Each config in configs/ is valid for what reads it: a typo in one would only show when a user runs it."""
+    from pathlib import Path
+
+    from translation.train_config import TrainConfig
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    train, render = sorted(root.glob("*.yaml")), sorted((root / "render").glob("*.yaml"))
+    assert len(train) >= 9 and len(render) >= 3
+    for path in train:
+        assert load(TrainConfig, path).model.mode in ("cyclegan", "joint", "joint_decoder"), path
+    for path in render:
+        load(RenderConfig, path)

@@ -95,6 +95,10 @@ class LossConfig:
     # lower) or "bones" (where an upper arm and a forearm of a person's proportions meet, hanging down and out).
     robot_label_person_twist: float = 0.0
     robot_label_person_elbow: Literal["midpoint", "bones"] = "midpoint"
+    # The share of those person frames drawn as a silhouette against the video's own median shows a person
+    # (`convert.py --background median`, the one background a video without an image of its empty scene has): the
+    # static body gone where the person covers it, showing where the trunk has leant out of it (0: none).
+    robot_label_person_moving: float = 0.0
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

@@ -65,9 +65,9 @@ class TrainingData:
         if not 0 <= cfg.loss.robot_label_person_twist <= 90:
             raise DataError(f"loss.robot_label_person_twist is the trunk's most turn in degrees, in [0, 90], found "
                             f"{cfg.loss.robot_label_person_twist}")
-        if not 0 <= cfg.loss.robot_label_person <= 1:
-            raise DataError(f"loss.robot_label_person is a share of frames in [0, 1], found "
-                            f"{cfg.loss.robot_label_person}")
+        for key in ("robot_label_person", "robot_label_person_moving"):
+            if not 0 <= getattr(cfg.loss, key) <= 1:
+                raise DataError(f"loss.{key} is a share of frames in [0, 1], found {getattr(cfg.loss, key)}")
         if (cfg.loss.robot_label_person > 0 or cfg.loss.robot_label_mask) and (
                 not labels or cfg.model.encoder_input != "silhouette"):
             raise DataError("loss.robot_label_person and loss.robot_label_mask change J_E's labelled robot "
@@ -138,7 +138,7 @@ class TrainingData:
         return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
                            lean=loss.robot_label_person_trunk == "lean",
                            twist_max=np.radians(loss.robot_label_person_twist),
-                           elbow=loss.robot_label_person_elbow), tcp
+                           elbow=loss.robot_label_person_elbow, moving=loss.robot_label_person_moving), tcp
 
     @property
     def joint_names(self) -> list[str]:

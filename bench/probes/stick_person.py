@@ -8,21 +8,24 @@ trains J_E with); `lean` does the same with the trunk leant in from the hips as 
 `lean@REACH,DEG[,EXTRA[,BEYOND[,TWIST]]]`: an arm's reach of REACH times the height, at most DEG degrees of lean, 0.38
 and 45 by default, up to EXTRA degrees more than the reach needs, the hand drawn on BEYOND m past the TCP, and the trunk
 turned by up to TWIST degrees to bring the reaching shoulder forward, each 0 by default; lean+bones puts the elbow where
-a person's upper arm and forearm meet instead of half-way); MODE+reach draws the prior only into frames whose TCP a
-standing person reaches within the lean's cap (P of all frames, as before); MODE+own takes the static bodies from the
-scored videos themselves, unlabelled, instead of the train videos: what a prior fitted to the video being converted
-would see); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the share of frames that
-get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace crop for 1,500 steps
-of batch 32 (training seed SEED), scored on the reference renders, the test demos and the seed-1 demos (TCP cm, median
-and p90); PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints how the drawn
-silhouettes' shape (at J_E's input) compares with the person's unlabelled train frames and the robot's
+a person's upper arm and forearm meet instead of half-way, lean+round turns the trunk as a round body would, its width
+kept, not as a flat cut-out (`PersonPrior(trunk="round")`), and lean+bones+round does both); MODE+reach draws the prior
+only into frames whose TCP a standing person reaches within the lean's cap (P of all frames, as before); MODE+own takes
+the static bodies from the scored videos themselves, unlabelled, instead of the train videos: what a prior fitted to the
+video being converted would see); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the
+share of frames that get one (0: the plain reader of this loop). Trained on `data/demo/robot` at 64 px in the workspace
+crop for 1,500 steps of batch 32 (training seed SEED), scored on the reference renders, the test demos and the seed-1
+demos (TCP cm, median and p90); PICTURE saves eight of the training inputs. With --shape, nothing is trained: it prints
+how the drawn silhouettes' shape (at J_E's input) compares with the person's unlabelled train frames and the robot's
 (`silhouette_shape`), a check of the prior that needs no label. --steps sets the training steps; --tcp-z-max Z trains
 only on the robot frames whose TCP is at most Z m high (what robot data rendered in a lower workspace box would give,
 fewer frames); --robot DIR trains on other labelled robot data than `data/demo/robot`; --tcp-weight W adds the TCP
-distance (metres, the differentiable forward kinematics) times W to the L1 on joints.
+distance (metres, the differentiable forward kinematics) times W to the L1 on joints; --moving S draws a share S of the
+prior's frames as a silhouette against the video's own median shows a person (`PersonPrior(moving=S)`, what `convert.py
+--background median` gives J_E); --median also scores both demo sets so, each demo against its own median.
 
     .venv/bin/python bench/probes/stick_person.py MODE P [SEED] [PICTURE.png] [--steps N] [--tcp-z-max Z] [--robot DIR]
-        [--tcp-weight W]
+        [--tcp-weight W] [--moving S] [--median]
     .venv/bin/python bench/probes/stick_person.py MODE 1 --shape
 """
 
@@ -40,10 +43,11 @@ sys.path.insert(0, str(ROOT))
 
 
 def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, steps: int = 1500,
-         tcp_z_max: float | None = None, robot: str = "data/demo/robot", tcp_weight: float = 0.0) -> None:
+         tcp_z_max: float | None = None, robot: str = "data/demo/robot", tcp_weight: float = 0.0,
+         moving: float = 0.0, median: bool = False) -> None:
     import torch
 
-    from bench.joint_ceiling import fit_reader, probe_scene, reader_line, scored_sets
+    from bench.joint_ceiling import fit_reader, median_sets, probe_scene, reader_line, scored_sets
     from datasets.person_prior import ARM_REACH, LEAN_MAX, PersonPrior, StickPerson, static_body
     from datasets.robot_frames import RobotFrames
     from datasets.sequences import open_sequences
@@ -57,6 +61,7 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
     mode, transductive = (mode[:-len("+own")], True) if mode.endswith("+own") else (mode, False)
     mode, _, shape = mode.partition("@")
     mode, _, arm = mode.partition(":")
+    mode, round_trunk = (mode[:-len("+round")], True) if mode.endswith("+round") else (mode, False)
     mode, bones = (mode[:-len("+bones")], True) if mode.endswith("+bones") else (mode, False)
     if mode not in ("union", "replace", "static_arm", "lean"):
         raise SystemExit(f"MODE is union, replace, static_arm or lean (:right or :left for one arm), found {mode!r}")
@@ -91,7 +96,8 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
             reach, most, extra, beyond, twist = ([float(v) for v in shape.split(",")] + [0.0, 0.0, 0.0])[:5]
         prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean", reach=reach,
                             lean_max=np.radians(most), lean_extra=np.radians(extra), hand_beyond=beyond,
-                            twist_max=np.radians(twist), elbow="bones" if bones else "midpoint")
+                            twist_max=np.radians(twist), elbow="bones" if bones else "midpoint",
+                            trunk="round" if round_trunk else "flat", moving=moving)
 
     reachable = np.ones(n, bool)
     if reachable_only:  # frames whose TCP a standing person of 1.75 m reaches with either arm within the lean's cap
@@ -143,11 +149,12 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
     net = fit_reader(batch, z_all.shape[1], steps, tcp=fk, tcp_weight=tcp_weight)
     lo, hi = np.asarray(data.manifest["joints"]["lower"]), np.asarray(data.manifest["joints"]["upper"])
     reader = Judge(net, 64, data.joint_names, lo, hi, box=box, background=empty)
-    line = reader_line(reader, scored_sets(), base, offset)
+    line = reader_line(reader, scored_sets() | (median_sets() if median else {}), base, offset)
     extra = ((f", {steps} steps" if steps != 1500 else "")
              + (f", robot data {robot}" if robot != "data/demo/robot" else "")
              + (f", TCP z <= {tcp_z_max}" if tcp_z_max is not None else "")
-             + (f", TCP loss {tcp_weight:g}" if tcp_weight > 0 else ""))
+             + (f", TCP loss {tcp_weight:g}" if tcp_weight > 0 else "")
+             + (f", moving {moving:g}" if moving > 0 else ""))
     print(f"{label} {p_stick}{extra}, seed {seed}: {line}; {(time.perf_counter() - t0) / 60:.1f} min", flush=True)
 
 
@@ -208,5 +215,8 @@ if __name__ == "__main__":
     p.add_argument("--tcp-z-max", type=float, help="train only on the robot frames whose TCP is at most this high (m)")
     p.add_argument("--robot", default="data/demo/robot", help="the labelled robot data (default data/demo/robot)")
     p.add_argument("--tcp-weight", type=float, default=0.0, help="weight of the TCP distance (m) in the loss")
+    p.add_argument("--moving", type=float, default=0.0, help="share of the prior's frames drawn as against a median")
+    p.add_argument("--median", action="store_true", help="also score each demo against its own median background")
     a = p.parse_args()
-    main(a.mode, a.p, a.seed, "--shape" if a.shape else a.picture, a.steps, a.tcp_z_max, a.robot, a.tcp_weight)
+    main(a.mode, a.p, a.seed, "--shape" if a.shape else a.picture, a.steps, a.tcp_z_max, a.robot, a.tcp_weight,
+         a.moving, a.median)

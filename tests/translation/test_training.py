@@ -193,7 +193,12 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     bones = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_elbow="bones")
     assert bones.person.elbow == "bones" and lean.person.elbow == "midpoint"
     assert not torch.equal(bones.batch(5)["label_robot"], leant)
+    # As against the video's own median: the static body taken away where the person stays on it.
+    moving = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_moving=1.0)
+    assert moving.person.moving == 1.0 and lean.person.moving == 0.0
+    assert on_body(moving.batch(5)["label_robot"]) < 0.5 * on_body(leant)
     for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"),
+                       ({"robot_label_person": 1.0, "robot_label_person_moving": -0.1}, "moving is a share"),
                        ({"robot_label_person_twist": 120}, "in \\[0, 90\\]"),
                        ({"robot_label_person": 0.5, "lambda_robot_label": 0.0}, "need")):
         with pytest.raises(DataError, match=match):
