@@ -10,7 +10,9 @@ person, from two things the joint route has without human labels:
   shoulder to the robot frame's TCP, the robot erased from its frame by its render mask;
 - with `lean`, a **leant trunk** (`PersonPrior(lean=True)`): the static body's upper half turned about the hips
   towards the TCP, as far as an arm of ARM_REACH of the person's height needs (`lean_in`, at most LEAN_MAX), the
-  height read from the static body's top row (`body_height`), and the arm drawn from the leant shoulder.
+  height read from the static body's top row (`body_height`), and the arm drawn from the leant shoulder;
+- with `moving`, a share of the frames **as against the video's own median** (`moving_silhouette`): what
+  `convert.py --background median` shows of a person, the still body gone, the place a leant trunk left shown.
 The robot frame's joints are the label: the robot reaches where the drawn hand is. The person is assumed to stand
 where the scene says (`human.stand_position`, the robot base's place by default), and (upright) to be 1.60-1.88 m
 tall.
