@@ -9,7 +9,9 @@ NAME=CHECKPOINT.pt, scored as it is. Every row is scored by `evaluate.py report`
 judge `runs/judge/judge.pt`, made by `make demo`) on the built-in test demos and on all demos of a second set
 rendered with seed 1 (`data/bench/demos_seed1`, rendered when missing): the TCP-to-hand error, median and p90 in cm,
 the wrapped joint RMSE, the share of frames within the joint limits and free of self-collision, G(x)'s silhouette
-IoU against the reference renders; a checkpoint without the joint branch (plain CycleGAN) is scored by the judge
+IoU against the reference renders; J_E's error on robot frames it never trained on (the judge's episodes), read
+directly and translated to the person's domain by F first (median cm: the issue's "J_E on F(y) against on x", with
+J_E on y beside it); a checkpoint without the joint branch (plain CycleGAN) is scored by the judge
 reading its G(x), R(G(x)), the median only. Baselines: the train demos' mean hand position through the IK, and the robot
 data's mean pose (`data/demo/robot`). Prints a table and writes JSON (atomically).
 """
@@ -69,18 +71,64 @@ def report(ckpt: Path, out: Path) -> tuple[dict, int]:
     return scores, step
 
 
-def constants() -> dict:
-    """{baseline name: {set name: {median, p90}}}: one pose for every frame."""
-    from bench.joint_ceiling import frames_and_truth, hand_constant
+def robot_frame() -> tuple[np.ndarray, float, object]:
+    """The demos' robot: its base pose, TCP offset and task joint space (robot.joint_space.JointSpace)."""
     from conversion.robot import RobotStage, dataset_scene
-    from datasets.robot_frames import RobotFrames
-    from evaluation.metrics import tcp_error_cm
     from robot.joint_space import JointSpace
 
     scene, _ = dataset_scene(ROOT / SETS["test"][0])
     with RobotStage(scene) as stage:
-        base, offset = stage.base_pose(), stage.tcp_offset
-        space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))
+        return (stage.base_pose(), stage.tcp_offset,
+                JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True))))
+
+
+def robot_readings(ckpt: Path, frames: int = 300) -> dict | None:
+    """J_E's TCP error on robot frames, median in cm, against y's own TCP: {"y": reading the frames themselves,
+    "F(y)": reading them translated to the person's domain by the checkpoint's F} (None without a J_E). The frames
+    are `frames` of the judge's episodes (`data/demo/judge`, which no joint model trains on) whose TCP lies in the
+    joint models' robot data's workspace box (`data/demo/robot`; the judge's goes higher). A J_E that reads
+    silhouettes reads F(y)'s against the empty scene at J_E's input size (F(y) is drawn there), not at the frame's
+    size and resized, as a video's are."""
+    import torch
+
+    from conversion.inference import Translator
+    from datasets.robot_frames import RobotFrames
+    from datasets.transforms import Silhouette, to_uint8
+    from evaluation.metrics import tcp_error_cm
+    from robot.ur_ik import tcp_position
+    from translation.models import build_generator
+
+    model = Translator.load(ckpt, device="cpu", need_joints=False)
+    if not model.has_joints:
+        return None
+    f = build_generator(model.cfg)
+    f.load_state_dict(model.ckpt["networks"]["F"])
+    f.eval()
+    data = RobotFrames(ROOT / "data/demo/judge")
+    base, offset, _ = robot_frame()
+    tcp = tcp_position(np.asarray(data.labels["joints_rad"]), base, offset)
+    box = np.asarray(RobotFrames(ROOT / "data/demo/robot").manifest["config"]["motion"]["workspace_box"], float)
+    inside = np.flatnonzero(np.all((tcp >= box[:, 0]) & (tcp <= box[:, 1]), axis=1))
+    pick = inside[np.linspace(0, len(inside) - 1, min(frames, len(inside))).round().astype(int)]
+    ys = [data.rgb(int(i)) for i in pick]
+    with torch.inference_mode(), model._autocast():
+        fy = f(model.prepare(ys)).float()
+        if model.silhouette is not None:
+            sil = Silhouette(to_uint8(model.preprocess(model.silhouette.background)), model.silhouette.threshold)
+            fy = torch.stack([torch.from_numpy(sil(img)).permute(2, 0, 1).float() / 127.5 - 1 for img in to_uint8(fy)])
+        z_fy = model.nets["J_E"](fy, fp32_head=True).float().numpy()
+    lo, hi = model.joint_limits
+    return {k: float(np.median(tcp_error_cm(lo + z * (hi - lo), tcp[pick], base, offset)))
+            for k, z in (("y", model.infer(ys, images=False)["joints"]), ("F(y)", z_fy))}
+
+
+def constants() -> dict:
+    """{baseline name: {set name: {median, p90}}}: one pose for every frame."""
+    from bench.joint_ceiling import frames_and_truth, hand_constant
+    from datasets.robot_frames import RobotFrames
+    from evaluation.metrics import tcp_error_cm
+
+    base, offset, space = robot_frame()
     bank = np.asarray(RobotFrames(ROOT / "data/demo/robot").labels["joints_rad"])
     poses = {"constant: the train demos' mean hand through the IK": hand_constant(ROOT / SETS["test"][0], base, space,
                                                                                   offset),
@@ -120,6 +168,7 @@ def main() -> None:
         ckpt, cost = train(name, path, args.runs) if path.suffix == ".yaml" else (path, {})
         scores, steps = report(ckpt, args.runs / name)
         results.append({"name": name, "source": str(path), "checkpoint": str(ckpt), "steps": steps, **cost,
+                        "robot_frames_cm": robot_readings(ckpt),
                         "sets": {s: {k: scores[s].get(k) for k in (
                             "ee_error_cm_median", "ee_error_cm_p90", "joint_rmse_rad", "within_limits",
                             "free_of_self_collision", "iou_G")} for s in SETS}})
@@ -128,22 +177,27 @@ def main() -> None:
     def f(v, fmt="{:.1f}"):
         return "" if v is None else fmt.format(v)
 
+    def fy(v):  # J_E's median on the judge's robot frames, read directly and through F
+        return "" if v is None else f"{v['y']:.1f} / {v['F(y)']:.1f}"
+
     def cm(m):  # median (p90), or the median alone where there is no p90 (R(G(x)))
         return f(m["ee_error_cm_median"]) + (f" ({f(m['ee_error_cm_p90'])})" if m.get("ee_error_cm_p90") else "")
 
     lines = [f"Joint route, TCP-to-hand error in cm, median (p90) (CPU: {cpu_name()})", "",
              "| row | test demos | seed-1 demos | joint RMSE, rad (test) | within limits / collision-free (test) | "
-             "G(x) IoU (test) | steps | training, wall / CPU min |", "|---|---|---|---|---|---|---|---|"]
+             "G(x) IoU (test) | J_E on y / on F(y) | steps | training, wall / CPU min |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         t, s1 = r["sets"]["test"], r["sets"]["seed 1"]
         name = r["name"] + ("" if t.get("joint_rmse_rad") is not None else ", R(G(x))")
         lines.append(f"| {name} | {cm(t)} | {cm(s1)} | "
                      f"{f(t['joint_rmse_rad'], '{:.3f}')} | "
                      f"{f(t['within_limits'], '{:.0%}')} / {f(t['free_of_self_collision'], '{:.0%}')} | "
-                     f"{f(t['iou_G'], '{:.3f}')} | {r['steps']} | {f(r.get('wall_min'))} / {f(r.get('cpu_min'))} |")
+                     f"{f(t['iou_G'], '{:.3f}')} | {fy(r['robot_frames_cm'])} | {r['steps']} | "
+                     f"{f(r.get('wall_min'))} / {f(r.get('cpu_min'))} |")
     for label, v in base.items():
         lines.append(f"| {label} | {v['test']['median']:.1f} ({v['test']['p90']:.1f}) | "
-                     f"{v['seed 1']['median']:.1f} ({v['seed 1']['p90']:.1f}) | | | | | |")
+                     f"{v['seed 1']['median']:.1f} ({v['seed 1']['p90']:.1f}) | | | | | | |")
     print("\n".join(lines))
     write_json_atomic(args.out, {"cpu": cpu_name(), "rows": results, "constants": base})
 
