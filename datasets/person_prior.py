@@ -34,8 +34,10 @@ LEAN_MAX = np.radians(45)  # the most a person leans in from the hips to reach
 # How the leaning prior turns the static body's upper half in the image. "flat": as a flat cut-out in the person's
 # frontal plane (the world y-z plane) would turn: from this camera, a lean towards the table turns that plane edge-on
 # and the trunk narrows to a streak. "round": as a round body about the trunk's axis would: the axis turns and
-# foreshortens as it does in 3D, the width across it stays, as a torso's does.
-TRUNKS = ("flat", "round")
+# foreshortens as it does in 3D, the width across it stays, as a torso's does. "filled": flat, with a torso of a
+# person's proportions (0.30 of 1.75 m wide, the head 0.10 round) drawn over it along the leant trunk, as a 3D body
+# projects, so that the streak keeps a torso's width.
+TRUNKS = ("flat", "round", "filled")
 
 
 def twist_in(neck: np.ndarray, shoulder: np.ndarray, hand: np.ndarray, most: float) -> np.ndarray:
@@ -271,6 +273,12 @@ class PersonPrior:
         upper[max(0, int(round(hv))):] = False
         turned = cv2.warpAffine(upper.astype(np.uint8), m, img.shape[::-1], flags=cv2.INTER_NEAREST) > 0
         img[(body & ~upper) | turned] = 255
+        if self.trunk == "filled":
+            scale = p._px_per_m(c + [0, 0, 1.0]) * h / 1.75
+            a, b, top = (tuple(int(round(v)) for v in uv) for uv in p.cam.project(np.stack(
+                [hip, hip + rot @ (neck - hip), hip + rot @ (neck + [0, 0, 0.11 * h] - hip)])))
+            cv2.line(img, a, b, 255, max(1, int(round(0.30 * scale))))
+            cv2.circle(img, top, max(1, int(round(0.10 * scale))), 255, -1)
         shoulder = hip + rot @ (shoulder - hip)
         elbow = p.elbow_ik(shoulder, hand, h, side, rng) if self.elbow == "bones" else p.elbow(shoulder, hand, rng)
         p.draw_arm(arm, shoulder, hand, elbow, p._px_per_m(c + [0, 0, 1.0]), self.hand_beyond)

@@ -99,6 +99,10 @@ class LossConfig:
     # (`convert.py --background median`, the one background a video without an image of its empty scene has): the
     # static body gone where the person covers it, showing where the trunk has leant out of it (0: none).
     robot_label_person_moving: float = 0.0
+    # With lean: how the static body's upper half turns in the image (datasets.person_prior.TRUNKS): "flat" (as a
+    # cut-out in the person's frontal plane), "round" (its width kept) or "filled" (flat, with a torso of a person's
+    # width drawn along the leant trunk).
+    robot_label_person_torso: Literal["flat", "round", "filled"] = "flat"
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

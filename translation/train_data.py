@@ -138,7 +138,8 @@ class TrainingData:
         return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
                            lean=loss.robot_label_person_trunk == "lean",
                            twist_max=np.radians(loss.robot_label_person_twist),
-                           elbow=loss.robot_label_person_elbow, moving=loss.robot_label_person_moving), tcp
+                           elbow=loss.robot_label_person_elbow, moving=loss.robot_label_person_moving,
+                           trunk=loss.robot_label_person_torso), tcp
 
     @property
     def joint_names(self) -> list[str]:

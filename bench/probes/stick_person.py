@@ -9,7 +9,8 @@ trains J_E with); `lean` does the same with the trunk leant in from the hips as 
 and 45 by default, up to EXTRA degrees more than the reach needs, the hand drawn on BEYOND m past the TCP, and the trunk
 turned by up to TWIST degrees to bring the reaching shoulder forward, each 0 by default; lean+bones puts the elbow where
 a person's upper arm and forearm meet instead of half-way, lean+round turns the trunk as a round body would, its width
-kept, not as a flat cut-out (`PersonPrior(trunk="round")`), and lean+bones+round does both); MODE+reach draws the prior
+kept, not as a flat cut-out (`PersonPrior(trunk="round")`), lean+filled draws a torso of a person's width along the
+flat one (`trunk="filled"`), and lean+bones+round does both); MODE+reach draws the prior
 only into frames whose TCP a standing person reaches within the lean's cap (P of all frames, as before); MODE+own takes
 the static bodies from the scored videos themselves, unlabelled, instead of the train videos: what a prior fitted to the
 video being converted would see); MODE:right (or :left) draws every arm from that shoulder instead of either. P is the
@@ -61,7 +62,8 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
     mode, transductive = (mode[:-len("+own")], True) if mode.endswith("+own") else (mode, False)
     mode, _, shape = mode.partition("@")
     mode, _, arm = mode.partition(":")
-    mode, round_trunk = (mode[:-len("+round")], True) if mode.endswith("+round") else (mode, False)
+    trunk = next((t for t in ("round", "filled") if mode.endswith("+" + t)), "flat")
+    mode = mode[:-len("+" + trunk)] if trunk != "flat" else mode
     mode, bones = (mode[:-len("+bones")], True) if mode.endswith("+bones") else (mode, False)
     if mode not in ("union", "replace", "static_arm", "lean"):
         raise SystemExit(f"MODE is union, replace, static_arm or lean (:right or :left for one arm), found {mode!r}")
@@ -97,7 +99,7 @@ def main(mode: str, p_stick: float, seed: int = 0, picture: str | None = None, s
         prior = PersonPrior(bodies, camera, stand, arm or "either", lean=mode == "lean", reach=reach,
                             lean_max=np.radians(most), lean_extra=np.radians(extra), hand_beyond=beyond,
                             twist_max=np.radians(twist), elbow="bones" if bones else "midpoint",
-                            trunk="round" if round_trunk else "flat", moving=moving)
+                            trunk=trunk, moving=moving)
 
     reachable = np.ones(n, bool)
     if reachable_only:  # frames whose TCP a standing person of 1.75 m reaches with either arm within the lean's cap

@@ -157,7 +157,7 @@ def test_the_axis_map_turns_and_stretches_along_the_axis_only():
     assert np.linalg.norm(move(across) - pivot) == pytest.approx(6.0)
 
 
-def test_the_round_trunk_keeps_its_width_where_the_flat_one_turns_edge_on(camera):
+def test_the_round_and_filled_trunks_keep_a_width_where_the_flat_one_turns_edge_on(camera):
     size, stand = 128, np.zeros(3)
     top, foot, hip = camera.project(np.stack([stand + [0, 0, 1.75], stand, stand + [0, 0, 0.53 * 1.75]]))
     body = np.zeros((size, size), bool)
@@ -165,12 +165,14 @@ def test_the_round_trunk_keeps_its_width_where_the_flat_one_turns_edge_on(camera
     body[int(round(top[1])):int(round(foot[1])), u - 5:u + 5] = True  # a standing person, 10 px wide
     sil, no_robot = np.zeros((size, size, 3), np.uint8), np.zeros((size, size), bool)
     far = np.array([0.9, 0.0, 0.75])  # low at the table: a full lean, towards the camera's side
-    upper = {}
-    for trunk in ("flat", "round"):
+    upper, outs = {}, {}
+    for trunk in ("flat", "round", "filled"):
         prior = PersonPrior([body], camera, stand, lean=True, trunk=trunk)
-        out = prior.frame(sil, no_robot, far, np.random.default_rng(0))[..., 0] > 0
-        upper[trunk] = int(out[:int(hip[1]) - 1].sum())
+        outs[trunk] = prior.frame(sil, no_robot, far, np.random.default_rng(0))[..., 0] > 0
+        upper[trunk] = int(outs[trunk][:int(hip[1]) - 1].sum())
     assert upper["round"] > 1.3 * upper["flat"]  # the flat cut-out narrows; the round body does not
+    # filled: the flat cut-out with a torso of a person's width drawn over it
+    assert (outs["filled"] >= outs["flat"]).all() and upper["filled"] > 1.3 * upper["flat"]
     with pytest.raises(ValueError, match="leant trunk is one of"):
         PersonPrior([body], camera, stand, trunk="square")
 

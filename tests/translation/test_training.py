@@ -196,6 +196,9 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     # As against the video's own median: the static body taken away where the person stays on it.
     moving = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_moving=1.0)
     assert moving.person.moving == 1.0 and lean.person.moving == 0.0
+    filled = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_torso="filled")
+    assert filled.person.trunk == "filled" and lean.person.trunk == "flat"
+    assert not torch.equal(filled.batch(5)["label_robot"], leant)
     assert on_body(moving.batch(5)["label_robot"]) < 0.5 * on_body(leant)
     for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"),
                        ({"robot_label_person": 1.0, "robot_label_person_moving": -0.1}, "moving is a share"),
