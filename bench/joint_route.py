@@ -19,6 +19,7 @@ data's mean pose (`data/demo/robot`). Prints a table and writes JSON (atomically
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import resource
 import subprocess
@@ -71,8 +72,10 @@ def report(ckpt: Path, out: Path) -> tuple[dict, int]:
     return scores, step
 
 
+@functools.cache
 def robot_frame() -> tuple[np.ndarray, float, object]:
-    """The demos' robot: its base pose, TCP offset and task joint space (robot.joint_space.JointSpace)."""
+    """The demos' robot: its base pose, TCP offset and task joint space (robot.joint_space.JointSpace); the stage is
+    opened once per run, not once per row."""
     from conversion.robot import RobotStage, dataset_scene
     from robot.joint_space import JointSpace
 
