@@ -68,7 +68,7 @@ def time_encoder(model: Translator, video: Path, batch: int, repeats: int) -> di
     x = [model.prepare(frames[i:i + batch]) for i in range(0, len(frames), batch)]
     enc = model.nets["J_E"]
     rates = []
-    with torch.inference_mode(), model._autocast():
+    with torch.inference_mode(), model.autocast():
         enc(x[0], fp32_head=True)  # warm-up
         for _ in range(repeats):
             t = time.perf_counter()

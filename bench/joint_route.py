@@ -11,7 +11,9 @@ rendered with seed 1 (`data/bench/demos_seed1`, rendered when missing): the TCP-
 the wrapped joint RMSE, the share of frames within the joint limits and free of self-collision, G(x)'s silhouette
 IoU against the reference renders; J_E's error on robot frames it never trained on (the judge's episodes), read
 directly and translated to the person's domain by F first (median cm: the issue's "J_E on F(y) against on x", with
-J_E on y beside it); a checkpoint without the joint branch (plain CycleGAN) is scored by the judge
+J_E on y beside it), and on the demos' reference renders (the robot at the person's poses: a perfect translation;
+J_E's floor on those demos, so that its error on the person splits into reading the robot and crossing to the
+person); a checkpoint without the joint branch (plain CycleGAN) is scored by the judge
 reading its G(x), R(G(x)), the median only. Baselines: the train demos' mean hand position through the IK, and the robot
 data's mean pose (`data/demo/robot`). Prints a table and writes JSON (atomically).
 """
@@ -114,15 +116,26 @@ def robot_readings(ckpt: Path, frames: int = 300) -> dict | None:
     inside = np.flatnonzero(np.all((tcp >= box[:, 0]) & (tcp <= box[:, 1]), axis=1))
     pick = inside[np.linspace(0, len(inside) - 1, min(frames, len(inside))).round().astype(int)]
     ys = [data.rgb(int(i)) for i in pick]
-    with torch.inference_mode(), model._autocast():
+    with torch.inference_mode(), model.autocast():
         fy = f(model.prepare(ys)).float()
         if model.silhouette is not None:
             sil = Silhouette(to_uint8(model.preprocess(model.silhouette.background)), model.silhouette.threshold)
             fy = torch.stack([torch.from_numpy(sil(img)).permute(2, 0, 1).float() / 127.5 - 1 for img in to_uint8(fy)])
         z_fy = model.nets["J_E"](fy, fp32_head=True).float().numpy()
-    lo, hi = model.joint_limits
-    return {k: float(np.median(tcp_error_cm(lo + z * (hi - lo), tcp[pick], base, offset)))
-            for k, z in (("y", model.infer(ys, images=False)["joints"]), ("F(y)", z_fy))}
+    lo, hi = (np.asarray(v, float) for v in model.joint_limits)
+    out = {k: float(np.median(tcp_error_cm(lo + z * (hi - lo), tcp[pick], base, offset)))
+           for k, z in (("y", model.infer(ys, images=False)["joints"]), ("F(y)", z_fy))}
+    # The demos' reference renders: the robot at the person's own poses, in the person's scene, which is what a
+    # perfect translation of each frame would be. J_E's error there is its floor on those demos; what it adds on
+    # the person's frames is the cost of crossing from the robot to the person.
+    from bench.joint_ceiling import frames_and_truth
+
+    out["reference"] = {}
+    for name, (demos, split) in SETS.items():
+        _, reference, hand, _ = frames_and_truth(ROOT / demos, split)
+        z = model.infer(list(reference), images=False)["joints"]
+        out["reference"][name] = float(np.median(tcp_error_cm(lo + z * (hi - lo), hand, base, offset)))
+    return out
 
 
 def constants() -> dict:
@@ -183,24 +196,29 @@ def main() -> None:
     def fy(v):  # J_E's median on the judge's robot frames, read directly and through F
         return "" if v is None else f"{v['y']:.1f} / {v['F(y)']:.1f}"
 
+    def ref(v):  # J_E's median on the demos' reference renders, test / seed 1
+        return "" if v is None else f"{v['reference']['test']:.1f} / {v['reference']['seed 1']:.1f}"
+
     def cm(m):  # median (p90), or the median alone where there is no p90 (R(G(x)))
         return f(m["ee_error_cm_median"]) + (f" ({f(m['ee_error_cm_p90'])})" if m.get("ee_error_cm_p90") else "")
 
     lines = [f"Joint route, TCP-to-hand error in cm, median (p90) (CPU: {cpu_name()})", "",
              "| row | test demos | seed-1 demos | joint RMSE, rad (test) | within limits / collision-free (test) | "
-             "G(x) IoU (test) | J_E on y / on F(y) | steps | training, wall / CPU min |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "G(x) IoU (test) | J_E on y / on F(y) | J_E on the reference renders, test / seed 1 | steps | "
+             "training, wall / CPU min |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         t, s1 = r["sets"]["test"], r["sets"]["seed 1"]
         name = r["name"] + ("" if t.get("joint_rmse_rad") is not None else ", R(G(x))")
         lines.append(f"| {name} | {cm(t)} | {cm(s1)} | "
                      f"{f(t['joint_rmse_rad'], '{:.3f}')} | "
                      f"{f(t['within_limits'], '{:.0%}')} / {f(t['free_of_self_collision'], '{:.0%}')} | "
-                     f"{f(t['iou_G'], '{:.3f}')} | {fy(r['robot_frames_cm'])} | {r['steps']} | "
+                     f"{f(t['iou_G'], '{:.3f}')} | {fy(r['robot_frames_cm'])} | {ref(r['robot_frames_cm'])} | "
+                     f"{r['steps']} | "
                      f"{f(r.get('wall_min'))} / {f(r.get('cpu_min'))} |")
     for label, v in base.items():
         lines.append(f"| {label} | {v['test']['median']:.1f} ({v['test']['p90']:.1f}) | "
-                     f"{v['seed 1']['median']:.1f} ({v['seed 1']['p90']:.1f}) | | | | | | |")
+                     f"{v['seed 1']['median']:.1f} ({v['seed 1']['p90']:.1f}) | | | | | | | |")
     print("\n".join(lines))
     write_json_atomic(args.out, {"cpu": cpu_name(), "rows": results, "constants": base})
 

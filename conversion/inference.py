@@ -175,7 +175,8 @@ class Translator:
         self.empty_scene = where
 
     # -- inference ------------------------------------------------------------------------------------------
-    def _autocast(self):
+    def autocast(self):
+        """The precision inference runs in: bf16 autocast where the checkpoint (or `bf16=`) asks for it."""
         if not self.bf16:
             return contextlib.nullcontext()
         return torch.autocast(self.device.type, dtype=torch.bfloat16)
@@ -194,7 +195,7 @@ class Translator:
         each frame's J_E input that stands out of the empty scene."""
         x = self.prepare(frames)
         out: dict[str, np.ndarray] = {}
-        with self._autocast():
+        with self.autocast():
             if joints and self.has_joints:
                 x_enc = x
                 if self.silhouette is not None:

@@ -30,6 +30,8 @@ STATIC_SHARE = 0.5  # a pixel set in at least this share of a video's silhouette
 STATIC_MIN_FRAMES = 10  # fewer frames than this say too little about what stays still
 ARM_REACH = 0.38  # shoulder to the middle of the palm, as a share of the body's height (upper arm, forearm, hand)
 UPPER_ARM, FOREARM = 0.186, 0.196  # its two bones: shoulder to elbow; elbow to the palm's middle (forearm, half a hand)
+# The bones sum to 0.382, 0.002 of the height (3.5 mm) past ARM_REACH: a hand the lean brought to ARM_REACH from the
+# shoulder keeps a slight bend at the elbow (elbow_ik), as a reaching arm does, instead of the straight-arm case.
 LEAN_MAX = np.radians(45)  # the most a person leans in from the hips to reach
 # How the leaning prior turns the static body's upper half in the image. "flat": as a flat cut-out in the person's
 # frontal plane (the world y-z plane) would turn: from this camera, a lean towards the table turns that plane edge-on

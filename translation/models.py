@@ -34,7 +34,7 @@ from translation import losses as L
 from translation.discriminator import PatchDiscriminator
 from translation.generator import ResnetGenerator
 from translation.image_pool import ImagePool
-from translation.joint_branch import JointDecoder, JointEncoder
+from translation.joint_branch import JointDecoder, JointEncoder, JointEncoderEnsemble, encoder_members
 from translation.schedule import linear_decay
 from translation.train_config import TrainConfig
 
@@ -76,10 +76,19 @@ def build_discriminator(cfg: TrainConfig) -> PatchDiscriminator:
     return PatchDiscriminator(ndf=m.ndf, n_layers=m.n_layers_d, norm=m.norm)
 
 
-def build_encoder(cfg: TrainConfig, dof: int) -> JointEncoder:
+def build_encoder(cfg: TrainConfig, dof: int) -> JointEncoder | JointEncoderEnsemble:
     m = cfg.model
-    return JointEncoder(dof, cfg.data.crop_size, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
-                        hidden=tuple(m.encoder_hidden))
+    kwargs = dict(ngf=m.joint_ngf, max_channels=m.joint_max_channels, hidden=tuple(m.encoder_hidden))
+    if m.encoder_members > 1:
+        return JointEncoderEnsemble(m.encoder_members, dof, cfg.data.crop_size, **kwargs)
+    return JointEncoder(dof, cfg.data.crop_size, **kwargs)
+
+
+def _label_l1(encoder: nn.Module, images: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
+    """L1 between every member of J_E's reading of `images` and their `joints` [N, dof]: each member of an
+    ensemble is taught on its own (a loss on their mean would let them lean on one another)."""
+    z = encoder_members(encoder, images).float()
+    return nn.functional.l1_loss(z, joints.expand_as(z))
 
 
 def build_decoder(cfg: TrainConfig, dof: int) -> JointDecoder:
@@ -444,14 +453,13 @@ class JointCycleGAN(CycleGAN):
             terms["seq"] = c.lambda_seq * L.l_seq(z, z_next, c.squared_joint_distance, self.seq_tolerance)
         if c.lambda_label > 0:  # CyCADA: y's joints are the label of F(y)
             fake = _jitter(out["fake_human"].detach())
-            terms["label"] = c.lambda_label * nn.functional.l1_loss(self.nets["J_E"](fake).float(),
-                                                                   batch["joints"].to(self.device))
+            terms["label"] = c.lambda_label * _label_l1(self.nets["J_E"], fake, batch["joints"].to(self.device))
         if c.lambda_robot_label > 0:  # the robot frames' own joints, read directly (the reader R's loss)
             y_label = self.prepare_images(batch["label_robot"])
             if self.cfg.model.encoder_input == "rgb":
                 y_label = _jitter(y_label)
-            terms["robot_label"] = c.lambda_robot_label * nn.functional.l1_loss(
-                self.nets["J_E"](y_label).float(), batch["label_joints"].to(self.device))
+            terms["robot_label"] = c.lambda_robot_label * _label_l1(self.nets["J_E"], y_label,
+                                                                    batch["label_joints"].to(self.device))
         return terms
 
     def _generator_optimizers(self) -> list[str]:

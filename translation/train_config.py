@@ -52,6 +52,11 @@ class ModelConfig:
     # checkpoint, so conversion computes the same silhouettes. G, F and the discriminators always see the frame.
     encoder_input: Literal["rgb", "silhouette"] = "rgb"
     silhouette_threshold: int = 24
+    # J_E as an ensemble of this many encoders of the same kind, started apart and read as the mean of their
+    # normalised joints (translation.joint_branch.JointEncoderEnsemble). 1: one J_E, the paper's. The labels
+    # (loss.lambda_robot_label, loss.lambda_label) teach every member on its own; J(x), L_diff, L_real and L_seq
+    # see the mean.
+    encoder_members: int = 1
 
 
 @dataclass
@@ -165,5 +170,8 @@ class TrainConfig:
         if self.model.mode == "joint" and not self.model.joint_decoder:
             raise ValueError("model.joint_decoder: joint mode needs the checkpoint of a joint_decoder run "
                              "(train one with configs/quick_joint_decoder.yaml)")
+        if self.model.encoder_members < 1:
+            raise ValueError(f"model.encoder_members is how many encoders J_E averages, at least 1, found "
+                             f"{self.model.encoder_members}")
         if self.data.flip_robot and self.model.mode != "cyclegan":
             raise ValueError("data.flip_robot: flipping joint-labelled robot images would break their labels")

@@ -337,3 +337,58 @@ def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset
     assert all(torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])  # no gradient reached J_E
     _, before, after = one_step("both", diff_into="both")
     assert any(not torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])
+
+
+def test_encoder_members_train_apart_and_convert_as_their_mean(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """model.encoder_members: J_E is that many encoders started apart; the robot labels teach each one on its own
+    (their loss is the mean of the members' L1s, not the L1 of their mean), and conversion reads their mean."""
+    import numpy as np
+
+    from conversion.inference import Translator
+    from translation.joint_branch import JointEncoderEnsemble
+    from translation.models import _label_l1
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", loss={"lambda_robot_label": 1.0,
+                                                                     "robot_label_batch": 3},
+                            model={"joint_decoder": str(tiny_decoder), "encoder_input": "silhouette",
+                                   "encoder_members": 3})
+    trainer = Trainer(cfg, tmp_path / "run")
+    encoder = trainer.model.nets["J_E"]
+    assert isinstance(encoder, JointEncoderEnsemble) and len(encoder.members) == 3
+    firsts = [next(m.parameters()) for m in encoder.members]
+    assert not torch.equal(firsts[0], firsts[1]) and not torch.equal(firsts[1], firsts[2])  # started apart
+    before = [{n: p.detach().clone() for n, p in m.named_parameters()} for m in encoder.members]
+    run_recording(trainer, until=1)
+    for b, m in zip(before, encoder.members, strict=True):  # every member took a step
+        assert any(not torch.equal(b[n], p) for n, p in m.named_parameters())
+
+    batch = trainer.data.batch(0)
+    x, j = batch["label_robot"], batch["label_joints"]
+    with torch.no_grad():
+        each = [nn_l1(m(x), j) for m in encoder.members]
+        assert float(_label_l1(encoder, x, j)) == pytest.approx(float(np.mean(each)), rel=1e-5)
+        assert float(_label_l1(encoder, x, j)) > float(nn_l1(encoder(x), j)) - 1e-6  # the mean errs no more
+
+    path = trainer.run()
+    model = Translator.load(path, device="cpu", bf16=False)
+    assert isinstance(model.nets["J_E"], JointEncoderEnsemble)
+    frames = [trainer.data.human[0].frame(t) for t in range(3)]
+    joints = model.infer(frames, images=False)["joints"]
+    alone = []
+    for m in model.nets["J_E"].members:
+        model.nets["J_E"], ensemble = m, model.nets["J_E"]
+        alone.append(model.infer(frames, images=False)["joints"])
+        model.nets["J_E"] = ensemble
+    np.testing.assert_allclose(joints, np.mean(alone, axis=0), atol=1e-5)
+    assert np.ptp(np.stack(alone), axis=0).max() > 0  # the members read differently
+
+
+def nn_l1(z: torch.Tensor, j: torch.Tensor) -> torch.Tensor:
+    return torch.nn.functional.l1_loss(z.float(), j)
+
+
+def test_encoder_members_must_be_at_least_one(tiny_dataset, tiny_demos, tiny_decoder):
+    with pytest.raises(ValueError, match="model.encoder_members is how many encoders J_E averages, at least 1, "
+                                         "found 0"):
+        tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder),
+                                                                    "encoder_members": 0})
