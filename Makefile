@@ -100,14 +100,18 @@ bench: $(STAMP)
 	$(PY) bench/pose_route.py --out bench/results/pose_route.json
 	$(PY) bench/joint_ceiling.py --out bench/results/joint_ceiling.json
 
-# The joint route's accuracy table (about an hour on 2 cores): configs/bench_joint.yaml, plain CycleGAN and the
-# paper's own form (configs/quick_joint_paper.yaml) trained after make demo (whose J_D, robot data and judge they use), scored next to make demo's model and the
-# constant baselines on the test demos and the seed-1 demos. Finished trainings are kept (delete runs/bench/NAME to
+# The joint route's accuracy table (about an hour and a half on 2 cores): configs/bench_joint.yaml, plain CycleGAN,
+# the paper's own form (configs/quick_joint_paper.yaml) and make demo's config with its levers taken away (the person
+# prior; then the silhouettes, J_E reading the frames) trained after make demo (whose J_D, robot data and judge they
+# use), scored next to make demo's model and the constant baselines on the test demos and the seed-1 demos. Finished trainings are kept (delete runs/bench/NAME to
 # train one again).
 bench-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
 	$(PY) bench/joint_route.py --row quick_joint=$(RUNS)/quick_joint/checkpoints/final.pt \
 		--row bench_joint=configs/bench_joint.yaml --row quick_cyclegan=configs/quick_cyclegan.yaml \
-		--row paper_form=configs/quick_joint_paper.yaml --runs $(RUNS)/bench --out bench/results/joint_route.json
+		--row paper_form=configs/quick_joint_paper.yaml \
+		--row "no_person_prior=configs/quick_joint.yaml --loss.robot_label_person=0" \
+		--row "rgb_encoder=configs/quick_joint.yaml --model.encoder_input=rgb --loss.robot_label_person=0" \
+		--runs $(RUNS)/bench --out bench/results/joint_route.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -5,17 +5,19 @@
 
 A row is NAME=CONFIG.yaml, trained by `train.py` into RUNS/NAME unless RUNS/NAME/checkpoints/final.pt is already
 there (a second run only scores it; training's wall and CPU minutes are kept in RUNS/NAME/bench_train.json), or
-NAME=CHECKPOINT.pt, scored as it is. Every row is scored by `evaluate.py report` (the report's own figures, the
-judge `runs/judge/judge.pt`, made by `make demo`) on the built-in test demos and on all demos of a second set
-rendered with seed 1 (`data/bench/demos_seed1`, rendered when missing): the TCP-to-hand error, median and p90 in cm,
-the wrapped joint RMSE, the share of frames within the joint limits and free of self-collision, G(x)'s silhouette
-IoU against the reference renders; J_E's error on robot frames it never trained on (the judge's episodes), read
-directly and translated to the person's domain by F first (median cm: the issue's "J_E on F(y) against on x", with
-J_E on y beside it), and on the demos' reference renders (the robot at the person's poses: a perfect translation;
-J_E's floor on those demos, so that its error on the person splits into reading the robot and crossing to the
-person); a checkpoint without the joint branch (plain CycleGAN) is scored by the judge
-reading its G(x), R(G(x)), the median only. Baselines: the train demos' mean hand position through the IK, and the robot
-data's mean pose (`data/demo/robot`). Prints a table and writes JSON (atomically).
+NAME=CHECKPOINT.pt, scored as it is. A config may be followed by train.py's overrides, in the same argument:
+`--row "no_prior=configs/quick_joint.yaml --loss.robot_label_person=0"` (a lever taken away).
+Every row is scored by `evaluate.py report` (the report's own figures, the judge `runs/judge/judge.pt`, made by
+`make demo`) on the built-in test demos and on all demos of a second set rendered with seed 1
+(`data/bench/demos_seed1`, rendered when missing): the TCP-to-hand error, median and p90 in cm, the wrapped joint
+RMSE, the share of frames within the joint limits and free of self-collision, G(x)'s silhouette IoU against the
+reference renders. Then J_E's median error in cm on robot frames it never trained on (the judge's episodes), read
+directly and translated to the person's domain by F first (the issue's "J_E on F(y) against on x", with J_E on y
+beside it), and on the demos' reference renders (the robot at the person's poses: a perfect translation, J_E's
+floor on those demos, so that its error on the person splits into reading the robot and crossing to the person).
+A checkpoint without the joint branch (plain CycleGAN) is scored by the judge reading its G(x), R(G(x)), the
+median only. Baselines: the train demos' mean hand position through the IK, and the robot data's mean pose
+(`data/demo/robot`). Prints a table and writes JSON (atomically).
 """
 
 from __future__ import annotations
@@ -43,16 +45,18 @@ def child_cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def train(name: str, config: Path, runs: Path) -> tuple[Path, dict]:
-    """RUNS/NAME/checkpoints/final.pt, trained from `config` when missing; and its training's cost."""
+def train(name: str, config: Path, runs: Path, overrides: list[str] = ()) -> tuple[Path, dict]:
+    """RUNS/NAME/checkpoints/final.pt, trained from `config` (with train.py's `overrides`) when missing; and its
+    training's cost."""
     out = runs / name
     ckpt, cost_file = out / "checkpoints" / "final.pt", out / "bench_train.json"
     if not ckpt.is_file():
         t0, c0 = time.perf_counter(), child_cpu_s()
-        subprocess.run([PY, "train.py", "--config", str(config), "--out", str(out)], check=True, cwd=ROOT)
+        subprocess.run([PY, "train.py", "--config", str(config), "--out", str(out), *overrides], check=True, cwd=ROOT)
         from datasets.format import write_json_atomic
 
-        write_json_atomic(cost_file, {"config": str(config), "wall_min": (time.perf_counter() - t0) / 60,
+        write_json_atomic(cost_file, {"config": str(config), "overrides": list(overrides),
+                                      "wall_min": (time.perf_counter() - t0) / 60,
                                       "cpu_min": (child_cpu_s() - c0) / 60})
     cost = json.loads(cost_file.read_text()) if cost_file.is_file() else {}
     return ckpt, cost
@@ -161,16 +165,21 @@ def constants() -> dict:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--row", action="append", required=True, metavar="NAME=CONFIG.yaml|CHECKPOINT.pt")
+    p.add_argument("--row", action="append", required=True,
+                   metavar="'NAME=CONFIG.yaml [--section.key=value ...]'|NAME=CHECKPOINT.pt")
     p.add_argument("--runs", type=Path, default=ROOT / "runs" / "bench")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "joint_route.json")
     args = p.parse_args()
     rows = []
     for spec in args.row:
-        name, sep, path = spec.partition("=")
-        if not sep or not name or Path(path).suffix not in (".yaml", ".pt"):
-            raise SystemExit(f"--row: expected NAME=CONFIG.yaml or NAME=CHECKPOINT.pt, found {spec!r}")
-        rows.append((name, Path(path)))
+        head, *overrides = spec.split()
+        name, sep, path = head.partition("=")
+        if (not sep or not name or Path(path).suffix not in (".yaml", ".pt")
+                or (overrides and Path(path).suffix != ".yaml")
+                or any(not o.startswith("--") or "=" not in o for o in overrides)):
+            raise SystemExit(f"--row: expected 'NAME=CONFIG.yaml [--section.key=value ...]' or NAME=CHECKPOINT.pt, "
+                             f"found {spec!r}")
+        rows.append((name, Path(path), overrides))
     if not (ROOT / SETS["seed 1"][0] / "dataset.json").is_file():
         subprocess.run([PY, "-m", "render", "human-demos", "--out", SETS["seed 1"][0], "--demos", "10",
                         "--random-frames", "0", "--size", "128", "--workers", "2", "--seed", "1", "--quiet"],
@@ -180,10 +189,11 @@ def main() -> None:
     from datasets.format import write_json_atomic
 
     results = []
-    for name, path in rows:
-        ckpt, cost = train(name, path, args.runs) if path.suffix == ".yaml" else (path, {})
+    for name, path, overrides in rows:
+        ckpt, cost = train(name, path, args.runs, overrides) if path.suffix == ".yaml" else (path, {})
         scores, steps = report(ckpt, args.runs / name)
-        results.append({"name": name, "source": str(path), "checkpoint": str(ckpt), "steps": steps, **cost,
+        results.append({"name": name, "source": " ".join([str(path), *overrides]), "checkpoint": str(ckpt),
+                        "steps": steps, **cost,
                         "robot_frames_cm": robot_readings(ckpt),
                         "sets": {s: {k: scores[s].get(k) for k in (
                             "ee_error_cm_median", "ee_error_cm_p90", "joint_rmse_rad", "within_limits",

@@ -5,9 +5,11 @@ demos' mean hand position through the IK; plus the share of frames within limits
 (`convert.py --background median`) instead of the empty scene stored in the checkpoint. `--ensemble` adds a row for
 the mean of the checkpoints' J_E(x) in normalised joints (an ensemble of training seeds). `--members`: for a J_E
 that is an ensemble within one run (`model.encoder_members`), each member read alone too (rows `CKPT#i`).
+`--reference`: J_E reads the demos' reference renders (the robot at the person's poses, in the person's scene: a
+perfect translation of each frame) instead of the person's frames, against the same hands: J_E's floor on the demos.
 
     .venv/bin/python bench/probes/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
-        [--ensemble] [--members]
+        [--ensemble] [--members] [--reference]
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 
-def main(paths: list[str], background: str | None = None, ensemble: bool = False, members: bool = False) -> None:
+def main(paths: list[str], background: str | None = None, ensemble: bool = False, members: bool = False,
+         reference: bool = False) -> None:
     import torch
 
     from bench.joint_ceiling import SEED1, hand_constant
@@ -34,10 +37,16 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
     from robot.joint_space import JointSpace
     from translation.joint_branch import JointEncoderEnsemble
 
+    if reference and background:
+        raise SystemExit("--reference reads the robot's reference renders against the checkpoint's empty scene; "
+                         "--background median is for the person's frames")
     torch.set_num_threads(2)
     demos = ROOT / "data/demo/human"
     scene, _ = dataset_scene(demos)
     sets = {"test": load_demos(demos, "test")[0], "seed 1": load_demos(ROOT / SEED1, "all")[0]}
+    if reference and any(d.reference is None for ds in sets.values() for d in ds):
+        raise SystemExit("--reference: expected every demo to hold its reference renders, found demos rendered "
+                         "without them (--no-reference)")
     with RobotStage(scene) as stage:
         base, offset = stage.base_pose(), stage.tcp_offset
         space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))
@@ -67,7 +76,7 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                     for d in ds:
                         if background == "median":
                             model.use_background(median_background(iter(d.frames), len(d.frames), d.name))
-                        z.append(model.infer(d.frames, images=False)["joints"])
+                        z.append(model.infer(d.reference if reference else d.frames, images=False)["joints"])
                     readings[key, name] = np.concatenate(z)
             model.nets["J_E"] = encoder
         rows = [(p, [p]) for p in paths] + member_rows + ([(f"ensemble of {len(paths)}", paths)] if ensemble else [])
@@ -80,7 +89,8 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                 e = tcp_error_cm(q, hands[name], base, offset)
                 flags = stage.collision_flags(q, 0.0)
                 free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
-                print(f"{label}{' (median background)' if background else ''}, {name}: median {np.median(e):.1f} cm, "
+                print(f"{label}{' (median background)' if background else ''}"
+                      f"{' (reference renders)' if reference else ''}, {name}: median {np.median(e):.1f} cm, "
                       f"p90 {np.percentile(e, 90):.1f}, spread {z.std(0).mean():.3f}, collision-free {free:.0%}",
                       flush=True)
 
@@ -91,5 +101,6 @@ if __name__ == "__main__":
     p.add_argument("--background", choices=["median"])
     p.add_argument("--ensemble", action="store_true")
     p.add_argument("--members", action="store_true")
+    p.add_argument("--reference", action="store_true")
     a = p.parse_args()
-    main(a.checkpoints, a.background, a.ensemble, a.members)
+    main(a.checkpoints, a.background, a.ensemble, a.members, a.reference)
