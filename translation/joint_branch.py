@@ -65,10 +65,11 @@ class JointEncoder(nn.Module):
 class JointEncoderEnsemble(nn.Module):
     """J_E as `members` JointEncoders started apart: the mean of their [N, dof] outputs in [0, 1].
 
-    An ensemble of readers errs less than its members where their errors differ (over three training seeds of
+    An ensemble of readers errs less than its members where their errors differ: over three training seeds of
     configs/quick_joint.yaml, the mean of J_E(x) read the held-out people 0.6-0.7 cm better than the seeds did on
-    average); one run holds them all. `each(x)` gives every member's output [members, N, dof], for losses that teach
-    the members apart (the labels)."""
+    average. Inside one run, where the members see the same frames, three were level with one J_E for about 1.4x the
+    step (docs/results.md). `each(x)` gives every member's output [members, N, dof], for losses that teach the
+    members apart (the labels)."""
 
     def __init__(self, members: int, dof: int, image_size: int, **kwargs):
         super().__init__()
