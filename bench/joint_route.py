@@ -132,19 +132,31 @@ def robot_readings(ckpt: Path, frames: int = 300) -> dict | None:
     # The demos' reference renders: the robot at the person's own poses, in the person's scene, which is what a
     # perfect translation of each frame would be. J_E's error there is its floor on those demos; what it adds on
     # the person's frames is the cost of crossing from the robot to the person.
-    from bench.joint_ceiling import frames_and_truth
-
     out["reference"] = {}
-    for name, (demos, split) in SETS.items():
-        _, reference, hand, _ = frames_and_truth(ROOT / demos, split)
+    for name, (reference, hand) in reference_sets().items():
         z = model.infer(list(reference), images=False)["joints"]
         out["reference"][name] = float(np.median(tcp_error_cm(lo + z * (hi - lo), hand, base, offset)))
     return out
 
 
+@functools.cache
+def reference_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """{set name: (its demos' reference renders [N, H, W, 3], the person's hands [N, 3])}, read once per run."""
+    from bench.joint_ceiling import frames_and_truth
+
+    out = {}
+    for name, (demos, split) in SETS.items():
+        _, reference, hand, _ = frames_and_truth(ROOT / demos, split)
+        if reference is None:
+            raise SystemExit(f"{demos}: expected its demos' reference renders, found demos rendered without them "
+                             f"(--no-reference)")
+        out[name] = reference, hand
+    return out
+
+
 def constants() -> dict:
     """{baseline name: {set name: {median, p90}}}: one pose for every frame."""
-    from bench.joint_ceiling import frames_and_truth, hand_constant
+    from bench.joint_ceiling import hand_constant
     from datasets.robot_frames import RobotFrames
     from evaluation.metrics import tcp_error_cm
 
@@ -153,7 +165,7 @@ def constants() -> dict:
     poses = {"constant: the train demos' mean hand through the IK": hand_constant(ROOT / SETS["test"][0], base, space,
                                                                                   offset),
              "constant: the robot data's mean pose": bank.mean(0)}
-    hands = {name: frames_and_truth(ROOT / demos, split)[2] for name, (demos, split) in SETS.items()}  # read once
+    hands = {name: hand for name, (_, hand) in reference_sets().items()}  # read once per run
     out = {}
     for label, q in poses.items():
         out[label] = {}
