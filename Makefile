@@ -30,8 +30,22 @@ install: $(STAMP)
 # the full method's quick config: J_D pre-training, then CycleGAN + joint branch; the conversion of the held-out
 # test demos into robot trajectories, and the artifact report on them. A finished training run is kept (its
 # final.pt is the target); delete runs/ to train again.
+#
+# It runs in two lanes at once, one core each (H2R_THREADS=1, one render worker): the joint route (robot frames,
+# demos, J_D, the joint run, its conversion) beside the pose route and the judge (their frames, the estimator, its
+# conversion, the judge), then the report on every core. Two one-thread trainings at once do about 1.4x the work of
+# one two-thread training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto).
 RUNS ?= runs
-demo: $(STAMP) $(RUNS)/converted/index.json $(RUNS)/converted_pose/index.json $(RUNS)/report/index.html
+RENDER_WORKERS ?= 2
+JUDGE_STEPS ?= 3000
+# The pose estimator's steps: 1,500 of batch 48 put the gripper 2.2 / 2.0 cm from the hand on the test / seed-1 demos
+# against 2.0 / 1.6 at its default 3,000, in half the time (docs/results.md).
+POSE_STEPS ?= 1500
+demo: $(STAMP)
+	@$(PY) -m compute plan --runs $(RUNS) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS)
+	H2R_THREADS=1 $(MAKE) --no-print-directory -j2 RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) \
+		$(RUNS)/converted/index.json $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
+	$(MAKE) --no-print-directory RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) $(RUNS)/report/index.html
 	@echo "checkpoint: $(RUNS)/quick_joint/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
 	@echo "converted test demos (trajectories and videos), joint route: $(RUNS)/converted/"
 	@echo "converted test demos, pose route (synthetic estimator, retargeting): $(RUNS)/converted_pose/"
@@ -40,11 +54,11 @@ demo: $(STAMP) $(RUNS)/converted/index.json $(RUNS)/converted_pose/index.json $(
 # The robot domain: random motion within the task workspace (the paper's "designated workspace": the TCP over the
 # table, the gripper pointing down with a random tilt), in 60 episodes of 20 frames.
 $(DEMO_DIR)/robot/dataset.json: | $(STAMP)
-	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers 2 --seed 0 \
+	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers $(RENDER_WORKERS) --seed 0 \
 		--motion.space=workspace --motion.episode_frames=20
 
 $(DEMO_DIR)/human/dataset.json: | $(STAMP)
-	$(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers 2 --seed 0
+	$(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers $(RENDER_WORKERS) --seed 0
 
 $(RUNS)/quick_joint_decoder/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.json
 	$(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder
@@ -61,10 +75,10 @@ $(RUNS)/converted/index.json: $(RUNS)/quick_joint/checkpoints/final.pt
 # and pick-and-place demos (seed 2, never the evaluation demos), then the test demos through it and the IK.
 $(DEMO_DIR)/pose_train/dataset.json: | $(STAMP)
 	$(PY) -m render human-demos --out $(DEMO_DIR)/pose_train --demos 150 --random-frames 8000 --no-reference \
-		--size 128 --workers 2 --seed 2 --config configs/render/pose_train.yaml
+		--size 128 --workers $(RENDER_WORKERS) --seed 2 --config configs/render/pose_train.yaml
 
 $(RUNS)/pose_estimator/estimator.pt: $(DEMO_DIR)/pose_train/dataset.json
-	$(PY) -m pose train --data $(DEMO_DIR)/pose_train --out $@
+	$(PY) -m pose train --data $(DEMO_DIR)/pose_train --out $@ --steps=$(POSE_STEPS)
 
 $(RUNS)/converted_pose/index.json: $(RUNS)/pose_estimator/estimator.pt $(DEMO_DIR)/human/dataset.json
 	$(PY) convert.py --route pose --estimator synthetic --estimator-checkpoint $< --input $(DEMO_DIR)/human \
@@ -74,11 +88,11 @@ $(RUNS)/converted_pose/index.json: $(RUNS)/pose_estimator/estimator.pt $(DEMO_DI
 # episodes of 8 frames, seed 1) for 3,000 steps, reading the workspace crop, scored on the models' robot dataset.
 # Then the report on the held-out test demos.
 $(DEMO_DIR)/judge/dataset.json: | $(STAMP)
-	$(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers 2 --seed 1 \
+	$(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers $(RENDER_WORKERS) --seed 1 \
 		--motion.space=workspace --motion.episode_frames=8
 
 $(RUNS)/judge/judge.pt: $(DEMO_DIR)/judge/dataset.json $(DEMO_DIR)/robot/dataset.json
-	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --steps 3000 \
+	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --steps $(JUDGE_STEPS) \
 		--out $@
 
 $(RUNS)/report/index.html: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt \

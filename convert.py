@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+import compute
 import typed_config
 from conversion import outputs
 from conversion.inference import Translator
@@ -89,7 +90,7 @@ def parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--images-only", action="store_true", help="write G(x) (and J(x)) videos, no trajectory")
     p.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:1, ...")
     p.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"],
-                   help="auto: the checkpoint's training precision")
+                   help="auto: bf16 where this device runs it natively (AMX, AVX512-BF16, CUDA), else fp32")
     p.add_argument("--batch-size", type=int, default=16)
     p.add_argument("--video-height", type=int, default=256, help="panel height of side_by_side.mp4")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -290,6 +291,7 @@ def replay(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = parse(sys.argv[1:] if argv is None else argv)
     try:
+        compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
         with output_lock(args.out, "convert.py"):
             fmt.check_writable(args.out)
             return replay(args) if args.replay is not None else convert(args)

@@ -157,7 +157,8 @@ def cmd_judge(args) -> int:
         from render.camera import workspace_crop
 
         box = workspace_crop(dataset_scene(args.robot)[0])
-    judge = train_judge(args.robot, args.held_out, steps=args.steps, progress=not args.quiet, box=box)
+    judge = train_judge(args.robot, args.held_out, steps=args.steps, progress=not args.quiet, box=box,
+                        bf16={"auto": "auto", "bf16": True, "fp32": False}[args.precision])
     judge.save(args.out)
     print(f"judge: held-out joint RMSE {judge.info['held_out_joint_rmse_rad_mean']:.3f} rad "
           f"({judge.info['held_out_frames']} frames of held-out episodes), {judge.info['train_s']:.0f} s",
@@ -214,10 +215,15 @@ def main(argv: list[str] | None = None) -> int:
     j.add_argument("--held-out", type=Path, default=None,
                    help="another robot dataset of the same scene to score it on (default: every 5th episode)")
     j.add_argument("--steps", type=int, default=1500)
+    j.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"],
+                   help="auto: bf16 where this CPU runs it natively (AMX, AVX512-BF16), else fp32")
     j.add_argument("--workspace-crop", action="store_true",
                    help="read the fixed box around the table workspace (render.camera.workspace_crop) of full frames")
     j.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
+    import compute
+
+    compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
 
     from datasets import format as fmt
     from datasets.format import DatasetFormatError

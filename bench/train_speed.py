@@ -1,7 +1,7 @@
 """Benchmark of one training step (a script, not a test): prints a table and writes JSON.
 
     .venv/bin/python bench/train_speed.py [--out bench/results/train_speed.json] [--only reference|quick]
-                                          [--iters 10] [--profile]
+                                          [--iters 10] [--profile] [--no-compile]
 
 Two families of sizes, each in three settings:
 - `reference`: the reference CycleGAN's defaults (ResNet-9 generators with ngf 64, 70x70 PatchGANs with ndf 64,
@@ -11,7 +11,9 @@ Two families of sizes, each in three settings:
 - settings: fp32 eager (the reference's own step costs what ours does in fp32: "x times the reference" is "x times
   fp32 eager"), bf16 autocast + channels-last eager (what the configs used before `runtime.compile`), and the same
   compiled (`runtime.compile`: inductor, each network in place); for the quick configs also fp32 compiled and
-  bf16 compiled in the default (NCHW) layout, which choose the quick configs' setting.
+  bf16 compiled in the default (NCHW) layout, which choose the quick configs' setting; and `auto`, the configs'
+  own setting (runtime.bf16: auto), which is bf16 or fp32 by the device (compute/precision.py): the table names
+  the CPU kind of every row (ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2 gives an AVX2-only CPU's kernels).
 
 Each row runs in its own process with an empty inductor cache, so the compiled rows pay a cold compile, as a fresh
 machine does; the first step (where compilation happens) is timed apart from the median of `--iters` steps after
@@ -37,14 +39,16 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 # Every key set explicitly: the quick configs' own runtime section must not leak into the fp32 row.
-PRECISIONS = {"fp32": {"bf16": False, "channels_last": False, "compile": False},
+PRECISIONS = {"auto": {"bf16": "auto", "channels_last": True, "compile": False},  # the configs' own: the device's
+              "fp32": {"bf16": False, "channels_last": False, "compile": False},
               "bf16": {"bf16": True, "channels_last": True, "compile": False},
               "bf16+compile": {"bf16": True, "channels_last": True, "compile": True},
               "fp32+compile": {"bf16": False, "channels_last": False, "compile": True},
               "bf16 NCHW+compile": {"bf16": True, "channels_last": False, "compile": True}}
-REFERENCE_SETTINGS = ("fp32", "bf16", "bf16+compile")
+REFERENCE_SETTINGS = ("auto", "fp32", "bf16", "bf16+compile")
 ROWS = [("reference", m, p) for m in ("cyclegan", "joint") for p in REFERENCE_SETTINGS] + \
        [("quick", m, p) for m in ("cyclegan", "joint", "joint_decoder") for p in PRECISIONS]
+ROWS_NO_COMPILE = [r for r in ROWS if "compile" not in r[2]]
 PROFILED = {("reference", "cyclegan"), ("quick", "joint")}
 RUN_STEPS = 2000  # a quick config's run (make demo), for the compile-included figure
 
@@ -87,6 +91,9 @@ def top_ops(model, batch, n: int = 12) -> list[dict]:
 def one(family: str, mode: str, precision: str, iters: int, profile: bool) -> dict:
     import torch
 
+    from compute import configure, cpu_kind
+
+    configure()
     model, batch, cfg = build(family, mode, precision)
     t = time.perf_counter()
     model.train_step(batch)
@@ -103,6 +110,7 @@ def one(family: str, mode: str, precision: str, iters: int, profile: bool) -> di
            "size": cfg.data.crop_size, "batch": cfg.optim.batch_size, "first_step_s": first,
            "median_s": times[len(times) // 2], "mean_s": sum(times) / len(times),
            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+           "resolved": model.precision.name, "cpu_kind": cpu_kind(),
            "threads": torch.get_num_threads(), "parameters_m": sum(p.numel() for p in model.nets.parameters()) / 1e6}
     if profile:
         row["top_ops"] = top_ops(model, batch)
@@ -130,9 +138,9 @@ def l_real_speed(sizes=(12_000, 100_000, 1_000_000), batch: int = 2, repeats: in
 
 
 def print_tables(rows: list[dict]) -> None:
-    print("| sizes | mode | precision | first step (s) | s/step (median) | x fp32 eager | x bf16 eager | "
+    print("| CPU kind | sizes | mode | precision | first step (s) | s/step (median) | x fp32 eager | x bf16 eager | "
           f"{RUN_STEPS:,} steps (min) | peak RSS |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         same = [b for b in rows if b["family"] == r["family"] and b["mode"] == r["mode"]]
         base = {b["precision"]: b["median_s"] for b in same}
@@ -141,7 +149,9 @@ def print_tables(rows: list[dict]) -> None:
         r["run_s"] = r["first_step_s"] + (RUN_STEPS - 1) * r["median_s"]
         run = f"{r['run_s'] / 60:.1f}" if r["family"] == "quick" else ""
         name = r["precision"] if r["compiled"] or "compile" not in r["precision"] else r["precision"] + " (eager!)"
-        print(f"| {r['family']} {r['size']} px b{r['batch']} | {r['mode']} | {name} | {r['first_step_s']:.1f} | "
+        name += f" ({r['resolved']})" if r["precision"] == "auto" else ""
+        print(f"| {r['cpu_kind']} | {r['family']} {r['size']} px b{r['batch']} | {r['mode']} | {name} | "
+              f"{r['first_step_s']:.1f} | "
               f"{r['median_s']:.3f} | {r['x_fp32_eager']:.2f} | {r['x_bf16_eager']:.2f} | {run} | "
               f"{r['peak_rss_mb']:.0f} MB |")
     for r in rows:
@@ -160,6 +170,7 @@ def main() -> None:
     p.add_argument("--only", choices=("reference", "quick"), help="one family of sizes")
     p.add_argument("--iters", type=int, default=10)
     p.add_argument("--profile", action="store_true", help="the top operators of one step, per row")
+    p.add_argument("--no-compile", action="store_true", help="leave out the compiled rows (minutes of compiling)")
     p.add_argument("--one", nargs=3, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.one:
@@ -169,7 +180,7 @@ def main() -> None:
     from datasets.format import write_json_atomic
 
     rows = []
-    todo = [r for r in ROWS if args.only in (None, r[0])]
+    todo = [r for r in (ROWS_NO_COMPILE if args.no_compile else ROWS) if args.only in (None, r[0])]
     started = time.perf_counter()
     for i, (family, mode, precision) in enumerate(todo):
         with tempfile.TemporaryDirectory() as cache:  # a cold inductor cache for every row

@@ -14,5 +14,5 @@ optim:
   steps: 200000
   decay_steps: 100000
 runtime:
-  bf16: true
+  bf16: auto  # bf16 autocast where the device runs it natively (AMX, AVX512-BF16, CUDA), else fp32
   channels_last: true

@@ -18,5 +18,5 @@ log:
   checkpoint_every: 10000
 runtime:
   device: cuda
-  bf16: true
+  bf16: auto  # bf16 autocast where the device runs it natively (AMX, AVX512-BF16, CUDA), else fp32
   channels_last: true

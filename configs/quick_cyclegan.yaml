@@ -20,5 +20,5 @@ log:
   image_every: 200
   checkpoint_every: 500
 runtime:
-  bf16: true
+  bf16: auto  # bf16 autocast where the device runs it natively (AMX, AVX512-BF16, CUDA), else fp32
   channels_last: true

@@ -21,5 +21,5 @@ log:
   checkpoint_every: 1000
   val_every: 250
 runtime:
-  bf16: true
+  bf16: auto  # bf16 autocast where the device runs it natively (AMX, AVX512-BF16, CUDA), else fp32
   channels_last: true

@@ -37,5 +37,5 @@ log:
   checkpoint_every: 500
   val_every: 100
 runtime:
-  bf16: true
+  bf16: auto  # bf16 autocast where the device runs it natively (AMX, AVX512-BF16, CUDA), else fp32
   channels_last: true

@@ -14,7 +14,6 @@ for another robot is refused.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import hashlib
 from collections.abc import Sequence
@@ -25,6 +24,8 @@ import numpy as np
 import torch
 
 import typed_config
+from compute import precision
+from compute.precision import Precision
 from datasets.transforms import Preprocess, Silhouette, to_uint8
 from robot.assets import robot_spec
 from translation import checkpoint as ckpt_io
@@ -64,7 +65,7 @@ class Translator:
     preprocess: Preprocess
     nets: dict[str, torch.nn.Module]
     device: torch.device
-    bf16: bool
+    precision: Precision  # what inference computes in (compute/precision.py)
     silhouette: Silhouette | None = None  # what J_E reads, when it reads silhouettes
     empty_scene: str = "the checkpoint's render"  # where the silhouettes' empty scene comes from (use_background)
 
@@ -110,14 +111,15 @@ class Translator:
                 raise ckpt_io.CheckpointError(f"{path}: network {name} does not match its config: "
                                               f"{str(exc).splitlines()[0]}") from exc
             nets[name] = net.to(dev).eval()
-        use_bf16 = cfg.runtime.bf16 if bf16 is None else bf16
+        # bf16=None is `auto`: native bf16 where this device has it, whatever the checkpoint was trained with.
+        prec = precision.resolve("auto" if bf16 is None else bf16, dev, "--precision")
         sil = None
         if mode == "joint" and cfg.model.encoder_input == "silhouette":
             if ckpt.encoder_silhouette is None:
                 raise ckpt_io.CheckpointError(f"{path}: its J_E reads silhouettes (model.encoder_input: silhouette) "
                                               "but the checkpoint holds no empty scene to compute them against")
             sil = Silhouette(*ckpt.encoder_silhouette)
-        return cls(path, ckpt, cfg, preprocess, nets, dev, use_bf16, sil)
+        return cls(path, ckpt, cfg, preprocess, nets, dev, prec, sil)
 
     # -- what the checkpoint says ---------------------------------------------------------------------------
     @property
@@ -175,11 +177,13 @@ class Translator:
         self.empty_scene = where
 
     # -- inference ------------------------------------------------------------------------------------------
+    @property
+    def bf16(self) -> bool:
+        return self.precision.bf16
+
     def autocast(self):
-        """The precision inference runs in: bf16 autocast where the checkpoint (or `bf16=`) asks for it."""
-        if not self.bf16:
-            return contextlib.nullcontext()
-        return torch.autocast(self.device.type, dtype=torch.bfloat16)
+        """The precision inference runs in: `load(bf16=)`, by default bf16 where the device runs it natively."""
+        return precision.autocast(self.precision)
 
     def prepare(self, frames: Sequence[np.ndarray], silhouettes: bool = False) -> torch.Tensor:
         """Frames as the networks saw them in training; `silhouettes`: as J_E saw them (its silhouettes)."""

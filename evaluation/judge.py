@@ -17,6 +17,7 @@ episodes near chance). `make demo` renders it 4,000 frames in 1,000 short episod
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -26,6 +27,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+from compute import precision
 from datasets.robot_frames import RobotFrames
 from datasets.transforms import Preprocess, Silhouette, silhouette_augment
 from robot.joint_space import angle_diff
@@ -131,7 +133,7 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
                 box: tuple[float, float, float] | None = None, tcp: nn.Module | None = None,
                 tcp_weight: float = 0.0, domain_images: np.ndarray | None = None,
                 dann_weight: float = 0.0, background: np.ndarray | None = None,
-                shape_augment: int = 0) -> Judge:
+                shape_augment: int = 0, bf16: bool | str = "auto") -> Judge:
     """Train on the robot frames of `robot_dir` at `size` px, and score on `held_out_dir` (another robot dataset
     of the same scene), or on every fifth episode of `robot_dir`, held out, when there is none.
 
@@ -163,6 +165,9 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
     opt = torch.optim.Adam(params, lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
     rng = np.random.default_rng(seed)
+    prec = precision.resolve(bf16, "cpu", "the judge's --precision")
+    if progress:
+        print(f"judge: {steps} steps in {prec.describe()}", file=sys.stderr)
     t0 = time.perf_counter()
     net.train()
 
@@ -173,7 +178,7 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
     for step in tqdm(range(steps), desc="judge", unit="step", disable=not progress):
         idx = rng.choice(tr, batch)
         xb = jitter(x_all[idx]) if not shape_augment else silhouette_augment(x_all[idx], shape_augment, rng)
-        with torch.autocast("cpu", dtype=torch.bfloat16):
+        with precision.autocast(prec):
             if dann:
                 xd = jitter(x_dom[rng.choice(len(x_dom), batch)])
                 h = net.features(torch.cat([xb, xd])).flatten(1)
@@ -210,6 +215,6 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
                   "steps": steps, "size": size, "ngf": ngf, "train_frames": int(len(tr)),
                   "held_out_frames": int(len(q_true)), "train_s": time.perf_counter() - t0,
                   "box": list(box) if box is not None else None, "tcp_weight": tcp_weight if tcp is not None else 0.0,
-                  "dann_weight": dann_weight if dann else 0.0,
+                  "dann_weight": dann_weight if dann else 0.0, "runtime": prec.to_dict(),
                   "held_out_joint_rmse_rad": rmse.tolist(), "held_out_joint_rmse_rad_mean": float(rmse.mean())}
     return judge

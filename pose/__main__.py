@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+import compute
 import typed_config
 from datasets import format as fmt
 from pose import calibration
@@ -97,6 +98,7 @@ def estimate(args: argparse.Namespace, overrides: list[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     args, overrides = parse(sys.argv[1:] if argv is None else argv)
     try:
+        compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
         return train(args, overrides) if args.command == "train" else estimate(args, overrides)
     except (typed_config.ConfigError, fmt.DatasetFormatError, CheckpointError, EstimatorError,
             calibration.CalibrationError) as exc:

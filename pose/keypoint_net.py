@@ -20,9 +20,11 @@ scene and camera it was trained in; MediaPipe is the estimator for other videos 
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -30,6 +32,8 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+import compute
+from compute import precision
 from datasets import format as fmt
 from render.human import KEYPOINTS
 from translation import checkpoint as ckpt_io
@@ -51,7 +55,10 @@ class KeypointNetConfig:
     crop_margin: float = 0.12  # of the keypoints' box side, added on every side
     negatives: int = 300  # frames without a person for the presence head
     seed: int = 0
-    bf16: bool = True  # autocast on CPUs with bf16 (AMX / AVX512-BF16); fp32 elsewhere
+    bf16: bool | Literal["auto"] = "auto"  # bf16 autocast: auto (where the CPU runs it natively: AMX, AVX512-BF16),
+    #                                        true or false (compute/precision.py)
+    threads: int = 0  # torch threads (0: H2R_THREADS, else the cores this process may use)
+    channels_last: bool = True  # NHWC for the convolutions: 1.4x a bf16 step on AMX, level in fp32 (docs/results.md)
 
 
 def _block(cin: int, cout: int, stride: int) -> nn.Sequential:
@@ -233,13 +240,18 @@ def train(data_dir: Path, out: Path, cfg: KeypointNetConfig, progress: bool = Tr
     d_mean, d_std = float(data.depth.mean()), float(data.depth.std() + 1e-6)
     depth_all = torch.tensor((data.depth - d_mean) / d_std, dtype=torch.float32)
     net = KeypointNet(len(KEYPOINTS), cfg.width)
+    layout = torch.channels_last if cfg.channels_last else torch.contiguous_format
+    net = net.to(memory_format=layout)
     geo = WorldPoints(calib, crop)
     weights = torch.ones(len(KEYPOINTS))
     weights[HAND] = cfg.hand_weight
     weights = weights / weights.mean()
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps, pct_start=0.1)
-    use_bf16 = cfg.bf16 and torch.backends.mkldnn.is_available()
+    prec = precision.resolve(cfg.bf16, "cpu", "the pose estimator's --bf16")
+    threads = compute.configure(cfg.threads)
+    if progress:
+        print(f"pose estimator: {cfg.steps} steps in {prec.describe()}, {threads} threads", file=sys.stderr)
     n_neg = 0 if neg_all is None else max(1, cfg.batch // 8)
     curve = []
     net.train()
@@ -249,8 +261,8 @@ def train(data_dir: Path, out: Path, cfg: KeypointNetConfig, progress: bool = Tr
         xb = x_all[idx]
         if n_neg:
             xb = torch.cat([xb, neg_all[torch.from_numpy(rng.integers(0, len(neg_all), n_neg))]])
-        x = _photometric(to_tensor(xb.numpy()), gen)
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
+        x = _photometric(to_tensor(xb.numpy()), gen).contiguous(memory_format=layout)
+        with precision.autocast(prec):
             uv, depth, presence = net(x)
         uv_p, d_p = uv[:cfg.batch], depth[:cfg.batch]
         l2d = ((uv_p - uv_all[idx]).abs().sum(-1) * weights).mean()
@@ -269,7 +281,8 @@ def train(data_dir: Path, out: Path, cfg: KeypointNetConfig, progress: bool = Tr
                           "presence_bce": lp.item()})
             bar.set_postfix(px=f"{l2d.item() * crop.side:.2f}", cm=f"{100 * l3d.item():.1f}")
     info = {"data": str(data_dir), "frames": int(len(x_all)), "negatives": int(0 if neg is None else len(neg)),
-            "train_s": time.perf_counter() - t0, "bf16": use_bf16, "curve": curve}
+            "train_s": time.perf_counter() - t0, "bf16": prec.bf16, "runtime": {**prec.to_dict(), "threads": threads},
+            "curve": curve}
     save(out, net.eval(), cfg, crop, calib, (d_mean, d_std), info)
     return info
 

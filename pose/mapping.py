@@ -105,22 +105,24 @@ class CycleAEMapping:
         return cls(model, ckpt.get("info", {}), path)
 
     @classmethod
-    def fit(cls, data, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
+    def fit(cls, data, seed: int = 0, epochs: int = 200, progress: str | None = None) -> CycleAEMapping:
         """One CycleAutoencoder on all pairs of `data` (pose_mapping.pairs.PairedPoses), the paper's settings."""
         from pose_mapping.protocol import TrainSettings, train_batched
 
         idx = np.arange(len(data))[None]
         out = train_batched("cycleae", data.human, data.robot, idx, idx[:, : max(1, len(data) // 10)],
-                            TrainSettings(epochs=epochs), seed)
+                            TrainSettings(epochs=epochs), seed, progress)
         return cls(out["model"], {"pairs": len(data), "seed": seed, "epochs": epochs, "data": data.source,
                                   "dims": [int(data.human.shape[1]), int(data.robot.shape[1])]})
 
     @classmethod
-    def train(cls, pairs: int = 788, seed: int = 0, epochs: int = 200) -> CycleAEMapping:
-        """One CycleAutoencoder on the built-in pairs (pose_mapping/pairs.py)."""
+    def train(cls, pairs: int = 788, seed: int = 0, epochs: int = 200, progress: str | None = None
+              ) -> CycleAEMapping:
+        """One CycleAutoencoder on the built-in pairs (pose_mapping/pairs.py). It trains in fp32 on every device:
+        its MLPs map 18 values to 24, where bf16 buys no time and costs precision."""
         from render.pose_pairs import make_paired_dataset
 
-        return cls.fit(make_paired_dataset(pairs, seed=seed), seed, epochs)
+        return cls.fit(make_paired_dataset(pairs, seed=seed), seed, epochs, progress)
 
 
 def _cache_dir() -> Path:
@@ -137,14 +139,15 @@ def builtin_cycleae(seed: int = 0) -> CycleAEMapping:
             return CycleAEMapping.load(path)
         except ckpt_io.CheckpointError:
             pass  # a stale or broken cache entry is rebuilt
-    m = CycleAEMapping.train(seed=seed)
+    import sys
+
+    print(f"training the built-in CycleAutoencoder once (cached as {path})", file=sys.stderr)
+    m = CycleAEMapping.train(seed=seed, progress="CycleAutoencoder (built-in pairs)")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         m.save(path)
         m.path = path
     except OSError as exc:  # a read-only cache costs a retraining next time, nothing else
-        import sys
-
         print(f"warning: cannot cache the CycleAutoencoder in {path} ({exc.strerror or exc}); set H2R_CACHE to a "
               "writable folder", file=sys.stderr)
     return m

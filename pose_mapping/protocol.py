@@ -17,11 +17,13 @@ Training: Adam (lr 3e-3), minibatches of 64, 200 epochs, inputs as they are (the
 
 from __future__ import annotations
 
+import sys
 import zlib
 from dataclasses import dataclass
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from pose_mapping.models import MOTION_MODELS
 from pose_mapping.pairs import PairedPoses, robot_angles
@@ -68,8 +70,9 @@ def _rmse(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
 
 
 def train_batched(method: str, a: np.ndarray, b: np.ndarray, train_idx: np.ndarray, test_idx: np.ndarray,
-                  settings: TrainSettings, seed: int) -> dict:
-    """Train `repeats` independent models at once; returns curves [R, epochs] and test errors [R]."""
+                  settings: TrainSettings, seed: int, progress: str | None = None) -> dict:
+    """Train `repeats` independent models at once; returns curves [R, epochs] and test errors [R]. `progress`: a
+    progress bar over the epochs with that description (stderr, with an ETA)."""
     torch.manual_seed(seed)
     R, n_train = train_idx.shape
     A, B = torch.as_tensor(a, dtype=torch.float32), torch.as_tensor(b, dtype=torch.float32)
@@ -80,7 +83,8 @@ def train_batched(method: str, a: np.ndarray, b: np.ndarray, train_idx: np.ndarr
     gen = torch.Generator().manual_seed(seed)
     train_curve, val_curve = np.zeros((R, settings.epochs)), np.zeros((R, settings.epochs))
     rows = torch.arange(R)[:, None]
-    for epoch in range(settings.epochs):
+    for epoch in tqdm(range(settings.epochs), desc=progress, unit="epoch", disable=progress is None,
+                      file=sys.stderr):
         order = torch.argsort(torch.rand(R, n_train, generator=gen), dim=1)  # own minibatch order per repeat
         total, batches = torch.zeros(R), 0
         for start in range(0, n_train, settings.batch):

@@ -38,6 +38,9 @@ def _init(factory: Callable, cfg, parent: int) -> None:
     global _SCENE, _PARENT
     _PARENT = parent
     die_with_parent(parent)
+    from compute import worker_init
+
+    worker_init()  # one thread each: the pool's workers share the cores between them
     _SCENE = factory(cfg)
 
 

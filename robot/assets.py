@@ -193,6 +193,11 @@ def _build_cached(name: str, key_material: bytes, build) -> Path:
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=out_dir.parent))
     import shutil
+    import sys
+
+    # 3 s for the UR10 and 0.5 s for the human on one core: once per machine, said so that the wait is explained.
+    print(f"preparing the {name} meshes for PyBullet once (a few seconds; cached in {out_dir.parent})",
+          file=sys.stderr)
 
     try:
         build(work, out_dir)

@@ -60,6 +60,9 @@ def tiny_train_config(robot: Path, human: Path | None = None, mode: str = "cycle
                       "joint_max_channels": 16, "encoder_hidden": [16], "decoder_hidden": [16]},
             "optim": {"steps": 6, "decay_steps": 3, "batch_size": 2},
             "loss": {"pool_size": 2},
+            # fp32, as on a CPU without bf16 units: the tests that train behave alike on every CPU kind; the ones
+            # about precision set it themselves.
+            "runtime": {"bf16": False},
             "log": {"every": 1, "image_every": 3, "checkpoint_every": 3, "val_every": 2, "val_batches": 1,
                     "progress": False, "tensorboard": False}}
     for name, values in sections.items():

@@ -52,7 +52,7 @@ def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
     except (RuntimeError, pickle.UnpicklingError, zipfile.BadZipFile, EOFError, OSError, ValueError,
             struct.error, IndexError, KeyError, TypeError, AttributeError) as exc:
         raise CheckpointError(f"{path}: not a readable checkpoint (corrupt, truncated, or not written by train.py): "
-                              f"{str(exc).splitlines()[0]}") from exc
+                              f"{(str(exc).splitlines() or [type(exc).__name__])[0]}") from exc
     if not isinstance(ckpt, dict) or ckpt.get("kind") != KIND:
         raise CheckpointError(f"{path}: expected a train.py checkpoint (kind '{KIND}'), found "
                               f"{type(ckpt).__name__ if not isinstance(ckpt, dict) else repr(ckpt.get('kind'))}")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import warnings
 
 import torch
@@ -48,6 +49,9 @@ def compile_networks(nets: nn.ModuleDict, device: torch.device) -> bool:
     torch._dynamo.config.cache_size_limit = max(torch._dynamo.config.cache_size_limit, 16)
     for net in nets.values():
         net.compile()
+    # Compilation happens lazily in the first steps, with no progress of its own: say so before the bar stalls.
+    print(f"runtime.compile: the first steps compile {len(nets)} networks (inductor): about a minute on a 2-core CPU "
+          "(68 s for configs/quick_joint.yaml on one AVX2 thread), once per process", file=sys.stderr)
     return True
 
 

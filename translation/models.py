@@ -29,6 +29,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from compute import precision
 from translation import compiled
 from translation import losses as L
 from translation.discriminator import PatchDiscriminator
@@ -104,6 +105,7 @@ class TranslationModel(abc.ABC):
 
     def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0):
         self.cfg, self.dof, self.device = cfg, dof, device
+        self.precision = precision.resolve(cfg.runtime.bf16, device, "runtime.bf16", warn=rank == 0)
         self.nets = nn.ModuleDict(self.build_networks(cfg, dof))
         self.nets.to(device)
         if cfg.runtime.channels_last:
@@ -157,9 +159,8 @@ class TranslationModel(abc.ABC):
 
     # -- one step -------------------------------------------------------------------------------------------
     def autocast(self):
-        if not self.cfg.runtime.bf16:
-            return contextlib.nullcontext()
-        return torch.autocast(self.device.type, dtype=torch.bfloat16)
+        """The run's precision (`runtime.bf16`, resolved for this device: compute/precision.py)."""
+        return precision.autocast(self.precision)
 
     def prepare_images(self, x: torch.Tensor) -> torch.Tensor:
         x = x.to(self.device, non_blocking=True)

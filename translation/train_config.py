@@ -143,12 +143,14 @@ class LogConfig:
 @dataclass
 class RuntimeConfig:
     device: str = "auto"  # auto: CUDA when available, else CPU
-    bf16: bool = False  # bf16 autocast (CPU and CUDA); weights and optimiser state stay fp32
+    # bf16 autocast: auto (bf16 where the device runs it natively: a CPU with AMX or AVX512-BF16, CUDA with bf16;
+    # fp32 elsewhere), true or false. Weights and optimiser state stay fp32 (compute/precision.py).
+    bf16: bool | Literal["auto"] = "auto"
     channels_last: bool = False  # NHWC memory format for the convolutions
     compile: bool = False  # torch.compile (inductor) each network for training; eager, with a warning, when the
     #                        machine has no C++ compiler. Pays at 128 px and up; see docs/results.md
     seed: int = 0
-    threads: int = 0  # torch intra-op threads on CPU (0: torch's default)
+    threads: int = 0  # torch intra-op threads on CPU (0: H2R_THREADS, else the cores this process may use)
 
 
 @dataclass

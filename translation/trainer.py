@@ -23,6 +23,7 @@ import numpy as np
 import torch
 import yaml
 
+import compute
 import typed_config
 from datasets import format as fmt
 from translation import checkpoint as ckpt_io
@@ -64,8 +65,7 @@ class Trainer:
                  ctx: distributed.Context | None = None):
         self.cfg, self.out = cfg, Path(out)
         self.ctx = ctx or distributed.setup(cfg.runtime.device)
-        if cfg.runtime.threads > 0:
-            torch.set_num_threads(cfg.runtime.threads)
+        self.threads = compute.configure(cfg.runtime.threads) if self.ctx.device.type == "cpu" else None
         torch.manual_seed(cfg.runtime.seed)
         mode = cfg.model.mode
         resumed = ckpt_io.Checkpoint.read(resume) if resume else None
@@ -94,6 +94,11 @@ class Trainer:
                                               f"sees {view(ours)} (data.workspace_crop must match)")
         extra = {"bank": self.data.bank, "bank_groups": self.data.bank_groups} if mode == "joint" else {}
         self.model: TranslationModel = MODELS[mode](cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
+        # What the run computes with, printed at its start and kept in config.yaml, runtime.json, every metrics line
+        # and the checkpoint, so that a figure says what it was measured with.
+        self.runtime = {**self.model.precision.to_dict(), "threads": self.threads, "world_size": self.ctx.world}
+        if self.ctx.main:
+            print(f"precision: {self.model.precision.describe()}; threads: {self.threads or 'n/a'}", file=sys.stderr)
         if decoder is not None:
             _load_or_explain(lambda: self.model.load_decoder(decoder["networks"]["J_D"]), cfg.model.joint_decoder,
                              "J_D")
@@ -115,7 +120,9 @@ class Trainer:
             self.out.mkdir(parents=True, exist_ok=True)
             self.ckpt_dir.mkdir(exist_ok=True)
             remove_leftovers(self.out)
-            fmt.write_text_atomic(self.out / "config.yaml", yaml.safe_dump(typed_config.to_dict(cfg), sort_keys=False))
+            fmt.write_text_atomic(self.out / "config.yaml", f"# computed in {self.model.precision.describe()}\n"
+                                  + yaml.safe_dump(typed_config.to_dict(cfg), sort_keys=False))
+            fmt.write_text_atomic(self.out / "runtime.json", json.dumps(self.runtime, indent=1) + "\n")
             self._trim_metrics()
             if cfg.log.tensorboard:
                 from torch.utils.tensorboard import SummaryWriter
@@ -131,7 +138,7 @@ class Trainer:
                "world_size": self.ctx.world, "preprocess": d.preprocess.to_dict(),
                "rng": {"torch": torch.get_rng_state(),
                        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else []},
-               "log_window": list(self._window), **self.model.state_dict()}
+               "log_window": list(self._window), "runtime": self.runtime, **self.model.state_dict()}
         if d.robot is not None:
             lower, upper = d.joint_limits
             out["robot"] = d.robot.manifest.get("robot", "")
@@ -166,7 +173,8 @@ class Trainer:
         means = {k: float(np.mean([w[k] for w in window if k in w])) for k in window[-1]}
         rates = self.model.learning_rates()
         line = {"step": self.step, **{f"loss/{k}": v for k, v in means.items()}, **{f"lr/{k}": v for k, v in
-                                                                                    rates.items()}, **(timing or {})}
+                                                                                    rates.items()}, **(timing or {}),
+                "runtime/bf16": float(self.model.precision.bf16)}
         due = self.step % self.cfg.log.val_every == 0 or self.step == self.cfg.optim.steps
         if self._monitored is not None and due:  # the mode's own held-out figures
             with self.model.eager():

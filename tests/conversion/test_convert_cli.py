@@ -59,7 +59,7 @@ def test_a_video_becomes_a_trajectory_and_robot_videos(tiny_joint, demo_video, d
     lo, hi = np.array(meta["joints"]["lower"]), np.array(meta["joints"]["upper"])
     assert np.all((q >= lo) & (q <= hi))
     # The raw outputs are J_E's on exactly the training preprocessing of each decoded frame.
-    model = Translator.load(tiny_joint, bf16=False)
+    model = Translator.load(tiny_joint)  # --precision auto, as the command ran
     z = model.infer(list(read_video(demo_video))[:4], images=False)["joints"]
     assert np.allclose(np.array(meta["raw_joints_norm"])[:4], z, atol=1e-5)
     for name, size in (("G.mp4", 32), ("J.mp4", 32), ("render.mp4", 32)):

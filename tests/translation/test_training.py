@@ -297,7 +297,7 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     for t, f in enumerate(clip):
         cv2.imwrite(str(folder / f"{t:03d}.png"), f[:, :, ::-1])
     argv = ["--checkpoint", path, "--input", folder, "--out", tmp_path / "median", "--quiet", "--background",
-            "median"]
+            "median", "--precision", "fp32"]  # as `model` computes
     assert convert.main([str(a) for a in argv]) == 0
     from datasets.video import read_video  # the side-by-side video shows what J_E read: one panel more
 

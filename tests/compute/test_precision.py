@@ -1,0 +1,132 @@
+"""compute: the precision `auto` picks for the device, the warning for emulated bf16, and threads that fit."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+import compute
+import typed_config
+from compute import precision
+from compute.cpu import onednn_bf16
+from translation.train_config import TrainConfig
+
+ROOT = Path(__file__).resolve().parents[2]
+AVX2 = {"ONEDNN_MAX_CPU_ISA": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
+
+
+def _python(code: str, env: dict[str, str]) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env={**os.environ, **env}, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_auto_follows_the_devices_own_report_and_explicit_settings_win():
+    auto = precision.resolve("auto", "cpu")
+    assert auto.bf16 == onednn_bf16() == auto.native
+    assert auto.setting == "auto" and auto.device == "cpu"
+    assert precision.resolve(None, "cpu").bf16 == auto.bf16
+    for value in (False, "fp32", "false"):
+        assert not precision.resolve(value, "cpu").bf16
+    for value in (True, "bf16", "true"):
+        assert precision.resolve(value, "cpu", warn=False).bf16
+    with pytest.raises(ValueError, match="expected one of auto"):
+        precision.resolve("half", "cpu")
+    d = auto.to_dict()
+    assert d["precision"] == auto.name and d["cpu"] == compute.cpu_name()
+
+
+def test_autocast_computes_in_bf16_only_when_chosen():
+    x, w = torch.randn(4, 4), torch.randn(4, 4)
+    with precision.autocast(precision.resolve(False, "cpu")):
+        assert (x @ w).dtype == torch.float32
+    with precision.autocast(precision.resolve(True, "cpu", warn=False)):
+        assert (x @ w).dtype == torch.bfloat16
+
+
+def test_an_avx2_only_cpu_gets_fp32_and_an_explicit_bf16_warns_once():
+    """ONEDNN_MAX_CPU_ISA=AVX2 gives this process the kernels of an AVX2-only CPU: no native bf16."""
+    code = ("from compute import precision, cpu_name\n"
+            "a = precision.resolve('auto', 'cpu')\n"
+            "b = precision.resolve(True, 'cpu', 'runtime.bf16')\n"
+            "precision.resolve(True, 'cpu', 'runtime.bf16')\n"
+            "print(a.name, b.name, cpu_name())\n")
+    r = _python(code, AVX2)
+    assert r.returncode == 0, r.stderr
+    auto, explicit, *cpu = r.stdout.split()
+    assert (auto, explicit) == ("fp32", "bf16")
+    assert "no bf16" in " ".join(cpu)
+    assert r.stderr.count("warning:") == 1, r.stderr
+    assert "runtime.bf16" in r.stderr and "emulated" in r.stderr
+
+
+def test_the_config_reads_auto_true_and_false_and_refuses_the_rest(tmp_path):
+    assert TrainConfig().runtime.bf16 == "auto"
+    for raw, want in (("auto", "auto"), ("true", True), ("false", False)):
+        data = typed_config.apply_overrides({}, [f"--runtime.bf16={raw}"], TrainConfig)
+        assert typed_config.from_dict(TrainConfig, data).runtime.bf16 == want
+    with pytest.raises(typed_config.ConfigError, match="runtime.bf16"):
+        typed_config.from_dict(TrainConfig, {"runtime": {"bf16": "half"}})
+
+
+def test_every_shipped_config_leaves_precision_to_the_device():
+    """A config that forces bf16 runs emulated, several times slower, on an AVX2-only CPU."""
+    for path in sorted((ROOT / "configs").glob("*.yaml")):
+        cfg = typed_config.load(TrainConfig, path, [])
+        assert cfg.runtime.bf16 == "auto", path
+
+
+def test_threads_come_from_the_affinity_mask_and_h2r_threads(monkeypatch):
+    assert compute.available_cores() == len(os.sched_getaffinity(0))
+    before = torch.get_num_threads()
+    try:
+        monkeypatch.setenv("H2R_THREADS", "1")
+        assert compute.configure() == 1 and torch.get_num_threads() == 1
+        monkeypatch.setenv("H2R_THREADS", "many")
+        with pytest.raises(ValueError, match="H2R_THREADS"):
+            compute.configure()
+        monkeypatch.delenv("H2R_THREADS")
+        monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+        assert compute.configure() == compute.available_cores()
+        assert compute.configure(3) == 3
+        with pytest.raises(ValueError, match="threads"):
+            compute.configure(-1)
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_a_training_run_records_what_it_computed_with(tmp_path, tiny_dataset):
+    from tests.conftest import tiny_train_config
+    from translation import checkpoint as ckpt_io
+    from translation.trainer import Trainer
+
+    cfg = tiny_train_config(tiny_dataset, mode="joint_decoder", runtime={"bf16": "auto"},
+                            optim={"steps": 2, "decay_steps": 1})
+    path = Trainer(cfg, tmp_path / "run").run()
+    want = precision.resolve("auto", "cpu")
+    runtime = json.loads((tmp_path / "run" / "runtime.json").read_text())
+    assert runtime["precision"] == want.name and runtime["setting"] == "auto" and runtime["threads"] >= 1
+    lines = [json.loads(ln) for ln in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert lines and all(ln["runtime/bf16"] == float(want.bf16) for ln in lines)
+    assert (tmp_path / "run" / "config.yaml").read_text().startswith(f"# computed in {want.describe()}")
+    assert ckpt_io.load(path)["runtime"]["precision"] == want.name
+
+
+def test_make_demos_plan_names_the_cpu_the_precision_and_an_estimate(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "compute", "plan", "--runs", str(tmp_path)], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert compute.cpu_name() in r.stderr and precision.resolve("auto", "cpu").describe() in r.stderr
+    assert "lane 1" in r.stderr and "lane 2" in r.stderr
+    minutes = float(r.stderr.split("about ")[1].split(" min")[0])
+    assert 0 < minutes < 600
+    (tmp_path / "report").mkdir()
+    (tmp_path / "report" / "index.html").write_text("")
+    r = subprocess.run([sys.executable, "-m", "compute", "plan", "--runs", str(tmp_path)], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert "already finished, kept" in r.stderr and "report" in r.stderr
