@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 DEMO_DIR ?= data/demo
 
-.PHONY: install demo test bench bench-joint lint clean
+.PHONY: install demo demo-lane-joint demo-lane-pose test bench bench-joint lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -41,15 +41,22 @@ JUDGE_STEPS ?= 3000
 # The pose estimator's steps: 1,500 of batch 48 put the gripper 2.2 / 2.0 cm from the hand on the test / seed-1 demos
 # against 2.0 / 1.6 at its default 3,000, in half the time (docs/results.md).
 POSE_STEPS ?= 1500
+LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR)
 demo: $(STAMP)
 	@$(PY) -m compute plan --runs $(RUNS) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS)
-	H2R_THREADS=1 $(MAKE) --no-print-directory -j2 RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) \
-		$(RUNS)/converted/index.json $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
+	$(MAKE) --no-print-directory -j2 RENDER_WORKERS=1 DEMO_DIR=$(DEMO_DIR) $(DEMO_DIR)/robot/dataset.json \
+		$(DEMO_DIR)/human/dataset.json
+	$(LANE) demo-lane-joint & j=$$!; trap 'kill $$j 2>/dev/null' INT TERM; \
+		$(LANE) demo-lane-pose; pose=$$?; wait $$j; joint=$$?; test $$pose -eq 0 -a $$joint -eq 0
 	$(MAKE) --no-print-directory RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) $(RUNS)/report/index.html
 	@echo "checkpoint: $(RUNS)/quick_joint/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
 	@echo "converted test demos (trajectories and videos), joint route: $(RUNS)/converted/"
 	@echo "converted test demos, pose route (synthetic estimator, retargeting): $(RUNS)/converted_pose/"
 	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
+
+# make demo's two lanes, each in order (no -j inside a lane).
+demo-lane-joint: $(RUNS)/converted/index.json
+demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
 
 # The robot domain: random motion within the task workspace (the paper's "designated workspace": the TCP over the
 # table, the gripper pointing down with a random tilt), in 60 episodes of 20 frames.
