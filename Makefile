@@ -68,10 +68,10 @@ $(DEMO_DIR)/human/dataset.json: | $(STAMP)
 	$(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers $(RENDER_WORKERS) --seed 0
 
 $(RUNS)/quick_joint_decoder/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.json
-	$(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder
+	$(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder --resume auto
 
 $(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoints/final.pt $(DEMO_DIR)/human/dataset.json
-	$(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint \
+	$(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint --resume auto \
 		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt
 
 # The held-out test demos of the built-in data, converted into UR10 trajectories and robot videos.
@@ -115,6 +115,7 @@ bench: $(STAMP)
 	$(PY) bench/render_speed.py --out bench/results/render_speed.json
 	$(PY) bench/human_demo_speed.py --out bench/results/human_demo_speed.json
 	$(PY) evaluate.py cycleae --out bench/results/cycleae --repeats 40
+	$(PY) bench/precision_probe.py --out bench/results/precision_probe.json
 	$(PY) bench/train_speed.py --out bench/results/train_speed.json
 	$(PY) bench/convert_speed.py --out bench/results/convert_speed.json
 	$(PY) bench/report_speed.py --out bench/results/report_speed.json

@@ -184,6 +184,10 @@ def _open_inputs(args: argparse.Namespace) -> list:
         dup = next(n for n in names if names.count(n) > 1)
         raise DatasetFormatError(f"{args.input}: two inputs would both write {args.out / dup} (a video and a "
                                  "folder of the same name); rename one")
+    for s in seqs:  # each output folder lies inside --out, checked before anything is written or replaced
+        fmt.inside(args.out / s.name, args.out, f"{args.input}: the output of input '{s.name}'")
+    if args.out.is_dir():  # what runs killed mid-write left (this run holds the folder's lock)
+        outputs.remove_dead_temporaries(args.out)
     return seqs
 
 

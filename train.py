@@ -25,7 +25,7 @@ from translation import checkpoint as ckpt_io
 from translation import distributed
 from translation.train_config import TrainConfig
 from translation.train_data import DataError
-from translation.trainer import Trainer, changed_keys
+from translation.trainer import Trainer, changed_keys, clear_run
 
 
 def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
@@ -33,8 +33,28 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
     p.add_argument("--config", type=Path, help="YAML config (configs/*.yaml); defaults to the resumed run's config")
     p.add_argument("--out", type=Path, help="run folder (default: runs/<config name>)")
     p.add_argument("--resume", help="checkpoint to continue from, or 'auto' for the newest one in --out")
+    p.add_argument("--overwrite", action="store_true",
+                   help="train anew into an --out that holds a run's checkpoints (they and its logs are removed)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_known_args(argv)
+
+
+class RunExists(RuntimeError):
+    """--out holds a run's checkpoints, and neither --resume nor --overwrite says what to do with them."""
+
+
+def _check_not_trained(out: Path, resume, overwrite: bool) -> None:
+    """A run folder with checkpoints is continued (--resume) or replaced (--overwrite), never trained into anew with
+    its old step checkpoints and metrics left mixed with the new ones."""
+    found = sorted((out / "checkpoints").glob("*.pt")) if (out / "checkpoints").is_dir() else []
+    if resume is not None or not found:
+        return
+    if not overwrite:
+        final = out / "checkpoints" / "final.pt"
+        what = f"a finished run ({final})" if final.is_file() else f"an unfinished run (last: {found[-1]})"
+        raise RunExists(f"{out}: holds {what}; continue it with --resume auto, train it anew with --overwrite "
+                        "(its checkpoints and logs are removed), or choose another --out")
+    clear_run(out)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,11 +85,12 @@ def main(argv: list[str] | None = None) -> int:
         with output_lock(out, "train") if ctx.main else contextlib.nullcontext():
             if ctx.main:
                 fmt.check_writable(out)
+                _check_not_trained(out, resume, args.overwrite)
             trainer = Trainer(cfg, out, resume=resume, ctx=ctx)
             path = trainer.run(progress=not args.quiet)
             trainer.close()
     except (typed_config.ConfigError, DataError, DatasetFormatError, VideoError, ckpt_io.CheckpointError,
-            OutputLocked, PermissionError) as exc:
+            OutputLocked, PermissionError, RunExists) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     finally:

@@ -52,7 +52,8 @@ def train(name: str, config: Path, runs: Path, overrides: list[str] = ()) -> tup
     ckpt, cost_file = out / "checkpoints" / "final.pt", out / "bench_train.json"
     if not ckpt.is_file():
         t0, c0 = time.perf_counter(), child_cpu_s()
-        subprocess.run([PY, "train.py", "--config", str(config), "--out", str(out), *overrides], check=True, cwd=ROOT)
+        subprocess.run([PY, "train.py", "--config", str(config), "--out", str(out), "--resume", "auto", *overrides],
+                       check=True, cwd=ROOT)  # a killed row goes on from its last step checkpoint
         from datasets.format import write_json_atomic
 
         write_json_atomic(cost_file, {"config": str(config), "overrides": list(overrides),

@@ -109,7 +109,7 @@ class Translator:
                 net.load_state_dict(ckpt["networks"][name])
             except (KeyError, RuntimeError) as exc:
                 raise ckpt_io.CheckpointError(f"{path}: network {name} does not match its config: "
-                                              f"{str(exc).splitlines()[0]}") from exc
+                                              f"{ckpt_io.reason(exc)}") from exc
             nets[name] = net.to(dev).eval()
         # bf16=None is `auto`: native bf16 where this device has it, whatever the checkpoint was trained with.
         prec = precision.resolve("auto" if bf16 is None else bf16, dev, "--precision")

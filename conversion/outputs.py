@@ -23,6 +23,7 @@ import json
 import os
 import shutil
 from collections.abc import Iterator
+from glob import escape as glob_escape
 from pathlib import Path
 
 import cv2
@@ -38,11 +39,37 @@ class TrajectoryError(ValueError):
     """A trajectory file that cannot be replayed: names the file and what is wrong."""
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def remove_dead_temporaries(folder: Path, name: str | None = None) -> None:
+    """The `.<name>.tmp-PID` and `.<name>.old-PID` entries of `folder` (every name's, or `name`'s) that a killed run
+    left: their PID is no live process. Called as a run starts writing there (conversion, the report)."""
+    pattern = f".{glob_escape(name)}.*-*" if name else ".*.*-*"
+    for stale in Path(folder).glob(pattern):
+        head, _, pid = stale.name.rpartition("-")
+        kind = head.rpartition(".")[2]
+        pid = pid.split(".")[0]  # a temporary file keeps its suffix: .x.tmp-123.png
+        if kind in ("tmp", "old") and pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            if stale.is_dir() and not stale.is_symlink():
+                shutil.rmtree(stale, ignore_errors=True)
+            else:
+                stale.unlink(missing_ok=True)
+
+
 @contextlib.contextmanager
 def atomic_folder(final: Path) -> Iterator[Path]:
     """Yield a temporary sibling of `final` to fill; on success it replaces `final`, on failure it is removed."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
+    remove_dead_temporaries(final.parent, final.name)
     tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()

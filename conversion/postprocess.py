@@ -20,6 +20,7 @@ Collisions with the table are checked afterwards, on the final trajectory (`conv
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -58,10 +59,19 @@ class PostprocessConfig:
     clearance: float = 0.0  # metres: a frame is a collision when the robot comes closer than this
 
     def __post_init__(self) -> None:
-        if self.savgol_order < 0 or self.savgol_window < 1:
-            raise ValueError(f"savgol window/order must be positive, found {self.savgol_window}/{self.savgol_order}")
-        if self.velocity_scale <= 0 or self.max_acceleration <= 0:
-            raise ValueError("velocity_scale and max_acceleration must be positive")
+        if self.savgol_window < 1 or self.savgol_window % 2 == 0:
+            raise ValueError(f"savgol window must be an odd number of frames (1, 3, 5, ...), found "
+                             f"{self.savgol_window}")
+        if not 0 <= self.savgol_order < self.savgol_window:
+            raise ValueError(f"savgol order must be from 0 to the window less one ({self.savgol_window - 1}), found "
+                             f"{self.savgol_order}")
+        for key in ("velocity_scale", "max_acceleration", "one_euro_min_cutoff", "one_euro_d_cutoff"):
+            if not (math.isfinite(getattr(self, key)) and getattr(self, key) > 0):
+                raise ValueError(f"{key} must be a finite number above 0, found {getattr(self, key)}")
+        for key in ("one_euro_beta", "clearance"):
+            if not (math.isfinite(getattr(self, key)) and getattr(self, key) >= 0):
+                raise ValueError(f"{key} must be a finite number of at least 0 (metres for clearance), found "
+                                 f"{getattr(self, key)}")
 
 
 @dataclass

@@ -169,6 +169,27 @@ def check_version(data: dict, path: Path) -> None:
         )
 
 
+def plain_name(value: Any, key: str, path: Path) -> str:
+    """A name a manifest holds for a folder inside its dataset (a demo, a shard): one path component, no '..', not
+    absolute, so that nothing read or written for it can lie outside the dataset (or outside an output folder
+    named after it). A DatasetFormatError naming the key, the value and the file otherwise."""
+    if (not isinstance(value, str) or value in ("", ".", "..") or "/" in value or "\\" in value or "\0" in value
+            or Path(value).is_absolute()):
+        raise DatasetFormatError(f"{path}: {key} is {value!r}; expected a plain folder name inside the dataset "
+                                 "(such as 'demo_000' or 'shard_00000': no '/', no '..', not an absolute path)")
+    return value
+
+
+def inside(child: Path, parent: Path, what: str) -> Path:
+    """`child`, resolved (symlinks and '..'), if it lies inside `parent` (resolved); else a DatasetFormatError: checked
+    before anything is written to or removed from `child`."""
+    real, root = Path(child).resolve(), Path(parent).resolve()
+    if real != root and root not in real.parents:
+        raise DatasetFormatError(f"{what}: {child} resolves to {real}, outside {root}; refused before anything is "
+                                 "written")
+    return real
+
+
 def check_writable(folder: Path) -> None:
     """Before any work is done: `folder` (which need not exist yet) can be created and written, as far as the
     nearest existing folder above it says (permissions, a file in the way). A PermissionError naming it otherwise.

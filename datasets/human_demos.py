@@ -32,6 +32,13 @@ def read_manifest(root: Path) -> dict:
     fmt.check_version(manifest, path)
     if manifest.get("kind") != fmt.KIND_HUMAN_DEMOS:
         raise fmt.DatasetFormatError(f"{path}: expected kind '{fmt.KIND_HUMAN_DEMOS}', found {manifest.get('kind')!r}")
+    # Every name is a folder of this dataset and, in conversion, of the output: none may point elsewhere.
+    for key in ("demos", "random"):
+        for i, entry in enumerate(manifest.get(key) or []):
+            fmt.plain_name(entry.get("name") if isinstance(entry, dict) else entry, f"{key}[{i}].name", path)
+    for split, names in (manifest.get("splits") or {}).items():
+        for i, name in enumerate(names or []):
+            fmt.plain_name(name, f"splits.{split}[{i}]", path)
     return manifest
 
 

@@ -28,7 +28,8 @@ class OutputLocked(RuntimeError):
 
 
 def lock_path(folder: Path) -> Path:
-    folder = Path(folder).absolute()
+    """The lock of the real folder: a symlink to it (or a path through one) takes the same lock."""
+    folder = Path(folder).resolve()
     return folder.parent / f".{folder.name}.lock"
 
 

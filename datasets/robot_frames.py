@@ -46,7 +46,8 @@ class RobotFrames(Dataset):
         self._files: list[Path] = []
         self._masks: list[np.ndarray] = []
         parts = {k: [] for k in _REQUIRED}
-        for shard in self.manifest["shards"]:
+        for i, shard in enumerate(self.manifest["shards"]):
+            fmt.plain_name(shard, f"shards[{i}]", manifest_path)  # a shard lies inside the dataset
             self._read_shard(self.root / fmt.SHARDS_DIR / shard, parts)
         self.labels = {k: np.concatenate(v) for k, v in parts.items()}
         if len(self._files) != self.manifest["frames"]:

@@ -92,7 +92,7 @@ class Judge:
 
     @classmethod
     def load(cls, path: Path) -> Judge:
-        ckpt = ckpt_io.load(path)
+        ckpt = ckpt_io.load(path, writer="evaluate.py judge")
         if ckpt.get("mode") != "judge":
             raise ckpt_io.CheckpointError(f"{path}: expected a judge (evaluate.py judge), found a "
                                           f"'{ckpt.get('mode')}' checkpoint")

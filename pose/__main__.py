@@ -53,6 +53,11 @@ def train(args: argparse.Namespace, overrides: list[str]) -> int:
     if not (args.data / fmt.MANIFEST).is_file():
         raise fmt.DatasetFormatError(f"{args.data}: expected a human-demos dataset (python -m render human-demos "
                                      "--random-frames N), found no manifest")
+    # The output is checked before the training, not after it.
+    if args.out.is_dir():
+        raise fmt.DatasetFormatError(f"--out {args.out}: expected the path of the checkpoint file to write, found a "
+                                     "folder")
+    fmt.check_writable(args.out.parent)
     info = fit(args.data, args.out, cfg, progress=not args.quiet)
     last = info["curve"][-1]
     print(f"trained on {info['frames']} frames in {info['train_s']:.0f} s; last batch: palm-weighted 3D error "
@@ -101,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
         return train(args, overrides) if args.command == "train" else estimate(args, overrides)
     except (typed_config.ConfigError, fmt.DatasetFormatError, CheckpointError, EstimatorError,
-            calibration.CalibrationError) as exc:
+            calibration.CalibrationError, PermissionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

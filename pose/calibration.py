@@ -154,14 +154,36 @@ def _vector(data: dict, key: str, n: int, path: Path) -> np.ndarray:
     return v
 
 
+MAX_FILE_BYTES = 1 << 20
+
+
+class _PlainLoader(yaml.SafeLoader):
+    """YAML without anchors and aliases: a camera file needs none, and aliases can expand a small file into
+    gigabytes (a "billion laughs")."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.YAMLError(f"line {event.start_mark.line + 1}: anchors and aliases (&, *) are not read in a "
+                                 "camera file")
+        return super().compose_node(parent, index)
+
+
 def from_file(path: str | Path) -> Calibration:
     """A camera file (YAML or JSON; the module docstring gives both forms)."""
     path = Path(path)
     if not path.is_file():
         raise CalibrationError(f"{path}: expected a camera file (YAML or JSON), found nothing")
-    text = path.read_text()
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise CalibrationError(f"{path}: {path.stat().st_size:,} bytes; a camera file is a few hundred bytes (at most "
+                               f"{MAX_FILE_BYTES:,} are read)")
     try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CalibrationError(f"{path}: not a text file (byte {exc.start} is not UTF-8); expected a camera file in "
+                               "YAML or JSON") from exc
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.load(text, _PlainLoader)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise CalibrationError(f"{path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'YAML'}: "
                                f"{str(exc).splitlines()[0]}") from exc
@@ -200,9 +222,10 @@ def from_file(path: str | Path) -> Calibration:
             raise CalibrationError(f"{path}: the calibrated form needs K and exactly one of camera_T_world and "
                                    "world_T_camera")
         K = _matrix(data, "K", (3, 3), path)
-        if K[0, 0] <= 0 or K[1, 1] <= 0 or abs(K[2, 2] - 1) > 1e-6 or np.any(K[2, :2] != 0):
-            raise CalibrationError(f"{path}: K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with positive focal "
-                                   f"lengths, found {K.tolist()}")
+        if (K[0, 0] <= 0 or K[1, 1] <= 0 or abs(K[2, 2] - 1) > 1e-6 or np.any(K[2, :2] != 0) or K[1, 0] != 0
+                or abs(K[0, 1]) > 0.1 * K[0, 0] or np.linalg.cond(K) > 1e8):
+            raise CalibrationError(f"{path}: K must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with positive focal "
+                                   f"lengths and a skew s under a tenth of fx, found {K.tolist()}")
         key = "camera_T_world" if "camera_T_world" in data else "world_T_camera"
         T = _matrix(data, key, (4, 4), path)
         R = T[:3, :3]

@@ -225,8 +225,9 @@ def _depth_above_stand(calib, uv: np.ndarray) -> float:
 def load_estimator(name: str, path: str | Path | None = None, device: str = "cpu", **kwargs):
     if name == "synthetic":
         if path is None or not Path(path).is_file():
-            raise EstimatorError(f"the synthetic estimator needs its checkpoint (python -m pose train); found "
-                                 f"{path or 'no --estimator-checkpoint'}")
+            where = f"{path} does not exist" if path else "no --estimator-checkpoint was given"
+            raise EstimatorError(f"the synthetic estimator needs its checkpoint, written by python -m pose train; "
+                                 f"{where}")
         return SyntheticEstimator(path, device)
     if name == "mediapipe":
         return MediaPipeEstimator(**kwargs)

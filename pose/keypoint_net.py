@@ -20,6 +20,7 @@ scene and camera it was trained in; MediaPipe is the estimator for other videos 
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -59,6 +60,18 @@ class KeypointNetConfig:
     #                                        true or false (compute/precision.py)
     threads: int = 0  # torch threads (0: H2R_THREADS, else the cores this process may use)
     channels_last: bool = True  # NHWC for the convolutions: 1.4x a bf16 step on AMX, level in fp32 (docs/results.md)
+
+    def __post_init__(self):
+        for name in ("input_size", "width", "steps", "batch"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, found {getattr(self, name)}")
+        for name in ("lr", "weight_decay", "hand_weight", "world_weight", "crop_margin"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0 or (name == "lr" and value == 0):
+                raise ValueError(f"{name} must be a finite number {'above' if name == 'lr' else 'of at least'} 0, "
+                                 f"found {value}")
+        if self.negatives < 0 or self.threads < 0:
+            raise ValueError(f"negatives and threads must be 0 or more, found {self.negatives} and {self.threads}")
 
 
 def _block(cin: int, cout: int, stride: int) -> nn.Sequential:
@@ -296,7 +309,7 @@ def save(path: Path, net: KeypointNet, cfg: KeypointNetConfig, crop: Crop, calib
 
 
 def load(path: Path) -> tuple[KeypointNet, dict]:
-    ckpt = ckpt_io.load(path)
+    ckpt = ckpt_io.load(path, writer="python -m pose train")
     if ckpt.get("mode") != MODE:
         raise ckpt_io.CheckpointError(f"{path}: expected a pose estimator (python -m pose train), found a "
                                       f"'{ckpt.get('mode')}' checkpoint")
@@ -308,5 +321,5 @@ def load(path: Path) -> tuple[KeypointNet, dict]:
         net.load_state_dict(ckpt["networks"]["keypoints"])
     except (KeyError, RuntimeError) as exc:
         raise ckpt_io.CheckpointError(f"{path}: the keypoint network does not match its config: "
-                                      f"{str(exc).splitlines()[0]}") from exc
+                                      f"{ckpt_io.reason(exc)}") from exc
     return net.eval(), ckpt

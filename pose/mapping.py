@@ -88,7 +88,7 @@ class CycleAEMapping:
         from pose_mapping.models import CycleAutoencoder
 
         path = Path(path)
-        ckpt = ckpt_io.load(path)
+        ckpt = ckpt_io.load(path, writer="evaluate.py cycleae --save-model")
         if ckpt.get("mode") != CAE_MODE:
             raise ckpt_io.CheckpointError(f"{path}: expected a CycleAutoencoder (evaluate.py cycleae --save-model), "
                                           f"found a '{ckpt.get('mode')}' checkpoint")
@@ -101,7 +101,7 @@ class CycleAEMapping:
             model.load_state_dict(ckpt["networks"]["cycleae"])
         except (KeyError, RuntimeError) as exc:
             raise ckpt_io.CheckpointError(f"{path}: the CycleAutoencoder does not match its config: "
-                                          f"{str(exc).splitlines()[0]}") from exc
+                                          f"{ckpt_io.reason(exc)}") from exc
         return cls(model, ckpt.get("info", {}), path)
 
     @classmethod

@@ -157,6 +157,20 @@ class RenderConfig:
     shard_frames: int = 200  # frames per shard (a multiple of motion.episode_frames): the unit of resume
 
     def __post_init__(self) -> None:
+        c = self.camera
+        if not (math.isfinite(c.fov_deg) and 1 < c.fov_deg < 179):
+            raise ValueError(f"camera.fov_deg must be the vertical field of view in degrees, above 1 and under 179, "
+                             f"found {c.fov_deg}")
+        if not (0 < c.near < c.far):
+            raise ValueError(f"camera.near and camera.far must satisfy 0 < near < far, found {c.near} and {c.far}")
+        for key, fps in (("motion.fps", self.motion.fps), ("human.fps", self.human.fps)):
+            if not (math.isfinite(fps) and 1 <= fps <= 240):
+                raise ValueError(f"{key} must be a frame rate from 1 to 240, found {fps}")
+        for key, n in (("motion.episode_frames", self.motion.episode_frames),
+                       ("human.random_episode_frames", self.human.random_episode_frames),
+                       ("human.test_every", self.human.test_every), ("motion.max_tries", self.motion.max_tries)):
+            if n < 1:
+                raise ValueError(f"{key} must be at least 1, found {n}")
         if not 16 <= self.size <= MAX_SIZE:
             raise ValueError(f"size must be 16 to {MAX_SIZE} px (TinyRenderer renders on the CPU; a frame of "
                              f"{self.size} px would need {3 * self.size**2 / 2**30:.1f} GiB), found {self.size}")

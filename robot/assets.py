@@ -175,8 +175,24 @@ def _gripper_xml(flange: str, length: float) -> list[ET.Element]:
 
 
 def cache_root() -> Path:
-    base = os.environ.get("H2R_CACHE") or os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "h2r" / "robots"
+    """<H2R_CACHE, else XDG_CACHE_HOME, else ~/.cache>/h2r/robots: a RobotAssetError naming the variable when the
+    base is not a folder."""
+    var = "H2R_CACHE" if os.environ.get("H2R_CACHE") else ("XDG_CACHE_HOME" if os.environ.get("XDG_CACHE_HOME")
+                                                           else None)
+    base = Path(os.environ[var]) if var else Path.home() / ".cache"
+    probe = base
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise RobotAssetError(f"the h2r cache (prepared robot meshes, the built-in CycleAutoencoder) goes under "
+                              f"{base}{f' ({var})' if var else ''}, but {probe} is a file, not a folder; set "
+                              "H2R_CACHE to a writable folder")
+    return base / "h2r" / "robots"
+
+
+def _cache_unwritable(where: Path, exc: OSError) -> RobotAssetError:
+    return RobotAssetError(f"the h2r cache folder {where} is not writable ({exc.strerror or exc}); set H2R_CACHE to "
+                           "a writable folder (it holds the prepared robot meshes and the built-in CycleAutoencoder)")
 
 
 def _build_cached(name: str, key_material: bytes, build) -> Path:
@@ -190,8 +206,11 @@ def _build_cached(name: str, key_material: bytes, build) -> Path:
     target = out_dir / f"{name}.urdf"
     if target.is_file():
         return target
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=out_dir.parent))
+    try:
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=out_dir.parent))
+    except OSError as exc:
+        raise _cache_unwritable(out_dir.parent, exc) from exc
     import shutil
     import sys
 

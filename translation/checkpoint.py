@@ -41,18 +41,29 @@ def save(path: Path, payload: dict) -> Path:
     return path
 
 
-def load(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
+def reason(exc: BaseException, limit: int = 300) -> str:
+    """An exception's message for an error line: its first lines up to the first concrete one (a state dict's
+    "Error(s) in loading state_dict for X:" is followed by what differs), or its type when it has no message."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    text = lines[0] if not lines[0].endswith(":") or len(lines) == 1 else f"{lines[0]} {lines[1]}"
+    return text[:limit]
+
+
+def load(path: str | Path, map_location: str | torch.device = "cpu", writer: str = "train.py") -> dict:
+    """A checkpoint of this project; `writer` names the command that writes this kind, for the messages."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: expected a checkpoint file, found nothing")
     if path.stat().st_size == 0:
-        raise CheckpointError(f"{path}: the file is empty (0 bytes); expected a checkpoint written by train.py")
+        raise CheckpointError(f"{path}: the file is empty (0 bytes); expected a checkpoint written by {writer}")
     try:
         ckpt = torch.load(path, map_location=map_location, weights_only=True)
     except (RuntimeError, pickle.UnpicklingError, zipfile.BadZipFile, EOFError, OSError, ValueError,
             struct.error, IndexError, KeyError, TypeError, AttributeError) as exc:
-        raise CheckpointError(f"{path}: not a readable checkpoint (corrupt, truncated, or not written by train.py): "
-                              f"{(str(exc).splitlines() or [type(exc).__name__])[0]}") from exc
+        raise CheckpointError(f"{path}: not a readable checkpoint (corrupt, truncated, or not written by {writer}): "
+                              f"{reason(exc)}") from exc
     if not isinstance(ckpt, dict) or ckpt.get("kind") != KIND:
         raise CheckpointError(f"{path}: expected a train.py checkpoint (kind '{KIND}'), found "
                               f"{type(ckpt).__name__ if not isinstance(ckpt, dict) else repr(ckpt.get('kind'))}")

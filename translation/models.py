@@ -473,9 +473,12 @@ class JointCycleGAN(CycleGAN):
     def _monitor(self, batch: dict, out: dict) -> dict[str, float]:
         return self.plain_losses(out["joints"], out["joints_next"])
 
-    def monitor_data(self, data) -> dict:
+    def monitor_data(self, data) -> dict | None:
         """Held-out demo pairs with their reference joints, and the normalisation to read errors in radians."""
-        return {**data.held_out_pairs(), "limits": [torch.tensor(v) for v in data.joint_limits]}
+        pairs = data.held_out_pairs()
+        if pairs is None:  # human frames without test demos (image folders, a dataset with no test split): no monitor
+            return None
+        return {**pairs, "limits": [torch.tensor(v) for v in data.joint_limits]}
 
     @torch.no_grad()
     def monitor(self, state) -> dict[str, float]:

@@ -7,6 +7,7 @@ that small configs run on a CPU in minutes; `configs/` holds quick and paper-sca
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -163,6 +164,21 @@ class TrainConfig:
     runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
 
     def __post_init__(self):
+        o = self.optim
+        for name in ("steps", "batch_size"):
+            if getattr(o, name) < 1:
+                raise ValueError(f"optim.{name} must be at least 1, found {getattr(o, name)}")
+        if o.decay_steps < 0:
+            raise ValueError(f"optim.decay_steps must be 0 or more, found {o.decay_steps}")
+        for name in ("lr", "encoder_lr"):
+            if not math.isfinite(getattr(o, name)) or getattr(o, name) <= 0:
+                raise ValueError(f"optim.{name} must be a finite number above 0, found {getattr(o, name)}")
+        for name in ("beta1", "beta2"):
+            if not 0 <= getattr(o, name) < 1:
+                raise ValueError(f"optim.{name} must lie in [0, 1), found {getattr(o, name)}")
+        if self.runtime.threads < 0:
+            raise ValueError(f"runtime.threads must be 0 (the cores this process may use) or more, found "
+                             f"{self.runtime.threads}")
         if self.data.crop_size > self.data.load_size:
             raise ValueError(f"data.crop_size ({self.data.crop_size}) must not exceed data.load_size "
                              f"({self.data.load_size})")

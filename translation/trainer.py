@@ -51,13 +51,28 @@ def remove_leftovers(out: Path) -> None:
                 f.unlink(missing_ok=True)
 
 
+RUN_FILES = ("checkpoints", "tb", "samples", "metrics.jsonl", "loss_curves.png", "runtime.json", "config.yaml")
+
+
+def clear_run(out: Path) -> None:
+    """Remove what a training run writes into `out` (train.py --overwrite), and nothing else of the folder."""
+    import shutil
+
+    for name in RUN_FILES:
+        path = Path(out) / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        elif path.exists() or path.is_symlink():
+            path.unlink()
+
+
 def _load_or_explain(load, path, what: str) -> None:
     """Load a state dict; networks of other sizes are a CheckpointError naming the file, not a traceback."""
     try:
         load()
     except (RuntimeError, KeyError, ValueError) as exc:
         raise ckpt_io.CheckpointError(f"{path}: cannot load {what} into this config's networks (another network "
-                                      f"size or mode?): {str(exc).splitlines()[0][:300]}") from exc
+                                      f"size or mode?): {ckpt_io.reason(exc)}") from exc
 
 
 class Trainer:
