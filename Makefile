@@ -33,7 +33,7 @@ install: $(STAMP)
 #
 # It runs in two lanes at once, one core each (H2R_THREADS=1, one render worker): the joint route (robot frames,
 # demos, J_D, the joint run, its conversion) beside the pose route and the judge (their frames, the estimator, its
-# conversion, the judge), then the report on every core. Two one-thread trainings at once do about 1.4x the work of
+# conversion, the judge), then the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of
 # one two-thread training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto).
 RUNS ?= runs
 RENDER_WORKERS ?= 2

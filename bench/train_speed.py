@@ -73,6 +73,10 @@ def build(family: str, mode: str, precision: str):
     size, b = cfg.data.crop_size, cfg.optim.batch_size
     batch = {k: torch.rand(b, 3, size, size) * 2 - 1 for k in ("human", "human_next", "robot")}
     batch["joints"] = torch.rand(b, 6)
+    if mode == "joint":  # what J_E reads (silhouettes, in the quick config) and the robot frames it learns from
+        batch["human_enc"], batch["human_next_enc"] = batch["human"].clone(), batch["human_next"].clone()
+        n = cfg.loss.robot_label_batch
+        batch["label_robot"], batch["label_joints"] = torch.rand(n, 3, size, size) * 2 - 1, torch.rand(n, 6)
     return model, batch, cfg
 
 

@@ -1,5 +1,6 @@
 # The full method (CycleGAN + J = J_D . J_E with L_diff, L_real, L_seq) on the built-in data, sized for a CPU:
-# `make demo` trains it after configs/quick_joint_decoder.yaml, whose J_D it loads. 64 px, bf16 autocast.
+# `make demo` trains it after configs/quick_joint_decoder.yaml, whose J_D it loads. 64 px, in the device's
+# precision (runtime.bf16: auto).
 data:
   robot: data/demo/robot
   human: data/demo/human  # its train split + random frames; the test demos are held out (the monitor uses them)

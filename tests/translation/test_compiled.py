@@ -1,4 +1,5 @@
-"""runtime.compile: the fast step (bf16, channels-last, inductor) computes what the fp32 eager step does."""
+"""runtime.compile: the fast step (the device's precision, channels-last, inductor) computes what the fp32 eager step
+does."""
 
 from __future__ import annotations
 
@@ -10,7 +11,10 @@ from translation import checkpoint as ckpt_io
 from translation import compiled
 from translation.trainer import Trainer
 
-FAST = {"bf16": True, "channels_last": True, "compile": True}
+# The device's fast step: bf16 where it is native. Where bf16 is emulated (an AVX2-only CPU, or this machine under
+# ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2) it is the compiled fp32 step: there inductor's bf16 code gave NaN
+# losses, and no config asks for it (runtime.bf16: auto).
+FAST = {"bf16": "auto", "channels_last": True, "compile": True}
 
 
 def _config(mode, robot, human, decoder, **runtime):
