@@ -20,6 +20,7 @@ import numpy as np
 import compute
 import typed_config
 from datasets import format as fmt
+from datasets.video import VideoError
 from pose import calibration
 from pose.estimators import ESTIMATORS, EstimatorError, load_estimator
 from translation.checkpoint import CheckpointError
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
         return train(args, overrides) if args.command == "train" else estimate(args, overrides)
     except (typed_config.ConfigError, fmt.DatasetFormatError, CheckpointError, EstimatorError,
-            calibration.CalibrationError, PermissionError) as exc:
+            calibration.CalibrationError, PermissionError, VideoError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -250,3 +250,13 @@ def test_checkpoint_messages_name_the_command_that_writes_them_and_what_differs(
     except RuntimeError as exc:
         text = ckpt_io.reason(exc)
     assert text.startswith("Error(s) in loading state_dict for Linear:") and "size mismatch" in text
+
+
+def test_pose_estimate_on_a_zero_byte_video_is_a_clear_error(tmp_path):
+    video, camera = tmp_path / "empty.mp4", tmp_path / "camera.yaml"
+    video.write_bytes(b"")
+    camera.write_text("width: 128\nheight: 128\neye: [2.1, -1.8, 1.9]\ntarget: [0.4, 0, 1.0]\nfov_deg: 55\n")
+    r = subprocess.run([sys.executable, "-m", "pose", "estimate", "--input", str(video), "--out", str(tmp_path / "o"),
+                        "--estimator", "mediapipe", "--camera", str(camera)], cwd=ROOT, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and f"{video}: not a readable video" in r.stderr
