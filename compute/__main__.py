@@ -18,8 +18,9 @@ from pathlib import Path
 # make demo from a fresh clone on the reference machine, after the set-up (.venv), in minutes, and the calibration's
 # median there (ms), measured the same hour (docs/results.md: "make demo's wall time"). The set-up (pip, Chromium)
 # is apart: it depends on the network and the disk, not the CPU.
-REFERENCE = {"cpu": "Intel Xeon with AMX-BF16, 2 cores", "demo_min": 22.0, "calibration_ms": 33.0}
-SETUP_MIN = 4.0
+# Measured: 18 min 1 s in all, about 2.5 of them the set-up; the calibration 31-34 ms. The same machine under the
+# AVX2 restriction took 31 min 51 s with a 65 ms calibration, where this estimates 30.5 min after the set-up.
+REFERENCE = {"cpu": "Intel Xeon with AMX-BF16, 2 cores", "demo_min": 15.5, "calibration_ms": 33.0}
 
 
 def calibrate(repeats: int = 7) -> tuple[float, str]:
