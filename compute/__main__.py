@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]  # the configs are read from the checkout, wherever this runs from
+
 # make demo from a fresh clone on the reference machine, after the set-up (.venv), in minutes, and the calibration's
 # median there (ms), measured the same hour (docs/results.md: "make demo's wall time"). The set-up (pip, Chromium)
 # is apart: it depends on the network and the disk, not the CPU.
@@ -33,7 +35,7 @@ def calibrate(repeats: int = 7) -> tuple[float, str]:
     from translation.models import build_generator
     from translation.train_config import TrainConfig
 
-    cfg = typed_config.load(TrainConfig, Path("configs/quick_joint.yaml"), [])
+    cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml", [])
     prec = precision.resolve(cfg.runtime.bf16, "cpu")
     before = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -60,7 +62,7 @@ def _steps(config: str) -> int:
     import typed_config
     from translation.train_config import TrainConfig
 
-    return typed_config.load(TrainConfig, Path(config), []).optim.steps
+    return typed_config.load(TrainConfig, ROOT / config, []).optim.steps
 
 
 def plan(runs: Path, judge_steps: int, pose_steps: int) -> None:

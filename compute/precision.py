@@ -80,12 +80,8 @@ def resolve(value, device: torch.device | str, what: str = "this run", warn: boo
     return Precision(bf16, setting, kind, native)
 
 
-def autocast(precision: Precision | bool, device: torch.device | str | None = None):
-    """A block computing in `precision` (a Precision, or a plain bool with the `device`)."""
-    if isinstance(precision, Precision):
-        on, kind = precision.bf16, precision.device
-    else:
-        on, kind = bool(precision), torch.device(device or "cpu").type
-    if not on:
+def autocast(precision: Precision):
+    """A block computing in `precision`."""
+    if not precision.bf16:
         return contextlib.nullcontext()
-    return torch.autocast(kind, dtype=torch.bfloat16)
+    return torch.autocast(precision.device, dtype=torch.bfloat16)
