@@ -62,34 +62,6 @@ class JointEncoder(nn.Module):
         return torch.sigmoid(self.head(h))
 
 
-class JointEncoderEnsemble(nn.Module):
-    """J_E as `members` JointEncoders started apart: the mean of their [N, dof] outputs in [0, 1].
-
-    An ensemble of readers errs less than its members where their errors differ: over three training seeds of
-    configs/quick_joint.yaml, the mean of J_E(x) read the held-out people 0.6-0.7 cm better than the seeds did on
-    average. Inside one run, where the members see the same frames, three were level with one J_E for about 1.4x the
-    step (docs/results.md). `each(x)` gives every member's output [members, N, dof], for losses that teach the
-    members apart (the labels)."""
-
-    def __init__(self, members: int, dof: int, image_size: int, **kwargs):
-        super().__init__()
-        if members < 2:
-            raise ValueError(f"an ensemble of J_E needs at least 2 members, found {members} (use JointEncoder)")
-        self.members = nn.ModuleList(JointEncoder(dof, image_size, **kwargs) for _ in range(members))
-        self.dof = dof
-
-    def each(self, x: torch.Tensor, fp32_head: bool = False) -> torch.Tensor:
-        return torch.stack([m(x, fp32_head) for m in self.members])
-
-    def forward(self, x: torch.Tensor, fp32_head: bool = False) -> torch.Tensor:
-        return self.each(x, fp32_head).mean(0)
-
-
-def encoder_members(encoder: nn.Module, x: torch.Tensor) -> torch.Tensor:
-    """Every member's reading of `x` [members, N, dof]: one member for a plain JointEncoder."""
-    return encoder.each(x) if isinstance(encoder, JointEncoderEnsemble) else encoder(x)[None]
-
-
 class JointDecoder(nn.Module):
     """J_D: [N, dof] in [0, 1] -> [N, 3, S, S] in [-1, 1]."""
 

@@ -12,8 +12,7 @@ Where each gradient flows in `joint` mode (one training step):
   J_E's Adam steps on the sum of what L_diff and L_JE gave it; G and F step on L_full's gradient.
 - The discriminators then step on their own loss (Eq. 1-2) against pooled fakes, with the fakes detached.
 - Our additions, off by default: J_E may read the frame's silhouette instead of the frame (`model.encoder_input`;
-  the batch's `*_enc` images), and learn the robot frames' own joints (`loss.lambda_robot_label`) or y's joints off
-  F(y) (`loss.lambda_label`). They train J_E only.
+  the batch's `*_enc` images), and learn the robot frames' own joints (`loss.lambda_robot_label`). They train J_E only.
 
 A model's `train_step(batch)` returns its losses as a dict of floats; the trainer logs whatever comes back.
 """
@@ -35,7 +34,7 @@ from translation import losses as L
 from translation.discriminator import PatchDiscriminator
 from translation.generator import ResnetGenerator
 from translation.image_pool import ImagePool
-from translation.joint_branch import JointDecoder, JointEncoder, JointEncoderEnsemble, encoder_members
+from translation.joint_branch import JointDecoder, JointEncoder
 from translation.schedule import linear_decay
 from translation.train_config import TrainConfig
 
@@ -77,19 +76,15 @@ def build_discriminator(cfg: TrainConfig) -> PatchDiscriminator:
     return PatchDiscriminator(ndf=m.ndf, n_layers=m.n_layers_d, norm=m.norm)
 
 
-def build_encoder(cfg: TrainConfig, dof: int) -> JointEncoder | JointEncoderEnsemble:
+def build_encoder(cfg: TrainConfig, dof: int) -> JointEncoder:
     m = cfg.model
-    kwargs = dict(ngf=m.joint_ngf, max_channels=m.joint_max_channels, hidden=tuple(m.encoder_hidden))
-    if m.encoder_members > 1:
-        return JointEncoderEnsemble(m.encoder_members, dof, cfg.data.crop_size, **kwargs)
-    return JointEncoder(dof, cfg.data.crop_size, **kwargs)
+    return JointEncoder(dof, cfg.data.crop_size, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
+                        hidden=tuple(m.encoder_hidden))
 
 
 def _label_l1(encoder: nn.Module, images: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
-    """L1 between every member of J_E's reading of `images` and their `joints` [N, dof]: each member of an
-    ensemble is taught on its own (a loss on their mean would let them lean on one another)."""
-    z = encoder_members(encoder, images).float()
-    return nn.functional.l1_loss(z, joints.expand_as(z))
+    """L1 between J_E's reading of `images` and their `joints` [N, dof]."""
+    return nn.functional.l1_loss(encoder(images).float(), joints)
 
 
 def build_decoder(cfg: TrainConfig, dof: int) -> JointDecoder:
@@ -452,9 +447,6 @@ class JointCycleGAN(CycleGAN):
                                                    + L.l_real(z_next, self.bank, sq, tol, self.bank_sq))
         if c.lambda_seq > 0:  # Eq. 8
             terms["seq"] = c.lambda_seq * L.l_seq(z, z_next, c.squared_joint_distance, self.seq_tolerance)
-        if c.lambda_label > 0:  # CyCADA: y's joints are the label of F(y)
-            fake = _jitter(out["fake_human"].detach())
-            terms["label"] = c.lambda_label * _label_l1(self.nets["J_E"], fake, batch["joints"].to(self.device))
         if c.lambda_robot_label > 0:  # the robot frames' own joints, read directly (the reader R's loss)
             y_label = self.prepare_images(batch["label_robot"])
             if self.cfg.model.encoder_input == "rgb":

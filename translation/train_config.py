@@ -53,11 +53,6 @@ class ModelConfig:
     # checkpoint, so conversion computes the same silhouettes. G, F and the discriminators always see the frame.
     encoder_input: Literal["rgb", "silhouette"] = "rgb"
     silhouette_threshold: int = 24
-    # J_E as an ensemble of this many encoders of the same kind, started apart and read as the mean of their
-    # normalised joints (translation.joint_branch.JointEncoderEnsemble). 1: one J_E, the paper's. The labels
-    # (loss.lambda_robot_label, loss.lambda_label) teach every member on its own; J(x), L_diff, L_real and L_seq
-    # see the mean.
-    encoder_members: int = 1
 
 
 @dataclass
@@ -70,11 +65,6 @@ class LossConfig:
     # L_diff's gradient: G and J_E (the paper), J_E only (G as the teacher), or G only (J as the teacher: for a J_E
     # that learns from the robot frames' labels, so that J(x) grounds G(x) and G cannot pull J_E off them)
     diff_into: Literal["both", "encoder", "generator"] = "both"
-    # Labels through F (CyCADA, Hoffman et al. 2018; not in the paper, 0 = the paper's form): J_E also learns to
-    # read y's joints off F(y), the robot frame drawn as a person, so that the robot data's free labels reach the
-    # human domain. F(y) is detached (this trains J_E only) and jittered (random shift of up to 2 px and a photometric
-    # gain) so that J_E cannot read a code F hides in high frequencies.
-    lambda_label: float = 0.0
     # The robot frames' own labels (not in the paper, 0 = the paper's form): each step J_E also learns the joints of
     # robot_label_batch robot frames read directly (L1 on normalised joints), the supervised reader R of
     # bench/joint_ceiling.py inside the joint model. With encoder_input: silhouette the frames are silhouettes changed
@@ -83,10 +73,6 @@ class LossConfig:
     lambda_robot_label: float = 0.0
     robot_label_batch: int = 16
     robot_label_augment: int = 2
-    # With encoder_input: silhouette, make those robot silhouettes solid with the frames' render masks (their union):
-    # the robot's grey links match the grey wall, so its silhouette against the empty scene is often an outline with
-    # holes, a person's is solid (bench/probes/solid_silhouettes.py measures it). Needs the robot dataset's masks.
-    robot_label_mask: bool = False
     # With encoder_input: silhouette, this share of those robot silhouettes is made to look like the person
     # (datasets/person_prior.py): the robot erased (render mask), the static body of one of data.human's unlabelled
     # videos laid in, and an arm of a person's proportions drawn from a shoulder to the robot's TCP; the label stays
@@ -97,18 +83,8 @@ class LossConfig:
     # degrees: near hands move the arm alone, far ones make the person lean in, as people do).
     robot_label_person_trunk: Literal["upright", "lean"] = "upright"
     # With lean: the most (degrees) the trunk also turns about the vertical to bring the reaching shoulder towards the
-    # hand, as a reaching person twists (0: no turn); and where the elbow goes: "midpoint" (half-way, up to 15 cm
-    # lower) or "bones" (where an upper arm and a forearm of a person's proportions meet, hanging down and out).
+    # hand, as a reaching person twists (0: no turn). The elbow goes half-way, up to 15 cm lower.
     robot_label_person_twist: float = 0.0
-    robot_label_person_elbow: Literal["midpoint", "bones"] = "midpoint"
-    # The share of those person frames drawn as a silhouette against the video's own median shows a person
-    # (`convert.py --background median`, the one background a video without an image of its empty scene has): the
-    # static body gone where the person covers it, showing where the trunk has leant out of it (0: none).
-    robot_label_person_moving: float = 0.0
-    # With lean: how the static body's upper half turns in the image (datasets.person_prior.TRUNKS): "flat" (as a
-    # cut-out in the person's frontal plane), "round" (its width kept) or "filled" (flat, with a torso of a person's
-    # width drawn along the leant trunk).
-    robot_label_person_torso: Literal["flat", "round", "filled"] = "flat"
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm
@@ -188,8 +164,5 @@ class TrainConfig:
         if self.model.mode == "joint" and not self.model.joint_decoder:
             raise ValueError("model.joint_decoder: joint mode needs the checkpoint of a joint_decoder run "
                              "(train one with configs/quick_joint_decoder.yaml)")
-        if self.model.encoder_members < 1:
-            raise ValueError(f"model.encoder_members is how many encoders J_E averages, at least 1, found "
-                             f"{self.model.encoder_members}")
         if self.data.flip_robot and self.model.mode != "cyclegan":
             raise ValueError("data.flip_robot: flipping joint-labelled robot images would break their labels")

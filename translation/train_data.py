@@ -15,9 +15,8 @@ When J_E reads silhouettes (`model.encoder_input: silhouette`), a batch also hol
 `human_next_enc`: the same frames' silhouettes against the empty scene, preprocessed with the same draw. With
 `loss.lambda_robot_label`, it holds `label_robot` (robot frames for J_E, silhouettes or frames as J_E reads them)
 and `label_joints`, a second robot draw of `loss.robot_label_batch` frames (silhouettes changed in shape here,
-from the batch's own generator, so that resumed runs draw the same; made solid with the render masks under
-`loss.robot_label_mask`; a share `loss.robot_label_person` of them turned into the person's static body with an arm
-drawn to the robot's TCP, datasets/person_prior.py).
+from the batch's own generator, so that resumed runs draw the same; a share `loss.robot_label_person` of them turned
+into the person's static body with an arm drawn to the robot's TCP, datasets/person_prior.py).
 """
 
 from __future__ import annotations
@@ -65,14 +64,12 @@ class TrainingData:
         if not 0 <= cfg.loss.robot_label_person_twist <= 90:
             raise DataError(f"loss.robot_label_person_twist is the trunk's most turn in degrees, in [0, 90], found "
                             f"{cfg.loss.robot_label_person_twist}")
-        for key in ("robot_label_person", "robot_label_person_moving"):
-            if not 0 <= getattr(cfg.loss, key) <= 1:
-                raise DataError(f"loss.{key} is a share of frames in [0, 1], found {getattr(cfg.loss, key)}")
-        if (cfg.loss.robot_label_person > 0 or cfg.loss.robot_label_mask) and (
-                not labels or cfg.model.encoder_input != "silhouette"):
-            raise DataError("loss.robot_label_person and loss.robot_label_mask change J_E's labelled robot "
-                            "silhouettes: they need model.mode: joint, model.encoder_input: silhouette and "
-                            "loss.lambda_robot_label > 0")
+        if not 0 <= cfg.loss.robot_label_person <= 1:
+            raise DataError(f"loss.robot_label_person is a share of frames in [0, 1], found "
+                            f"{cfg.loss.robot_label_person}")
+        if cfg.loss.robot_label_person > 0 and (not labels or cfg.model.encoder_input != "silhouette"):
+            raise DataError("loss.robot_label_person changes J_E's labelled robot silhouettes: it needs model.mode: "
+                            "joint, model.encoder_input: silhouette and loss.lambda_robot_label > 0")
         if mode == "joint" and cfg.model.encoder_input == "silhouette":
             from conversion.robot import RobotStage, dataset_scene
 
@@ -90,7 +87,7 @@ class TrainingData:
             if not (root / fmt.MANIFEST).is_file():
                 raise DataError(f"data.robot: expected a robot dataset (render it with `python -m render robot --out "
                                 f"{root}`), found no {fmt.MANIFEST} in {root}")
-            masks = labels and (cfg.loss.robot_label_mask or cfg.loss.robot_label_person > 0)
+            masks = labels and cfg.loss.robot_label_person > 0
             self.robot = RobotFrames(root, expected_joints=expected_joints, load_masks=masks)
         self.human: list[Sequence] = []
         if mode != "joint_decoder":
@@ -137,9 +134,7 @@ class TrainingData:
         loss = self.cfg.loss
         return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
                            lean=loss.robot_label_person_trunk == "lean",
-                           twist_max=np.radians(loss.robot_label_person_twist),
-                           elbow=loss.robot_label_person_elbow, moving=loss.robot_label_person_moving,
-                           trunk=loss.robot_label_person_torso), tcp
+                           twist_max=np.radians(loss.robot_label_person_twist)), tcp
 
     @property
     def joint_names(self) -> list[str]:
@@ -202,8 +197,6 @@ class TrainingData:
                 rgb = self.robot.rgb(int(i))
                 frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
                 mask = self.robot.mask(int(i)) if self.robot.load_masks else None
-                if self.cfg.loss.robot_label_mask:  # the robot solid, as a person's silhouette is
-                    frame = np.where(mask[..., None], np.uint8(255), frame)
                 if self.person is not None and rng.random() < self.cfg.loss.robot_label_person:
                     frame = self.person.frame(frame, mask, self._tcp[i], rng)
                 out["label_robot"].append(self.preprocess(frame, rng, flip=False))

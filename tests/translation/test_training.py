@@ -114,38 +114,9 @@ def test_joint_decoder_holds_out_whole_episodes(tiny_dataset):
     assert len(data.robot_val) + len(data.robot_train) == len(data.robot)
 
 
-def test_labels_through_f_train_j_e_only(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
-    """loss.lambda_label (CyCADA): J_E learns y's joints off F(y); G and F take the same step as without it."""
-    def one_step(**loss):
-        cfg = joint_config(tiny_dataset, tiny_demos, tiny_decoder, loss=loss)
-        t = Trainer(cfg, tmp_path / str(sorted(loss.items())))
-        seen = run_recording(t, until=1)
-        return seen[1], {k: {n: p.detach().clone() for n, p in v.named_parameters()} for k, v in t.model.nets.items()}
-
-    base_losses, base = one_step()
-    label_losses, label = one_step(lambda_label=1.0)
-    assert "label" in label_losses and "label" not in base_losses and label_losses["label"] > 0
-    for net in ("G", "F"):
-        for n in base[net]:
-            assert torch.equal(base[net][n], label[net][n]), (net, n)
-    assert any(not torch.equal(base["J_E"][n], label["J_E"][n]) for n in base["J_E"])
-
-
-def test_robot_label_mask_makes_the_robot_silhouettes_solid(tiny_dataset, tiny_demos, tiny_decoder):
-    """loss.robot_label_mask: J_E's labelled robot silhouettes are their union with the render masks (the same draw
-    otherwise), so every robot pixel is white; the plain silhouette misses some where the robot matches the scene."""
+def test_robot_frames_load_masks_only_when_asked(tiny_dataset):
     from datasets.robot_frames import RobotFrames
-    from translation.train_data import TrainingData
 
-    def labelled(solid: bool) -> torch.Tensor:
-        cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={
-            "joint_decoder": str(tiny_decoder), "encoder_input": "silhouette"},
-            loss={"lambda_robot_label": 1.0, "robot_label_batch": 8, "robot_label_augment": 0,
-                  "robot_label_mask": solid})
-        return TrainingData(cfg).batch(5)["label_robot"]
-
-    plain, solid = labelled(False), labelled(True)
-    assert (solid >= plain).all() and (solid > plain).any()
     assert not RobotFrames(tiny_dataset, load_masks=False).load_masks
     with pytest.raises(ValueError, match="masks were not loaded"):
         RobotFrames(tiny_dataset, load_masks=False).mask(0)
@@ -190,18 +161,7 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     twist = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_twist=30)
     assert twist.person.twist_max == pytest.approx(np.radians(30)) and lean.person.twist_max == 0
     assert not torch.equal(twist.batch(5)["label_robot"], leant)
-    bones = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_elbow="bones")
-    assert bones.person.elbow == "bones" and lean.person.elbow == "midpoint"
-    assert not torch.equal(bones.batch(5)["label_robot"], leant)
-    # As against the video's own median: the static body taken away where the person stays on it.
-    moving = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_moving=1.0)
-    assert moving.person.moving == 1.0 and lean.person.moving == 0.0
-    filled = data(robot_label_person=1.0, robot_label_person_trunk="lean", robot_label_person_torso="filled")
-    assert filled.person.trunk == "filled" and lean.person.trunk == "flat"
-    assert not torch.equal(filled.batch(5)["label_robot"], leant)
-    assert on_body(moving.batch(5)["label_robot"]) < 0.5 * on_body(leant)
     for bad, match in (({"robot_label_person": 1.5}, "in \\[0, 1\\]"),
-                       ({"robot_label_person": 1.0, "robot_label_person_moving": -0.1}, "moving is a share"),
                        ({"robot_label_person_twist": 120}, "in \\[0, 90\\]"),
                        ({"robot_label_person": 0.5, "lambda_robot_label": 0.0}, "need")):
         with pytest.raises(DataError, match=match):
@@ -337,58 +297,3 @@ def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset
     assert all(torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])  # no gradient reached J_E
     _, before, after = one_step("both", diff_into="both")
     assert any(not torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])
-
-
-def test_encoder_members_train_apart_and_convert_as_their_mean(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
-    """model.encoder_members: J_E is that many encoders started apart; the robot labels teach each one on its own
-    (their loss is the mean of the members' L1s, not the L1 of their mean), and conversion reads their mean."""
-    import numpy as np
-
-    from conversion.inference import Translator
-    from translation.joint_branch import JointEncoderEnsemble
-    from translation.models import _label_l1
-
-    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", loss={"lambda_robot_label": 1.0,
-                                                                     "robot_label_batch": 3},
-                            model={"joint_decoder": str(tiny_decoder), "encoder_input": "silhouette",
-                                   "encoder_members": 3})
-    trainer = Trainer(cfg, tmp_path / "run")
-    encoder = trainer.model.nets["J_E"]
-    assert isinstance(encoder, JointEncoderEnsemble) and len(encoder.members) == 3
-    firsts = [next(m.parameters()) for m in encoder.members]
-    assert not torch.equal(firsts[0], firsts[1]) and not torch.equal(firsts[1], firsts[2])  # started apart
-    before = [{n: p.detach().clone() for n, p in m.named_parameters()} for m in encoder.members]
-    run_recording(trainer, until=1)
-    for b, m in zip(before, encoder.members, strict=True):  # every member took a step
-        assert any(not torch.equal(b[n], p) for n, p in m.named_parameters())
-
-    batch = trainer.data.batch(0)
-    x, j = batch["label_robot"], batch["label_joints"]
-    with torch.no_grad():
-        each = [nn_l1(m(x), j) for m in encoder.members]
-        assert float(_label_l1(encoder, x, j)) == pytest.approx(float(np.mean(each)), rel=1e-5)
-        assert float(_label_l1(encoder, x, j)) > float(nn_l1(encoder(x), j)) - 1e-6  # the mean errs no more
-
-    path = trainer.run()
-    model = Translator.load(path, device="cpu", bf16=False)
-    assert isinstance(model.nets["J_E"], JointEncoderEnsemble)
-    frames = [trainer.data.human[0].frame(t) for t in range(3)]
-    joints = model.infer(frames, images=False)["joints"]
-    alone = []
-    for m in model.nets["J_E"].members:
-        model.nets["J_E"], ensemble = m, model.nets["J_E"]
-        alone.append(model.infer(frames, images=False)["joints"])
-        model.nets["J_E"] = ensemble
-    np.testing.assert_allclose(joints, np.mean(alone, axis=0), atol=1e-5)
-    assert np.ptp(np.stack(alone), axis=0).max() > 0  # the members read differently
-
-
-def nn_l1(z: torch.Tensor, j: torch.Tensor) -> torch.Tensor:
-    return torch.nn.functional.l1_loss(z.float(), j)
-
-
-def test_encoder_members_must_be_at_least_one(tiny_dataset, tiny_demos, tiny_decoder):
-    with pytest.raises(ValueError, match="model.encoder_members is how many encoders J_E averages, at least 1, "
-                                         "found 0"):
-        tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder),
-                                                                    "encoder_members": 0})

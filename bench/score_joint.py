@@ -3,13 +3,12 @@ test demos and on a second demo set (all demos of `data/bench/demos_seed1`), nex
 demos' mean hand position through the IK; plus the share of frames within limits and free of collision.
 `--background median`: a silhouette J_E reads each demo against the median of its own frames
 (`convert.py --background median`) instead of the empty scene stored in the checkpoint. `--ensemble` adds a row for
-the mean of the checkpoints' J_E(x) in normalised joints (an ensemble of training seeds). `--members`: for a J_E
-that is an ensemble within one run (`model.encoder_members`), each member read alone too (rows `CKPT#i`).
+the mean of the checkpoints' J_E(x) in normalised joints (an ensemble of training seeds).
 `--reference`: J_E reads the demos' reference renders (the robot at the person's poses, in the person's scene: a
 perfect translation of each frame) instead of the person's frames, against the same hands: J_E's floor on the demos.
 
-    .venv/bin/python bench/probes/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
-        [--ensemble] [--members] [--reference]
+    .venv/bin/python bench/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
+        [--ensemble] [--reference]
 """
 
 from __future__ import annotations
@@ -20,12 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def main(paths: list[str], background: str | None = None, ensemble: bool = False, members: bool = False,
-         reference: bool = False) -> None:
+def main(paths: list[str], background: str | None = None, ensemble: bool = False, reference: bool = False) -> None:
     import torch
 
     from bench.joint_ceiling import SEED1, hand_constant
@@ -35,7 +33,6 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
     from evaluation.artifacts import load_demos
     from evaluation.metrics import tcp_error_cm
     from robot.joint_space import JointSpace
-    from translation.joint_branch import JointEncoderEnsemble
 
     if reference and background:
         raise SystemExit("--reference reads the robot's reference renders against the checkpoint's empty scene; "
@@ -56,7 +53,7 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
             e = tcp_error_cm(np.tile(q_const, (len(hand), 1)), hand, base, offset)
             print(f"constant (mean train hand through IK), {name}: median {np.median(e):.1f} cm, "
                   f"p90 {np.percentile(e, 90):.1f}")
-        readings, limits, member_rows = {}, None, []
+        readings, limits = {}, None
         for path in paths:
             model = Translator.load(path, device="cpu")
             lo, hi = (np.asarray(v, float) for v in model.joint_limits)
@@ -64,22 +61,14 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                 raise SystemExit(f"{path}: expected the joint limits of {paths[0]}, found others: the checkpoints "
                                  f"must read the same robot to be scored (or averaged) alike")
             limits = lo, hi
-            encoder = model.nets["J_E"]
-            heads = {path: encoder}
-            if members and isinstance(encoder, JointEncoderEnsemble):
-                heads.update({f"{path}#{i}": m for i, m in enumerate(encoder.members)})
-                member_rows += [(f"{path}#{i}", [f"{path}#{i}"]) for i in range(len(encoder.members))]
-            for key, head in heads.items():
-                model.nets["J_E"] = head
-                for name, ds in sets.items():
-                    z = []
-                    for d in ds:
-                        if background == "median":
-                            model.use_background(median_background(iter(d.frames), len(d.frames), d.name))
-                        z.append(model.infer(d.reference if reference else d.frames, images=False)["joints"])
-                    readings[key, name] = np.concatenate(z)
-            model.nets["J_E"] = encoder
-        rows = [(p, [p]) for p in paths] + member_rows + ([(f"ensemble of {len(paths)}", paths)] if ensemble else [])
+            for name, ds in sets.items():
+                z = []
+                for d in ds:
+                    if background == "median":
+                        model.use_background(median_background(iter(d.frames), len(d.frames), d.name))
+                    z.append(model.infer(d.reference if reference else d.frames, images=False)["joints"])
+                readings[path, name] = np.concatenate(z)
+        rows = [(p, [p]) for p in paths] + ([(f"ensemble of {len(paths)}", paths)] if ensemble else [])
         hands = {name: np.concatenate([d.truth["hand_position"] for d in ds]) for name, ds in sets.items()}
         lo, hi = limits
         for label, keys in rows:
@@ -100,7 +89,6 @@ if __name__ == "__main__":
     p.add_argument("checkpoints", nargs="+")
     p.add_argument("--background", choices=["median"])
     p.add_argument("--ensemble", action="store_true")
-    p.add_argument("--members", action="store_true")
     p.add_argument("--reference", action="store_true")
     a = p.parse_args()
-    main(a.checkpoints, a.background, a.ensemble, a.members, a.reference)
+    main(a.checkpoints, a.background, a.ensemble, a.reference)
