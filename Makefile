@@ -81,7 +81,7 @@ $(RUNS)/converted/index.json: $(RUNS)/quick_joint/checkpoints/final.pt
 # The pose route: the synthetic keypoint estimator, trained on the renderer's ground truth of random human motion
 # and pick-and-place demos (seed 2, never the evaluation demos), then the test demos through it and the IK.
 $(DEMO_DIR)/pose_train/dataset.json: | $(STAMP)
-	$(PY) -m render human-demos --out $(DEMO_DIR)/pose_train --demos 150 --random-frames 8000 --no-reference \
+	$(PY) -m render human-demos --out $(DEMO_DIR)/pose_train --demos 150 --random-frames 8000 --reference=false \
 		--size 128 --workers $(RENDER_WORKERS) --seed 2 --config configs/render/pose_train.yaml
 
 $(RUNS)/pose_estimator/estimator.pt: $(DEMO_DIR)/pose_train/dataset.json

@@ -1,11 +1,11 @@
 """Convert videos of a person demonstrating a task into robot joint trajectories and robot videos.
 
     python convert.py --checkpoint runs/quick_joint/checkpoints/final.pt --input demo.mp4 --out converted/
-    python convert.py --checkpoint CKPT --input frames/ --out converted/ --fps 30      # a folder of frames
+    python convert.py --checkpoint CKPT --input frames/ --out converted/ --fps=30      # a folder of frames
     python convert.py --checkpoint CKPT --input videos/ --out converted/              # one trajectory per video
     python convert.py --checkpoint CKPT --input data/demo/human --out converted/      # a demos dataset (test split)
-    python convert.py --checkpoint CKPT --input demo.mp4 --out converted/ --no-videos # the trajectory only
-    python convert.py --checkpoint CYCLEGAN.pt --input demo.mp4 --out converted/ --images-only
+    python convert.py --checkpoint CKPT --input demo.mp4 --out converted/ --videos=false  # the trajectory only
+    python convert.py --checkpoint CYCLEGAN.pt --input demo.mp4 --out converted/ --images_only=true
     python convert.py --replay converted/demo/trajectory.json --out replay/          # render a trajectory
     python convert.py --route pose --input data/demo/human --out converted_pose/     # the pose route
     python convert.py --route pose --input demo.mp4 --camera camera.yaml --out converted_pose/ --estimator mediapipe
@@ -25,12 +25,15 @@ Each input sequence gets a folder OUT/<name>/ (written atomically): trajectory.c
 videos G.mp4, J.mp4, render.mp4 (the robot executing the trajectory in PyBullet) and side_by_side.mp4.
 OUT/index.json lists them. Post-processing (unwrapping, smoothing, clamping, timing against the robot's speed
 and acceleration limits, the table collision check) is described in conversion/postprocess.py.
+
+Settings are given as in every command: `--config FILE` (YAML of conversion.pipeline.ConvertOptions), then
+`--section.key=value`: `--post.smoothing=one_euro`, `--post.savgol_window=9`, `--post.unwrap=false`,
+`--post.timing=flag`, `--post.clearance=0.05`, `--fps=30`, `--videos=false`, `--batch_size=8`.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -39,14 +42,16 @@ from tqdm import tqdm
 
 import compute
 import typed_config
+from checkpoints import CheckpointError
 from conversion import outputs
 from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence, write_index
 from conversion.pose_route import PoseRoute
-from conversion.postprocess import PostprocessConfig, derivatives
-from conversion.robot import COLLISION_FLAGS, RobotStage, dataset_scene, scene_config
+from conversion.postprocess import derivatives
+from conversion.robot import scene_config
+from conversion.route import JointRoute, Route
 from datasets import format as fmt
-from datasets.format import DatasetFormatError, write_json_atomic
+from datasets.format import DatasetFormatError, dataset_scene, write_json_atomic
 from datasets.output_lock import OutputLocked, output_lock
 from datasets.sequences import open_sequences
 from datasets.transforms import MEDIAN_MIN_FRAMES
@@ -54,15 +59,17 @@ from datasets.video import VideoError, write_video
 from pose import calibration
 from pose.estimators import EstimatorError, SyntheticEstimator
 from robot.assets import RobotAssetError, robot_spec
-from translation.checkpoint import CheckpointError
+from robot.joint_space import within_limits
+from sim.config import RenderConfig
+from sim.stage import COLLISION_FLAGS, RobotStage
 
 DEFAULT_ESTIMATOR = Path("runs/pose_estimator/estimator.pt")  # what `make demo` trains
 
 
-def parse(argv: list[str]) -> argparse.Namespace:
+def parse(argv: list[str]) -> tuple[argparse.Namespace, ConvertOptions]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", type=Path, help="a train.py checkpoint (joint mode; cyclegan with --images-only); "
-                   "with --route pose, a CycleAutoencoder checkpoint for --mapping cycleae")
+    p.add_argument("--checkpoint", type=Path, help="a train.py checkpoint (joint mode; cyclegan with "
+                   "--images_only=true); with --route pose, a CycleAutoencoder checkpoint for --mapping cycleae")
     p.add_argument("--route", choices=["joint", "pose"],
                    help="joint: J_E of a translation checkpoint (the default with --checkpoint); pose: a pose "
                    "estimator and a mapping (the default without)")
@@ -84,33 +91,19 @@ def parse(argv: list[str]) -> argparse.Namespace:
                    "its own frames (their per-pixel median; written as background.png); default: the checkpoint's "
                    "render, which is right only for the scene it was rendered from")
     p.add_argument("--scene", type=Path, help="render config YAML for the re-render (default: the checkpoint's)")
-    p.add_argument("--fps", type=float, help="frame rate of the input (default: the video's; 15 for frames)")
     p.add_argument("--split", default="test", choices=["test", "train", "all"], help="for a demos dataset")
-    p.add_argument("--no-videos", action="store_true", help="write the trajectory only")
-    p.add_argument("--images-only", action="store_true", help="write G(x) (and J(x)) videos, no trajectory")
+    p.add_argument("--config", type=Path, help="conversion settings (YAML of conversion.pipeline.ConvertOptions); "
+                   "--section.key=value sets one")
     p.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:1, ...")
     p.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"],
                    help="auto: bf16 where this device runs it natively (AMX, AVX512-BF16, CUDA), else fp32")
-    p.add_argument("--batch-size", type=int, default=16)
-    p.add_argument("--video-height", type=int, default=256, help="panel height of side_by_side.mp4")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
-    g = p.add_argument_group("post-processing (conversion/postprocess.py)")
-    d = PostprocessConfig()
-    g.add_argument("--no-unwrap", action="store_true", help="keep 2 pi jumps of full-turn joints")
-    g.add_argument("--smoothing", default=d.smoothing, choices=["savgol", "one_euro", "none"])
-    g.add_argument("--savgol-window", type=int, default=d.savgol_window, help="frames (odd)")
-    g.add_argument("--savgol-order", type=int, default=d.savgol_order)
-    g.add_argument("--one-euro-min-cutoff", type=float, default=d.one_euro_min_cutoff, help="Hz")
-    g.add_argument("--one-euro-beta", type=float, default=d.one_euro_beta)
-    g.add_argument("--limits", default=d.limits, choices=["robot", "task"],
-                   help="clamp to the robot's URDF limits or to the task ranges J_E was trained in")
-    g.add_argument("--timing", default=d.timing, choices=["scale", "flag"],
-                   help="slow the trajectory down to respect the speed/acceleration limits, or flag frames")
-    g.add_argument("--velocity-scale", type=float, default=d.velocity_scale,
-                   help="fraction of the rated joint speeds allowed")
-    g.add_argument("--max-acceleration", type=float, default=d.max_acceleration, help="rad/s^2")
-    g.add_argument("--clearance", type=float, default=d.clearance, help="metres kept from the table")
-    args = p.parse_args(argv)
+    args, settings = typed_config.parse_with_settings(p, argv)
+    try:
+        opts = typed_config.load(ConvertOptions, args.config, settings)
+    except (typed_config.ConfigError, ValueError) as exc:
+        p.error(str(exc))
+    opts.progress = opts.progress and not args.quiet
     if (args.replay is None) == (args.input is None):
         p.error("give --input (with --checkpoint) to convert, or --replay TRAJECTORY")
     if args.route is None:
@@ -118,49 +111,32 @@ def parse(argv: list[str]) -> argparse.Namespace:
     if args.route == "joint" and args.input is not None and args.checkpoint is None:
         p.error("--input needs --checkpoint (or --route pose)")
     if args.route == "pose":
-        if args.images_only:
-            p.error("--images-only writes G(x) videos of a translation checkpoint; the pose route has none")
+        if opts.images_only:
+            p.error("images_only writes G(x) videos of a translation checkpoint; the pose route has none")
         if args.mapping is None:
             args.mapping = "cycleae" if args.checkpoint is not None else "retarget"
         if args.checkpoint is not None and args.mapping != "cycleae":
             p.error("with --route pose, --checkpoint is a CycleAutoencoder for --mapping cycleae")
-    if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
-        p.error(f"--fps must be a positive number of frames per second, found {args.fps:g}")
-    if args.background is not None and (args.route == "pose" or args.images_only):
+    if args.background is not None and (args.route == "pose" or opts.images_only):
         p.error("--background is the empty scene a joint-route J_E reads silhouettes against; "
-                + ("the pose route has no J_E" if args.route == "pose" else "--images-only does not run J_E"))
-    if args.batch_size < 1 or args.video_height < 16:
-        p.error("--batch-size must be at least 1 and --video-height at least 16")
-    return args
+                + ("the pose route has no J_E" if args.route == "pose" else "images_only does not run J_E"))
+    return args, opts
 
 
-def post_config(args: argparse.Namespace) -> PostprocessConfig:
-    return PostprocessConfig(
-        unwrap=not args.no_unwrap, smoothing=args.smoothing, savgol_window=args.savgol_window,
-        savgol_order=args.savgol_order, one_euro_min_cutoff=args.one_euro_min_cutoff,
-        one_euro_beta=args.one_euro_beta, limits=args.limits, timing=args.timing,
-        velocity_scale=args.velocity_scale, max_acceleration=args.max_acceleration, clearance=args.clearance)
-
-
-def convert(args: argparse.Namespace) -> int:
-    opts = ConvertOptions(post=post_config(args), fps=args.fps, videos=not args.no_videos,
-                          images_only=args.images_only, batch_size=args.batch_size, video_height=args.video_height,
-                          progress=not args.quiet)
-    if opts.images_only and not opts.videos:
-        raise typed_config.ConfigError("--images-only writes videos only; it cannot be combined with --no-videos")
+def convert(args: argparse.Namespace, opts: ConvertOptions) -> int:
     bf16 = None if args.precision == "auto" else args.precision == "bf16"
     # Everything that can be refused is checked before anything is written.
     if args.route == "pose":
         seqs = _open_inputs(args)
         return _convert(args, opts, seqs, *pose_route(args))
-    model = Translator.load(args.checkpoint, args.device, bf16, robot=args.robot, need_joints=not args.images_only)
-    if args.background == "median":
+    model = Translator.load(args.checkpoint, args.device, bf16, robot=args.robot, need_joints=not opts.images_only)
+    median = args.background == "median"
+    if median:
         model.need_silhouettes("--background median")  # refused before any input is read
-        opts.median_background = True
     elif args.background is not None:
         model.use_background(Path(args.background))
     seqs = _open_inputs(args)
-    if opts.median_background:
+    if median:
         short = [s for s in seqs if 0 < len(s) < MEDIAN_MIN_FRAMES]
         if short:
             raise ValueError(f"{short[0].source}: --background median estimates the empty scene from each input's "
@@ -174,7 +150,7 @@ def convert(args: argparse.Namespace) -> int:
                                            f"checkpoint's '{model.robot}'")
         stage = RobotStage(rcfg)
         scene = typed_config.to_dict(rcfg)
-    return _convert(args, opts, seqs, model, stage, scene)
+    return _convert(args, opts, seqs, JointRoute(model, opts.batch_size, median), stage, scene)
 
 
 def _open_inputs(args: argparse.Namespace) -> list:
@@ -193,7 +169,6 @@ def _open_inputs(args: argparse.Namespace) -> list:
 
 def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
     """The pose route for this input: camera, scene, estimator and mapping, all checked before any work."""
-    from render.config import RenderConfig
 
     is_demos = (args.input / fmt.MANIFEST).is_file()
     if args.camera is not None:
@@ -232,11 +207,11 @@ def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
     return route, stage, typed_config.to_dict(rcfg)
 
 
-def _convert(args: argparse.Namespace, opts: ConvertOptions, seqs, model, stage, scene) -> int:
+def _convert(args: argparse.Namespace, opts: ConvertOptions, seqs, route: Route, stage, scene) -> int:
     results = []
     try:
         for seq in tqdm(seqs, desc="sequences", unit="seq", disable=args.quiet or len(seqs) == 1):
-            r = convert_sequence(model, seq, args.out / seq.name, opts, stage, scene)
+            r = convert_sequence(route, seq, args.out / seq.name, opts, stage, scene)
             results.append(r)
             print(_report(r), file=sys.stderr)
     finally:
@@ -257,8 +232,8 @@ def _report(r: dict) -> str:
     return line
 
 
-def replay(args: argparse.Namespace) -> int:
-    traj = outputs.read_trajectory(args.replay, args.fps)
+def replay(args: argparse.Namespace, opts: ConvertOptions) -> int:
+    traj = outputs.read_trajectory(args.replay, opts.fps)
     robot = args.robot or traj["robot"] or "ur10"
     if traj["robot"] and args.robot and traj["robot"] != args.robot:
         raise RobotAssetError(f"{args.replay}: the trajectory is for the robot '{traj['robot']}', not '{args.robot}'")
@@ -274,16 +249,16 @@ def replay(args: argparse.Namespace) -> int:
     rcfg, _ = scene_config(None, args.scene, recorded=traj["scene"] or None)
     with RobotStage(rcfg) as stage:
         lo, hi = stage.robot_limits
-        within = np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
+        within = within_limits(q, lo, hi)
         v, a = derivatives(q, 1.0 / traj["fps"])
-        flags = stage.collision_flags(q, args.clearance)
+        flags = stage.collision_flags(q, opts.post.clearance)
         frames = list(tqdm(stage.render(q), total=len(q), desc="render", unit="frame", disable=args.quiet))
     args.out.mkdir(parents=True, exist_ok=True)
     write_video(args.out / "replay.mp4", frames, traj["fps"])
     report = {"trajectory": traj["source"], "robot": robot, "frames": len(q), "fps": traj["fps"],
               "outside_limits": np.flatnonzero(~within).tolist(),
               "over_velocity": np.flatnonzero(np.any(np.abs(v) > stage.max_velocity, 1)).tolist(),
-              "over_acceleration": np.flatnonzero(np.any(np.abs(a) > args.max_acceleration, 1)).tolist(),
+              "over_acceleration": np.flatnonzero(np.any(np.abs(a) > opts.post.max_acceleration, 1)).tolist(),
               **{name: np.flatnonzero(flags[name]).tolist() for name in COLLISION_FLAGS.values()}}
     write_json_atomic(args.out / "replay.json", report)
     counts = ", ".join(f"{k} {len(v)}" for k, v in report.items() if isinstance(v, list) and v) or "no frame flagged"
@@ -293,12 +268,12 @@ def replay(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse(sys.argv[1:] if argv is None else argv)
+    args, opts = parse(sys.argv[1:] if argv is None else argv)
     try:
         compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
         with output_lock(args.out, "convert.py"):
             fmt.check_writable(args.out)
-            return replay(args) if args.replay is not None else convert(args)
+            return replay(args, opts) if args.replay is not None else convert(args, opts)
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
             RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError, OutputLocked,
             PermissionError) as exc:

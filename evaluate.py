@@ -32,18 +32,33 @@ import sys
 import time
 from pathlib import Path
 
+import compute
+from checkpoints import CheckpointError
+from datasets import format as fmt
+from datasets.format import DatasetFormatError, dataset_scene, save_figure_atomic, write_text_atomic
+from datasets.human_demos import load_truth, read_manifest
+from datasets.output_lock import OutputLocked, output_lock
+from datasets.video import VideoError
+from evaluation.judge import train_judge
+from evaluation.metrics import trajectory_metrics
+from evaluation.run_report import ReportOptions, run
+from pose.mapping import CycleAEMapping
+from pose_mapping.pairs import load_pairs
+from pose_mapping.protocol import ProtocolError, TrainSettings, run_protocol
+from pose_mapping.tables import plot_curves, results_json, tables_markdown
+from render.pose_pairs import make_paired_dataset
+from robot.assets import ROBOTS
+from robot.joint_space import JointSpace
+from sim.camera import workspace_crop
+from sim.config import RenderConfig
+from typed_config import from_dict
+
 
 def cycleae_on_demos(model, data, demos_dir: Path) -> dict:
     """Map each test demo's keypoints to joints with `model` (a CycleAEMapping trained on all pairs of `data`);
     score them."""
     import numpy as np
 
-    from datasets.human_demos import load_truth, read_manifest
-    from evaluation.metrics import trajectory_metrics
-    from render.config import RenderConfig
-    from robot.assets import ROBOTS
-    from robot.joint_space import JointSpace
-    from typed_config import from_dict
 
     manifest = read_manifest(demos_dir)
     if manifest["robot"] != "ur10" or data.robot.shape[1] != 24:
@@ -71,7 +86,6 @@ def plot_demo_trajectories(demos: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from datasets.format import save_figure_atomic
 
     name, d = next(iter(demos.items()))
     fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
@@ -91,12 +105,6 @@ def plot_demo_trajectories(demos: dict, path: Path) -> None:
 def cmd_cycleae(args) -> int:
     import numpy as np
 
-    from datasets.format import write_text_atomic
-    from pose.mapping import CycleAEMapping
-    from pose_mapping.pairs import load_pairs
-    from pose_mapping.protocol import TrainSettings, run_protocol
-    from pose_mapping.tables import plot_curves, results_json, tables_markdown
-    from render.pose_pairs import make_paired_dataset
 
     start = time.perf_counter()
     data = load_pairs(args.data) if args.data else make_paired_dataset(args.pairs, args.noise, args.seed)
@@ -121,7 +129,7 @@ def cmd_cycleae(args) -> int:
         tables += ("\n## Pipeline: the test demos' keypoints -> UR10 trajectories (CycleAutoencoder on all pairs)\n\n"
                    "| demos | EE error cm (mean / median / p90) | joint RMSE rad (wrapped) | within limits |\n"
                    "|---|---|---|---|\n"
-                   f"| {len(demos)} | {mean['ee_error_cm_mean']:.1f} / {mean['ee_error_cm_median']:.1f} / "
+                   f"| {len(demos)} | {mean['ee_error_cm']:.1f} / {mean['ee_error_cm_median']:.1f} / "
                    f"{mean['ee_error_cm_p90']:.1f} | {mean['joint_rmse_rad']:.3f} | {mean['within_limits']:.2f} |\n")
         plot_demo_trajectories(demos, out / "demo_trajectories.png")
     plot_curves(results, out / "loss_curves.png")
@@ -134,7 +142,6 @@ def cmd_cycleae(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from evaluation.run_report import ReportOptions, run
 
     opts = ReportOptions(split=args.split, max_frames=args.max_frames, videos=args.videos, judge=args.judge,
                          judge_steps=args.judge_steps, device=args.device, progress=not args.quiet,
@@ -149,12 +156,9 @@ def cmd_report(args) -> int:
 
 
 def cmd_judge(args) -> int:
-    from evaluation.judge import train_judge
 
     box = None
     if args.workspace_crop:
-        from conversion.robot import dataset_scene
-        from render.camera import workspace_crop
 
         box = workspace_crop(dataset_scene(args.robot)[0])
     judge = train_judge(args.robot, args.held_out, steps=args.steps, progress=not args.quiet, box=box,
@@ -218,19 +222,12 @@ def main(argv: list[str] | None = None) -> int:
     j.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"],
                    help="auto: bf16 where this CPU runs it natively (AMX, AVX512-BF16), else fp32")
     j.add_argument("--workspace-crop", action="store_true",
-                   help="read the fixed box around the table workspace (render.camera.workspace_crop) of full frames")
+                   help="read the fixed box around the table workspace (sim.camera.workspace_crop) of full frames")
     j.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
-    import compute
 
     compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
 
-    from datasets import format as fmt
-    from datasets.format import DatasetFormatError
-    from datasets.output_lock import OutputLocked, output_lock
-    from datasets.video import VideoError
-    from pose_mapping.protocol import ProtocolError
-    from translation.checkpoint import CheckpointError
 
     try:
         # One writer per output, and a folder that cannot be written is refused before any work.

@@ -16,13 +16,14 @@ import contextlib
 import sys
 from pathlib import Path
 
+import checkpoints as envelope
 import typed_config
 from datasets import format as fmt
 from datasets.format import DatasetFormatError
 from datasets.output_lock import OutputLocked, output_lock
 from datasets.video import VideoError
-from translation import checkpoint as ckpt_io
 from translation import distributed
+from translation.checkpoint import Checkpoint
 from translation.train_config import TrainConfig
 from translation.train_data import DataError
 from translation.trainer import Trainer, changed_keys, clear_run
@@ -67,13 +68,13 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out or Path("runs") / (args.config.stem if args.config else "run")
         resume = args.resume
         if resume == "auto":
-            resume = ckpt_io.latest(out / "checkpoints")
+            resume = envelope.latest(out / "checkpoints")
         if args.config is None and resume is None:
             raise typed_config.ConfigError("give --config FILE (or --resume CHECKPOINT)")
         if args.config is not None:
             cfg = typed_config.load(TrainConfig, args.config, overrides)
         else:
-            saved = ckpt_io.load(resume)["config"]
+            saved = Checkpoint.read(resume).config
             cfg = typed_config.from_dict(TrainConfig, typed_config.apply_overrides(saved, overrides, TrainConfig),
                                          f"{resume} (its config)")
         ctx = distributed.setup(cfg.runtime.device)
@@ -89,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
             trainer = Trainer(cfg, out, resume=resume, ctx=ctx)
             path = trainer.run(progress=not args.quiet)
             trainer.close()
-    except (typed_config.ConfigError, DataError, DatasetFormatError, VideoError, ckpt_io.CheckpointError,
+    except (typed_config.ConfigError, DataError, DatasetFormatError, VideoError, envelope.CheckpointError,
             OutputLocked, PermissionError, RunExists) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -1,9 +1,13 @@
 """Typed configs: nested dataclasses loaded from YAML, with dotted command-line overrides.
 
-Every part of the project (render, train, evaluate) describes its settings as nested dataclasses. This module
-turns a YAML mapping into such a dataclass and rejects what does not fit: an unknown key is an error that names
-the key, the file, and the closest valid key; a value of the wrong type is an error that names the key and both
-types. Nothing here knows about any particular config.
+Every command's settings are nested dataclasses (render, train, convert, pose train). This module turns a YAML
+mapping into such a dataclass and rejects what does not fit: an unknown key is an error that names the key, the
+file, and the closest valid key; a value of the wrong type is an error that names the key and both types. Nothing
+here knows about any particular config.
+
+One dialect for every command: a YAML file (`--config FILE`), then `--section.key=value` on the command line (the
+value is YAML: `--post.unwrap=false`, `--camera.eye=[2,0,1.5]`). A file may start from another with
+`base: other.yaml` (relative to the file; its keys are merged in, the file's own win, sections merged key by key).
 """
 
 from __future__ import annotations
@@ -155,20 +159,54 @@ def apply_overrides(data: dict[str, Any], overrides: list[str], cls: type) -> di
     return data
 
 
+def _merge(base: dict[str, Any], own: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in own.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def read_yaml(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """A config file's mapping, with its `base:` chain merged in (the file's own keys win)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {path}" + (f" (the base of {_seen[-1]})" if _seen else ""))
+    if path.resolve() in _seen:
+        raise ConfigError(f"{path}: its base: chain comes back to itself ({' -> '.join(map(str, _seen))})")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level, found {type(data).__name__}")
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ConfigError(f"{path}: base: is the file this config starts from (a path), found {base!r}")
+    return _merge(read_yaml(path.parent / base, (*_seen, path.resolve())), data)
+
+
 def load(cls: type[T], path: str | Path | None, overrides: list[str] = ()) -> T:
     """Read `cls` from a YAML file (or its defaults when `path` is None), then apply overrides."""
-    data: dict[str, Any] = {}
-    where = "config"
-    if path is not None:
-        path = Path(path)
-        where = str(path)
-        if not path.is_file():
-            raise ConfigError(f"config file not found: {path}")
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
-        if not isinstance(data, dict):
-            raise ConfigError(f"{path}: expected a mapping at the top level, found {type(data).__name__}")
+    data = read_yaml(path) if path is not None else {}
     data = apply_overrides(data, list(overrides), cls)
-    return from_dict(cls, data, where)
+    return from_dict(cls, data, str(path) if path is not None else "config")
+
+
+def parse_bool(text: str) -> bool:
+    """An argparse type for a positive option given a value: `--reference=false`."""
+    value = yaml.safe_load(text) if isinstance(text, str) else text
+    if not isinstance(value, bool):
+        raise ValueError(f"expected true or false, found {text!r}")
+    return value
+
+
+def parse_with_settings(parser, argv: list[str] | None):
+    """`parser`'s arguments, and the `--section.key=value` settings given beside them (in order). Anything else
+    unknown is refused by the parser, with the dialect named."""
+    args, rest = parser.parse_known_args(argv)
+    bad = [r for r in rest if not (r.startswith("--") and "=" in r)]
+    if bad:
+        parser.error(f"unrecognised argument {bad[0]!r}: settings are given as --section.key=value")
+    return args, rest

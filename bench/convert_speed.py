@@ -24,17 +24,19 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import typed_config  # noqa: E402
-from conversion.inference import Translator  # noqa: E402
-from conversion.pipeline import ConvertOptions, convert_sequence  # noqa: E402
-from conversion.robot import RobotStage, scene_config  # noqa: E402
-from datasets.sequences import open_sequences  # noqa: E402
-from datasets.video import write_video  # noqa: E402
-from render.config import RenderConfig  # noqa: E402
-from robot.assets import robot_spec  # noqa: E402
-from translation import checkpoint as ckpt_io  # noqa: E402
-from translation.models import build_decoder, build_encoder, build_generator  # noqa: E402
-from translation.train_config import TrainConfig  # noqa: E402
+import typed_config
+from conversion.inference import Translator
+from conversion.pipeline import ConvertOptions, convert_sequence
+from conversion.robot import scene_config
+from conversion.route import JointRoute
+from datasets.sequences import open_sequences
+from datasets.video import write_video
+from robot.assets import robot_spec
+from sim.config import RenderConfig
+from sim.stage import RobotStage
+from translation import checkpoint as ckpt_io
+from translation.models import build_decoder, build_encoder, build_generator
+from translation.train_config import TrainConfig
 
 
 def fresh_checkpoint(size: int, folder: Path) -> Path:
@@ -80,7 +82,7 @@ def time_encoder(model: Translator, video: Path, batch: int, repeats: int) -> di
 
 def time_convert(model: Translator, video: Path, out: Path, videos: bool, stage: RobotStage, scene: dict) -> dict:
     seq = open_sequences(video, decode=False)[0]
-    r = convert_sequence(model, seq, out, ConvertOptions(videos=videos, progress=False), stage, scene)
+    r = convert_sequence(JointRoute(model), seq, out, ConvertOptions(videos=videos, progress=False), stage, scene)
     return {"frames": r["frames"], "fps": r["frames"] / r["timings"]["total_s"], **r["timings"]}
 
 

@@ -29,6 +29,19 @@ from pathlib import Path
 
 import numpy as np
 
+from datasets.format import dataset_scene, write_json_atomic
+from datasets.robot_frames import RobotFrames
+from datasets.sequences import open_sequences
+from datasets.transforms import median_background
+from evaluation.artifacts import load_demos
+from evaluation.judge import judge_network, train_judge
+from evaluation.metrics import tcp_error_cm
+from robot.joint_space import JointSpace
+from robot.kinematics_torch import TcpKinematics
+from robot.ur_ik import follow_path, tcp_position
+from sim.camera import workspace_crop
+from sim.stage import RobotStage
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -56,7 +69,6 @@ def ensure_data(args) -> None:
 
 
 def frames_and_truth(path: Path, split: str):
-    from evaluation.artifacts import load_demos
 
     demos, _ = load_demos(path, split)
     cat = lambda k: np.concatenate([d.truth[k] for d in demos])  # noqa: E731
@@ -66,7 +78,6 @@ def frames_and_truth(path: Path, split: str):
 
 def human_train_frames(path: Path, limit: int = 3000) -> np.ndarray:
     """Unlabelled person frames (train split and random motion): DANN's other domain."""
-    from datasets.sequences import open_sequences
 
     frames = [seq.frame(t) for seq in open_sequences(path, split="train", random_frames=True) for t in range(len(seq))]
     pick = np.linspace(0, len(frames) - 1, min(limit, len(frames))).round().astype(int)
@@ -76,7 +87,6 @@ def human_train_frames(path: Path, limit: int = 3000) -> np.ndarray:
 def hand_constant(demos: Path, base: np.ndarray, space, offset: float) -> np.ndarray:
     """The constant baseline's joints: the IK of the train demos' mean hand position (an oracle of the person's
     average reach; the test demos are never read)."""
-    from robot.ur_ik import follow_path
 
     _, _, train_hand, _ = frames_and_truth(demos, "train")
     return follow_path(train_hand.mean(0, keepdims=True), base, space, offset).joints[0]
@@ -85,7 +95,6 @@ def hand_constant(demos: Path, base: np.ndarray, space, offset: float) -> np.nda
 def median_sets(root: Path = ROOT, demos: str = "data/demo/human", seed1: str = SEED1) -> dict:
     """{name: [(one demo's frames, its hand positions), ...]}: the test demos and the seed-1 demos, per demo, for
     `reader_line` to read each against its own median background (`convert.py --background median`)."""
-    from evaluation.artifacts import load_demos
 
     return {f"{name} (median)": [(d.frames, d.truth["hand_position"]) for d in load_demos(root / path, split)[0]]
             for name, path, split in (("test", demos, "test"), ("seed 1", seed1, "all"))}
@@ -102,8 +111,6 @@ def scored_sets(root: Path = ROOT, demos: str = "data/demo/human", seed1: str = 
 def probe_scene(demos: str = "data/demo/human"):
     """What the probes set up first: (scene config, workspace box, empty scene uint8 [H, W, 3], robot base pose,
     TCP offset) of the built-in demos' scene."""
-    from conversion.robot import RobotStage, dataset_scene
-    from render.camera import workspace_crop
 
     scene, _ = dataset_scene(ROOT / demos)
     with RobotStage(scene) as stage:
@@ -113,8 +120,6 @@ def probe_scene(demos: str = "data/demo/human"):
 def reader_line(reader, sets: dict, base: np.ndarray, offset: float) -> str:
     """A reader's TCP error on each of `scored_sets` (or `median_sets`: per demo, each read against its own median
     background), median and p90 in cm, as one line."""
-    from datasets.transforms import median_background
-    from evaluation.metrics import tcp_error_cm
 
     out = []
     for name, value in sets.items():
@@ -142,7 +147,6 @@ def fit_reader(batch, dof: int, steps: int = 1500, norm: str = "instance", tcp=N
     import torch
     from torch import nn
 
-    from evaluation.judge import judge_network
 
     net = judge_network(dof, 64, 16, 128, norm)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
@@ -181,15 +185,6 @@ def main() -> None:
     import torch
 
     from bench.machine import cpu_name
-    from conversion.robot import RobotStage, dataset_scene
-    from datasets.format import write_json_atomic
-    from datasets.robot_frames import RobotFrames
-    from evaluation.judge import train_judge
-    from evaluation.metrics import tcp_error_cm
-    from render.camera import workspace_crop
-    from robot.joint_space import JointSpace
-    from robot.kinematics_torch import TcpKinematics
-    from robot.ur_ik import tcp_position
 
     torch.set_num_threads(2)
     scene, _ = dataset_scene(args.demos)

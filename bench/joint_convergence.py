@@ -22,8 +22,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from datasets import format as fmt  # noqa: E402
-from translation.curves import read_metrics  # noqa: E402
+from datasets import format as fmt
+from datasets.human_demos import (
+    load_truth,
+    read_manifest,
+)
+from datasets.sequences import open_sequences
+from datasets.transforms import Preprocess
+from evaluation.metrics import joint_sq_error
+from translation.checkpoint import Checkpoint
+from translation.curves import read_metrics
+from translation.joint_branch import JointEncoder
 
 PANELS = [("loss/real", "L_real as trained (Eq. 7, weighted)"), ("loss/seq", "L_seq as trained (Eq. 8, weighted)"),
           ("loss/plain_real", "L_real, plain (train)"), ("val/plain_real", "L_real, plain (held-out)"),
@@ -42,18 +51,13 @@ def per_joint_errors(checkpoint: Path, demos: Path) -> dict:
     import numpy as np
     import torch
 
-    from datasets.human_demos import load_truth, read_manifest
-    from datasets.sequences import open_sequences
-    from datasets.transforms import Preprocess
-    from translation import checkpoint as ckpt_io
-    from translation.joint_branch import JointEncoder
 
-    ckpt = ckpt_io.load(checkpoint)
-    m, pre = ckpt["config"]["model"], ckpt["preprocess"]
-    names, lower, upper = ckpt["joints"]["names"], np.array(ckpt["joints"]["lower"]), np.array(ckpt["joints"]["upper"])
+    ckpt = Checkpoint.read(checkpoint)
+    m, pre, space = ckpt.config["model"], ckpt.preprocess, ckpt.joint_space
+    names, lower, upper = list(space.names), np.array(space.lower), np.array(space.upper)
     enc = JointEncoder(len(names), pre["crop_size"], ngf=m["joint_ngf"], max_channels=m["joint_max_channels"],
                        hidden=tuple(m["encoder_hidden"]))
-    enc.load_state_dict(ckpt["networks"]["J_E"])
+    enc.load_state_dict(ckpt.network("J_E"))
     enc.eval()
     prep = Preprocess.from_dict(pre, pre["load_size"], pre["crop_size"])
     z, ref = [], []
@@ -63,12 +67,12 @@ def per_joint_errors(checkpoint: Path, demos: Path) -> dict:
             z.append(enc(x).numpy())
             ref.append(load_truth(demos, seq.name)["robot_joints_norm"])
     z, ref = np.concatenate(z), np.concatenate(ref)
-    bank = ckpt["joint_bank"].numpy()
+    bank = ckpt.joint_bank
     scale = upper - lower
 
-    def rmse(pred):
-        e = (pred - ref) * scale
-        return {"per_joint": np.sqrt((e**2).mean(0)).tolist(), "all": float(np.sqrt((e**2).mean()))}
+    def rmse(pred):  # wrapped, in radians (evaluation/metrics.py)
+        sq = joint_sq_error(pred * scale, ref * scale)
+        return {"per_joint": np.sqrt(sq.mean(0)).tolist(), "all": float(np.sqrt(sq.mean()))}
 
     return {"joints": names, "frames": int(len(ref)), "demos": read_manifest(demos)["splits"]["test"], "J_E": rmse(z),
             "bank mean pose": rmse(np.broadcast_to(bank.mean(0), ref.shape)),

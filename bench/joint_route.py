@@ -33,6 +33,16 @@ from pathlib import Path
 
 import numpy as np
 
+from conversion.inference import Translator
+from datasets.format import dataset_scene, write_json_atomic
+from datasets.robot_frames import RobotFrames
+from datasets.transforms import Silhouette, to_uint8
+from evaluation.metrics import tcp_error_cm
+from robot.joint_space import JointSpace
+from robot.ur_ik import tcp_position
+from sim.stage import RobotStage
+from translation.models import build_generator
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -54,7 +64,6 @@ def train(name: str, config: Path, runs: Path, overrides: list[str] = ()) -> tup
         t0, c0 = time.perf_counter(), child_cpu_s()
         subprocess.run([PY, "train.py", "--config", str(config), "--out", str(out), "--resume", "auto", *overrides],
                        check=True, cwd=ROOT)  # a killed row goes on from its last step checkpoint
-        from datasets.format import write_json_atomic
 
         write_json_atomic(cost_file, {"config": str(config), "overrides": list(overrides),
                                       "wall_min": (time.perf_counter() - t0) / 60,
@@ -83,8 +92,6 @@ def report(ckpt: Path, out: Path) -> tuple[dict, int]:
 def robot_frame() -> tuple[np.ndarray, float, object]:
     """The demos' robot: its base pose, TCP offset and task joint space (robot.joint_space.JointSpace); the stage is
     opened once per run, not once per row."""
-    from conversion.robot import RobotStage, dataset_scene
-    from robot.joint_space import JointSpace
 
     scene, _ = dataset_scene(ROOT / SETS["test"][0])
     with RobotStage(scene) as stage:
@@ -101,18 +108,12 @@ def robot_readings(ckpt: Path, frames: int = 300) -> dict | None:
     size and resized, as a video's are."""
     import torch
 
-    from conversion.inference import Translator
-    from datasets.robot_frames import RobotFrames
-    from datasets.transforms import Silhouette, to_uint8
-    from evaluation.metrics import tcp_error_cm
-    from robot.ur_ik import tcp_position
-    from translation.models import build_generator
 
     model = Translator.load(ckpt, device="cpu", need_joints=False)
     if not model.has_joints:
         return None
     f = build_generator(model.cfg)
-    f.load_state_dict(model.ckpt["networks"]["F"])
+    f.load_state_dict(model.ckpt.network("F"))
     f.eval()
     data = RobotFrames(ROOT / "data/demo/judge")
     base, offset, _ = robot_frame()
@@ -150,7 +151,7 @@ def reference_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
         _, reference, hand, _ = frames_and_truth(ROOT / demos, split)
         if reference is None:
             raise SystemExit(f"{demos}: expected its demos' reference renders, found demos rendered without them "
-                             f"(--no-reference)")
+                             f"(--reference=false)")
         out[name] = reference, hand
     return out
 
@@ -158,8 +159,6 @@ def reference_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
 def constants() -> dict:
     """{baseline name: {set name: {median, p90}}}: one pose for every frame."""
     from bench.joint_ceiling import hand_constant
-    from datasets.robot_frames import RobotFrames
-    from evaluation.metrics import tcp_error_cm
 
     base, offset, space = robot_frame()
     bank = np.asarray(RobotFrames(ROOT / "data/demo/robot").labels["joints_rad"])
@@ -199,7 +198,6 @@ def main() -> None:
                        check=True, cwd=ROOT)
 
     from bench.machine import cpu_name
-    from datasets.format import write_json_atomic
 
     results = []
     for name, path, overrides in rows:

@@ -29,22 +29,23 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.machine import cpu_name  # noqa: E402
-from conversion.postprocess import PostprocessConfig, postprocess  # noqa: E402
-from conversion.robot import RobotStage, dataset_scene  # noqa: E402
-from datasets import format as fmt  # noqa: E402
-from datasets.human_demos import load_truth  # noqa: E402
-from datasets.sequences import open_sequences  # noqa: E402
-from evaluation.metrics import tcp_error_cm  # noqa: E402
-from pose import calibration  # noqa: E402
-from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays  # noqa: E402
-from pose.mapping import CycleAEMapping, fill_missing, retarget  # noqa: E402
-from robot.ur_ik import follow_path  # noqa: E402
+from bench.machine import cpu_name
+from conversion.postprocess import PostprocessConfig, postprocess
+from datasets import format as fmt
+from datasets.format import dataset_scene
+from datasets.human_demos import load_truth
+from datasets.sequences import open_sequences
+from evaluation.metrics import tcp_error_cm
+from pose import calibration
+from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays
+from pose.mapping import CycleAEMapping, fill_missing, retarget
+from robot.ur_ik import follow_path
+from sim.stage import RobotStage
 
 
 def trajectory(q: np.ndarray, fps: float, stage: RobotStage) -> np.ndarray:
     lo, hi = stage.task_limits
-    traj = postprocess((q - lo) / (hi - lo), fps, (lo, hi), stage.robot_limits, stage.max_velocity, stage.names,
+    traj = postprocess(q, fps, (lo, hi), stage.robot_limits, stage.max_velocity, stage.names,
                        PostprocessConfig(timing="flag"))
     return traj.q
 
@@ -111,7 +112,7 @@ def speed(estimator_ckpt: Path, demos: Path) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, str(ROOT / "convert.py"), "--route", "pose", "--estimator", "synthetic",
                "--estimator-checkpoint", str(estimator_ckpt), "--input", str(demos), "--out", f"{tmp}/out",
-               "--no-videos", "--quiet"]
+               "--videos=false", "--quiet"]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
         wall = time.perf_counter() - t0
@@ -166,7 +167,7 @@ def main() -> int:
             h2 = f"{e['hand_2d_px_median']:.2f}" if e.get("hand_2d_px_median") is not None else ""
             print(f"| {row} | {med} | {p90} | {found} | {h3} | {h2} |")
     sp = results["speed"]
-    print(f"\nconvert.py --route pose --no-videos: {sp['frames']} frames, {sp['fps_in_conversion']:.0f} frames/s "
+    print(f"\nconvert.py --route pose --videos=false: {sp['frames']} frames, {sp['fps_in_conversion']:.0f} frames/s "
           f"in conversion ({sp['fps_with_start_up']:.0f} frames/s with the start-up); {args.out}")
     return 0
 

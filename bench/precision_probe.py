@@ -19,6 +19,10 @@ import sys
 import time
 from pathlib import Path
 
+import compute
+from compute import precision
+from datasets.format import write_json_atomic
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 AVX2 = {"ONEDNN_MAX_CPU_ISA": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
@@ -27,8 +31,6 @@ AVX2 = {"ONEDNN_MAX_CPU_ISA": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
 def measure(repeats: int) -> dict:
     import torch
 
-    import compute
-    from compute import precision
 
     threads = compute.configure()
     torch.manual_seed(0)
@@ -58,7 +60,6 @@ def main() -> None:
     if args.one:
         print(json.dumps(measure(args.repeats)))
         return
-    from datasets.format import write_json_atomic
 
     rows = []
     for label, env in (("this CPU", {}), ("AVX2 kernels (ONEDNN_MAX_CPU_ISA=AVX2)", AVX2)):

@@ -25,12 +25,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from render.camera import Camera  # noqa: E402
-from render.config import RenderConfig  # noqa: E402
-from render.robot_dataset import render_dataset  # noqa: E402
-from render.robot_scene import RobotScene  # noqa: E402
-from render.scene import Light, render_image  # noqa: E402
-from typed_config import load  # noqa: E402
+from render.robot_dataset import render_dataset
+from sim.camera import Camera
+from sim.config import RenderConfig
+from sim.robot_scene import RobotScene
+from sim.scene import Light, render_image
+from typed_config import load
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "render" / "default.yaml"
 

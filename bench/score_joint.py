@@ -19,6 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from conversion.inference import Translator
+from datasets.format import dataset_scene
+from datasets.transforms import median_background
+from evaluation.artifacts import load_demos
+from evaluation.metrics import tcp_error_cm
+from robot.joint_space import JointSpace
+from sim.stage import RobotStage
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -27,12 +35,6 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
     import torch
 
     from bench.joint_ceiling import SEED1, hand_constant
-    from conversion.inference import Translator
-    from conversion.robot import RobotStage, dataset_scene
-    from datasets.transforms import median_background
-    from evaluation.artifacts import load_demos
-    from evaluation.metrics import tcp_error_cm
-    from robot.joint_space import JointSpace
 
     if reference and background:
         raise SystemExit("--reference reads the robot's reference renders against the checkpoint's empty scene; "
@@ -43,7 +45,7 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
     sets = {"test": load_demos(demos, "test")[0], "seed 1": load_demos(ROOT / SEED1, "all")[0]}
     if reference and any(d.reference is None for ds in sets.values() for d in ds):
         raise SystemExit("--reference: expected every demo to hold its reference renders, found demos rendered "
-                         "without them (--no-reference)")
+                         "without them (--reference=false)")
     with RobotStage(scene) as stage:
         base, offset = stage.base_pose(), stage.tcp_offset
         space = JointSpace.from_limits(stage.names, list(zip(*stage.task_limits, strict=True)))

@@ -35,6 +35,13 @@ import tempfile
 import time
 from pathlib import Path
 
+import typed_config
+from compute import configure, cpu_kind
+from datasets.format import write_json_atomic
+from translation.losses import l_real
+from translation.models import MODELS
+from translation.train_config import TrainConfig
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -56,9 +63,6 @@ RUN_STEPS = 2000  # a quick config's run (make demo), for the compile-included f
 def build(family: str, mode: str, precision: str):
     import torch
 
-    import typed_config
-    from translation.models import MODELS
-    from translation.train_config import TrainConfig
 
     flags = [f"--runtime.{k}={v}" for k, v in PRECISIONS[precision].items()]
     flags += ["--model.joint_decoder=unused (random weights)"] if mode == "joint" else []
@@ -95,7 +99,6 @@ def top_ops(model, batch, n: int = 12) -> list[dict]:
 def one(family: str, mode: str, precision: str, iters: int, profile: bool) -> dict:
     import torch
 
-    from compute import configure, cpu_kind
 
     configure()
     model, batch, cfg = build(family, mode, precision)
@@ -125,7 +128,6 @@ def l_real_speed(sizes=(12_000, 100_000, 1_000_000), batch: int = 2, repeats: in
     """L_real forward + backward (exact nearest-vector search, chunked) per step, for growing banks."""
     import torch
 
-    from translation.losses import l_real
 
     out = []
     g = torch.Generator().manual_seed(0)
@@ -181,7 +183,6 @@ def main() -> None:
         print(json.dumps(one(*args.one, args.iters, args.profile)))
         return
     from bench.machine import cpu_name
-    from datasets.format import write_json_atomic
 
     rows = []
     todo = [r for r in (ROWS_NO_COMPILE if args.no_compile else ROWS) if args.only in (None, r[0])]

@@ -15,6 +15,12 @@ import sys
 import time
 from pathlib import Path
 
+import compute
+import typed_config
+from compute import precision
+from translation.models import build_generator
+from translation.train_config import TrainConfig
+
 ROOT = Path(__file__).resolve().parents[1]  # the configs are read from the checkout, wherever this runs from
 
 # make demo from a fresh clone on the reference machine, after the set-up (.venv), in minutes, and the calibration's
@@ -30,10 +36,6 @@ def calibrate(repeats: int = 7) -> tuple[float, str]:
     a ResNet generator at 64 px, batch 1) on one thread, in the precision `auto` picks here; and that precision."""
     import torch
 
-    import typed_config
-    from compute import precision
-    from translation.models import build_generator
-    from translation.train_config import TrainConfig
 
     cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml", [])
     prec = precision.resolve(cfg.runtime.bf16, "cpu")
@@ -59,14 +61,11 @@ def calibrate(repeats: int = 7) -> tuple[float, str]:
 
 
 def _steps(config: str) -> int:
-    import typed_config
-    from translation.train_config import TrainConfig
 
     return typed_config.load(TrainConfig, ROOT / config, []).optim.steps
 
 
 def plan(runs: Path, judge_steps: int, pose_steps: int) -> None:
-    import compute
 
     ms, prec = calibrate()
     done = {name: (runs / path).exists() for name, path in (
@@ -103,7 +102,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "plan":
         plan(args.runs, args.judge_steps, args.pose_steps)
         return 0
-    import compute
 
     ms, prec = calibrate()
     print(f"{compute.cpu_name()}; {compute.available_cores()} cores for this process; threads "

@@ -4,7 +4,7 @@ data:
   robot: data/demo/robot
   human: data/demo/human
   load_size: 64
-  workspace_crop: true  # the fixed box around the table (render.camera.workspace_crop), both domains
+  workspace_crop: true  # the fixed box around the table (sim.camera.workspace_crop), both domains
   crop_size: 64
 model:
   mode: cyclegan

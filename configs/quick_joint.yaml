@@ -1,11 +1,12 @@
-# The full method (CycleGAN + J = J_D . J_E with L_diff, L_real, L_seq) on the built-in data, sized for a CPU:
-# `make demo` trains it after configs/quick_joint_decoder.yaml, whose J_D it loads. 64 px, in the device's
-# precision (runtime.bf16: auto).
+# The full method (CycleGAN + J = J_D . J_E) on the built-in data, sized for a CPU: J_E reads silhouettes and
+# learns from the robot frames' own joints, with L_diff grounding G; L_real and L_seq are off (0, below: measured
+# worse here). `make demo` trains it after configs/quick_joint_decoder.yaml, whose J_D it loads. 64 px, in the
+# device's precision (runtime.bf16: auto).
 data:
   robot: data/demo/robot
   human: data/demo/human  # its train split + random frames; the test demos are held out (the monitor uses them)
   load_size: 64
-  workspace_crop: true  # the fixed box around the table (render.camera.workspace_crop), both domains
+  workspace_crop: true  # the fixed box around the table (sim.camera.workspace_crop), both domains
   crop_size: 64
 model:
   mode: joint
@@ -25,7 +26,7 @@ loss:
   # proportions needs to reach the robot's TCP, the arm drawn to it; no human label. Upright and on half of them,
   # it took make demo's median from 17 to 16 cm and its p90 from 31 to 35; leant in, on 30%, to 12.4 cm (p90 26.3)
   # on the test demos and 13.4 (27.6) on the seed-1 demos; with the robot data's workspace box lowered to where a
-  # tabletop hand works (render/config.py), to 10.1 (19.9) and 10.1 (19.3) (docs/results.md).
+  # tabletop hand works (sim/config.py), to 10.1 (19.9) and 10.1 (19.3) (docs/results.md).
   robot_label_person: 0.3
   robot_label_person_trunk: lean
   # The trunk also turns (up to 30 degrees) to bring the reaching shoulder towards the hand, as a reaching person

@@ -26,6 +26,7 @@ import torch
 import typed_config
 from compute import precision
 from compute.precision import Precision
+from datasets.images import read_image
 from datasets.transforms import Preprocess, Silhouette, to_uint8
 from robot.assets import robot_spec
 from translation import checkpoint as ckpt_io
@@ -85,7 +86,7 @@ class Translator:
         if need_joints and mode != "joint":
             raise NoJointBranch(
                 f"{path}: a '{mode}' checkpoint has no joint branch (J_E), so it can translate frames into robot "
-                "images G(x) but cannot give a joint trajectory. Run again with --images-only to write the G(x) "
+                "images G(x) but cannot give a joint trajectory. Run again with --images_only=true to write the G(x) "
                 "videos, or convert with a 'joint' checkpoint (configs/quick_joint.yaml)")
         cfg = typed_config.from_dict(TrainConfig, ckpt.config, f"{path} (its config)")
         if check:
@@ -106,7 +107,7 @@ class Translator:
         for name, build in builders.items():
             net = build()
             try:
-                net.load_state_dict(ckpt["networks"][name])
+                net.load_state_dict(ckpt.network(name))
             except (KeyError, RuntimeError) as exc:
                 raise ckpt_io.CheckpointError(f"{path}: network {name} does not match its config: "
                                               f"{ckpt_io.reason(exc)}") from exc
@@ -151,7 +152,7 @@ class Translator:
     def identity(self) -> dict:
         """What a trajectory records about the checkpoint that made it."""
         return {"path": str(self.path), "sha256": self.sha256, "mode": self.mode,
-                "step": self.ckpt.step, "format_version": self.ckpt["format_version"],
+                "step": self.ckpt.step, "format_version": self.ckpt.format_version,
                 "preprocess": self.preprocess.to_dict(), "config": self.ckpt.config}
 
     def need_silhouettes(self, where: str) -> None:
@@ -165,7 +166,6 @@ class Translator:
         """Compute J_E's silhouettes against another empty scene instead of the render stored in the checkpoint: the
         image at `background` (the user's own camera, without the person), or an image already in memory (uint8
         [H, W, 3]; `source` names it in messages), e.g. `datasets.transforms.median_background` of the video."""
-        from datasets.images import read_image
 
         where = source or (str(background) if isinstance(background, Path) else "the empty scene")
         self.need_silhouettes(where)
@@ -218,7 +218,7 @@ class Translator:
 
 def check_robot(ckpt: ckpt_io.Checkpoint, path: Path, robot: str | None) -> None:
     """The checkpoint's robot and joints must be the target robot's (default: the checkpoint's own robot)."""
-    trained = ckpt.get("robot") or ""
+    trained = ckpt.robot_recorded or ""
     names = ckpt.joint_names
     target = robot or trained or "ur10"
     if trained and robot and trained != robot:

@@ -155,12 +155,12 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
             raise TrajectoryError(f"{path}: expected numbers in every time and joint column ({exc})") from exc
         dts = np.diff(times)
         if fps is None and (len(times) < 2 or np.any(dts <= 0)):
-            raise TrajectoryError(f"{path}: time_s must increase from row to row (or give --fps)")
+            raise TrajectoryError(f"{path}: time_s must increase from row to row (or give --fps=N)")
         out = {"q": table, "fps": fps or float(1.0 / np.median(dts)), "names": names, "robot": None,
                "source": str(path), "scene": None}
     elif suffix == ".npy":
         if fps is None:
-            raise TrajectoryError(f"{path}: an .npy trajectory holds no timing; give --fps")
+            raise TrajectoryError(f"{path}: an .npy trajectory holds no timing; give --fps=N")
         try:
             q = np.load(path, allow_pickle=False)
         except ValueError as exc:

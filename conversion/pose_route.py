@@ -1,12 +1,12 @@
 """The pose route of `convert.py --route pose`: a pose estimator on the video, then a mapping to UR10 joints.
 
     route = PoseRoute.build("synthetic", "runs/pose_estimator/estimator.pt", "retarget", None, calib, stage)
-    res = route.infer_sequence(seq)      # {"joints": [N, dof] normalised, "landmarks": Landmarks, "flags": {...}}
+    out = route.joints(seq)      # RouteOutput(radians, {"no_person": ..., "unreachable": ...}, {"landmarks": ...})
 
-It offers what conversion needs of a checkpoint (`Translator`): the robot, its joint names and normalisation, and
-an identity recorded in every trajectory; its joints go through the same post-processing, collision checks and
-outputs as the joint route's (conversion/pipeline.py). The per-frame flags `no_person` (filled by interpolation)
-and `unreachable` (the IK held the last solution) are added to the trajectory's.
+A `conversion.route.Route`, as the joint route is: the robot, its joint names and normalisation, an identity
+recorded in every trajectory, and `joints(seq)`; its joints go through the same post-processing, collision checks
+and outputs as the joint route's (conversion/pipeline.py). The per-frame flags `no_person` (filled by
+interpolation) and `unreachable` (the IK held the last solution) are added to the trajectory's.
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from conversion.route import RouteOutput
 from pose.estimators import Landmarks, load_estimator
 from pose.mapping import CycleAEMapping, builtin_cycleae, fill_missing, retarget
-from render.human import KEYPOINTS
+from sim.skeleton import KEYPOINTS
 
 # Skeleton edges drawn on the input frames (KEYPOINTS names).
 EDGES = [("head", "torso"), ("torso", "left_shoulder"), ("torso", "right_shoulder"),
@@ -29,11 +30,12 @@ EDGES = [("head", "torso"), ("torso", "left_shoulder"), ("torso", "right_shoulde
 
 @dataclass
 class PoseRoute:
+    kind = "pose"
     estimator: object  # pose.estimators.SyntheticEstimator or MediaPipeEstimator
     mapping: str  # "retarget" or "cycleae"
     cae: CycleAEMapping | None
     calib: object  # pose.calibration.Calibration
-    stage: object  # conversion.robot.RobotStage
+    stage: object  # sim.stage.RobotStage
 
     @classmethod
     def build(cls, estimator, estimator_checkpoint: Path | None, mapping: str, cae_checkpoint: Path | None,
@@ -84,11 +86,14 @@ class PoseRoute:
             q, unreachable = self.cae.map(world), np.zeros(len(world), bool)
         return q, {"no_person": no_person, "unreachable": unreachable}
 
-    def infer_sequence(self, seq, progress: bool = False) -> dict:
+    def joints(self, seq, images: bool = False, progress: bool = False) -> RouteOutput:
+        """The route on `seq` (the pose route draws no robot images: `images` asks for nothing more)."""
         lm = self.landmarks(seq)
         q, flags = self.joints_from(lm, str(seq.source))
-        lo, hi = self.joint_limits
-        return {"joints": (q - lo) / (hi - lo), "landmarks": lm, "flags": flags}
+        meta = {"landmarks": {"keypoints": list(KEYPOINTS), "estimator": lm.estimator,
+                              "found": lm.found.tolist(), "score": np.round(lm.score, 4).tolist(),
+                              "uv": np.round(lm.uv, 2).tolist(), "world": np.round(lm.world, 4).tolist()}}
+        return RouteOutput(q, flags, {"landmarks": lm, "meta": meta})
 
 
 def draw_landmarks(frame: np.ndarray, uv: np.ndarray, height: int = 256) -> np.ndarray:

@@ -1,8 +1,8 @@
-"""From J_E's per-frame outputs to a trajectory the robot can execute, with every change reported per frame.
+"""From a route's per-frame joints to a trajectory the robot can execute, with every change reported per frame.
 
 The steps, in order (`PostprocessConfig` holds every setting and why it has its default):
-1. **Radians.** The [0, 1] outputs are mapped back through the checkpoint's joint limits (the inverse of the
-   paper's linear normalisation).
+1. **Radians** come in from a route (conversion/route.py): the joint route maps J_E's [0, 1] outputs back through
+   the checkpoint's joint limits (the inverse of the paper's linear normalisation); the pose route's IK gives them.
 2. **Unwrapping.** A joint whose range spans a full turn (the UR10's wrists, +-pi) meets itself at 0 and 1: a
    wrist turning past pi shows up as a jump of almost 2 pi. Such jumps are removed (numpy's unwrap), and the
    whole joint is then shifted by whole turns so that it sits as close as it can to the middle of its range.
@@ -15,7 +15,7 @@ The steps, in order (`PostprocessConfig` holds every setting and why it has its 
    (speeds from its URDF, accelerations from `max_acceleration`). `timing: scale` slows the whole trajectory
    uniformly by the smallest factor that brings every frame within both limits (the path is unchanged, the
    time stamps stretch); `timing: flag` keeps the video's timing and flags the frames over a limit.
-Collisions with the table are checked afterwards, on the final trajectory (`conversion/robot.py`).
+Collisions with the table are checked afterwards, on the final trajectory (`sim/stage.py`).
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+
+from robot.joint_space import within_limits
 
 TWO_PI = 2 * np.pi
 
@@ -139,14 +141,15 @@ def derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return v, a
 
 
-def postprocess(z: np.ndarray, fps: float, norm_limits: tuple[np.ndarray, np.ndarray],
+def postprocess(radians: np.ndarray, fps: float, task_limits: tuple[np.ndarray, np.ndarray],
                 robot_limits: tuple[np.ndarray, np.ndarray], max_velocity: np.ndarray, names: list[str],
                 cfg: PostprocessConfig) -> Trajectory:
-    """J_E's outputs `z` [N, dof] in [0, 1] at `fps` -> the trajectory (steps 1-5 of the module docstring).
-    `norm_limits`: the checkpoint's normalisation; `robot_limits`: the robot's URDF limits; `max_velocity`:
-    its rated joint speeds (rad/s)."""
-    lo, hi = (np.asarray(a, float) for a in norm_limits)
-    q = lo + np.asarray(z, float) * (hi - lo)
+    """A route's joints `radians` [N, dof] at `fps` -> the trajectory (steps 1-5 of the module docstring).
+    `task_limits`: the route's joint ranges (a checkpoint's normalisation: full-turn joints are unwrapped towards
+    their middle, and `limits: task` clamps to them); `robot_limits`: the robot's URDF limits; `max_velocity`: its
+    rated joint speeds (rad/s)."""
+    lo, hi = (np.asarray(a, float) for a in task_limits)
+    q = np.array(radians, float)
     flags = {f: np.zeros(len(q), bool) for f in ("unwrapped", "clamped", "over_velocity", "over_acceleration")}
     unwrapped: list[str] = []
     if cfg.unwrap:
@@ -155,9 +158,8 @@ def postprocess(z: np.ndarray, fps: float, norm_limits: tuple[np.ndarray, np.nda
     raw = q.copy()
     q = smooth(q, fps, cfg)
     clo, chi = (np.asarray(a, float) for a in (robot_limits if cfg.limits == "robot" else (lo, hi)))
-    clamped = np.clip(q, clo, chi)
-    flags["clamped"] = np.any(np.abs(clamped - q) > 1e-9, axis=1)
-    q = clamped
+    flags["clamped"] = ~within_limits(q, clo, chi)
+    q = np.clip(q, clo, chi)
     dt = 1.0 / fps
     vmax = np.asarray(max_velocity, float) * cfg.velocity_scale
     v, a = derivatives(q, dt)

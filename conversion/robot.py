@@ -1,29 +1,14 @@
-"""The robot executing a trajectory in the task scene: collision checks and the PyBullet re-render.
-
-The scene is the one the robot frames were rendered in (the checkpoint records it as `render_config`; older
-checkpoints fall back to the manifest of their robot dataset, then to the defaults), so the re-render shows
-the robot where J_D learned to draw it. The block is taken out of the scene: where the person's block is, is not
-known from joints alone.
-"""
+"""The scene a conversion re-renders the robot in: a YAML file given, else the trajectory's own, else the
+checkpoint's `render_config`, else the manifest of its robot dataset, else the defaults."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
-import pybullet as p
-
 import typed_config
-from datasets import format as fmt
-from render.camera import Camera
-from render.config import RenderConfig
-from render.robot_scene import RobotScene
-from render.scene import Light
+from datasets.format import dataset_scene
+from sim.config import RenderConfig
 from translation.checkpoint import Checkpoint
-
-COLLISION_FLAGS = {"table": "table_collision", "floor": "floor_collision", "pedestal": "pedestal_collision",
-                   "self": "self_collision"}
 
 
 def scene_config(ckpt: Checkpoint | None, override: Path | None = None,
@@ -38,90 +23,3 @@ def scene_config(ckpt: Checkpoint | None, override: Path | None = None,
         return typed_config.from_dict(RenderConfig, ckpt.render_config, "the checkpoint's render_config"), \
             "the checkpoint's render_config"
     return dataset_scene(ckpt.robot_dataset if ckpt is not None else None)
-
-
-def dataset_scene(root: Path | str | None) -> tuple[RenderConfig, str]:
-    """The render config a dataset's manifest records (robot frames or human demos), and where it came from; the
-    defaults when there is no such dataset or record."""
-    manifest = Path(root) / fmt.MANIFEST if root else None
-    if manifest is not None and manifest.is_file():
-        cfg = fmt.read_json(manifest, "manifest").get("config")
-        if isinstance(cfg, dict):
-            return typed_config.from_dict(RenderConfig, cfg, f"{manifest} (config)"), str(manifest)
-    return RenderConfig(), "defaults (configs/render/default.yaml)"
-
-
-class RobotStage:
-    """One PyBullet client with the robot in the task scene (a context manager)."""
-
-    def __init__(self, cfg: RenderConfig):
-        self.cfg = cfg
-        self.scene = RobotScene(cfg)
-        sc = self.scene.scene
-        p.resetBasePositionAndOrientation(sc.block, (0, 0, -50), (0, 0, 0, 1), physicsClientId=self.scene.client)
-        self.camera = Camera.from_config(cfg.camera, cfg.size)
-        self.light = Light.from_config(cfg.light)
-        self._view, self._proj = self.camera.view_matrix(), self.camera.projection_matrix()
-
-    @property
-    def names(self) -> list[str]:
-        return list(self.scene.spec.joint_names)
-
-    @property
-    def robot_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        s = self.scene.hardware_space
-        return np.asarray(s.lower), np.asarray(s.upper)
-
-    @property
-    def task_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        s = self.scene.joint_space
-        return np.asarray(s.lower), np.asarray(s.upper)
-
-    @property
-    def max_velocity(self) -> np.ndarray:
-        return self.scene.max_velocity
-
-    def collision_flags(self, q: np.ndarray, clearance: float) -> dict[str, np.ndarray]:
-        """[N] bool per collision flag (`COLLISION_FLAGS`) for the joint vectors `q` [N, dof]."""
-        flags = {f: np.zeros(len(q), bool) for f in COLLISION_FLAGS.values()}
-        for i, qi in enumerate(q):
-            for hit in self.scene.collisions(qi, clearance):
-                flags[COLLISION_FLAGS[hit]][i] = True
-        return flags
-
-    def render(self, q: np.ndarray) -> Iterator[np.ndarray]:
-        """RGB uint8 [S, S, 3] frames of the robot at each joint vector of `q` [N, dof]."""
-        for rgb, _ in self.render_with_masks(q):
-            yield rgb
-
-    def render_with_masks(self, q: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """(RGB uint8 [S, S, 3], robot mask [S, S] bool) at each joint vector of `q` [N, dof]."""
-        for qi in q:
-            self.scene.set_joints(qi)
-            yield self.scene.render(self.camera, self.light, self._view, self._proj)
-
-    def render_empty(self) -> np.ndarray:
-        """The scene with the robot out of it (and no block)."""
-        c, robot = self.scene.client, self.scene.robot
-        pos, orn = p.getBasePositionAndOrientation(robot, physicsClientId=c)
-        p.resetBasePositionAndOrientation(robot, (pos[0], pos[1], pos[2] - 50), orn, physicsClientId=c)
-        try:
-            return self.scene.render(self.camera, self.light, self._view, self._proj)[0]
-        finally:
-            p.resetBasePositionAndOrientation(robot, pos, orn, physicsClientId=c)
-
-    def base_pose(self) -> np.ndarray:
-        return self.scene.base_pose_matrix()
-
-    @property
-    def tcp_offset(self) -> float:
-        return self.scene.spec.gripper_length
-
-    def close(self) -> None:
-        self.scene.close()
-
-    def __enter__(self) -> RobotStage:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -14,6 +14,9 @@ import numpy as np
 from tqdm import tqdm
 
 from datasets import format as fmt
+from datasets.human_demos import load_truth, read_manifest, sequence_dir
+from datasets.robot_frames import RobotFrames
+from datasets.sequences import image_files
 
 
 def _decode(path: Path, size: tuple[int, int]) -> None:
@@ -39,14 +42,11 @@ def check_dataset(root: str | Path, progress: bool = True) -> dict:
     kind = manifest.get("kind")
     size = tuple(manifest.get("image_size", (0, 0)))
     if kind == fmt.KIND_ROBOT_FRAMES:
-        from datasets.robot_frames import RobotFrames
 
         data = RobotFrames(root, load_masks=True)  # labels and masks, with their own checks
         files = data.files
         what = {"frames": len(files), "shards": len(data.manifest["shards"])}
     elif kind == fmt.KIND_HUMAN_DEMOS:
-        from datasets.human_demos import load_truth, read_manifest, sequence_dir
-        from datasets.sequences import image_files
 
         manifest = read_manifest(root)
         names = [d["name"] for d in manifest["demos"]] + [r["name"] for r in manifest["random"]]

@@ -12,6 +12,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import typed_config
+from sim.config import RenderConfig
+
 FORMAT_VERSION = 1
 
 MANIFEST = "dataset.json"  # written last: a folder without it is not (yet) a dataset
@@ -206,3 +209,14 @@ def check_writable(folder: Path) -> None:
         raise PermissionError(f"output folder {folder} is not writable: {probe} is a file, not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise PermissionError(f"output folder {folder} is not writable: no write permission on {probe}")
+
+
+def dataset_scene(root: Path | str | None) -> tuple[RenderConfig, str]:
+    """The render config a dataset's manifest records (robot frames or human demos), and where it came from; the
+    defaults when there is no such dataset or record."""
+    manifest = Path(root) / MANIFEST if root else None
+    if manifest is not None and manifest.is_file():
+        cfg = read_json(manifest, "manifest").get("config")
+        if isinstance(cfg, dict):
+            return typed_config.from_dict(RenderConfig, cfg, f"{manifest} (config)"), str(manifest)
+    return RenderConfig(), "defaults (configs/render/default.yaml)"

@@ -111,7 +111,7 @@ def static_body(silhouettes: np.ndarray) -> np.ndarray:
 
 class StickPerson:
     """Draws a person of random height, lean and elbow bend as thick lines into a silhouette (uint8 [H, W], 255 on
-    0), its hand at a given world point; `camera` is the scene camera at the silhouette's size (render.camera.Camera),
+    0), its hand at a given world point; `camera` is the scene camera at the silhouette's size (sim.camera.Camera),
     `stand` the world point between the feet."""
 
     def __init__(self, camera, stand: np.ndarray, arm: str = "either"):

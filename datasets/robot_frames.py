@@ -18,6 +18,7 @@ from torch.utils.data import Dataset
 
 from datasets import format as fmt
 from datasets.images import read_image
+from robot.joint_space import JointSpace
 
 _REQUIRED = ("frame_index", "episode", "frame_in_episode", "env_setting", "joints_rad", "joints_norm",
              "ee_position", "ee_quaternion_xyzw")
@@ -109,7 +110,6 @@ class RobotFrames(Dataset):
 
     def joint_space(self):
         """The joint limits the frames were normalised with (the manifest's), as a `robot.joint_space.JointSpace`."""
-        from robot.joint_space import JointSpace
 
         joints = self.manifest["joints"]
         return JointSpace.from_limits(self.joint_names, list(zip(joints["lower"], joints["upper"], strict=True)))

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from datasets import format as fmt
+from datasets.human_demos import read_manifest, sequence_dir
 from datasets.images import read_image
 from datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
 
@@ -124,7 +125,6 @@ def image_files(folder: Path) -> list[Path]:
 
 
 def _demo_sequences(root: Path, split: str, random_frames: bool) -> list[Sequence]:
-    from datasets.human_demos import read_manifest, sequence_dir
 
     manifest = read_manifest(root)
     names = list(manifest["splits"][split]) if split != "all" else [d["name"] for d in manifest["demos"]]

@@ -2,7 +2,7 @@
 exactly what it saw in training.
 
 A frame (uint8 RGB [H, W, 3], any size) is centre-cropped to a square (or cut to the fixed `box`, the workspace
-crop: `render.camera.workspace_crop`), resized to `load_size` with area interpolation, optionally cropped to
+crop: `sim.camera.workspace_crop`), resized to `load_size` with area interpolation, optionally cropped to
 `crop_size` (random in training, centred otherwise) and flipped, then scaled to [-1, 1] as the reference CycleGAN
 does (mean 0.5, std 0.5).
 
@@ -18,6 +18,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import torch
+
+
+def silhouette(images: np.ndarray, empty: np.ndarray, threshold: float = 12.0, channels=np.mean) -> np.ndarray:
+    """Boolean [N, H, W]: pixels that differ from the empty scene `empty` [H, W, 3] (same size) by more than
+    `threshold`, the colour difference taken over the channels by `channels` (the mean; the reader R uses the max)."""
+    return channels(np.abs(images.astype(np.int16) - empty.astype(np.int16)[None]), axis=-1) > threshold
 
 
 @dataclass(frozen=True)
@@ -97,8 +103,6 @@ class Silhouette:
     threshold: int = 24
 
     def __call__(self, frame: np.ndarray, source: str = "the frame") -> np.ndarray:
-        from evaluation.images import silhouette
-
         bg = self.background
         if bg.shape != frame.shape:
             h, w = frame.shape[:2]

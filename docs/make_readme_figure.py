@@ -14,9 +14,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from render.config import RenderConfig  # noqa: E402
 from render.robot_dataset import episode_settings  # noqa: E402
-from render.robot_scene import RobotScene  # noqa: E402
+from sim.config import RenderConfig  # noqa: E402
+from sim.robot_scene import RobotScene  # noqa: E402
 from typed_config import load  # noqa: E402
 
 

@@ -31,17 +31,20 @@ import torch
 from tqdm import tqdm
 
 from conversion.inference import Translator
-from conversion.pipeline import infer_sequence
+from conversion.pose_route import PoseRoute
 from conversion.postprocess import PostprocessConfig, postprocess
-from conversion.robot import RobotStage
+from conversion.route import JointRoute, Route, RouteOutput
 from datasets import format as fmt
 from datasets.human_demos import load_truth, read_manifest, sequence_dir
 from datasets.images import read_image
+from datasets.robot_frames import RobotFrames
 from datasets.sequences import Sequence, image_files, open_sequences
-from datasets.transforms import median_background as median_background_of
+from datasets.transforms import silhouette
 from evaluation import images as im
 from evaluation.judge import Judge
-from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, tcp_error_cm
+from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, summarise, tcp_error_cm
+from pose.estimators import keypoint_error_arrays
+from sim.stage import RobotStage
 from translation.losses import nearest_in_bank
 
 
@@ -82,7 +85,7 @@ def load_demos(path: Path, split: str = "test", max_frames: int | None = None) -
                 mask = fmt.unpack_masks(fmt.read_npz(ref_dir / fmt.MASKS, "reference masks", ("bits", "shape")))
             demos.append(Demo(s.name, np.stack(list(s.frames())), float(s.fps or 15.0), truth, ref, mask))
         if not manifest.get("reference_renders", True) or any(d.reference is None for d in demos):
-            notes["reference"] = f"{path} has no reference renders (rendered with --no-reference)"
+            notes["reference"] = f"{path} has no reference renders (rendered with --reference=false)"
     else:
         for s in open_sequences(path, decode=True):
             demos.append(Demo(s.name, np.stack(list(s.frames())), float(s.fps or 15.0)))
@@ -153,7 +156,6 @@ def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | N
         real = np.concatenate([d.reference for d in demos])
         real = real[np.sort(rng.choice(len(real), min(real_frames, len(real)), replace=False))]
     elif robot_dir is not None and (Path(robot_dir) / fmt.MANIFEST).is_file():
-        from datasets.robot_frames import RobotFrames
 
         data = RobotFrames(robot_dir, load_masks=False)
         idx = rng.choice(len(data), min(real_frames, len(data)), replace=False)
@@ -170,21 +172,15 @@ def _ee_error_cm(q: np.ndarray, hand: np.ndarray, ctx: Context) -> np.ndarray:
     return tcp_error_cm(q, hand, ctx.stage.base_pose(), ctx.stage.tcp_offset)
 
 
-def _mean(x) -> float | None:
-    x = np.asarray(x, float)
-    x = x[np.isfinite(x)]
-    return float(x.mean()) if x.size else None
-
-
-def _score_trajectory(add, r: DemoResult, z: np.ndarray, demo: Demo, ctx: Context, limits, names: list[str],
-                      extra_flags: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Conversion's trajectory from normalised joints `z` [N, dof] (with the video's clock kept), its feasibility
-    and smoothness, its re-render, and against the ground truth its end-effector and joint errors. Fills `r` and
+def _score_trajectory(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: Context,
+                      route: Route) -> tuple[np.ndarray, np.ndarray]:
+    """Conversion's trajectory from a route's output (with the video's clock kept), its feasibility and
+    smoothness, its re-render, and against the ground truth its end-effector and joint errors. Fills `r` and
     returns the re-render and its mask at the evaluation size."""
     stage, size = ctx.stage, ctx.size
-    traj = postprocess(z, demo.fps, limits, stage.robot_limits, stage.max_velocity, names,
-                       PostprocessConfig(timing="flag"))
-    traj.flags.update(extra_flags or {})
+    traj = postprocess(out.radians, demo.fps, route.joint_limits, stage.robot_limits, stage.max_velocity,
+                       route.joint_names, PostprocessConfig(timing="flag"))
+    traj.flags.update(out.flags)
     traj.flags.update(stage.collision_flags(traj.q, 0.0))
     r.q = traj.q
     rendered, masks = zip(*stage.render_with_masks(traj.q), strict=True)
@@ -212,20 +208,10 @@ def _score_trajectory(add, r: DemoResult, z: np.ndarray, demo: Demo, ctx: Contex
 
 
 def _summarise(acc: dict[str, list], demos: list[Demo]) -> tuple[dict, dict]:
-    """Per-frame values -> means (and medians, p90 and RMSEs where they are reported); and the raw arrays."""
+    """Per-frame values -> the reported figures (evaluation/metrics.summarise) with the frame count; and the raw
+    arrays."""
     cat = {k: np.concatenate(v) for k, v in acc.items()}
-    m: dict[str, float | None] = {"frames": float(sum(len(d.frames) for d in demos))}
-    for k, v in cat.items():
-        if not k.startswith("_"):
-            m[k] = _mean(v)
-    if "ee_error_cm" in cat:
-        e = cat["ee_error_cm"]
-        m.update(ee_error_cm_median=float(np.median(e)), ee_error_cm_p90=float(np.percentile(e, 90)))
-        m["joint_rmse_rad"] = float(np.sqrt(cat["_joint_sq"].mean()))
-    if "judge_ee_error_cm" in cat:
-        m["judge_ee_error_cm_median"] = float(np.median(cat["judge_ee_error_cm"]))
-        m["judge_joint_rmse_rad"] = float(np.sqrt(cat["_judge_sq"].mean()))
-    return m, cat
+    return {"frames": float(sum(len(d.frames) for d in demos)), **summarise(cat)}, cat
 
 
 def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: dict, batch_size: int = 32,
@@ -234,6 +220,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
     """(metrics, absent: group -> reason, per-demo results) of one model on `demos`. `median_background`: its
     silhouette J_E reads each demo against that demo's own estimated empty scene (`convert.py --background median`)."""
     stage, judge, size = ctx.stage, ctx.judge, ctx.size
+    route = JointRoute(model, batch_size, median_background)
     acc: dict[str, list] = {}
     results = []
 
@@ -242,10 +229,8 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
 
     for demo in tqdm(demos, desc=label or model.path.stem, unit="demo",
                      disable=not progress, leave=False):
-        if median_background:
-            model.use_background(median_background_of(iter(demo.frames), len(demo.frames), demo.name),
-                                 f"{demo.name} (the median of its frames)")
-        res = infer_sequence(model, demo.seq, images=True, joints=True, batch_size=batch_size)
+        out = route.joints(demo.seq, images=True) if model.has_joints else route.images(demo.seq)
+        res = out.extras
         box = model.preprocess.box
         if box is not None:  # a workspace-crop model: its images back into full frames over the empty scene
             full = im.resize(ctx.empty_full[None], demo.frames.shape[1])[0]
@@ -255,18 +240,18 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
         r.q_judge, g_feats = judge.read(res["G"])
         add("_judge_features", g_feats.reshape(-1))
         judge_render, judge_mask = zip(*stage.render_with_masks(r.q_judge), strict=True)
-        sil_g = im.silhouette(G, ctx.empty)
+        sil_g = silhouette(G, ctx.empty)
         add("consistency_judge_iou", im.iou(sil_g, im.resize(np.stack(judge_mask), size, nearest=True)))
         add("flicker_G", im.warping_error(G))
         if model.has_joints:
             J = im.resize(res["J"], size)
-            R, M = _score_trajectory(add, r, res["joints"], demo, ctx, model.joint_limits, model.joint_names)
+            R, M = _score_trajectory(add, r, out, demo, ctx, route)
             add("consistency_iou", im.iou(sil_g, M))
             add("consistency_ssim", im.ssim(G, R))
             add("flicker_J", im.warping_error(J))
             b = model.ckpt.joint_bank
             if b is not None:
-                z = res["joints"]
+                z = res["joints_norm"]
                 near = nearest_in_bank(torch.as_tensor(z), torch.as_tensor(b, dtype=torch.float32)).numpy()
                 add("l_real_distance", np.linalg.norm(z - b[near], axis=1))  # L_real's distance, in float64
         if demo.truth is not None:
@@ -285,7 +270,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
                 add(f"ssim_{name}", im.ssim(img, ref))
                 add(f"psnr_{name}", im.psnr(img, ref))
                 add(f"l1_mask_{name}", im.masked_l1(img, ref, mask))
-                add(f"iou_{name}", im.iou(sil_g if name == "G" else im.silhouette(img, ctx.empty), mask))
+                add(f"iou_{name}", im.iou(sil_g if name == "G" else silhouette(img, ctx.empty), mask))
         results.append(r)
 
     m, cat = _summarise(acc, demos)
@@ -304,11 +289,10 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
     return m, absent, results
 
 
-def evaluate_route(route, demos: list[Demo], ctx: Context, notes: dict, progress: bool = True,
+def evaluate_route(route: PoseRoute, demos: list[Demo], ctx: Context, notes: dict, progress: bool = True,
                    label: str = "") -> tuple[dict, dict, list[DemoResult]]:
     """(metrics, absent, per-demo results) of the pose route (conversion/pose_route.py) on `demos`: the same
     trajectory, feasibility, re-render and flicker metrics as a joint model, and the estimator's own errors."""
-    from pose.estimators import keypoint_error_arrays
 
     acc: dict[str, list] = {}
     results = []
@@ -316,14 +300,13 @@ def evaluate_route(route, demos: list[Demo], ctx: Context, notes: dict, progress
     def add(key, values):
         acc.setdefault(key, []).append(np.atleast_1d(np.asarray(values, float)))
 
-    lo, hi = route.joint_limits
     for demo in tqdm(demos, desc=label or route.name, unit="demo", disable=not progress, leave=False):
-        lm = route.landmarks(demo.seq)
-        q, flags = route.joints_from(lm, demo.name)
+        out = route.joints(demo.seq)
+        lm = out.extras["landmarks"]
         r = DemoResult(demo.name, None, landmarks=lm.uv)
-        _score_trajectory(add, r, (q - lo) / (hi - lo), demo, ctx, route.joint_limits, route.joint_names, flags)
+        _score_trajectory(add, r, out, demo, ctx, route)
         add("person_found", lm.found)
-        add("unreachable", flags["unreachable"])
+        add("unreachable", out.flags["unreachable"])
         if demo.truth is not None and lm.found.any():
             e = keypoint_error_arrays(lm, demo.truth)
             add("_hand_2d_px", e["hand_2d_px"])
@@ -356,16 +339,10 @@ def reference_floor(demos: list[Demo], ctx: Context) -> tuple[dict, dict]:
     for d in demos:
         ref = im.resize(d.reference, ctx.size)
         mask = im.resize(d.reference_mask, ctx.size, nearest=True)
-        acc.setdefault("iou_G", []).append(im.iou(im.silhouette(ref, ctx.empty), mask))
+        acc.setdefault("iou_G", []).append(im.iou(silhouette(ref, ctx.empty), mask))
         acc.setdefault("flicker_G", []).append(im.warping_error(ref))
         q, _ = ctx.judge.read(d.reference)
         if d.truth is not None:
             acc.setdefault("judge_ee_error_cm", []).append(_ee_error_cm(q, d.truth["hand_position"], ctx))
             acc.setdefault("_judge_sq", []).append(joint_sq_error(q, d.truth["robot_joints_rad"]).reshape(-1))
-    cat = {k: np.concatenate(v) for k, v in acc.items()}
-    out = {"iou_G": _mean(cat["iou_G"]), "flicker_G": _mean(cat["flicker_G"])}
-    if "_judge_sq" in cat:
-        out["judge_ee_error_cm"] = _mean(cat["judge_ee_error_cm"])
-        out["judge_ee_error_cm_median"] = float(np.median(cat["judge_ee_error_cm"]))
-        out["judge_joint_rmse_rad"] = float(np.sqrt(cat["_judge_sq"].mean()))
-    return out, {}
+    return summarise({k: np.concatenate(v) for k, v in acc.items()}), {}

@@ -59,12 +59,6 @@ def masked_l1(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
-def silhouette(images: np.ndarray, empty: np.ndarray, threshold: float = 12.0, channels=np.mean) -> np.ndarray:
-    """Boolean [N, H, W]: pixels that differ from the empty scene `empty` [H, W, 3] (same size) by more than
-    `threshold`, the colour difference taken over the channels by `channels` (the mean; the reader R uses the max)."""
-    return channels(np.abs(images.astype(np.int16) - empty.astype(np.int16)[None]), axis=-1) > threshold
-
-
 def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Per frame intersection over union of boolean masks (1 where both are empty)."""
     inter = (a & b).reshape(len(a), -1).sum(1)

@@ -27,11 +27,11 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+import checkpoints as ckpt_io
 from compute import precision
 from datasets.robot_frames import RobotFrames
 from datasets.transforms import Preprocess, Silhouette, silhouette_augment
-from robot.joint_space import angle_diff
-from translation import checkpoint as ckpt_io
+from evaluation.metrics import joint_sq_error
 from translation.joint_branch import JointEncoder
 
 
@@ -88,14 +88,11 @@ class Judge:
         return ckpt_io.save(path, {"mode": "judge", "step": self.info.get("steps", 0),
                                    "config": config, "networks": {"judge": self.net.state_dict()},
                                    "joints": {"names": self.names, "lower": self.lower.tolist(),
-                                              "upper": self.upper.tolist()}, "info": self.info})
+                                              "upper": self.upper.tolist()}, "info": self.info}, ckpt_io.JUDGE)
 
     @classmethod
     def load(cls, path: Path) -> Judge:
-        ckpt = ckpt_io.load(path, writer="evaluate.py judge")
-        if ckpt.get("mode") != "judge":
-            raise ckpt_io.CheckpointError(f"{path}: expected a judge (evaluate.py judge), found a "
-                                          f"'{ckpt.get('mode')}' checkpoint")
+        ckpt = ckpt_io.load(path, ckpt_io.JUDGE)
         j, c = ckpt["joints"], ckpt["config"]
         net = judge_network(len(j["names"]), int(c["size"]), int(c["ngf"]), int(c["max_channels"]))
         net.load_state_dict(ckpt["networks"]["judge"])
@@ -210,7 +207,7 @@ def train_judge(robot_dir: Path, held_out_dir: Path | None = None, size: int = 6
     else:
         held_images, q_true = images[test], np.asarray(data.labels["joints_rad"])[test]
     q_pred, _ = judge.read(held_images)
-    rmse = np.sqrt(np.mean(angle_diff(q_pred, q_true) ** 2, axis=0))
+    rmse = np.sqrt(joint_sq_error(q_pred, q_true).mean(axis=0))
     judge.info = {"robot_dataset": str(robot_dir), "held_out": str(held_out_dir or f"{robot_dir} (every 5th episode)"),
                   "steps": steps, "size": size, "ngf": ngf, "train_frames": int(len(tr)),
                   "held_out_frames": int(len(q_true)), "train_s": time.perf_counter() - t0,

@@ -25,7 +25,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from conversion.outputs import side_by_side  # noqa: E402
+from conversion.pose_route import draw_landmarks  # noqa: E402
 from datasets import format as fmt  # noqa: E402
+from datasets.images import write_png_atomic  # noqa: E402
 from datasets.video import write_video  # noqa: E402
 
 # (key, label, group, which way is better, digits)
@@ -196,7 +198,6 @@ def plot_ee_error(path: Path, models: list[dict]) -> bool:
 
 def _columns(demo, r, i: int, height: int) -> dict[str, np.ndarray]:
     if r.landmarks is not None:
-        from conversion.pose_route import draw_landmarks
 
         cols = {"input, landmarks": draw_landmarks(demo.frames[i], r.landmarks[i], height)}
     else:
@@ -213,7 +214,6 @@ def _columns(demo, r, i: int, height: int) -> dict[str, np.ndarray]:
 
 
 def image_grid(path: Path, demo, r, frames: list[int], height: int = 128) -> None:
-    from datasets.images import write_png_atomic
 
     rows = [side_by_side(_columns(demo, r, i, height), height) for i in frames]
     write_png_atomic(path, np.concatenate(rows, 0)[:, :, ::-1])

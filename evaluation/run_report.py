@@ -9,16 +9,21 @@ from pathlib import Path
 
 import numpy as np
 
+from checkpoints import CheckpointError
 from conversion.inference import Translator, check_robot
 from conversion.outputs import atomic_folder
 from conversion.pose_route import PoseRoute
-from conversion.robot import RobotStage, dataset_scene, scene_config
+from conversion.robot import scene_config
 from datasets import format as fmt
+from datasets.format import dataset_scene
 from datasets.transforms import MEDIAN_MIN_FRAMES
 from evaluation import report as rep
 from evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
 from evaluation.judge import Judge, train_judge
-from translation.checkpoint import CheckpointError
+from pose import calibration
+from pose.estimators import ESTIMATORS
+from pose.mapping import MAPPINGS
+from sim.stage import RobotStage
 from typed_config import ConfigError
 
 
@@ -60,8 +65,6 @@ def parse_models(specs: list[str]) -> list[tuple[str, Path]]:
 
 def parse_routes(specs: list[str] | tuple[str, ...], taken: set[str]) -> list[tuple[str, str, str]]:
     """[NAME=]pose:ESTIMATOR:MAPPING -> (name, estimator, mapping); the name defaults to pose_ESTIMATOR_MAPPING."""
-    from pose.estimators import ESTIMATORS
-    from pose.mapping import MAPPINGS
 
     out = []
     for spec in specs:
@@ -85,7 +88,7 @@ def check_same_robot(models: list[tuple[str, Translator]]) -> None:
     first_name, first = models[0]
     for name, m in models[1:]:
         a = (first.robot, first.joint_names if "joints" in first.ckpt else [])
-        b = (m.robot, m.joint_names if "joints" in m.ckpt else [])
+        b = (m.robot, m.ckpt.joint_names)
         if a != b:
             raise CheckpointError(
                 f"{m.path}: model '{name}' is for the robot '{b[0]}' with joints {b[1]}, but '{first_name}' "
@@ -220,7 +223,6 @@ def _empty_scene(m: Translator, median: bool) -> str | None:
 
 
 def _route_camera(camera: Path | None, demos_path: Path):
-    from pose import calibration
 
     if camera is not None:
         return calibration.from_file(camera)

@@ -19,11 +19,15 @@ import numpy as np
 
 import compute
 import typed_config
+from checkpoints import CheckpointError
 from datasets import format as fmt
+from datasets.human_demos import load_truth
+from datasets.sequences import open_sequences
 from datasets.video import VideoError
 from pose import calibration
-from pose.estimators import ESTIMATORS, EstimatorError, load_estimator
-from translation.checkpoint import CheckpointError
+from pose.estimators import ESTIMATORS, EstimatorError, keypoint_errors, load_estimator
+from pose.keypoint_net import KeypointNetConfig
+from pose.keypoint_net import train as fit
 
 
 def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
@@ -46,8 +50,6 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
 
 
 def train(args: argparse.Namespace, overrides: list[str]) -> int:
-    from pose.keypoint_net import KeypointNetConfig
-    from pose.keypoint_net import train as fit
 
     cfg = typed_config.from_dict(KeypointNetConfig, typed_config.apply_overrides({}, overrides, KeypointNetConfig),
                                  "command line")
@@ -68,9 +70,6 @@ def train(args: argparse.Namespace, overrides: list[str]) -> int:
 
 
 def estimate(args: argparse.Namespace, overrides: list[str]) -> int:
-    from datasets.human_demos import load_truth
-    from datasets.sequences import open_sequences
-    from pose.estimators import keypoint_errors
 
     if overrides:
         raise typed_config.ConfigError(f"unrecognised arguments {overrides}")

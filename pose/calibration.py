@@ -35,7 +35,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+import typed_config
 from datasets import format as fmt
+from datasets.human_demos import read_manifest
+from sim.camera import Camera
+from sim.config import RenderConfig
 
 _LOOK_AT = {"eye", "target", "up", "fov_deg"}
 _MATRIX = {"K", "camera_T_world", "world_T_camera"}
@@ -99,8 +103,7 @@ class Calibration:
 
 def look_at(eye, target, up, fov_deg: float, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
     """(K, camera_T_world) of a pinhole camera at `eye` looking at `target` (the renderer's camera, whose field of
-    view is vertical; render/camera.py)."""
-    from render.camera import Camera
+    view is vertical; sim/camera.py)."""
 
     cam = Camera(tuple(map(float, eye)), tuple(map(float, target)), tuple(map(float, up)), float(fov_deg), 0.1, 8.0,
                  int(width), int(height))
@@ -108,16 +111,13 @@ def look_at(eye, target, up, fov_deg: float, width: int, height: int) -> tuple[n
 
 
 def from_render_config(cfg, source: str) -> Calibration:
-    """The camera of a render config (`render.config.RenderConfig`), at its image size."""
+    """The camera of a render config (`sim.config.RenderConfig`), at its image size."""
     K, T = look_at(cfg.camera.eye, cfg.camera.target, cfg.camera.up, cfg.camera.fov_deg, cfg.size, cfg.size)
     return Calibration(K, T, cfg.size, cfg.size, tuple(map(float, cfg.human.stand_position)), source)
 
 
 def from_manifest(root: str | Path) -> Calibration:
     """The camera a human-demos dataset was rendered with (its manifest's config)."""
-    import typed_config
-    from datasets.human_demos import read_manifest
-    from render.config import RenderConfig
 
     path = Path(root) / fmt.MANIFEST
     manifest = read_manifest(Path(root))

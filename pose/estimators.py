@@ -4,7 +4,7 @@
     lm = est.estimate(frames, calib)       # uint8 RGB frames [H, W, 3]; calib: pose.calibration.Calibration
     lm.uv, lm.world, lm.found              # [N, K, 2] pixels, [N, K, 3] metres (world), [N] bool
 
-Keypoints are render/human.py's KEYPOINTS (head, torso, shoulders, elbows, wrists, and the palms: `*_hand` is the
+Keypoints are sim/skeleton.py's KEYPOINTS (head, torso, shoulders, elbows, wrists, and the palms: `*_hand` is the
 grasp point in the middle of the palm), so both estimators feed the same mappings.
 
 - `synthetic` (pose/keypoint_net.py): trained on the renderer's ground truth of the synthetic person. It gives each
@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from render.human import KEYPOINTS
+from pose import keypoint_net as kn
+from sim.skeleton import KEYPOINTS
 
 ESTIMATORS = ("synthetic", "mediapipe")
 
@@ -68,16 +69,13 @@ class SyntheticEstimator:
     def __init__(self, path: str | Path, device: str = "cpu"):
         import torch
 
-        from pose import keypoint_net as kn
 
         self.path = Path(path)
-        self.net, self.ckpt = kn.load(self.path)
+        self.net, record = kn.load(self.path)
         self.device = torch.device(device)
         self.net.to(self.device)
-        self.crop = kn.Crop(**self.ckpt["crop"])
-        self.size = int(self.ckpt["config"]["input_size"])
-        self.depth_norm = tuple(self.ckpt["depth_norm"])
-        self.camera = self.ckpt["camera"]
+        self.crop, self.size, self.depth_norm, self.camera = (record.crop, record.input_size, record.depth_norm,
+                                                              record.camera)
 
     def check_camera(self, calib, frame_side: int) -> None:
         """The estimator reads depth as it was in the training camera: refuse any other camera."""
@@ -95,7 +93,6 @@ class SyntheticEstimator:
     def estimate(self, frames: Iterable[np.ndarray], calib, batch: int = 64) -> Landmarks:
         import torch
 
-        from pose import keypoint_net as kn
 
         parts, buf, checked = [], [], False
 

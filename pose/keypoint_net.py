@@ -2,7 +2,7 @@
 
 The usual way a simulator trains a detector: render the synthetic person moving at random with randomised
 appearance (`python -m render human-demos --random-frames N`), and learn its keypoints from the renderer's labels.
-Per keypoint (render/human.py's KEYPOINTS, the right palm among them) the network gives
+Per keypoint (sim/skeleton.py's KEYPOINTS, the right palm among them) the network gives
 
 - a heatmap over the image, whose expectation (soft-argmax, "integral regression", Sun et al. 2018) is the
   keypoint's pixel: differentiable and sub-pixel, so the loss can be taken on the pixel itself;
@@ -33,11 +33,17 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+import checkpoints as ckpt_io
 import compute
 from compute import precision
 from datasets import format as fmt
-from render.human import KEYPOINTS
-from translation import checkpoint as ckpt_io
+from datasets.format import dataset_scene
+from datasets.human_demos import load_truth, read_manifest, sequence_dir
+from datasets.images import read_image
+from datasets.sequences import image_files
+from pose.calibration import from_manifest
+from sim.skeleton import KEYPOINTS
+from sim.stage import RobotStage
 
 MODE = "pose_estimator"
 HAND = KEYPOINTS.index("right_hand")
@@ -168,9 +174,6 @@ class TrainingSet:
 def load_training_set(root: Path, crop: Crop | None, cfg: KeypointNetConfig, calib,
                       progress: bool = False) -> tuple[TrainingSet, Crop]:
     """Every sequence of a human-demos dataset (random motion and demos) with its keypoints."""
-    from datasets.human_demos import load_truth, read_manifest, sequence_dir
-    from datasets.images import read_image
-    from datasets.sequences import image_files
 
     manifest = read_manifest(root)
     names = [d["name"] for d in manifest["demos"]] + [r["name"] for r in manifest["random"]]
@@ -192,7 +195,6 @@ def load_training_set(root: Path, crop: Crop | None, cfg: KeypointNetConfig, cal
 
 def negative_frames(render_cfg, n: int, seed: int) -> np.ndarray:
     """Frames with no person: the empty scene and the robot at random poses in it (uint8 [n, S, S, 3])."""
-    from conversion.robot import RobotStage
 
     rng = np.random.default_rng(seed)
     with RobotStage(render_cfg) as stage:
@@ -236,8 +238,6 @@ def _photometric(x: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
 def train(data_dir: Path, out: Path, cfg: KeypointNetConfig, progress: bool = True) -> dict:
     """Train on every frame of the human-demos dataset `data_dir` (random motion with randomised appearance);
     save the estimator to `out`. Returns its info (losses, timings)."""
-    from conversion.robot import dataset_scene
-    from pose.calibration import from_manifest
 
     t0 = time.perf_counter()
     torch.manual_seed(cfg.seed)
@@ -305,14 +305,24 @@ def save(path: Path, net: KeypointNet, cfg: KeypointNetConfig, crop: Crop, calib
     return ckpt_io.save(Path(path), {
         "mode": MODE, "step": cfg.steps, "config": asdict(cfg), "networks": {"keypoints": net.state_dict()},
         "keypoints": list(KEYPOINTS), "crop": crop.to_dict(), "camera": calib.to_dict(),
-        "depth_norm": list(depth_norm), "info": info})
+        "depth_norm": list(depth_norm), "info": info}, ckpt_io.POSE_ESTIMATOR)
 
 
-def load(path: Path) -> tuple[KeypointNet, dict]:
-    ckpt = ckpt_io.load(path, writer="python -m pose train")
-    if ckpt.get("mode") != MODE:
-        raise ckpt_io.CheckpointError(f"{path}: expected a pose estimator (python -m pose train), found a "
-                                      f"'{ckpt.get('mode')}' checkpoint")
+@dataclass
+class EstimatorRecord:
+    """What a pose-estimator checkpoint records beside the network: the crop it reads, its input size, the depth
+    normalisation, the camera it was trained for, and its training info."""
+
+    crop: Crop
+    input_size: int
+    depth_norm: tuple[float, float]
+    camera: dict
+    info: dict
+
+
+def load(path: Path) -> tuple[KeypointNet, EstimatorRecord]:
+    """The pose estimator's reader: its network (eval mode) and its record."""
+    ckpt = ckpt_io.load(path, ckpt_io.POSE_ESTIMATOR)
     if list(ckpt.get("keypoints", [])) != list(KEYPOINTS):
         raise ckpt_io.CheckpointError(f"{path}: the estimator gives keypoints {ckpt.get('keypoints')}, this "
                                       f"version reads {list(KEYPOINTS)}")
@@ -322,4 +332,6 @@ def load(path: Path) -> tuple[KeypointNet, dict]:
     except (KeyError, RuntimeError) as exc:
         raise ckpt_io.CheckpointError(f"{path}: the keypoint network does not match its config: "
                                       f"{ckpt_io.reason(exc)}") from exc
-    return net.eval(), ckpt
+    record = EstimatorRecord(Crop(**ckpt["crop"]), int(ckpt["config"]["input_size"]),
+                             tuple(float(v) for v in ckpt["depth_norm"]), dict(ckpt["camera"]), ckpt.get("info", {}))
+    return net.eval(), record

@@ -22,9 +22,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
+import checkpoints as ckpt_io
 from pose.estimators import EstimatorError, Landmarks
-from render.human import KEYPOINTS
-from translation import checkpoint as ckpt_io
+from pose_mapping.models import CycleAutoencoder
+from pose_mapping.pairs import human_features, robot_angles
+from pose_mapping.protocol import TrainSettings, train_batched
+from render.pose_pairs import make_paired_dataset
+from robot.assets import cache_root
+from robot.ur_ik import follow_path
+from sim.skeleton import KEYPOINTS
 
 MAPPINGS = ("retarget", "cycleae")
 HAND = KEYPOINTS.index("right_hand")
@@ -47,7 +53,6 @@ def fill_missing(lm: Landmarks, source: str) -> tuple[np.ndarray, np.ndarray]:
 
 def retarget(world: np.ndarray, stage) -> tuple[np.ndarray, np.ndarray]:
     """Joints [N, dof] (radians) putting the TCP at the right palm of `world` [N, K, 3]; [N] bool unreachable."""
-    from robot.ur_ik import follow_path
 
     sc = stage.cfg.scene
     hand = np.array(world[:, HAND], float)
@@ -70,7 +75,6 @@ class CycleAEMapping:
         self.model, self.info, self.path = model.eval(), info, path
 
     def map(self, world: np.ndarray) -> np.ndarray:
-        from pose_mapping.pairs import human_features, robot_angles
 
         feats, _ = human_features(world)
         with torch.no_grad():
@@ -81,17 +85,13 @@ class CycleAEMapping:
         dim_a, dim_b = self.info.get("dims", (18, 24))
         return ckpt_io.save(Path(path), {"mode": CAE_MODE, "step": self.info.get("epochs", 0),
                                           "config": {"dim_a": dim_a, "dim_b": dim_b}, "info": self.info,
-                                          "networks": {"cycleae": self.model.state_dict()}})
+                                          "networks": {"cycleae": self.model.state_dict()}}, ckpt_io.CYCLEAE)
 
     @classmethod
     def load(cls, path: str | Path) -> CycleAEMapping:
-        from pose_mapping.models import CycleAutoencoder
 
         path = Path(path)
-        ckpt = ckpt_io.load(path, writer="evaluate.py cycleae --save-model")
-        if ckpt.get("mode") != CAE_MODE:
-            raise ckpt_io.CheckpointError(f"{path}: expected a CycleAutoencoder (evaluate.py cycleae --save-model), "
-                                          f"found a '{ckpt.get('mode')}' checkpoint")
+        ckpt = ckpt_io.load(path, ckpt_io.CYCLEAE)
         c = ckpt["config"]
         if (c.get("dim_a"), c.get("dim_b")) != (18, 24):
             raise ckpt_io.CheckpointError(f"{path}: the CycleAutoencoder maps {c.get('dim_a')} human values to "
@@ -107,7 +107,6 @@ class CycleAEMapping:
     @classmethod
     def fit(cls, data, seed: int = 0, epochs: int = 200, progress: str | None = None) -> CycleAEMapping:
         """One CycleAutoencoder on all pairs of `data` (pose_mapping.pairs.PairedPoses), the paper's settings."""
-        from pose_mapping.protocol import TrainSettings, train_batched
 
         idx = np.arange(len(data))[None]
         out = train_batched("cycleae", data.human, data.robot, idx, idx[:, : max(1, len(data) // 10)],
@@ -120,13 +119,11 @@ class CycleAEMapping:
               ) -> CycleAEMapping:
         """One CycleAutoencoder on the built-in pairs (pose_mapping/pairs.py). It trains in fp32 on every device:
         its MLPs map 18 values to 24, where bf16 buys no time and costs precision."""
-        from render.pose_pairs import make_paired_dataset
 
         return cls.fit(make_paired_dataset(pairs, seed=seed), seed, epochs, progress)
 
 
 def _cache_dir() -> Path:
-    from robot.assets import cache_root
 
     return cache_root().parent / "models"  # beside the prepared robot assets: <cache>/h2r/models
 

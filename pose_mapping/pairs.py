@@ -23,9 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from datasets.format import DatasetFormatError, read_npz, write_npz_atomic
-from render.human import KEYPOINTS
-
-ARM_POINTS = ("left_shoulder", "left_elbow", "left_hand", "right_shoulder", "right_elbow", "right_hand")
+from sim.skeleton import ARM_POINTS, KEYPOINTS
 
 
 @dataclass

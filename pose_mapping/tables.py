@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from datasets.format import save_figure_atomic
 from pose_mapping.pairs import PairedPoses
 from pose_mapping.protocol import CRITERIA, METHOD_NAMES, METHODS
 
@@ -67,7 +68,6 @@ def plot_curves(results: dict, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from datasets.format import save_figure_atomic
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     colors = {"cycleae": "tab:blue", "reda": "tab:orange", "direct": "tab:green"}

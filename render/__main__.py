@@ -3,7 +3,7 @@
     python -m render robot --out DIR --frames N --size PX --workers K --seed S [--shard I/N]
                            [--config configs/render/default.yaml] [--section.key=value ...]
     python -m render human-demos --out DIR --demos N --size PX --seed S [--random-frames M] [--workers K]
-                                 [--no-reference] [--config ...] [--section.key=value ...]
+                                 [--reference=false] [--config ...] [--section.key=value ...]
     python -m render merge DIR
     python -m render check DIR          # read every frame and label; exit 2 naming the first bad one
 """
@@ -14,6 +14,19 @@ import argparse
 import os
 import sys
 from pathlib import Path
+
+import typed_config
+from datasets.check import check_dataset
+from datasets.format import DatasetFormatError
+from datasets.output_lock import OutputLocked, output_lock
+from datasets.video import VideoError
+from render.human_demos import DemoConfigError, render_human_demos
+from render.motion import UnsatisfiableMotionError
+from render.robot_dataset import merge as merge_parts
+from render.robot_dataset import render_dataset
+from robot.assets import RobotAssetError
+from sim.config import RenderConfig
+from typed_config import ConfigError, load
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "render" / "default.yaml"
 
@@ -82,8 +95,6 @@ def main(argv: list[str] | None = None) -> int:
     robot.add_argument("--shard", type=_shard, default=(0, 1), metavar="I/N",
                        help="render only the I-th of N disjoint parts (merge them with `merge`)")
     robot.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
-    robot.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                       help="config overrides, e.g. randomize.camera_position=0.03")
     robot.add_argument("--quiet", action="store_true", help="no progress bar")
     human = sub.add_parser("human-demos", help="render pick-and-place demos by a synthetic person, with ground truth")
     human.add_argument("--out", required=True, type=Path, help="dataset folder (created; resumable)")
@@ -93,56 +104,41 @@ def main(argv: list[str] | None = None) -> int:
     human.add_argument("--size", type=int, default=None, help="image side in pixels (default: the config's)")
     human.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="render processes")
     human.add_argument("--seed", type=int, default=0)
-    human.add_argument("--no-reference", action="store_true",
-                       help="skip the reference UR10 renders (the reference joints are still computed)")
+    human.add_argument("--reference", type=typed_config.parse_bool, default=True, metavar="true|false",
+                       help="render the reference UR10 at the person's poses (false: the reference joints are still "
+                            "computed, not drawn)")
     human.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
-    human.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                       help="config overrides, e.g. human.randomize_appearance=false")
     human.add_argument("--quiet", action="store_true", help="no progress bar")
     merge = sub.add_parser("merge", help="write the manifest of a folder assembled from --shard parts")
     merge.add_argument("dir", type=Path)
     check = sub.add_parser("check", help="read every frame and label of a dataset; report the first bad one")
     check.add_argument("dir", type=Path)
     check.add_argument("--quiet", action="store_true", help="no progress bar")
-    # Config overrides are given as in train.py, `--section.key=value` (or, as before, `--set section.key=value`).
-    args, extra = parser.parse_known_args(argv)
-    dotted = [a for a in extra if a.startswith("--") and "=" in a and "." in a.split("=", 1)[0]]
-    if len(dotted) != len(extra) or (dotted and args.command not in ("robot", "human-demos")):
-        parser.error(f"unrecognized arguments: {' '.join(a for a in extra if a not in dotted) or ' '.join(extra)}")
+    # Render config settings are given as in every command, `--section.key=value` (configs/render/default.yaml).
+    args, dotted = typed_config.parse_with_settings(parser, argv)
+    if dotted and args.command not in ("robot", "human-demos"):
+        parser.error(f"unrecognised arguments: {' '.join(dotted)} ({args.command} takes no config settings)")
 
-    from datasets.format import DatasetFormatError
-    from datasets.output_lock import OutputLocked
-    from datasets.video import VideoError
-    from render.config import RenderConfig
-    from render.human_demos import DemoConfigError
-    from render.motion import UnsatisfiableMotionError
-    from robot.assets import RobotAssetError
-    from typed_config import ConfigError, load
 
     try:
         if args.command == "check":
-            from datasets.check import check_dataset
 
             found = check_dataset(args.dir, progress=not args.quiet)
             print(f"{args.dir}: every frame and label read, none bad ({found})")
             return 0
         if args.command == "merge":
-            from datasets.output_lock import output_lock
-            from render.robot_dataset import merge as merge_parts
 
             with output_lock(args.dir, "render merge"):
                 print(_summary(merge_parts(args.dir), args.dir))
             return 0
-        overrides = list(args.set) + dotted + ([f"size={args.size}"] if args.size is not None else [])
+        overrides = dotted + ([f"size={args.size}"] if args.size is not None else [])
         cfg = load(RenderConfig, args.config, overrides)
         if args.command == "human-demos":
-            from render.human_demos import render_human_demos
 
             manifest = render_human_demos(cfg, args.out, args.demos, args.random_frames, args.seed, args.workers,
-                                          progress=not args.quiet, reference=not args.no_reference)
+                                          progress=not args.quiet, reference=args.reference)
             print(_human_summary(manifest, args.out))
             return 0
-        from render.robot_dataset import render_dataset
 
         manifest = render_dataset(cfg, args.out, args.frames, args.seed, args.workers, args.shard,
                                   progress=not args.quiet)

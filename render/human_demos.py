@@ -4,7 +4,7 @@ A demonstration: the right hand goes from a ready pose above the table edge down
 while it closes (grasp), lifts the block and carries it above the goal (carry), puts it down and lets go
 (place), and returns to the ready pose (withdraw). The hand follows minimum-jerk segments in Cartesian space
 between those waypoints (the classic model of human point-to-point reaching), sampled at `human.fps`; the body
-follows by inverse kinematics that leans the trunk in for far reaches (render/human.py). The block is carried
+follows by inverse kinematics that leans the trunk in for far reaches (sim/human.py). The block is carried
 with its centre at the hand's grasp point.
 
 The reference robot configuration of every frame is the UR10 solution (closed form, robot/ur_ik.py) that puts
@@ -37,15 +37,17 @@ import pybullet as p
 
 from datasets import format as fmt
 from datasets.images import write_png, write_png_atomic
+from datasets.output_lock import output_lock
 from datasets.video import write_video
-from render.camera import Camera
-from render.config import RenderConfig
-from render.human import KEYPOINTS, Appearance, HumanBody, random_appearance
 from render.parallel import in_workers
-from render.robot_dataset import episode_settings
-from render.robot_scene import RobotScene
-from render.scene import render_image
+from render.robot_dataset import check_workers, episode_settings, prepare_output
 from robot.ur_ik import follow_path, tcp_position
+from sim.camera import Camera
+from sim.config import RenderConfig
+from sim.human import Appearance, HumanBody, random_appearance
+from sim.robot_scene import RobotScene
+from sim.scene import render_image
+from sim.skeleton import KEYPOINTS
 from typed_config import to_dict
 
 PHASES = ("reach", "grasp", "carry", "place", "withdraw")
@@ -393,8 +395,6 @@ def render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fram
                        workers: int = 1, progress: bool = True, reference: bool = True) -> dict:
     """Render (or resume) the demonstrations and random human frames. Returns the manifest plus a run summary.
     One run per folder at a time (datasets/output_lock.py)."""
-    from datasets.output_lock import output_lock
-    from render.robot_dataset import check_workers
 
     check_workers(workers)
     with output_lock(Path(out_dir), "render human-demos"):
@@ -405,7 +405,6 @@ def _render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fra
                         workers: int, progress: bool, reference: bool) -> dict:
     from tqdm import tqdm
 
-    from render.robot_dataset import prepare_output
 
     if demos < 1:
         raise ValueError(f"--demos must be at least 1, found {demos}")

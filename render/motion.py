@@ -12,10 +12,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from render.config import MotionConfig
 from robot.joint_space import JointSpace
 from robot.kinematics import BASE_LINK_T_DH_BASE
 from robot.ur_ik import UR_HOME, ik_flange, nearest_in_limits, tool_down_pose
+from sim.config import MotionConfig
 
 
 class UnsatisfiableMotionError(ValueError):

@@ -19,6 +19,8 @@ from collections.abc import Callable, Hashable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 
+from compute import worker_init
+
 _SCENE = None
 _PARENT = None
 PR_SET_PDEATHSIG = 1
@@ -38,7 +40,6 @@ def _init(factory: Callable, cfg, parent: int) -> None:
     global _SCENE, _PARENT
     _PARENT = parent
     die_with_parent(parent)
-    from compute import worker_init
 
     worker_init()  # one thread each: the pool's workers share the cores between them
     _SCENE = factory(cfg)

@@ -10,7 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from pose_mapping.pairs import PairedPoses, human_features, robot_features
-from render.human import KEYPOINTS
+from robot.ur_ik import follow_path
+from sim.config import RenderConfig
+from sim.human import HumanBody, random_appearance
+from sim.robot_scene import RobotScene
+from sim.skeleton import KEYPOINTS
 
 
 def predefined_path(n: int) -> np.ndarray:
@@ -24,16 +28,12 @@ def predefined_path(n: int) -> np.ndarray:
 
 
 def make_paired_dataset(n: int = 788, noise: float = 0.0, seed: int = 0) -> PairedPoses:
-    """The built-in set: the UR10 follows `predefined_path(n)`, the person imitates (render/human.py IK).
+    """The built-in set: the UR10 follows `predefined_path(n)`, the person imitates (sim/human.py IK).
 
     `noise` is the typical size (metres) of Kinect-like keypoint noise: each keypoint moves by a Gaussian of
     per-axis std noise / sqrt(3), so its mean displacement is about `noise`."""
     import pybullet as p
 
-    from render.config import RenderConfig
-    from render.human import HumanBody, random_appearance
-    from render.robot_scene import RobotScene
-    from robot.ur_ik import follow_path
 
     if n < 2:
         raise ValueError(f"expected at least 2 pairs, found {n}")

@@ -25,13 +25,13 @@ import numpy as np
 from datasets import format as fmt
 from datasets.images import write_png, write_png_atomic
 from datasets.output_lock import output_lock
-from render.camera import Camera
-from render.config import RenderConfig
 from render.motion import random_trajectory
 from render.parallel import in_workers
-from render.robot_scene import RobotScene, rotate_direction
-from render.scene import Light
-from typed_config import to_dict
+from sim.camera import Camera
+from sim.config import RenderConfig
+from sim.robot_scene import RobotScene, rotate_direction
+from sim.scene import Light
+from typed_config import from_dict, to_dict
 
 
 @dataclass(frozen=True)
@@ -290,7 +290,6 @@ def _write_preview(out_dir: Path, manifest: dict, count: int = 16) -> None:
 
 def merge(out_dir: Path) -> dict:
     """Write the manifest of a folder assembled from `--shard I/N` parts; checks the parts agree."""
-    from typed_config import from_dict
 
     out_dir = Path(out_dir)
     shards = sorted((out_dir / fmt.SHARDS_DIR).glob("shard_*"))

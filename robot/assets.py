@@ -105,7 +105,7 @@ def resolve_mesh_path(filename: str, urdf_file: Path) -> Path:
     return path
 
 
-def _write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> None:
+def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> None:
     lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
     lines += [f"vn {x:.5f} {y:.5f} {z:.5f}" for x, y, z in normals]
     lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in faces + 1]
@@ -131,7 +131,7 @@ def _split_collada(mesh_file: Path, out_dir: Path, stem: str, detail: float) -> 
         # Split vertices along sharp edges so that caps stay crisp while cylinders are shaded smoothly.
         shaded = trimesh.Trimesh(vertices, faces, process=True).smooth_shaded
         obj = out_dir / f"{stem}_{i}.obj"
-        _write_obj(obj, np.asarray(shaded.vertices), np.asarray(shaded.faces), np.asarray(shaded.vertex_normals))
+        write_obj(obj, np.asarray(shaded.vertices), np.asarray(shaded.faces), np.asarray(shaded.vertex_normals))
         parts.append((obj, color))
     return parts
 
@@ -195,7 +195,7 @@ def _cache_unwritable(where: Path, exc: OSError) -> RobotAssetError:
                            "a writable folder (it holds the prepared robot meshes and the built-in CycleAutoencoder)")
 
 
-def _build_cached(name: str, key_material: bytes, build) -> Path:
+def build_cached(name: str, key_material: bytes, build) -> Path:
     """Build `name`.urdf once into a cache folder keyed by `key_material`; `build(work, final_dir)` writes it.
 
     The build happens in a temporary folder renamed into place, so parallel workers can share the cache: the
@@ -232,7 +232,7 @@ def _build_cached(name: str, key_material: bytes, build) -> Path:
     return target
 
 
-def _parse_urdf(src: Path, text: bytes) -> ET.Element:
+def parse_urdf(src: Path, text: bytes) -> ET.Element:
     try:
         return ET.fromstring(text)
     except ET.ParseError as exc:
@@ -245,7 +245,7 @@ def prepare_urdf(spec: RobotSpec, mesh_detail: float = 1.0, urdf_path: str | Pat
         raise RobotAssetError(f"mesh_detail must be in (0, 1], found {mesh_detail}")
     src = source_urdf(spec, urdf_path)
     text = src.read_bytes()
-    root = _parse_urdf(src, text)
+    root = parse_urdf(src, text)
     link_names = {link.get("name") for link in root.iter("link")}
     if spec.flange_link not in link_names:
         raise RobotAssetError(f"{src}: expected a link named '{spec.flange_link}' (the tool flange); not found")
@@ -282,45 +282,4 @@ def prepare_urdf(spec: RobotSpec, mesh_detail: float = 1.0, urdf_path: str | Pat
             root.append(elem)
         (work / f"{spec.name}.urdf").write_bytes(ET.tostring(root))
 
-    return _build_cached(spec.name, text + f"|{mesh_detail}|{src}".encode(), build)
-
-
-HUMAN_URDF = "robots/human_description/robots/human.urdf"
-
-
-def prepare_human_urdf(mesh_detail: float = 0.3) -> Path:
-    """A PyBullet-ready copy of example-robot-data's human model: absolute mesh paths, STL meshes welded,
-    decimated to `mesh_detail` of their triangles and smooth-shaded (OBJ), and no inertia warnings."""
-    if not 0.0 < mesh_detail <= 1.0:
-        raise RobotAssetError(f"mesh_detail must be in (0, 1], found {mesh_detail}")
-    src = example_robot_data_share() / HUMAN_URDF
-    if not src.is_file():
-        raise RobotAssetError(f"the human model is missing from example-robot-data: expected {src}")
-    text = src.read_bytes()
-    root = _parse_urdf(src, text)
-
-    def build(work: Path, out_dir: Path) -> None:
-        import fast_simplification
-        import trimesh
-
-        done: dict[Path, str] = {}
-        for link in root.iter("link"):
-            if link.find("inertial") is None:  # the model's virtual links: PyBullet warns and invents inertia
-                link.append(ET.fromstring('<inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" '
-                                          'iyy="1e-6" iyz="0" izz="1e-6"/></inertial>'))
-            for mesh in link.iter("mesh"):
-                mesh_file = resolve_mesh_path(mesh.get("filename", ""), src)
-                if mesh_file not in done:
-                    m = trimesh.load(mesh_file, force="mesh")
-                    v, f = np.asarray(m.vertices), np.asarray(m.faces)
-                    if mesh_detail < 1.0:
-                        v, f = fast_simplification.simplify(v, f, target_reduction=1.0 - mesh_detail)
-                    shaded = trimesh.Trimesh(v, f, process=True).smooth_shaded
-                    obj = work / (mesh_file.stem + ".obj")
-                    _write_obj(obj, np.asarray(shaded.vertices), np.asarray(shaded.faces),
-                               np.asarray(shaded.vertex_normals))
-                    done[mesh_file] = str(out_dir / obj.name)
-                mesh.set("filename", done[mesh_file])
-        (work / "human.urdf").write_bytes(ET.tostring(root))
-
-    return _build_cached("human", text + f"|{mesh_detail}|{src}".encode(), build)
+    return build_cached(spec.name, text + f"|{mesh_detail}|{src}".encode(), build)

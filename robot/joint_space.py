@@ -6,6 +6,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# Task-space joint ranges of the UR10 (radians), inside its URDF limits (+-2pi, elbow +-pi). They are both the
+# sampling box of random motion and the [0, 1] normalisation of every joint (the paper's linear transform "of each
+# joint's limits"): +-2pi would squeeze the useful poses into a quarter of [0, 1]. The scene config's
+# robot.joint_limits defaults to them (sim/config.py), and every dataset and checkpoint records the limits it used.
+UR10_TASK_LIMITS: tuple[tuple[float, float], ...] = (
+    (-1.4, 1.4),  # shoulder_pan: +-80 deg around the table direction (+x)
+    (-2.6, 0.0),  # shoulder_lift: from leaning back, through vertical, to horizontal forward
+    (-2.6, 2.6),  # elbow
+    (-np.pi, np.pi),  # wrist_1
+    (-np.pi, np.pi),  # wrist_2
+    (-np.pi, np.pi),  # wrist_3
+)
+
 
 def wrap_angle(x: np.ndarray) -> np.ndarray:
     """Angles wrapped to [-pi, pi): the one wrapping of the project (IK solutions, joint errors)."""
@@ -15,6 +28,13 @@ def wrap_angle(x: np.ndarray) -> np.ndarray:
 def angle_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a - b wrapped to [-pi, pi): a joint off by a whole turn is in the same place."""
     return wrap_angle(np.asarray(a, float) - np.asarray(b, float))
+
+
+def within_limits(q: np.ndarray, lower, upper, tol: float = 1e-9) -> np.ndarray:
+    """[N] (or one) bool: every joint of the frame inside [lower - tol, upper + tol]: the one limit check of the
+    project (post-processing's `clamped` flag, the report's `within_limits`, `convert.py --replay`)."""
+    q = np.asarray(q, float)
+    return np.all((q >= np.asarray(lower, float) - tol) & (q <= np.asarray(upper, float) + tol), axis=-1)
 
 
 @dataclass(frozen=True)
@@ -50,8 +70,7 @@ class JointSpace:
         return lo + np.asarray(u, dtype=np.float64) * (hi - lo)
 
     def within(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-        q = np.asarray(q)
-        return np.all((q >= np.asarray(self.lower) - tol) & (q <= np.asarray(self.upper) + tol), axis=-1)
+        return within_limits(q, self.lower, self.upper, tol)
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.lower, self.upper)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from render.config import RenderConfig
+from sim.config import RenderConfig
 from typed_config import from_dict
 
 TINY = {"size": 32, "shard_frames": 20, "motion": {"episode_frames": 10}}

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
+import checkpoints as envelope
 import convert
 import evaluate
 import typed_config
@@ -32,7 +33,7 @@ PY = sys.executable
 
 def render_cmd(out: Path, frames: int = 400, workers: int = 1) -> list[str]:
     return [PY, "-m", "render", "robot", "--out", str(out), "--frames", str(frames), "--size", "32", "--seed", "7",
-            "--workers", str(workers), "--quiet", "--set", "shard_frames=40", "motion.episode_frames=10"]
+            "--workers", str(workers), "--quiet", "--shard_frames=40", "--motion.episode_frames=10"]
 
 
 def wait_for(cond, timeout: float = 60.0) -> None:
@@ -206,8 +207,8 @@ def test_bad_values_on_the_command_line(tmp_path, tiny_dataset, capsys):
     assert not (tmp_path / "big").exists() and not (tmp_path / "w").exists()
     for fps in ("0", "-5"):
         with pytest.raises(SystemExit):
-            convert.main(["--replay", str(tmp_path / "t.npy"), "--out", str(tmp_path / "o"), "--fps", fps])
-        assert "--fps must be a positive number" in capsys.readouterr().err
+            convert.main(["--replay", str(tmp_path / "t.npy"), "--out", str(tmp_path / "o"), f"--fps={fps}"])
+        assert "fps must be a positive number" in capsys.readouterr().err
 
 
 def test_trajectory_files_that_cannot_be_replayed(tmp_path, capsys):
@@ -279,14 +280,14 @@ def test_resume_after_a_kill_mid_write(tmp_path, tiny_dataset):
     (ck / ".step_0000005.pt.tmp-999").write_bytes(b"partial")
     (run / "samples").mkdir(exist_ok=True)
     (run / "samples" / ".latest.tmp-42.png").write_bytes(b"partial")
-    good = ckpt_io.step_path(ck, 3)
-    newest = ckpt_io.step_path(ck, 4)
+    good = envelope.step_path(ck, 3)
+    newest = envelope.step_path(ck, 4)
     newest.write_bytes(newest.read_bytes()[:100])  # corrupt, and the most recent
     os.utime(newest)
     with open(run / "metrics.jsonl", "a") as f:
         f.write('{"step": 5, "loss/l2": 0.')  # torn by the kill
-    assert ckpt_io.latest(ck) == good
-    resumed = Trainer(cfg, run, resume=ckpt_io.latest(ck))
+    assert envelope.latest(ck) == good
+    resumed = Trainer(cfg, run, resume=envelope.latest(ck))
     assert not (ck / ".step_0000005.pt.tmp-999").exists()
     assert not (run / "samples" / ".latest.tmp-42.png").exists()
     resumed.run()

@@ -50,7 +50,7 @@ def test_a_demo_name_that_leaves_the_dataset_is_refused_and_nothing_outside_is_t
     ds = _edit_manifest(tiny_demos, tmp_path / "ds", edit)
     out = tmp_path / "out"
     for route in (["--checkpoint", str(tiny_joint)], ["--route", "pose", "--estimator", "mediapipe"]):
-        code = convert.main([*route, "--input", str(ds), "--out", str(out), "--no-videos", "--quiet"])
+        code = convert.main([*route, "--input", str(ds), "--out", str(out), "--videos=false", "--quiet"])
         assert code == 2
         err = capsys.readouterr().err
         assert "dataset.json" in err and "plain folder name" in err and repr(name) in err
@@ -85,7 +85,7 @@ def test_an_output_folder_that_is_a_symlink_out_of_out_is_refused(tmp_path, tiny
     name = read_manifest(tiny_demos)["splits"]["test"][0]
     (out / name).symlink_to(elsewhere)
     code = convert.main(["--checkpoint", str(tiny_joint), "--input", str(tiny_demos), "--out", str(out),
-                         "--no-videos", "--quiet"])
+                         "--videos=false", "--quiet"])
     assert code == 2 and "outside" in capsys.readouterr().err
     assert sorted(p.name for p in elsewhere.iterdir()) == ["keep.txt"]
 
@@ -167,7 +167,7 @@ def test_pose_train_checks_its_output_before_training(tmp_path, tiny_demos):
 def test_render_values_out_of_range_are_refused_before_any_folder_is_made(tmp_path, override, message):
     out = tmp_path / "ds"
     r = subprocess.run([sys.executable, "-m", "render", "robot", "--out", str(out), "--frames", "20", "--size", "32",
-                        "--quiet", "--set", override], cwd=ROOT, capture_output=True, text=True, timeout=120)
+                        "--quiet", f"--{override}"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not out.exists()
 
@@ -237,6 +237,7 @@ def test_a_cache_that_is_a_file_or_unwritable_is_named(tmp_path, monkeypatch):
 
 
 def test_checkpoint_messages_name_the_command_that_writes_them_and_what_differs(tmp_path, tiny_dataset):
+    import checkpoints as envelope
     from evaluation.judge import Judge
     from translation import checkpoint as ckpt_io
 
@@ -248,7 +249,7 @@ def test_checkpoint_messages_name_the_command_that_writes_them_and_what_differs(
         torch_module = __import__("torch")
         torch_module.nn.Linear(2, 3).load_state_dict(torch_module.nn.Linear(2, 4).state_dict())
     except RuntimeError as exc:
-        text = ckpt_io.reason(exc)
+        text = envelope.reason(exc)
     assert text.startswith("Error(s) in loading state_dict for Linear:") and "size mismatch" in text
 
 

@@ -1,6 +1,6 @@
 import pytest
 
-from render.config import RenderConfig
+from sim.config import RenderConfig
 from typed_config import ConfigError, load
 
 
@@ -42,3 +42,34 @@ def test_every_shipped_config_loads():
         assert load(TrainConfig, path).model.mode in ("cyclegan", "joint", "joint_decoder"), path
     for path in render:
         load(RenderConfig, path)
+
+
+def test_a_config_starts_from_its_base(tmp_path):
+    (tmp_path / "a.yaml").write_text("size: 96\ncamera:\n  fov_deg: 40\n  near: 0.05\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "b.yaml").write_text("base: ../a.yaml\ncamera:\n  fov_deg: 50\n")
+    cfg = load(RenderConfig, tmp_path / "sub" / "b.yaml", ["camera.far=9"])
+    # the base's keys, the file's own over them (sections merged key by key), the command line over both
+    assert (cfg.size, cfg.camera.fov_deg, cfg.camera.near, cfg.camera.far) == (96, 50, 0.05, 9)
+    (tmp_path / "c.yaml").write_text("base: missing.yaml\n")
+    with pytest.raises(ConfigError, match="config file not found: .*missing.yaml \\(the base of .*c.yaml\\)"):
+        load(RenderConfig, tmp_path / "c.yaml")
+    (tmp_path / "d.yaml").write_text("base: e.yaml\n")
+    (tmp_path / "e.yaml").write_text("base: d.yaml\n")
+    with pytest.raises(ConfigError, match="base: chain comes back to itself"):
+        load(RenderConfig, tmp_path / "d.yaml")
+
+
+def test_the_commands_take_settings_in_one_dialect(capsys):
+    import argparse
+
+    from typed_config import parse_bool, parse_with_settings
+
+    p = argparse.ArgumentParser(prog="x")
+    p.add_argument("--out")
+    p.add_argument("--reference", type=parse_bool, default=True)
+    args, settings = parse_with_settings(p, ["--out", "o", "--camera.fov_deg=40", "--reference=false", "--fps=3"])
+    assert args.out == "o" and args.reference is False and settings == ["--camera.fov_deg=40", "--fps=3"]
+    with pytest.raises(SystemExit):
+        parse_with_settings(p, ["--out", "o", "--set", "camera.fov_deg=40"])
+    assert "settings are given as --section.key=value" in capsys.readouterr().err

@@ -23,7 +23,7 @@ class DataConfig:
     folder_b: str = ""  # plain CycleGAN: any image folder as Y (trainB/); overrides `robot`
     load_size: int = 128  # frames are centre-cropped square and resized to this
     # Cut every frame (both domains) to the fixed square around the table workspace instead of the centred square
-    # (render.camera.workspace_crop, from the robot dataset's camera and table); recorded in the checkpoint's
+    # (sim.camera.workspace_crop, from the robot dataset's camera and table); recorded in the checkpoint's
     # preprocessing, so conversion and the report cut the same box.
     workspace_crop: bool = False
     crop_size: int = 128  # then cropped to this (random crop in training when smaller than load_size)

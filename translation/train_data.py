@@ -27,9 +27,15 @@ import numpy as np
 import torch
 
 from datasets import format as fmt
+from datasets.format import dataset_scene
+from datasets.human_demos import load_truth
+from datasets.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
 from datasets.robot_frames import RobotFrames
 from datasets.sequences import Sequence, image_files, open_sequences
 from datasets.transforms import Preprocess, Silhouette, silhouette_augment
+from robot.ur_ik import tcp_position
+from sim.camera import Camera, workspace_crop
+from sim.stage import RobotStage
 from translation.train_config import TrainConfig
 
 
@@ -53,8 +59,6 @@ class TrainingData:
         d = cfg.data
         box = None
         if d.workspace_crop:
-            from conversion.robot import dataset_scene
-            from render.camera import workspace_crop
 
             box = workspace_crop(dataset_scene(d.robot)[0])
         self.preprocess = Preprocess(d.load_size, d.crop_size, box)
@@ -71,7 +75,6 @@ class TrainingData:
             raise DataError("loss.robot_label_person changes J_E's labelled robot silhouettes: it needs model.mode: "
                             "joint, model.encoder_input: silhouette and loss.lambda_robot_label > 0")
         if mode == "joint" and cfg.model.encoder_input == "silhouette":
-            from conversion.robot import RobotStage, dataset_scene
 
             scene = dataset_scene(d.robot)[0]
             with RobotStage(scene) as stage:
@@ -118,9 +121,6 @@ class TrainingData:
     def _person_prior(self):
         """loss.robot_label_person's drawer (the static body of every human video long enough to tell, the scene
         camera at the robot frames' size) and each robot frame's TCP, world [N, 3] (where it draws the hand)."""
-        from datasets.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
-        from render.camera import Camera
-        from robot.ur_ik import tcp_position
 
         bodies = [static_body(np.stack([self.silhouette(seq.frame(t), f"{seq.name} frame {t}")[..., 0]
                                         for t in range(len(seq))]))
@@ -210,7 +210,6 @@ class TrainingData:
         """joint mode's monitor: `count` consecutive-frame pairs spread over the test-split demos of a demos
         dataset, with their reference joints (ground truth, read for this monitor only; training never sees it).
         None when `data.human` is not a demos dataset with test demos."""
-        from datasets.human_demos import load_truth
 
         root = Path(self.cfg.data.human)
         if self.cfg.model.mode != "joint" or not (root / fmt.MANIFEST).is_file():

@@ -23,11 +23,13 @@ import numpy as np
 import torch
 import yaml
 
+import checkpoints as envelope
 import compute
 import typed_config
 from datasets import format as fmt
 from translation import checkpoint as ckpt_io
 from translation import distributed
+from translation.curves import plot_metrics
 from translation.models import MODELS, TranslationModel
 from translation.train_config import TrainConfig
 from translation.train_data import TrainingData
@@ -71,8 +73,8 @@ def _load_or_explain(load, path, what: str) -> None:
     try:
         load()
     except (RuntimeError, KeyError, ValueError) as exc:
-        raise ckpt_io.CheckpointError(f"{path}: cannot load {what} into this config's networks (another network "
-                                      f"size or mode?): {ckpt_io.reason(exc)}") from exc
+        raise envelope.CheckpointError(f"{path}: cannot load {what} into this config's networks (another network "
+                                      f"size or mode?): {envelope.reason(exc)}") from exc
 
 
 class Trainer:
@@ -85,10 +87,10 @@ class Trainer:
         mode = cfg.model.mode
         resumed = ckpt_io.Checkpoint.read(resume) if resume else None
         if resumed is not None and resumed.mode != mode:
-            raise ckpt_io.CheckpointError(f"{resume}: a '{resumed.mode}' checkpoint cannot resume a '{mode}' run")
+            raise envelope.CheckpointError(f"{resume}: a '{resumed.mode}' checkpoint cannot resume a '{mode}' run")
         decoder = ckpt_io.Checkpoint.read(cfg.model.joint_decoder) if mode == "joint" else None
         if decoder is not None and decoder.mode != "joint_decoder":
-            raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: model.joint_decoder must be a joint_decoder "
+            raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: model.joint_decoder must be a joint_decoder "
                                           f"checkpoint, found a '{decoder.mode}' one")
         self.data = TrainingData(cfg, self.ctx.rank)
         names = self.data.joint_names
@@ -98,15 +100,15 @@ class Trainer:
         if decoder is not None:
             size = decoder.config["data"]["crop_size"]
             if size != cfg.data.crop_size:
-                raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained at {size} px, this run "
+                raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained at {size} px, this run "
                                               f"uses data.crop_size={cfg.data.crop_size}")
             theirs, ours = decoder.preprocess.get("box"), self.data.preprocess.to_dict().get("box")
             if theirs != ours:
                 def view(box):
                     return f"the box {box}" if box else "full frames"
 
-                raise ckpt_io.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained on {view(theirs)}, this run "
-                                              f"sees {view(ours)} (data.workspace_crop must match)")
+                raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained on {view(theirs)}, this "
+                                               f"run sees {view(ours)} (data.workspace_crop must match)")
         extra = {"bank": self.data.bank, "bank_groups": self.data.bank_groups} if mode == "joint" else {}
         self.model: TranslationModel = MODELS[mode](cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
         # What the run computes with, printed at its start and kept in config.yaml, runtime.json, every metrics line
@@ -266,9 +268,9 @@ class Trainer:
                     self._images()
                 if self.step % log.checkpoint_every == 0:
                     self._window = window
-                    last = self.save(ckpt_io.step_path(self.ckpt_dir, self.step))
+                    last = self.save(envelope.step_path(self.ckpt_dir, self.step))
                     saved_at = self.step
-                    ckpt_io.prune(self.ckpt_dir, log.keep_checkpoints)
+                    envelope.prune(self.ckpt_dir, log.keep_checkpoints)
             if bar is not None:
                 bar.update(1)
         if bar is not None:
@@ -277,11 +279,10 @@ class Trainer:
         if self.ctx.main:
             if self.step == cfg.optim.steps:
                 last = self.save(self.ckpt_dir / "final.pt")
-                from translation.curves import plot_metrics
 
                 plot_metrics(self.out / "metrics.jsonl", self.out / "loss_curves.png", cfg.model.mode)
             elif saved_at != self.step:  # stopped early (`until`): keep where it stopped
-                last = self.save(ckpt_io.step_path(self.ckpt_dir, self.step))
+                last = self.save(envelope.step_path(self.ckpt_dir, self.step))
             if self.writer is not None:
                 self.writer.flush()
         distributed.barrier()

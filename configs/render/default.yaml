@@ -1,4 +1,4 @@
-# Robot-domain renders: the UR10 in the pick-and-place scene (see render/config.py for every key and its why).
+# Robot-domain renders: the UR10 in the pick-and-place scene (see sim/config.py for every key and its why).
 robot:
   name: ur10
   mesh_detail: 0.1

@@ -11,11 +11,11 @@ import torch
 
 import convert
 from conversion.inference import Translator, file_digest
-from conversion.robot import RobotStage
 from datasets.sequences import open_sequences
 from datasets.video import read_video, write_video
-from render.config import RenderConfig
 from robot.assets import robot_spec
+from sim.config import RenderConfig
+from sim.stage import RobotStage
 
 JOINTS = list(robot_spec("ur10").joint_names)
 
@@ -90,11 +90,11 @@ def test_the_rerender_shows_the_trajectory(tiny_joint, demo_video, tmp_path):
 
 def test_replay_renders_json_csv_and_npy(tiny_joint, demo_video, tmp_path):
     out = tmp_path / "out"
-    assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", out, "--no-videos") == 0
+    assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", out, "--videos=false") == 0
     folder = out / "pick"
     assert sorted(p.name for p in folder.iterdir()) == ["trajectory.csv", "trajectory.json", "trajectory.npy"]
     n = len(np.load(folder / "trajectory.npy"))
-    for src, extra in (("trajectory.json", []), ("trajectory.csv", []), ("trajectory.npy", ["--fps", 15])):
+    for src, extra in (("trajectory.json", []), ("trajectory.csv", []), ("trajectory.npy", ["--fps=15"])):
         dest = tmp_path / f"replay_{src}"
         assert run("--replay", folder / src, "--out", dest, *extra) == 0
         assert len(list(read_video(dest / "replay.mp4"))) == n
@@ -107,7 +107,7 @@ def test_replay_reports_table_collisions(tmp_path):
     q[2:4] = [0.0, -0.3, 1.0, 0.0, 0.0, 0.0]  # forearm down through the table top
     path = tmp_path / "t.npy"
     np.save(path, q)
-    assert run("--replay", path, "--out", tmp_path / "r", "--fps", 15) == 0
+    assert run("--replay", path, "--out", tmp_path / "r", "--fps=15") == 0
     report = json.loads((tmp_path / "r" / "replay.json").read_text())
     assert report["table_collision"] == [2, 3] and report["self_collision"] == []
 
@@ -120,14 +120,14 @@ def test_folders_of_videos_frames_and_a_demos_dataset(tiny_joint, tiny_demos, de
     frames.mkdir()
     for i, f in enumerate(demo_frames[:7]):
         cv2.imwrite(str(frames / f"{i:04d}.png"), f[:, :, ::-1])
-    assert run("--checkpoint", tiny_joint, "--input", inputs, "--out", tmp_path / "o1", "--no-videos") == 0
+    assert run("--checkpoint", tiny_joint, "--input", inputs, "--out", tmp_path / "o1", "--videos=false") == 0
     assert len(np.load(tmp_path / "o1" / "a" / "trajectory.npy")) == len(demo_frames)
     b = json.loads((tmp_path / "o1" / "b" / "trajectory.json").read_text())
     assert b["frames"] == 7 and b["source"]["type"] == "frames" and b["source_fps"] == 15
-    assert run("--checkpoint", tiny_joint, "--input", frames, "--out", tmp_path / "o2", "--fps", 30,
-               "--no-videos") == 0
+    assert run("--checkpoint", tiny_joint, "--input", frames, "--out", tmp_path / "o2", "--fps=30",
+               "--videos=false") == 0
     assert json.loads((tmp_path / "o2" / "b" / "trajectory.json").read_text())["source_fps"] == 30
-    assert run("--checkpoint", tiny_joint, "--input", tiny_demos, "--out", tmp_path / "o3", "--no-videos") == 0
+    assert run("--checkpoint", tiny_joint, "--input", tiny_demos, "--out", tmp_path / "o3", "--videos=false") == 0
     test_demos = json.loads((tiny_demos / "dataset.json").read_text())["splits"]["test"]
     assert sorted(p.name for p in (tmp_path / "o3").iterdir() if p.is_dir()) == sorted(test_demos)
 
@@ -136,9 +136,9 @@ def test_cyclegan_checkpoint_offers_images_only(tiny_cyclegan, demo_video, tmp_p
     out = tmp_path / "out"
     assert run("--checkpoint", tiny_cyclegan, "--input", demo_video, "--out", out) == 2
     err = capsys.readouterr().err
-    assert "no joint branch" in err and "--images-only" in err and str(tiny_cyclegan) in err
+    assert "no joint branch" in err and "--images_only=true" in err and str(tiny_cyclegan) in err
     assert not out.exists()
-    assert run("--checkpoint", tiny_cyclegan, "--input", demo_video, "--out", out, "--images-only") == 0
+    assert run("--checkpoint", tiny_cyclegan, "--input", demo_video, "--out", out, "--images_only=true") == 0
     assert sorted(p.name for p in (out / "pick").iterdir()) == ["G.mp4", "side_by_side.mp4"]
 
 
@@ -207,10 +207,10 @@ def test_bad_inputs_name_the_file_and_write_nothing(tiny_joint, demo_video, tmp_
     with pytest.raises(SystemExit) as exc:  # the pose route has no J_E to give a background to
         run("--route", "pose", "--input", demo_video, "--out", tmp_path / "o7", "--background", png)
     assert exc.value.code == 2 and "pose route has no J_E" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exc:  # nor --images-only, which does not run J_E
-        run("--checkpoint", tiny_joint, "--input", demo_video, "--out", tmp_path / "o7", "--images-only",
+    with pytest.raises(SystemExit) as exc:  # nor images_only, which does not run J_E
+        run("--checkpoint", tiny_joint, "--input", demo_video, "--out", tmp_path / "o7", "--images_only=true",
             "--background", "median")
-    assert exc.value.code == 2 and "--images-only does not run J_E" in capsys.readouterr().err
+    assert exc.value.code == 2 and "images_only does not run J_E" in capsys.readouterr().err
     for o in ("o2", "o3", "o4", "o5", "o6", "o7"):
         assert not (tmp_path / o).exists()
 

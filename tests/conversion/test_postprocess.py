@@ -1,4 +1,4 @@
-"""Post-processing of J_E's outputs: unwrapping, smoothing, clamping, timing against the robot's limits."""
+"""Post-processing of a route's joints: unwrapping, smoothing, clamping, timing against the robot's limits."""
 
 import numpy as np
 import pytest
@@ -11,17 +11,12 @@ ROBOT = (np.array([-2 * np.pi, -2 * np.pi]), np.array([2 * np.pi, 2 * np.pi]))
 VMAX = np.array([2.0, 3.0])
 
 
-def normalise(q):
-    lo, hi = NORM
-    return (np.asarray(q) - lo) / (hi - lo)
-
-
 def wrap(q):
     return (np.asarray(q) + np.pi) % (2 * np.pi) - np.pi
 
 
 def run(q, fps=15.0, **cfg):
-    return postprocess(normalise(q), fps, NORM, ROBOT, VMAX, NAMES, PostprocessConfig(**cfg))
+    return postprocess(q, fps, NORM, ROBOT, VMAX, NAMES, PostprocessConfig(**cfg))
 
 
 def test_a_wrist_turning_past_pi_is_unwrapped_and_kept_inside_the_robot_limits():
@@ -61,7 +56,7 @@ def test_clamping_to_the_task_range_flags_the_frames():
     # Savitzky-Golay of a line is the line; the task limits of the pan joint are +-1.4, so nothing is clamped...
     assert not run(q, limits="task", timing="flag").flagged()["clamped"]
     # ...until the range is narrower than the motion.
-    narrow = postprocess(normalise(q), 15, NORM, (np.array([-1.0, -4.0]), np.array([1.0, 4.0])), VMAX, NAMES,
+    narrow = postprocess(q, 15, NORM, (np.array([-1.0, -4.0]), np.array([1.0, 4.0])), VMAX, NAMES,
                          PostprocessConfig(smoothing="none", timing="flag"))
     assert narrow.q[:, 0].max() == pytest.approx(1.0)
     assert narrow.flagged()["clamped"] == [i for i in range(10) if q[i, 0] > 1.0]

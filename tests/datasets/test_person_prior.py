@@ -15,8 +15,8 @@ from datasets.person_prior import (
     static_body,
     twist_in,
 )
-from render.camera import Camera
-from render.config import RenderConfig
+from sim.camera import Camera
+from sim.config import RenderConfig
 
 
 @pytest.fixture(scope="module")

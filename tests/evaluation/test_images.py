@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from datasets.transforms import silhouette
 from evaluation import images as im
 
 
@@ -28,7 +29,7 @@ def test_ssim_psnr_and_masked_l1():
 
 def test_silhouette_and_iou():
     empty, frames = _scene()
-    sil = im.silhouette(frames, empty)
+    sil = silhouette(frames, empty)
     truth = np.zeros_like(sil)
     for i in range(3):
         truth[i, 10:20, 8 + i:18 + i] = True

@@ -239,12 +239,13 @@ def test_reader_options_train_and_round_trip(tmp_path, tiny_dataset, tiny_demos)
     """The reader R's options (bench/joint_ceiling.py) on tiny data: workspace box, silhouettes against the empty
     scene, shape augmentation, the TCP-space loss and DANN against person frames; the box and background survive a
     save and load, and the loaded judge reads what the trained one reads."""
-    from conversion.robot import RobotStage, dataset_scene
+    from datasets.format import dataset_scene
     from datasets.robot_frames import RobotFrames
     from datasets.transforms import Silhouette
-    from render.camera import workspace_crop
     from robot.joint_space import JointSpace
     from robot.kinematics_torch import TcpKinematics
+    from sim.camera import workspace_crop
+    from sim.stage import RobotStage
 
     scene, _ = dataset_scene(tiny_dataset)
     with RobotStage(scene) as stage:

@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from conversion.pose_route import PoseRoute
-from conversion.robot import RobotStage
 from datasets.human_demos import load_truth, read_manifest
 from datasets.sequences import open_sequences
 from pose import calibration
 from pose.estimators import EstimatorError, Landmarks, SyntheticEstimator, _depth_above_stand, _mp_keypoints
 from pose.mapping import CycleAEMapping, fill_missing, retarget
 from pose_mapping.pairs import human_features
-from render.human import KEYPOINTS
 from robot.ur_ik import tcp_position
+from sim.skeleton import KEYPOINTS
+from sim.stage import RobotStage
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def demo(tiny_demos):
 def stage(tiny_demos):
     import typed_config
     from datasets import format as fmt
-    from render.config import RenderConfig
+    from sim.config import RenderConfig
 
     cfg = typed_config.from_dict(RenderConfig, fmt.read_json(tiny_demos / fmt.MANIFEST, "m")["config"])
     with RobotStage(cfg) as s:
@@ -125,11 +125,13 @@ def test_the_synthetic_estimator_reads_frames_and_refuses_another_camera(tiny_es
         est.estimate(seq.frames(), calibration.from_file(other))
 
 
-def test_the_route_gives_normalised_joints_and_its_flags(tiny_estimator, tiny_demos, stage):
+def test_the_route_gives_radians_and_its_flags(tiny_estimator, tiny_demos, stage):
     calib = calibration.from_manifest(tiny_demos)
     route = PoseRoute.build("synthetic", tiny_estimator, "retarget", None, calib, stage)
     seq = open_sequences(tiny_demos, split="test", random_frames=False)[0]
-    res = route.infer_sequence(seq)
-    assert res["joints"].shape == (len(seq), 6)
-    assert set(res["flags"]) == {"no_person", "unreachable"}
+    res = route.joints(seq)
+    assert res.radians.shape == (len(seq), 6) and len(res) == len(seq)
+    assert set(res.flags) == {"no_person", "unreachable"}
+    lo, hi = route.joint_limits
+    np.testing.assert_allclose(lo + res.normalised(route.joint_limits) * (hi - lo), res.radians)
     assert route.identity()["mapping"] == "retarget"

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import convert
-from conversion.robot import RobotStage
 from datasets.video import read_video, write_video
-from render.config import RenderConfig
 from robot.assets import robot_spec
+from sim.config import RenderConfig
+from sim.stage import RobotStage
 
 JOINTS = list(robot_spec("ur10").joint_names)
 
@@ -50,7 +50,7 @@ def test_mediapipe_on_a_demo_video_with_a_camera_file(tiny_demos, tmp_path):
     cam.write_text("width: 64\nheight: 64\neye: [2.1, -1.8, 1.9]\ntarget: [0.4, 0.0, 1.0]\nfov_deg: 55\n")
     out = tmp_path / "out"
     assert run("--route", "pose", "--estimator", "mediapipe", "--camera", cam, "--input", video, "--out", out,
-               "--no-videos") == 0
+               "--videos=false") == 0
     meta = json.loads((out / "pick" / "trajectory.json").read_text())
     found = np.asarray(meta["landmarks"]["found"])
     assert found.mean() > 0.5, "MediaPipe should find the rendered person in most frames"

@@ -60,7 +60,7 @@ def test_other_format_version_is_refused(tmp_path):
 
 
 def test_cli_reports_errors_without_traceback(tmp_path, capsys):
-    assert main(["robot", "--out", str(tmp_path / "o"), "--frames", "20", "--set", "robot.nmae=ur10"]) == 2
+    assert main(["robot", "--out", str(tmp_path / "o"), "--frames", "20", "--robot.nmae=ur10"]) == 2
     err = capsys.readouterr().err
     assert "unknown key 'nmae'" in err and "closest valid key: 'name'" in err
     with pytest.raises(SystemExit):

@@ -4,10 +4,10 @@ import numpy as np
 
 from datasets import format as fmt
 from datasets.robot_frames import RobotFrames
-from render.camera import Camera
-from render.config import RenderConfig
 from render.robot_dataset import episode_settings
-from render.robot_scene import RobotScene
+from sim.camera import Camera
+from sim.config import RenderConfig
+from sim.robot_scene import RobotScene
 from tests.conftest import tiny_config
 from typed_config import load
 

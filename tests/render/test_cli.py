@@ -16,7 +16,7 @@ def _run(*args):
 def test_render_robot_command_writes_a_readable_dataset(tmp_path):
     out = tmp_path / "cli"
     args = ["robot", "--out", str(out), "--frames", "30", "--size", "32", "--workers", "2", "--seed", "1",
-            "--quiet", "--set", "motion.episode_frames=10", "shard_frames=10"]
+            "--quiet", "--motion.episode_frames=10", "--shard_frames=10"]
     first = _run(*args)
     assert first.returncode == 0, first.stderr
     assert "30 frames of ur10 at 32x32" in first.stdout and "shards present: 3/3" in first.stdout
@@ -27,7 +27,7 @@ def test_render_robot_command_writes_a_readable_dataset(tmp_path):
 
 
 def test_bad_config_key_is_a_clear_error(tmp_path):
-    res = _run("robot", "--out", str(tmp_path / "x"), "--frames", "10", "--set", "camera.fov=40")
+    res = _run("robot", "--out", str(tmp_path / "x"), "--frames", "10", "--camera.fov=40")
     assert res.returncode == 2
     assert "unknown key 'fov'" in res.stderr and "fov_deg" in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "x").exists()

@@ -37,7 +37,7 @@ def test_goal_out_of_the_persons_reach(tmp_path):
 def test_goal_out_of_the_robots_reach(tmp_path):
     # A pan range of +-0.3 rad cannot point the arm at the corners of the table.
     limits = [[-0.3, 0.3], [-2.6, 0.0], [-2.6, 2.6], [-3.14159, 3.14159], [-3.14159, 3.14159], [-3.14159, 3.14159]]
-    from render.config import RenderConfig
+    from sim.config import RenderConfig
     from typed_config import from_dict
 
     cfg = from_dict(RenderConfig, {"size": 64, "robot": {"joint_limits": limits}})
@@ -47,7 +47,7 @@ def test_goal_out_of_the_robots_reach(tmp_path):
 
 
 def test_camera_that_misses_the_table(tmp_path):
-    from render.config import RenderConfig
+    from sim.config import RenderConfig
     from typed_config import from_dict
 
     cfg = from_dict(RenderConfig, {"size": 64, "camera": {"target": [3.0, -4.0, 1.9]}})
@@ -58,7 +58,7 @@ def test_camera_that_misses_the_table(tmp_path):
 
 def test_cli_renders_and_summarises(tmp_path, capsys):
     code = main(["human-demos", "--out", str(tmp_path / "d"), "--demos", "1", "--random-frames", "3", "--size", "32",
-                 "--workers", "1", "--seed", "2", "--quiet", "--no-reference"])
+                 "--workers", "1", "--seed", "2", "--quiet", "--reference=false"])
     out = capsys.readouterr().out
     assert code == 0, out
     assert "1 pick-and-place demos" in out and "3 frames of random human motion" in out

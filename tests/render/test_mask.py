@@ -1,9 +1,9 @@
 import numpy as np
 import pybullet as p
 
-from render.camera import Camera
-from render.robot_scene import RobotScene
-from render.scene import Light
+from sim.camera import Camera
+from sim.robot_scene import RobotScene
+from sim.scene import Light
 from tests.conftest import tiny_config
 
 

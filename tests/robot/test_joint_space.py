@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from datasets.robot_frames import RobotFrames
-from render.config import RenderConfig
 from robot.joint_space import JointSpace
+from sim.config import RenderConfig
 
 
 def test_round_trip_and_limits_map_to_unit_interval():

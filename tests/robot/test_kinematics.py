@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from datasets.robot_frames import RobotFrames
-from render.robot_scene import RobotScene
 from robot.kinematics import forward_kinematics, pose_matrix
+from sim.robot_scene import RobotScene
 from tests.conftest import tiny_config
 
 

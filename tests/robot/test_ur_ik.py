@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from render.config import RenderConfig
 from robot.assets import ROBOTS
 from robot.joint_space import JointSpace
 from robot.kinematics import dh_chain, forward_kinematics
 from robot.ur_ik import UR_HOME, follow_path, ik_flange, tcp_position
+from sim.config import RenderConfig
 
 
 def test_every_solution_reaches_the_pose_and_the_original_is_among_them():

@@ -11,6 +11,7 @@ import pytest
 import torch
 import yaml
 
+import checkpoints as envelope
 import typed_config
 from tests.conftest import tiny_train_config
 from translation import checkpoint as ckpt_io
@@ -92,7 +93,7 @@ class Payload:
 
 def test_loading_never_executes_code(tmp_path):
     path = tmp_path / "evil.pt"
-    torch.save({"kind": ckpt_io.KIND, "format_version": 1, "payload": Payload()}, path)
+    torch.save({"kind": envelope.TRANSLATION, "format_version": 1, "payload": Payload()}, path)
     with pytest.raises(ckpt_io.CheckpointError, match="not a readable checkpoint"):
         ckpt_io.load(path)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+import checkpoints as envelope
 from tests.conftest import tiny_train_config
 from translation import checkpoint as ckpt_io
 from translation.trainer import Trainer
@@ -45,7 +46,7 @@ def test_resume_continues_exactly(tmp_path, tiny_dataset, tiny_demos, tiny_decod
     straight = run_recording(Trainer(cfg, tmp_path / "a"))
     first = Trainer(cfg, tmp_path / "b")
     path = first.run(until=4)
-    assert path == ckpt_io.step_path(tmp_path / "b" / "checkpoints", 4)
+    assert path == envelope.step_path(tmp_path / "b" / "checkpoints", 4)
     del first
     resumed = run_recording(Trainer(cfg, tmp_path / "b", resume=path))
     assert sorted(resumed) == [5, 6, 7, 8]
@@ -241,7 +242,8 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     import convert
 
     for name, extra, flagged in (("right", [], False), ("wrong", ["--background", tmp_path / "other.png"], True)):
-        argv = ["--checkpoint", path, "--input", tiny_demos, "--out", tmp_path / name, "--no-videos", "--quiet", *extra]
+        argv = ["--checkpoint", path, "--input", tiny_demos, "--out", tmp_path / name, "--videos=false", "--quiet",
+                *extra]
         assert convert.main([str(a) for a in argv]) == 0
         meta = json.loads(next((tmp_path / name).glob("*/trajectory.json")).read_text())
         n = len(meta["raw_joints_norm"])

@@ -13,23 +13,67 @@ consecutive frames of a demonstration move smoothly.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
 
-from robot.assets import prepare_human_urdf
+from robot.assets import (
+    RobotAssetError,
+    build_cached,
+    example_robot_data_share,
+    parse_urdf,
+    resolve_mesh_path,
+    write_obj,
+)
+from sim.skeleton import KEYPOINTS
 
 # Model height from the soles to the top of the head at scale 1 (measured on the unscaled URDF), and the
 # height of the pelvis origin above the soles.
 MODEL_HEIGHT = 1.61
 PELVIS_HEIGHT = 1.007
 
-KEYPOINTS = (
-    "head", "torso",
-    "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
-    "left_wrist", "right_wrist", "left_hand", "right_hand",
-)
+HUMAN_URDF = "robots/human_description/robots/human.urdf"
+
+
+def prepare_human_urdf(mesh_detail: float = 0.3) -> Path:
+    """A PyBullet-ready copy of example-robot-data's human model: absolute mesh paths, STL meshes welded,
+    decimated to `mesh_detail` of their triangles and smooth-shaded (OBJ), and no inertia warnings."""
+    if not 0.0 < mesh_detail <= 1.0:
+        raise RobotAssetError(f"mesh_detail must be in (0, 1], found {mesh_detail}")
+    src = example_robot_data_share() / HUMAN_URDF
+    if not src.is_file():
+        raise RobotAssetError(f"the human model is missing from example-robot-data: expected {src}")
+    text = src.read_bytes()
+    root = parse_urdf(src, text)
+
+    def build(work: Path, out_dir: Path) -> None:
+        import fast_simplification
+        import trimesh
+
+        done: dict[Path, str] = {}
+        for link in root.iter("link"):
+            if link.find("inertial") is None:  # the model's virtual links: PyBullet warns and invents inertia
+                link.append(ET.fromstring('<inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" '
+                                          'iyy="1e-6" iyz="0" izz="1e-6"/></inertial>'))
+            for mesh in link.iter("mesh"):
+                mesh_file = resolve_mesh_path(mesh.get("filename", ""), src)
+                if mesh_file not in done:
+                    m = trimesh.load(mesh_file, force="mesh")
+                    v, f = np.asarray(m.vertices), np.asarray(m.faces)
+                    if mesh_detail < 1.0:
+                        v, f = fast_simplification.simplify(v, f, target_reduction=1.0 - mesh_detail)
+                    shaded = trimesh.Trimesh(v, f, process=True).smooth_shaded
+                    obj = work / (mesh_file.stem + ".obj")
+                    write_obj(obj, np.asarray(shaded.vertices), np.asarray(shaded.faces),
+                               np.asarray(shaded.vertex_normals))
+                    done[mesh_file] = str(out_dir / obj.name)
+                mesh.set("filename", done[mesh_file])
+        (work / "human.urdf").write_bytes(ET.tostring(root))
+
+    return build_cached("human", text + f"|{mesh_detail}|{src}".encode(), build)
 
 # keypoint -> (link whose frame it is fixed in, offset in that frame at scale 1)
 _KEYPOINT_LINKS = {

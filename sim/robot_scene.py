@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pybullet as p
 
-from render.camera import Camera
-from render.config import RenderConfig
-from render.scene import Light, TableScene, render_image
 from robot.assets import RobotAssetError, prepare_urdf, robot_spec, source_urdf
 from robot.joint_space import JointSpace
+from sim.camera import Camera
+from sim.config import RenderConfig
+from sim.scene import Light, TableScene, render_image
 
 
 class RobotScene:

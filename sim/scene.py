@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from render.camera import Camera
-from render.config import LightConfig, SceneConfig
+from sim.camera import Camera
+from sim.config import LightConfig, SceneConfig
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from render.config import CameraConfig
+from sim.config import CameraConfig
 
 
 @dataclass(frozen=True)

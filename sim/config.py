@@ -10,24 +10,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
+from robot.joint_space import UR10_TASK_LIMITS
+
 MAX_SIZE = 4096  # pixels per side: 48 MiB an RGB frame; TinyRenderer takes seconds per frame at this size
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
-
-
-def _ur10_task_limits() -> list[Vec2]:
-    # Task-space joint ranges of the UR10 (radians), inside its URDF limits (+-2pi, elbow +-pi). They are both
-    # the sampling box of random motion and the [0, 1] normalisation of every joint (the paper's linear
-    # transform "of each joint's limits"): +-2pi would squeeze the useful poses into a quarter of [0, 1].
-    return [
-        (-1.4, 1.4),  # shoulder_pan: +-80 deg around the table direction (+x)
-        (-2.6, 0.0),  # shoulder_lift: from leaning back, through vertical, to horizontal forward
-        (-2.6, 2.6),  # elbow
-        (-math.pi, math.pi),  # wrist_1
-        (-math.pi, math.pi),  # wrist_2
-        (-math.pi, math.pi),  # wrist_3
-    ]
 
 
 @dataclass
@@ -39,7 +27,7 @@ class RobotConfig:
     mesh_detail: float = 0.1
     base_position: Vec3 = (0.0, 0.0, 0.72)  # on a pedestal, flush with the table top
     base_yaw: float = 0.0
-    joint_limits: list[Vec2] = field(default_factory=_ur10_task_limits)
+    joint_limits: list[Vec2] = field(default_factory=lambda: [tuple(r) for r in UR10_TASK_LIMITS])
 
 
 @dataclass
@@ -117,7 +105,7 @@ class MotionConfig:
 
 @dataclass
 class HumanConfig:
-    """The synthetic demonstrator (render/human.py) and its pick-and-place demonstrations."""
+    """The synthetic demonstrator (sim/human.py) and its pick-and-place demonstrations."""
 
     mesh_detail: float = 0.3  # fraction of the STL triangles kept
     stand_position: Vec2 = (0.0, 0.0)  # where the person stands (x, y): the robot base's place by default

@@ -1,0 +1,149 @@
+"""One interface for both routes: a sequence of frames in, the robot's joints in radians out.
+
+    out = route.joints(seq, images=True)   # RouteOutput(radians [N, dof], flags {name: [N] bool}, extras {...})
+
+- `JointRoute` (the image route's joint branch): J_E reads each frame (or its silhouette against the empty scene)
+  and its [0, 1] output is mapped to radians through the checkpoint's joint limits. With `images`, G(x) and J(x)
+  come along in `extras`; `scene_mismatch` flags frames a silhouette J_E read against another camera's scene.
+- `PoseRoute` (conversion/pose_route.py): a pose estimator and a mapping (metric retargeting or the
+  CycleAutoencoder); flags `no_person` and `unreachable`; `extras["landmarks"]`.
+
+Conversion (conversion/pipeline.py) and evaluation (evaluation/artifacts.py) call `joints` alike, and post-process
+its radians the same way (conversion/postprocess.py). Each route also names itself: `robot`, `joint_names`,
+`joint_limits` (the normalisation every trajectory records), `name`, `kind` and `identity()` (what made a
+trajectory, recorded in trajectory.json).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+from conversion.inference import SCENE_MISMATCH_FOREGROUND, Translator
+from datasets.sequences import Sequence
+from datasets.transforms import median_background
+
+
+@dataclass
+class RouteOutput:
+    """A route's reading of one sequence. `radians`: [N, dof] joints before post-processing (None when only
+    images were asked for); `flags`: per-frame booleans the route raises; `extras`: what else it made (images,
+    landmarks, the normalised joints it read, `meta`: keys it adds to trajectory.json)."""
+
+    radians: np.ndarray | None
+    flags: dict[str, np.ndarray] = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        if self.radians is not None:
+            return len(self.radians)
+        return len(self.extras["G"])
+
+    def normalised(self, limits: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """The joints in [0, 1] of `limits`: what J_E read, where it did, else the radians mapped."""
+        if "joints_norm" in self.extras:
+            return self.extras["joints_norm"]
+        lo, hi = (np.asarray(a, float) for a in limits)
+        return (self.radians - lo) / (hi - lo)
+
+
+class Route(Protocol):
+    kind: str  # "joint" or "pose": the key trajectory.json records its identity under
+    robot: str
+    joint_names: list[str]
+    joint_limits: tuple[np.ndarray, np.ndarray]
+    name: str
+
+    def identity(self) -> dict: ...
+
+    def joints(self, seq: Sequence, images: bool = False, progress: bool = False) -> RouteOutput: ...
+
+
+def to_radians(z: np.ndarray, limits: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """[0, 1] joints -> radians through `limits` (the checkpoint's normalisation, robot/joint_space.py's map)."""
+    lo, hi = (np.asarray(a, float) for a in limits)
+    return lo + np.asarray(z, float) * (hi - lo)
+
+
+def _batches(frames: Iterator[np.ndarray], size: int) -> Iterator[list[np.ndarray]]:
+    batch: list[np.ndarray] = []
+    for f in frames:
+        batch.append(f)
+        if len(batch) == size:
+            yield batch
+            batch = []
+    if batch:
+        yield batch
+
+
+class JointRoute:
+    """The joint route: a translation checkpoint's J_E (and, for pictures, G and J_D) on every frame.
+    `median_background`: a silhouette J_E reads each sequence against the per-pixel median of its own frames
+    (`convert.py --background median`); that empty scene comes back as `extras["background"]`."""
+
+    kind = "joint"
+
+    def __init__(self, model: Translator, batch_size: int = 16, median_background: bool = False):
+        self.model, self.batch_size, self.median_background = model, batch_size, median_background
+
+    @property
+    def robot(self) -> str:
+        return self.model.robot
+
+    @property
+    def joint_names(self) -> list[str]:
+        return self.model.joint_names
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.model.joint_limits
+
+    @property
+    def name(self) -> str:
+        return self.model.path.stem
+
+    def identity(self) -> dict:
+        return self.model.identity()
+
+    def infer(self, seq: Sequence, images: bool, joints: bool, progress: bool = False) -> dict[str, np.ndarray]:
+        """J_E(x) [N, dof] in [0, 1] and/or G(x), J(x) [N, S, S, 3] for every frame of `seq`, in batches."""
+        parts: dict[str, list[np.ndarray]] = {}
+        with tqdm(total=len(seq) or None, desc=seq.name, unit="frame", disable=not progress, leave=False) as bar:
+            for batch in _batches(seq.frames(), self.batch_size):
+                for k, v in self.model.infer(batch, images=images, joints=joints).items():
+                    parts.setdefault(k, []).append(v)
+                bar.update(len(batch))
+        return {k: np.concatenate(v) for k, v in parts.items()}
+
+    def _background(self, seq: Sequence) -> np.ndarray | None:
+        if not self.median_background:
+            return None
+        count = len(seq) or sum(1 for _ in seq.frames())  # a video whose header lists no frame count: count them
+        empty = median_background(seq.frames(), count, str(seq.source))
+        self.model.use_background(empty, f"{seq.source} (the median of its frames)")
+        return empty
+
+    def joints(self, seq: Sequence, images: bool = False, progress: bool = False) -> RouteOutput:
+        t0 = time.perf_counter()
+        empty = self._background(seq)
+        timings = {"empty_scene_s": time.perf_counter() - t0} if empty is not None else {}
+        res = self.infer(seq, images=images, joints=True, progress=progress)
+        z = res.pop("joints")
+        flags = {}
+        if "foreground" in res:  # a silhouette J_E read against an empty scene that is not this camera's
+            flags["scene_mismatch"] = res["foreground"] > SCENE_MISMATCH_FOREGROUND
+        extras: dict[str, Any] = {**res, "joints_norm": z, "timings": timings}
+        if empty is not None:
+            extras["background"] = empty
+        if self.model.silhouette is not None:
+            extras["meta"] = {"empty_scene": self.model.empty_scene}
+        return RouteOutput(to_radians(z, self.joint_limits), flags, extras)
+
+    def images(self, seq: Sequence, progress: bool = False) -> RouteOutput:
+        """G(x) and J(x) only (`convert.py --images_only=true`): no joints, no trajectory."""
+        return RouteOutput(None, {}, self.infer(seq, images=True, joints=False, progress=progress))
