@@ -32,6 +32,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 import compute
 from checkpoints import CheckpointError
 from datasets import format as fmt
@@ -57,8 +59,6 @@ from typed_config import from_dict
 def cycleae_on_demos(model, data, demos_dir: Path) -> dict:
     """Map each test demo's keypoints to joints with `model` (a CycleAEMapping trained on all pairs of `data`);
     score them."""
-    import numpy as np
-
 
     manifest = read_manifest(demos_dir)
     if manifest["robot"] != "ur10" or data.robot.shape[1] != 24:
@@ -80,12 +80,10 @@ def cycleae_on_demos(model, data, demos_dir: Path) -> dict:
 
 
 def plot_demo_trajectories(demos: dict, path: Path) -> None:
-    import matplotlib
+    import matplotlib  # plots only: matplotlib is slow to import, and only the pictures need it
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
+    import matplotlib.pyplot as plt  # plots only
 
     name, d = next(iter(demos.items()))
     fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
@@ -103,9 +101,6 @@ def plot_demo_trajectories(demos: dict, path: Path) -> None:
 
 
 def cmd_cycleae(args) -> int:
-    import numpy as np
-
-
     start = time.perf_counter()
     data = load_pairs(args.data) if args.data else make_paired_dataset(args.pairs, args.noise, args.seed)
     settings = TrainSettings(epochs=args.epochs)
@@ -142,7 +137,6 @@ def cmd_cycleae(args) -> int:
 
 
 def cmd_report(args) -> int:
-
     opts = ReportOptions(split=args.split, max_frames=args.max_frames, videos=args.videos, judge=args.judge,
                          judge_steps=args.judge_steps, device=args.device, progress=not args.quiet,
                          routes=tuple(args.routes), estimator_checkpoint=args.estimator_checkpoint,
@@ -156,7 +150,6 @@ def cmd_report(args) -> int:
 
 
 def cmd_judge(args) -> int:
-
     box = None
     if args.workspace_crop:
 
@@ -227,7 +220,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
-
 
     try:
         # One writer per output, and a folder that cannot be written is refused before any work.

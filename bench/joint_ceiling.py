@@ -22,13 +22,20 @@ keypoints or the test demos' truth for training.
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import torch
+from torch import nn
 
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from bench.machine import cpu_name
 from datasets.format import dataset_scene, write_json_atomic
 from datasets.robot_frames import RobotFrames
 from datasets.sequences import open_sequences
@@ -41,9 +48,6 @@ from robot.kinematics_torch import TcpKinematics
 from robot.ur_ik import follow_path, tcp_position
 from sim.camera import workspace_crop
 from sim.stage import RobotStage
-
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 PY = sys.executable
 WORKSPACE = "data/bench/robot_workspace"
@@ -69,7 +73,6 @@ def ensure_data(args) -> None:
 
 
 def frames_and_truth(path: Path, split: str):
-
     demos, _ = load_demos(path, split)
     cat = lambda k: np.concatenate([d.truth[k] for d in demos])  # noqa: E731
     ref = np.concatenate([d.reference for d in demos]) if all(d.reference is not None for d in demos) else None
@@ -144,9 +147,6 @@ def fit_reader(batch, dof: int, steps: int = 1500, norm: str = "instance", tcp=N
     `tcp` (`robot.kinematics_torch.TcpKinematics`) and `tcp_weight`, the TCP distance in metres is added to the loss,
     as `evaluation.judge.train_judge` does. Seed torch first for a reproducible start. Returns the network, in eval
     mode."""
-    import torch
-    from torch import nn
-
 
     net = judge_network(dof, 64, 16, 128, norm)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
@@ -181,10 +181,6 @@ def main() -> None:
                    "replace those rows in --out")
     args = p.parse_args()
     ensure_data(args)
-
-    import torch
-
-    from bench.machine import cpu_name
 
     torch.set_num_threads(2)
     scene, _ = dataset_scene(args.demos)
@@ -272,7 +268,6 @@ def main() -> None:
         print(f"| {r['row']} | {cell(r, 'robot_held_out')} | {cell(r, 'reference_renders')} | {cell(r, 'human_test')} "
               f"| {cell(r, 'human_seed1')} | {coll} | {mins} |")
     if wanted and args.out.is_file():  # a partial run updates its rows in the earlier run's file
-        import json
 
         ours = {r["row"] for r in rows}
         order = [r[0] for r in rows_spec]

@@ -22,6 +22,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import numpy as np
+import torch
+
 from datasets import format as fmt
 from datasets.human_demos import (
     load_truth,
@@ -48,10 +51,6 @@ def smooth(values: list[float], k: int = 4) -> list[float]:
 
 
 def per_joint_errors(checkpoint: Path, demos: Path) -> dict:
-    import numpy as np
-    import torch
-
-
     ckpt = Checkpoint.read(checkpoint)
     m, pre, space = ckpt.config["model"], ckpt.preprocess, ckpt.joint_space
     names, lower, upper = list(space.names), np.array(space.lower), np.array(space.upper)
@@ -91,10 +90,10 @@ def main() -> None:
     for item in args.run:
         name, _, folder = item.partition("=")
         runs[name] = read_metrics(Path(folder) / "metrics.jsonl")
-    import matplotlib
+    import matplotlib  # plots only: matplotlib is slow to import, and only the pictures need it
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # plots only
 
     fig, axes = plt.subplots(3, 4, figsize=(15, 8.6))
     summary = {}

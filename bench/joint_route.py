@@ -32,7 +32,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.joint_ceiling import frames_and_truth, hand_constant
+from bench.machine import cpu_name
 from conversion.inference import Translator
 from datasets.format import dataset_scene, write_json_atomic
 from datasets.robot_frames import RobotFrames
@@ -42,9 +48,6 @@ from robot.joint_space import JointSpace
 from robot.ur_ik import tcp_position
 from sim.stage import RobotStage
 from translation.models import build_generator
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 PY = sys.executable
 SETS = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all")}
@@ -106,8 +109,6 @@ def robot_readings(ckpt: Path, frames: int = 300) -> dict | None:
     joint models' robot data's workspace box (`data/demo/robot`; the judge's goes higher). A J_E that reads
     silhouettes reads F(y)'s against the empty scene at J_E's input size (F(y) is drawn there), not at the frame's
     size and resized, as a video's are."""
-    import torch
-
 
     model = Translator.load(ckpt, device="cpu", need_joints=False)
     if not model.has_joints:
@@ -144,7 +145,6 @@ def robot_readings(ckpt: Path, frames: int = 300) -> dict | None:
 @functools.cache
 def reference_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """{set name: (its demos' reference renders [N, H, W, 3], the person's hands [N, 3])}, read once per run."""
-    from bench.joint_ceiling import frames_and_truth
 
     out = {}
     for name, (demos, split) in SETS.items():
@@ -158,7 +158,6 @@ def reference_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 def constants() -> dict:
     """{baseline name: {set name: {median, p90}}}: one pose for every frame."""
-    from bench.joint_ceiling import hand_constant
 
     base, offset, space = robot_frame()
     bank = np.asarray(RobotFrames(ROOT / "data/demo/robot").labels["joints_rad"])
@@ -196,8 +195,6 @@ def main() -> None:
         subprocess.run([PY, "-m", "render", "human-demos", "--out", SETS["seed 1"][0], "--demos", "10",
                         "--random-frames", "0", "--size", "128", "--workers", "2", "--seed", "1", "--quiet"],
                        check=True, cwd=ROOT)
-
-    from bench.machine import cpu_name
 
     results = []
     for name, path, overrides in rows:

@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+import torch
+
 import compute
 from compute import precision
 from datasets.format import write_json_atomic
@@ -29,9 +31,6 @@ AVX2 = {"ONEDNN_MAX_CPU_ISA": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
 
 
 def measure(repeats: int) -> dict:
-    import torch
-
-
     threads = compute.configure()
     torch.manual_seed(0)
     conv = torch.nn.Conv2d(64, 64, 3, padding=1)

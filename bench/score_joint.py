@@ -1,14 +1,16 @@
-"""A probe: joint-route checkpoints' J_E(x) scored in TCP centimetres against the person's hand, on the built-in
-test demos and on a second demo set (all demos of `data/bench/demos_seed1`), next to the constant at the train
-demos' mean hand position through the IK; plus the share of frames within limits and free of collision.
-`--background median`: a silhouette J_E reads each demo against the median of its own frames
-(`convert.py --background median`) instead of the empty scene stored in the checkpoint. `--ensemble` adds a row for
-the mean of the checkpoints' J_E(x) in normalised joints (an ensemble of training seeds).
-`--reference`: J_E reads the demos' reference renders (the robot at the person's poses, in the person's scene: a
-perfect translation of each frame) instead of the person's frames, against the same hands: J_E's floor on the demos.
+"""Joint-route checkpoints' raw J_E(x) scored in TCP centimetres against the person's hand, on the built-in test
+demos and on a second demo set (all demos of `--second`), next to the constant at the train demos' mean hand
+position through the IK; with the spread of the normalised joints over the frames (0: a collapsed J_E) and the share
+of frames free of collision. Prints a table and writes JSON (`--out`).
+
+- `--background median`: a silhouette J_E reads each demo against the median of its own frames
+  (`convert.py --background median`) instead of the empty scene stored in the checkpoint.
+- `--ensemble`: a row for the mean of the checkpoints' J_E(x) in normalised joints (an ensemble of training seeds).
+- `--reference`: J_E reads the demos' reference renders (the robot at the person's poses, in the person's scene: a
+  perfect translation of each frame) instead of the person's frames, against the same hands: J_E's floor.
 
     .venv/bin/python bench/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
-        [--ensemble] [--reference]
+        [--ensemble] [--reference] [--demos data/demo/human] [--second data/bench/demos_seed1] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -18,31 +20,39 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-from conversion.inference import Translator
-from datasets.format import dataset_scene
-from datasets.transforms import median_background
-from evaluation.artifacts import load_demos
-from evaluation.metrics import tcp_error_cm
-from robot.joint_space import JointSpace
-from sim.stage import RobotStage
+import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.joint_ceiling import SEED1, hand_constant
+from bench.machine import cpu_name
+from conversion.inference import Translator
+from datasets.format import dataset_scene, write_json_atomic
+from datasets.transforms import median_background
+from evaluation.artifacts import load_demos
+from evaluation.metrics import p90, tcp_error_cm
+from robot.joint_space import JointSpace
+from sim.stage import RobotStage
 
-def main(paths: list[str], background: str | None = None, ensemble: bool = False, reference: bool = False) -> None:
-    import torch
 
-    from bench.joint_ceiling import SEED1, hand_constant
-
+def main(paths: list[str], background: str | None = None, ensemble: bool = False, reference: bool = False,
+         demos: Path = ROOT / "data/demo/human", second: Path = ROOT / SEED1, out: Path | None = None) -> dict:
     if reference and background:
         raise SystemExit("--reference reads the robot's reference renders against the checkpoint's empty scene; "
                          "--background median is for the person's frames")
     torch.set_num_threads(2)
-    demos = ROOT / "data/demo/human"
     scene, _ = dataset_scene(demos)
-    sets = {"test": load_demos(demos, "test")[0], "seed 1": load_demos(ROOT / SEED1, "all")[0]}
+    sets = {"test": load_demos(demos, "test")[0], "second set": load_demos(second, "all")[0]}
+    result = {"machine": cpu_name(), "demos": str(demos), "second": str(second), "background": background,
+              "reference": reference, "rows": []}
+
+    def row(label: str, name: str, e: np.ndarray, **extra) -> None:
+        result["rows"].append({"row": label, "set": name, "frames": int(len(e)), "median_cm": float(np.median(e)),
+                               "p90_cm": p90(e), **extra})
+        more = "".join(f", {k} {v:.3f}" for k, v in extra.items())
+        print(f"{label}, {name}: median {np.median(e):.1f} cm, p90 {p90(e):.1f}{more}", flush=True)
+
     if reference and any(d.reference is None for ds in sets.values() for d in ds):
         raise SystemExit("--reference: expected every demo to hold its reference renders, found demos rendered "
                          "without them (--reference=false)")
@@ -52,9 +62,8 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
         q_const = hand_constant(demos, base, space, offset)
         for name, ds in sets.items():
             hand = np.concatenate([d.truth["hand_position"] for d in ds])
-            e = tcp_error_cm(np.tile(q_const, (len(hand), 1)), hand, base, offset)
-            print(f"constant (mean train hand through IK), {name}: median {np.median(e):.1f} cm, "
-                  f"p90 {np.percentile(e, 90):.1f}")
+            row("constant (mean train hand through IK)", name,
+                tcp_error_cm(np.tile(q_const, (len(hand), 1)), hand, base, offset))
         readings, limits = {}, None
         for path in paths:
             model = Translator.load(path, device="cpu")
@@ -80,10 +89,13 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                 e = tcp_error_cm(q, hands[name], base, offset)
                 flags = stage.collision_flags(q, 0.0)
                 free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
-                print(f"{label}{' (median background)' if background else ''}"
-                      f"{' (reference renders)' if reference else ''}, {name}: median {np.median(e):.1f} cm, "
-                      f"p90 {np.percentile(e, 90):.1f}, spread {z.std(0).mean():.3f}, collision-free {free:.0%}",
-                      flush=True)
+                row(f"{label}{' (median background)' if background else ''}"
+                    f"{' (reference renders)' if reference else ''}", name, e, spread=float(z.std(0).mean()),
+                    collision_free=float(free))
+    if out is not None:
+        write_json_atomic(out, result)
+        print(f"wrote {out}")
+    return result
 
 
 if __name__ == "__main__":
@@ -92,5 +104,8 @@ if __name__ == "__main__":
     p.add_argument("--background", choices=["median"])
     p.add_argument("--ensemble", action="store_true")
     p.add_argument("--reference", action="store_true")
+    p.add_argument("--demos", type=Path, default=ROOT / "data/demo/human", help="a demos dataset (its test split)")
+    p.add_argument("--second", type=Path, default=ROOT / SEED1, help="a second demos dataset (all its demos)")
+    p.add_argument("--out", type=Path, default=ROOT / "bench/results/score_joint.json")
     a = p.parse_args()
-    main(a.checkpoints, a.background, a.ensemble, a.reference)
+    main(a.checkpoints, a.background, a.ensemble, a.reference, a.demos, a.second, a.out)

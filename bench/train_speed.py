@@ -35,15 +35,18 @@ import tempfile
 import time
 from pathlib import Path
 
+import torch
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
 import typed_config
+from bench.machine import cpu_name
 from compute import configure, cpu_kind
 from datasets.format import write_json_atomic
 from translation.losses import l_real
 from translation.models import MODELS
 from translation.train_config import TrainConfig
-
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 # Every key set explicitly: the quick configs' own runtime section must not leak into the fp32 row.
 PRECISIONS = {"auto": {"bf16": "auto", "channels_last": True, "compile": False},  # the configs' own: the device's
@@ -61,9 +64,6 @@ RUN_STEPS = 2000  # a quick config's run (make demo), for the compile-included f
 
 
 def build(family: str, mode: str, precision: str):
-    import torch
-
-
     flags = [f"--runtime.{k}={v}" for k, v in PRECISIONS[precision].items()]
     flags += ["--model.joint_decoder=unused (random weights)"] if mode == "joint" else []
     if family == "quick":
@@ -85,7 +85,7 @@ def build(family: str, mode: str, precision: str):
 
 
 def top_ops(model, batch, n: int = 12) -> list[dict]:
-    from torch.profiler import ProfilerActivity, profile
+    from torch.profiler import ProfilerActivity, profile  # --profile only
 
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         for _ in range(3):
@@ -97,9 +97,6 @@ def top_ops(model, batch, n: int = 12) -> list[dict]:
 
 
 def one(family: str, mode: str, precision: str, iters: int, profile: bool) -> dict:
-    import torch
-
-
     configure()
     model, batch, cfg = build(family, mode, precision)
     t = time.perf_counter()
@@ -126,8 +123,6 @@ def one(family: str, mode: str, precision: str, iters: int, profile: bool) -> di
 
 def l_real_speed(sizes=(12_000, 100_000, 1_000_000), batch: int = 2, repeats: int = 20) -> list[dict]:
     """L_real forward + backward (exact nearest-vector search, chunked) per step, for growing banks."""
-    import torch
-
 
     out = []
     g = torch.Generator().manual_seed(0)
@@ -182,7 +177,6 @@ def main() -> None:
     if args.one:
         print(json.dumps(one(*args.one, args.iters, args.profile)))
         return
-    from bench.machine import cpu_name
 
     rows = []
     todo = [r for r in (ROWS_NO_COMPILE if args.no_compile else ROWS) if args.only in (None, r[0])]

@@ -34,8 +34,7 @@ REFERENCE = {"cpu": "Intel Xeon with AMX-BF16, 2 cores", "demo_min": 15.5, "cali
 def calibrate(repeats: int = 7) -> tuple[float, str]:
     """The median time (ms) of one forward and backward pass of the joint run's generator G (configs/quick_joint.yaml:
     a ResNet generator at 64 px, batch 1) on one thread, in the precision `auto` picks here; and that precision."""
-    import torch
-
+    import torch  # torch is imported when a network runs: `python -m compute` answers without it
 
     cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml", [])
     prec = precision.resolve(cfg.runtime.bf16, "cpu")
@@ -61,12 +60,10 @@ def calibrate(repeats: int = 7) -> tuple[float, str]:
 
 
 def _steps(config: str) -> int:
-
     return typed_config.load(TrainConfig, ROOT / config, []).optim.steps
 
 
 def plan(runs: Path, judge_steps: int, pose_steps: int) -> None:
-
     ms, prec = calibrate()
     done = {name: (runs / path).exists() for name, path in (
         ("joint", "quick_joint/checkpoints/final.pt"), ("pose", "pose_estimator/estimator.pt"),

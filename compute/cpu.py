@@ -26,7 +26,7 @@ def _flags() -> set[str]:
 def onednn_bf16() -> bool:
     """oneDNN's own answer: does this process get native bf16 kernels? It honours ONEDNN_MAX_CPU_ISA, so an AVX2
     restriction on a CPU with AMX answers False, as an AVX2-only CPU does."""
-    import torch
+    import torch  # torch is imported when a network runs: `python -m compute` answers without it
 
     try:
         return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())

@@ -13,6 +13,8 @@ from __future__ import annotations
 import os
 import sys
 
+import cv2
+
 
 def available_cores() -> int:
     """The cores this process may run on (its affinity mask), not the machine's count."""
@@ -42,12 +44,11 @@ def configure(requested: int = 0) -> int:
         raise ValueError(f"threads: expected 0 (the cores this process may use) or more, found {requested}")
     n = requested or _env_count("H2R_THREADS") or _env_count("OMP_NUM_THREADS") or available_cores()
     n = min(n, available_cores()) if not requested else n
-    import torch
+    import torch  # torch is imported when a network runs: `python -m compute` answers without it
 
     if torch.get_num_threads() != n:
         torch.set_num_threads(n)
     try:
-        import cv2
 
         cv2.setNumThreads(n)
     except ImportError:
@@ -62,7 +63,6 @@ def worker_init() -> None:
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
     try:
-        import cv2
 
         cv2.setNumThreads(1)
     except ImportError:

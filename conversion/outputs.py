@@ -201,10 +201,10 @@ def plot_trajectory(path: Path, t: np.ndarray, raw: np.ndarray, q: np.ndarray, n
                     flags: dict[str, np.ndarray], limits: tuple[np.ndarray, np.ndarray], title: str) -> None:
     """One panel per joint: J_E's output and the final trajectory against time (s, the trajectory's own clock),
     the joint limits dashed, and frames with any flag shaded."""
-    import matplotlib
+    import matplotlib  # plots only: matplotlib is slow to import, and only the pictures need it
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # plots only
 
     n = len(names)
     cols = 2 if n > 3 else 1

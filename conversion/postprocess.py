@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from OneEuroFilter import OneEuroFilter
+from scipy.signal import savgol_filter
 
 from robot.joint_space import within_limits
 
@@ -116,13 +118,11 @@ def smooth(q: np.ndarray, fps: float, cfg: PostprocessConfig) -> np.ndarray:
     if cfg.smoothing == "none" or n < 3:
         return q.copy()
     if cfg.smoothing == "savgol":
-        from scipy.signal import savgol_filter
 
         window = min(cfg.savgol_window, n if n % 2 else n - 1)  # odd, at most the sequence
         if window <= cfg.savgol_order:
             return q.copy()
         return savgol_filter(q, window, cfg.savgol_order, axis=0, mode="interp")
-    from OneEuroFilter import OneEuroFilter
 
     out = np.empty_like(q)
     for j in range(q.shape[1]):

@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 from tqdm import tqdm
 
 from datasets import format as fmt
@@ -20,8 +21,6 @@ from datasets.sequences import image_files
 
 
 def _decode(path: Path, size: tuple[int, int]) -> None:
-    from PIL import Image
-
     try:
         with Image.open(path) as im:
             im.load()  # the whole image: a truncated file raises here

@@ -5,12 +5,15 @@ Writers and readers both import from here, so a path is spelled once.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
 import tempfile
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 import typed_config
 from sim.config import RenderConfig
@@ -48,7 +51,6 @@ def frame_name(index: int) -> str:
 
 def pack_masks(masks) -> dict:
     """Boolean masks [N, H, W] -> arrays for masks.npz (bits packed along W)."""
-    import numpy as np
 
     masks = np.asarray(masks, dtype=bool)
     return {"bits": np.packbits(masks, axis=-1), "shape": np.array(masks.shape)}
@@ -56,7 +58,6 @@ def pack_masks(masks) -> dict:
 
 def unpack_masks(arrays):
     """masks.npz arrays -> boolean masks [N, H, W]."""
-    import numpy as np
 
     n, h, w = (int(v) for v in arrays["shape"])
     return np.unpackbits(arrays["bits"], axis=-1, count=w).astype(bool).reshape(n, h, w)
@@ -93,9 +94,6 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
 
 def write_npz_atomic(path: Path, **arrays) -> None:
     """NumPy arrays as an .npz, atomically."""
-    import io
-
-    import numpy as np
 
     buf = io.BytesIO()
     np.savez(buf, **arrays)
@@ -147,7 +145,6 @@ def read_json(path: Path, what: str) -> dict:
 
 def read_npz(path: Path, what: str, required=()) -> dict:
     """All arrays of an .npz file, with errors that name the file: missing, unreadable, or lacking `required`."""
-    import numpy as np
 
     path = Path(path)
     if not path.is_file():

@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+from PIL import Image, UnidentifiedImageError
 
 from datasets import format as fmt
 from datasets.human_demos import read_manifest, sequence_dir
@@ -91,7 +92,6 @@ class Sequence:
 def check_frame_sizes(files: list[Path]) -> tuple[int, int]:
     """Every frame of a folder has the first one's size (read from the headers only); returns it (W, H). A frame of
     another size, or a file that is not a readable image, is an error naming it."""
-    from PIL import Image, UnidentifiedImageError
 
     first = None
     for f in files:
@@ -125,7 +125,6 @@ def image_files(folder: Path) -> list[Path]:
 
 
 def _demo_sequences(root: Path, split: str, random_frames: bool) -> list[Sequence]:
-
     manifest = read_manifest(root)
     names = list(manifest["splits"][split]) if split != "all" else [d["name"] for d in manifest["demos"]]
     if random_frames:

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Iterator
+from fractions import Fraction
 from pathlib import Path
 
+import av
 import numpy as np
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v")
@@ -22,7 +24,6 @@ class VideoError(ValueError):
 
 def write_video(path: Path, frames: Iterable[np.ndarray], fps: float, crf: int = 18) -> int:
     """Write RGB uint8 frames [H, W, 3] as H.264 MP4; returns the number of frames. Odd sizes are padded."""
-    import av
 
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
@@ -38,7 +39,6 @@ def write_video(path: Path, frames: Iterable[np.ndarray], fps: float, crf: int =
                 if h % 2 or w % 2:  # yuv420p needs even sizes
                     frame = np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
                 if stream is None:
-                    from fractions import Fraction
 
                     stream = container.add_stream("libx264", rate=Fraction(fps).limit_denominator(1001))
                     stream.width, stream.height = frame.shape[1], frame.shape[0]
@@ -60,7 +60,6 @@ def write_video(path: Path, frames: Iterable[np.ndarray], fps: float, crf: int =
 
 def video_info(path: Path) -> dict:
     """{"frames": N or None, "fps": float, "width", "height"} from the container's header."""
-    import av
 
     path = Path(path)
     try:
@@ -77,7 +76,6 @@ def video_info(path: Path) -> dict:
 
 def read_video(path: Path) -> Iterator[np.ndarray]:
     """RGB uint8 frames [H, W, 3] of the first video stream. Errors name the file and the frame index."""
-    import av
 
     path = Path(path)
     if not path.is_file():

@@ -214,7 +214,6 @@ def _columns(demo, r, i: int, height: int) -> dict[str, np.ndarray]:
 
 
 def image_grid(path: Path, demo, r, frames: list[int], height: int = 128) -> None:
-
     rows = [side_by_side(_columns(demo, r, i, height), height) for i in frames]
     write_png_atomic(path, np.concatenate(rows, 0)[:, :, ::-1])
 

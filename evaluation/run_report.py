@@ -223,7 +223,6 @@ def _empty_scene(m: Translator, median: bool) -> str | None:
 
 
 def _route_camera(camera: Path | None, demos_path: Path):
-
     if camera is not None:
         return calibration.from_file(camera)
     if (Path(demos_path) / fmt.MANIFEST).is_file():

@@ -50,7 +50,6 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
 
 
 def train(args: argparse.Namespace, overrides: list[str]) -> int:
-
     cfg = typed_config.from_dict(KeypointNetConfig, typed_config.apply_overrides({}, overrides, KeypointNetConfig),
                                  "command line")
     if not (args.data / fmt.MANIFEST).is_file():
@@ -70,7 +69,6 @@ def train(args: argparse.Namespace, overrides: list[str]) -> int:
 
 
 def estimate(args: argparse.Namespace, overrides: list[str]) -> int:
-
     if overrides:
         raise typed_config.ConfigError(f"unrecognised arguments {overrides}")
     is_demos = (args.input / fmt.MANIFEST).is_file()

@@ -17,6 +17,7 @@ frames with a person (held at the ends) and flagged `no_person`: never dropped.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -75,7 +76,6 @@ class CycleAEMapping:
         self.model, self.info, self.path = model.eval(), info, path
 
     def map(self, world: np.ndarray) -> np.ndarray:
-
         feats, _ = human_features(world)
         with torch.no_grad():
             pred = self.model.a_to_b(torch.as_tensor(feats, dtype=torch.float32)[None])[0].numpy()
@@ -89,7 +89,6 @@ class CycleAEMapping:
 
     @classmethod
     def load(cls, path: str | Path) -> CycleAEMapping:
-
         path = Path(path)
         ckpt = ckpt_io.load(path, ckpt_io.CYCLEAE)
         c = ckpt["config"]
@@ -124,7 +123,6 @@ class CycleAEMapping:
 
 
 def _cache_dir() -> Path:
-
     return cache_root().parent / "models"  # beside the prepared robot assets: <cache>/h2r/models
 
 
@@ -136,7 +134,6 @@ def builtin_cycleae(seed: int = 0) -> CycleAEMapping:
             return CycleAEMapping.load(path)
         except ckpt_io.CheckpointError:
             pass  # a stale or broken cache entry is rebuilt
-    import sys
 
     print(f"training the built-in CycleAutoencoder once (cached as {path})", file=sys.stderr)
     m = CycleAEMapping.train(seed=seed, progress="CycleAutoencoder (built-in pairs)")

@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import sys
 import zlib
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from multiprocessing import get_context
 
 import numpy as np
 import torch
@@ -143,7 +145,6 @@ def run_protocol(data: PairedPoses, repeats: int = 40, settings: TrainSettings |
     With workers > 1 the settings run in that many spawned processes with one thread each: the batched models
     are small, so two single-threaded processes do about twice the work of one process with two threads.
     Every setting has its own seed, so the results do not depend on the number of workers."""
-    from tqdm import tqdm
 
     settings = settings or TrainSettings()
     if repeats < 1:
@@ -161,8 +162,6 @@ def run_protocol(data: PairedPoses, repeats: int = 40, settings: TrainSettings |
             found[job] = _run_setting(data, *job, repeats, settings, seed)
             bar.update(1)
     else:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-        from multiprocessing import get_context
 
         with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_single_thread) as pool:
             futures = {pool.submit(_run_setting, data, *job, repeats, settings, seed): job for job in jobs}

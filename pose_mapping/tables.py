@@ -63,11 +63,10 @@ def results_json(results: dict) -> dict:
 
 def plot_curves(results: dict, path) -> None:
     """Training (dashed) and validation (solid) loss per epoch, mean over repeats, per method and criterion."""
-    import matplotlib
+    import matplotlib  # plots only: matplotlib is slow to import, and only the pictures need it
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    import matplotlib.pyplot as plt  # plots only
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     colors = {"cycleae": "tab:blue", "reda": "tab:orange", "direct": "tab:green"}

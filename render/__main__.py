@@ -119,7 +119,6 @@ def main(argv: list[str] | None = None) -> int:
     if dotted and args.command not in ("robot", "human-demos"):
         parser.error(f"unrecognised arguments: {' '.join(dotted)} ({args.command} takes no config settings)")
 
-
     try:
         if args.command == "check":
 

@@ -34,6 +34,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pybullet as p
+from tqdm import tqdm
 
 from datasets import format as fmt
 from datasets.images import write_png, write_png_atomic
@@ -403,8 +404,6 @@ def render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fram
 
 def _render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_frames: int, seed: int,
                         workers: int, progress: bool, reference: bool) -> dict:
-    from tqdm import tqdm
-
 
     if demos < 1:
         raise ValueError(f"--demos must be at least 1, found {demos}")

@@ -11,6 +11,7 @@ each job.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import resource
 import signal
@@ -29,7 +30,6 @@ PR_SET_PDEATHSIG = 1
 def die_with_parent(parent: int) -> None:
     """Ask the kernel for SIGKILL when the parent ends (Linux); exit now if it has already ended."""
     if sys.platform.startswith("linux"):
-        import ctypes
 
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     if os.getppid() != parent:  # the parent died before the request took effect

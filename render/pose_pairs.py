@@ -8,6 +8,7 @@ while the left arm idles. Data generation lives with the renderers; pose_mapping
 from __future__ import annotations
 
 import numpy as np
+import pybullet as p
 
 from pose_mapping.pairs import PairedPoses, human_features, robot_features
 from robot.ur_ik import follow_path
@@ -32,8 +33,6 @@ def make_paired_dataset(n: int = 788, noise: float = 0.0, seed: int = 0) -> Pair
 
     `noise` is the typical size (metres) of Kinect-like keypoint noise: each keypoint moves by a Gaussian of
     per-axis std noise / sqrt(3), so its mean displacement is about `noise`."""
-    import pybullet as p
-
 
     if n < 2:
         raise ValueError(f"expected at least 2 pairs, found {n}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import resource
 import shutil
 import time
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
 from datasets import format as fmt
 from datasets.images import write_png, write_png_atomic
@@ -227,7 +229,6 @@ def check_workers(workers: int) -> None:
 
 def _render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, workers: int,
                     shard_part: tuple[int, int], progress: bool) -> dict:
-    from tqdm import tqdm
 
     if frames < 1:
         raise ValueError(f"--frames must be at least 1, found {frames}")
@@ -250,7 +251,6 @@ def _render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, wo
         peak_mb = 0.0
         bar = tqdm(total=total, unit="frame", desc=f"render robot -> {out_dir}", disable=not progress)
         if workers <= 1:
-            import resource
 
             for s in todo:
                 render_shard(scene, plan, s, out_dir)

@@ -14,6 +14,8 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import os
+import shutil
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -114,8 +116,8 @@ def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, normals: np.n
 
 def _split_collada(mesh_file: Path, out_dir: Path, stem: str, detail: float) -> list[tuple[Path, tuple]]:
     """One OBJ per material of a COLLADA file; returns [(obj_path, rgba)]. `detail` = fraction of faces kept."""
-    import fast_simplification
-    import trimesh
+    import fast_simplification  # asset preparation only, once per cache
+    import trimesh  # asset preparation only, once per cache
 
     scene = trimesh.load(mesh_file, force="scene")
     parts = []
@@ -211,8 +213,6 @@ def build_cached(name: str, key_material: bytes, build) -> Path:
         work = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=out_dir.parent))
     except OSError as exc:
         raise _cache_unwritable(out_dir.parent, exc) from exc
-    import shutil
-    import sys
 
     # 3 s for the UR10 and 0.5 s for the human on one core: once per machine, said so that the wait is explained.
     print(f"preparing the {name} meshes for PyBullet once (a few seconds; cached in {out_dir.parent})",

@@ -31,12 +31,12 @@ class Camera:
         return cls(tuple(eye), tuple(target), tuple(cfg.up), cfg.fov_deg, cfg.near, cfg.far, size, size)
 
     def view_matrix(self) -> list[float]:
-        import pybullet as p
+        import pybullet as p  # the camera's matrices only: its intrinsics are used without a simulator
 
         return p.computeViewMatrix(self.eye, self.target, self.up)
 
     def projection_matrix(self) -> list[float]:
-        import pybullet as p
+        import pybullet as p  # the camera's matrices only: its intrinsics are used without a simulator
 
         return p.computeProjectionMatrixFOV(self.fov_deg, self.width / self.height, self.near, self.far)
 

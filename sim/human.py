@@ -12,6 +12,7 @@ consecutive frames of a demonstration move smoothly.
 
 from __future__ import annotations
 
+import colorsys
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -50,8 +51,8 @@ def prepare_human_urdf(mesh_detail: float = 0.3) -> Path:
     root = parse_urdf(src, text)
 
     def build(work: Path, out_dir: Path) -> None:
-        import fast_simplification
-        import trimesh
+        import fast_simplification  # asset preparation only, once per cache
+        import trimesh  # asset preparation only, once per cache
 
         done: dict[Path, str] = {}
         for link in root.iter("link"):
@@ -272,7 +273,6 @@ def random_appearance(rng: np.random.Generator, height_range=(1.60, 1.88), rando
     if not randomize:
         return Appearance(SKIN_TONES[1], (0.20, 0.35, 0.65), (0.18, 0.18, 0.22), (0.1, 0.1, 0.1), True,
                           float(np.mean(height_range)))
-    import colorsys
 
     base = np.asarray(SKIN_TONES[rng.integers(len(SKIN_TONES))])
     skin = tuple(float(v) for v in np.clip(base + rng.normal(0, 0.02, 3), 0, 1))

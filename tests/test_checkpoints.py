@@ -32,3 +32,18 @@ def test_files_from_before_the_tags_load_by_their_mode(tmp_path):
         envelope.load(old_joint, envelope.JUDGE)
     with pytest.raises(ValueError, match="kind must be one of"):
         envelope.save(tmp_path / "x.pt", payload("x"), "h2r_other")
+
+
+def test_a_checkpoint_with_retired_keys_at_their_defaults_still_converts(tmp_path, tiny_joint):
+    """Checkpoints written before the unused options were removed record them at their defaults: they load as they
+    did. One that used such an option is refused, naming it."""
+    from conversion.inference import Translator
+    from translation import checkpoint as ckpt_io
+
+    old = ckpt_io.load(tiny_joint)
+    old["config"]["model"]["encoder_members"] = 1
+    old["config"]["loss"].update(lambda_label=0.0, robot_label_mask=False, robot_label_person_moving=0.0)
+    assert Translator.load(ckpt_io.save(tmp_path / "old.pt", old), device="cpu").has_joints
+    old["config"]["model"]["encoder_members"] = 3
+    with pytest.raises(ValueError, match="model.encoder_members is 3, an option this version no longer has"):
+        Translator.load(ckpt_io.save(tmp_path / "used.pt", old), device="cpu")

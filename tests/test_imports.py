@@ -72,20 +72,27 @@ def test_the_package_graph_has_no_cycle():
     assert "conversion" not in graph["translation"] | graph["pose"] | graph["datasets"]
 
 
-def test_project_modules_are_imported_at_module_level():
-    """A function-level import is for an optional or heavy third-party dependency only, never for the project's own
-    modules (it would hide a cycle from the graph)."""
-    hidden = []
+def test_imports_inside_functions_are_for_heavy_or_optional_dependencies_and_say_so():
+    """A function-level import never names the project's own modules (it would hide a cycle from the graph), and
+    any other carries a comment, on its line or the line above, saying why it waits (an optional or slow package)."""
+    hidden, silent = [], []
     for f in [*library_files(), *ROOT.glob("*.py"), *ROOT.glob("*/__main__.py"), *ROOT.glob("bench/*.py")]:
-        tree = ast.parse(f.read_text(), str(f))
+        text = f.read_text()
+        lines, tree = text.splitlines(), ast.parse(text, str(f))
         top = {id(n) for n in tree.body}
         top |= {id(m) for n in tree.body if isinstance(n, ast.If | ast.Try)
                 for m in [*n.body, *n.orelse, *getattr(n, "finalbody", [])]}
         for node in ast.walk(tree):
             names = imported(node, f.parent.name)
-            if id(node) not in top and any(t in PROJECT for t in names):
-                hidden.append(f"{f.relative_to(ROOT)}:{node.lineno}")
+            if not names or id(node) in top:
+                continue
+            where = f"{f.relative_to(ROOT)}:{node.lineno}"
+            if any(t in PROJECT | {"bench"} for t in names):
+                hidden.append(where)
+            elif "#" not in lines[node.lineno - 1] and not lines[node.lineno - 2].strip().startswith("#"):
+                silent.append(where)
     assert not hidden, f"project modules imported inside functions: {hidden}"
+    assert not silent, f"function-level imports without a comment saying why: {silent}"
 
 
 def test_every_package_is_installed():

@@ -16,6 +16,7 @@ import torch
 import checkpoints as envelope
 from checkpoints import CheckpointError
 from robot.joint_space import JointSpace
+from translation.train_config import without_retired
 
 
 def save(path: Path, payload: dict) -> Path:
@@ -64,7 +65,8 @@ class Checkpoint(dict):
 
     @property
     def config(self) -> dict:
-        return self["config"]
+        """The run's config as recorded, less the keys this version retired (translation.train_config.RETIRED)."""
+        return without_retired(self["config"], f"{getattr(self, 'path', 'the checkpoint')} (its config)")
 
     @property
     def robot(self) -> str:

@@ -22,10 +22,10 @@ def read_metrics(path: Path) -> list[dict]:
 
 
 def plot_metrics(path: Path, png: Path, title: str = "") -> Path | None:
-    import matplotlib
+    import matplotlib  # plots only: matplotlib is slow to import, and only the pictures need it
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # plots only
 
     rows = read_metrics(path)
     if not rows:

@@ -166,3 +166,22 @@ class TrainConfig:
                              "(train one with configs/quick_joint_decoder.yaml)")
         if self.data.flip_robot and self.model.mode != "cyclegan":
             raise ValueError("data.flip_robot: flipping joint-labelled robot images would break their labels")
+
+
+# Keys earlier versions wrote into every run's config and checkpoint, since removed with the options no config used.
+# A recorded config that holds one at its old default reads as it did; one that used it is refused, by name.
+RETIRED = {("model", "encoder_members"): 1, ("loss", "lambda_label"): 0.0, ("loss", "robot_label_mask"): False,
+           ("loss", "robot_label_person_elbow"): "midpoint", ("loss", "robot_label_person_moving"): 0.0,
+           ("loss", "robot_label_person_torso"): "flat"}
+
+
+def without_retired(data: dict, where: str) -> dict:
+    """A recorded config (a checkpoint's, a run's) with the retired keys at their old defaults taken out."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
+    for (section, key), default in RETIRED.items():
+        if key in out.get(section, {}):
+            value = out[section].pop(key)
+            if value != default:
+                raise ValueError(f"{where}: {section}.{key} is {value!r}, an option this version no longer has (it "
+                                 f"was removed unused; only {default!r} reads as before)")
+    return out

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -21,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torchvision
 import yaml
+from tqdm import tqdm
 
 import checkpoints as envelope
 import compute
@@ -58,7 +61,6 @@ RUN_FILES = ("checkpoints", "tb", "samples", "metrics.jsonl", "loss_curves.png",
 
 def clear_run(out: Path) -> None:
     """Remove what a training run writes into `out` (train.py --overwrite), and nothing else of the folder."""
-    import shutil
 
     for name in RUN_FILES:
         path = Path(out) / name
@@ -142,6 +144,7 @@ class Trainer:
             fmt.write_text_atomic(self.out / "runtime.json", json.dumps(self.runtime, indent=1) + "\n")
             self._trim_metrics()
             if cfg.log.tensorboard:
+                # TensorBoard is slow to import, and optional (log.tensorboard)
                 from torch.utils.tensorboard import SummaryWriter
 
                 self.writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
@@ -205,8 +208,6 @@ class Trainer:
         return means
 
     def _images(self) -> None:
-        import torchvision
-
         self.model.nets.eval()  # no batch-norm statistics updated by a picture: the run stays exactly resumable
         with self.model.eager():
             vis = self.model.visuals(self._preview)
@@ -230,7 +231,6 @@ class Trainer:
         show = (log.progress if progress is None else progress) and self.ctx.main
         bar = None
         if show:
-            from tqdm import tqdm
 
             bar = tqdm(total=until, initial=self.step, desc=cfg.model.mode, unit="step", dynamic_ncols=True,
                        file=sys.stderr)

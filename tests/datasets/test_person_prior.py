@@ -3,18 +3,7 @@
 import numpy as np
 import pytest
 
-from datasets.person_prior import (
-    FOREARM,
-    UPPER_ARM,
-    PersonPrior,
-    StickPerson,
-    axis_map,
-    body_height,
-    lean_in,
-    moving_silhouette,
-    static_body,
-    twist_in,
-)
+from datasets.person_prior import PersonPrior, StickPerson, body_height, lean_in, static_body, twist_in
 from sim.camera import Camera
 from sim.config import RenderConfig
 
@@ -129,77 +118,3 @@ def test_the_trunk_twists_the_reaching_shoulder_towards_the_hand_by_at_most_its_
     assert np.allclose(twist_in(neck, right, ahead, 0.0), right)
     beside = neck + [0.0, -0.6, -0.5]  # straight out to the shoulder's own side: nothing to turn
     assert np.allclose(twist_in(neck, right, beside, np.radians(30)), right)
-
-
-def test_the_bones_elbow_keeps_a_persons_arm_lengths_and_hangs_down():
-    rng = np.random.default_rng(0)
-    h, shoulder = 1.75, np.array([0.0, -0.18, 1.41])
-    a, b = UPPER_ARM * h, FOREARM * h
-    for hand in (np.array([0.45, -0.2, 1.0]), np.array([0.3, -0.3, 1.2]), np.array([0.5, 0.0, 1.3])):
-        elbow = StickPerson.elbow_ik(shoulder, hand, h, -1.0, rng)
-        assert np.linalg.norm(elbow - shoulder) == pytest.approx(a)
-        assert np.linalg.norm(hand - elbow) == pytest.approx(b)
-        mid = 0.5 * (shoulder + hand)
-        assert elbow[2] < mid[2]  # the elbow hangs below the shoulder-hand line
-    far = shoulder + [1.0, 0.0, -0.3]  # beyond the arm's reach: straight, stretched to the hand
-    elbow = StickPerson.elbow_ik(shoulder, far, h, -1.0, rng)
-    assert np.allclose(elbow, shoulder + a / (a + b) * (far - shoulder))
-    with pytest.raises(ValueError, match="'midpoint' or 'bones'"):
-        PersonPrior([np.ones((8, 8), bool)], None, np.zeros(3), elbow="knee")
-
-
-def test_the_axis_map_turns_and_stretches_along_the_axis_only():
-    pivot, tip, to = np.array([10.0, 20.0]), np.array([10.0, 0.0]), np.array([25.0, 12.0])
-    m = axis_map(pivot, tip, to)
-    move = lambda p: m[:, :2] @ p + m[:, 2]  # noqa: E731
-    assert np.allclose(move(pivot), pivot) and np.allclose(move(tip), to)
-    across = np.array([16.0, 20.0])  # 6 px across the axis, at the pivot
-    assert np.linalg.norm(move(across) - pivot) == pytest.approx(6.0)
-
-
-def test_the_round_and_filled_trunks_keep_a_width_where_the_flat_one_turns_edge_on(camera):
-    size, stand = 128, np.zeros(3)
-    top, foot, hip = camera.project(np.stack([stand + [0, 0, 1.75], stand, stand + [0, 0, 0.53 * 1.75]]))
-    body = np.zeros((size, size), bool)
-    u = int(round(top[0]))
-    body[int(round(top[1])):int(round(foot[1])), u - 5:u + 5] = True  # a standing person, 10 px wide
-    sil, no_robot = np.zeros((size, size, 3), np.uint8), np.zeros((size, size), bool)
-    far = np.array([0.9, 0.0, 0.75])  # low at the table: a full lean, towards the camera's side
-    upper, outs = {}, {}
-    for trunk in ("flat", "round", "filled"):
-        prior = PersonPrior([body], camera, stand, lean=True, trunk=trunk)
-        outs[trunk] = prior.frame(sil, no_robot, far, np.random.default_rng(0))[..., 0] > 0
-        upper[trunk] = int(outs[trunk][:int(hip[1]) - 1].sum())
-    assert upper["round"] > 1.3 * upper["flat"]  # the flat cut-out narrows; the round body does not
-    # filled: the flat cut-out with a torso of a person's width drawn over it
-    assert (outs["filled"] >= outs["flat"]).all() and upper["filled"] > 1.3 * upper["flat"]
-    with pytest.raises(ValueError, match="leant trunk is one of"):
-        PersonPrior([body], camera, stand, trunk="square")
-
-
-def test_against_its_own_median_a_still_body_vanishes_and_the_place_it_left_shows(camera):
-    body = np.zeros((8, 8), bool)
-    body[2:6, 2:4] = True
-    person = np.zeros((8, 8), bool)
-    person[2:6, 3:5] = True  # moved one pixel right
-    shown = moving_silhouette(person, body)
-    assert shown[2:6, 4].all() and shown[2:6, 2].all() and not shown[2:6, 3].any() and shown.sum() == 8
-    # Upright, the static body stays where it is: against its median only the drawn arm shows, all of it (a moving arm
-    # differs from the still torso behind it).
-    size, stand = 128, np.zeros(3)
-    top, foot = camera.project(np.stack([stand + [0, 0, 1.75], stand]))
-    big = np.zeros((size, size), bool)
-    u = int(round(top[0]))
-    big[int(round(top[1])):int(round(foot[1])), u - 5:u + 5] = True
-    sil, no_robot, hand = np.zeros((size, size, 3), np.uint8), np.zeros((size, size), bool), np.array([0.7, -0.3, 1.0])
-    plain = PersonPrior([big], camera, stand).frame(sil, no_robot, hand, np.random.default_rng(0))[..., 0] > 0
-    still = PersonPrior([big], camera, stand, moving=1.0).frame(sil, no_robot, hand, np.random.default_rng(0))
-    still = still[..., 0] > 0
-    r = np.random.default_rng(0)
-    r.integers(1)  # the prior's draw of a body
-    arm = StickPerson(camera, stand).draw(np.zeros((size, size), np.uint8), hand, r, arm_only=True) > 0
-    assert np.array_equal(still, arm) and np.array_equal(plain, arm | big) and (big & ~arm).any()
-    hu, hv = (int(c) for c in camera.project(hand[None])[0])
-    assert still[hv, hu]
-    with pytest.raises(ValueError, match="moving silhouettes is in"):
-        PersonPrior([big], camera, stand, moving=2.0)
