@@ -21,7 +21,7 @@ model:
   encoder_input: silhouette
 loss:
   lambda_robot_label: 1.0  # J_E reads 16 labelled robot silhouettes per step, changed in shape (0-2 px, cut-outs)
-  # 30% of them made to look like the person (datasets/person_prior.py): the robot erased, the person's static body
+  # 30% of them made to look like the person (translation/person_prior.py): the robot erased, the person's static body
   # from an unlabelled train video laid in, its trunk leant in from the hips as far as an arm of a person's
   # proportions needs to reach the robot's TCP, the arm drawn to it; no human label. Upright and on half of them,
   # it took make demo's median from 17 to 16 cm and its p90 from 31 to 35; leant in, on 30%, to 12.4 cm (p90 26.3)

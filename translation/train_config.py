@@ -74,7 +74,7 @@ class LossConfig:
     robot_label_batch: int = 16
     robot_label_augment: int = 2
     # With encoder_input: silhouette, this share of those robot silhouettes is made to look like the person
-    # (datasets/person_prior.py): the robot erased (render mask), the static body of one of data.human's unlabelled
+    # (translation/person_prior.py): the robot erased (render mask), the static body of one of data.human's unlabelled
     # videos laid in, and an arm of a person's proportions drawn from a shoulder to the robot's TCP; the label stays
     # the robot's joints. Needs the robot dataset's masks, and the person standing where the scene says.
     robot_label_person: float = 0.0

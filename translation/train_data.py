@@ -16,7 +16,7 @@ When J_E reads silhouettes (`model.encoder_input: silhouette`), a batch also hol
 `loss.lambda_robot_label`, it holds `label_robot` (robot frames for J_E, silhouettes or frames as J_E reads them)
 and `label_joints`, a second robot draw of `loss.robot_label_batch` frames (silhouettes changed in shape here,
 from the batch's own generator, so that resumed runs draw the same; a share `loss.robot_label_person` of them turned
-into the person's static body with an arm drawn to the robot's TCP, datasets/person_prior.py).
+into the person's static body with an arm drawn to the robot's TCP, translation/person_prior.py).
 """
 
 from __future__ import annotations
@@ -29,13 +29,13 @@ import torch
 from datasets import format as fmt
 from datasets.format import dataset_scene
 from datasets.human_demos import load_truth
-from datasets.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
 from datasets.robot_frames import RobotFrames
 from datasets.sequences import Sequence, image_files, open_sequences
 from datasets.transforms import Preprocess, Silhouette, silhouette_augment
 from robot.ur_ik import tcp_position
 from sim.camera import Camera, workspace_crop
 from sim.stage import RobotStage
+from translation.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
 from translation.train_config import TrainConfig
 
 

@@ -1,11 +1,11 @@
-"""datasets.person_prior: the person's static body and an arm drawn to a known point, on a real scene camera."""
+"""translation.person_prior: the person's static body and an arm drawn to a known point, on a real scene camera."""
 
 import numpy as np
 import pytest
 
-from datasets.person_prior import PersonPrior, StickPerson, body_height, lean_in, static_body, twist_in
 from sim.camera import Camera
 from sim.config import RenderConfig
+from translation.person_prior import PersonPrior, StickPerson, body_height, lean_in, static_body, twist_in
 
 
 @pytest.fixture(scope="module")
