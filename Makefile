@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 DEMO_DIR ?= data/demo
 
-.PHONY: install demo demo-lane-joint demo-lane-pose test bench bench-joint lint clean
+.PHONY: install demo demo-lane-joint demo-lane-pose test bench bench-joint bench-lerobot lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -134,6 +134,11 @@ bench-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
 		--row "no_person_prior=configs/quick_joint.yaml --loss.robot_label_person=0" \
 		--row "rgb_encoder=configs/quick_joint.yaml --model.encoder_input=rgb --loss.robot_label_person=0" \
 		--runs $(RUNS)/bench --out bench/results/joint_route.json
+
+# After make demo: its converted test demos as a LeRobot dataset, read back by LeRobot's own reader
+# (lerobot-dataset==0.4.4 in .venv-lerobot/, made on first use) and compared frame by frame.
+bench-lerobot: $(RUNS)/converted/index.json
+	$(PY) bench/lerobot_check.py --converted $(RUNS)/converted --out bench/results/lerobot_check.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -7,6 +7,7 @@
     python convert.py --checkpoint CKPT --input demo.mp4 --out converted/ --videos=false  # the trajectory only
     python convert.py --checkpoint CYCLEGAN.pt --input demo.mp4 --out converted/ --images_only=true
     python convert.py --replay converted/demo/trajectory.json --out replay/          # render a trajectory
+    python convert.py --checkpoint CKPT --input data/demo/human --out converted/ --lerobot lerobot_ds/  # + a dataset
     python convert.py --route pose --input data/demo/human --out converted_pose/     # the pose route
     python convert.py --route pose --input demo.mp4 --camera camera.yaml --out converted_pose/ --estimator mediapipe
     python convert.py --route pose --mapping cycleae [--checkpoint CAE.pt] --input demo.mp4 --camera camera.yaml ...
@@ -43,7 +44,7 @@ from tqdm import tqdm
 import compute
 import typed_config
 from checkpoints import CheckpointError
-from conversion import outputs
+from conversion import lerobot, outputs
 from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence, write_index
 from conversion.pose_route import PoseRoute
@@ -97,6 +98,11 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, ConvertOptions]:
     p.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:1, ...")
     p.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"],
                    help="auto: bf16 where this device runs it natively (AMX, AVX512-BF16, CUDA), else fp32")
+    p.add_argument("--lerobot", type=Path, help="also write the converted demos as a LeRobot dataset (v3.0) there "
+                   "(python -m conversion lerobot)")
+    p.add_argument("--task", default="pick up the block and place it", help="with --lerobot: the task description")
+    p.add_argument("--lerobot-images", default="render", choices=["render", "translated", "both"],
+                   help="with --lerobot: the robot re-rendered, G(x), or both")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args, settings = typed_config.parse_with_settings(p, argv)
     try:
@@ -271,9 +277,20 @@ def main(argv: list[str] | None = None) -> int:
     args, opts = parse(sys.argv[1:] if argv is None else argv)
     try:
         compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
+        if args.lerobot is not None:  # refused before anything is converted
+            lerobot.check_out(args.lerobot)
         with output_lock(args.out, "convert.py"):
             fmt.check_writable(args.out)
-            return replay(args, opts) if args.replay is not None else convert(args, opts)
+            if args.replay is not None:
+                return replay(args, opts)
+            code = convert(args, opts)
+        if code == 0 and args.lerobot is not None:
+            with output_lock(args.lerobot, "convert.py --lerobot"):
+                info = lerobot.export(args.out, args.lerobot, args.task, args.lerobot_images, opts.fps,
+                                      progress=opts.progress)
+            print(f"{args.lerobot}: LeRobot dataset, {info['total_episodes']} episodes, {info['total_frames']} "
+                  f"frames at {info['fps']:g} fps", file=sys.stderr)
+        return code
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
             RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError, OutputLocked,
             PermissionError) as exc:

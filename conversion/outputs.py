@@ -170,9 +170,15 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
     else:
         raise TrajectoryError(f"{path}: expected a trajectory .json, .csv or .npy, found '{suffix}'")
     q = out["q"]
-    if q.ndim != 2 or len(q) == 0 or not np.all(np.isfinite(q)):
-        raise TrajectoryError(f"{path}: expected a non-empty [frames, joints] array of finite angles, found shape "
+    if q.ndim != 2 or len(q) == 0:
+        raise TrajectoryError(f"{path}: expected a non-empty [frames, joints] array of angles, found shape "
                               f"{list(q.shape)}")
+    bad = np.argwhere(~np.isfinite(q))
+    if len(bad):
+        i, j = (int(v) for v in bad[0])
+        joint = out["names"][j] if out["names"] is not None and j < len(out["names"]) else f"column {j}"
+        raise TrajectoryError(f"{path}: frame {i}, {joint}: expected a finite angle in radians, found {q[i, j]} "
+                              f"({len(bad)} such values in all)")
     if out["names"] is not None and q.shape[1] != len(out["names"]):
         raise TrajectoryError(f"{path}: {len(out['names'])} joint names but {q.shape[1]} columns")
     return out

@@ -1,0 +1,110 @@
+"""Our LeRobot datasets, read by LeRobot's own reader: `lerobot-dataset==0.4.4` (LeRobot's dataset code alone) in
+a separate virtual environment, beside torch 2.14.1, opens the dataset `python -m conversion lerobot` writes from
+converted demos, offline; every frame it gives is compared with ours: states, actions, time stamps and indices
+exactly, images against our own decoding of the same video. Prints a table and writes JSON.
+
+    .venv/bin/python bench/lerobot_check.py [--converted runs/converted] [--images both]
+        [--venv .venv-lerobot] [--out bench/results/lerobot_check.json]
+
+The environment is made on first use: `pip install torch==2.14.1 torchvision==0.29.1 lerobot-dataset==0.4.4
+torchcodec==0.17.0` (LeRobot decodes videos with torchcodec: torchvision 0.29 has no video reader left for its
+`pyav` fallback), and torchcodec needs FFmpeg's shared libraries: Debian's libavcodec59 and its kin, installed with
+apt-get when they are missing. `lerobot` itself is not used: its releases pin torch < 2.11.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes.util
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.machine import cpu_name
+from conversion.lerobot import export
+from datasets.format import write_json_atomic
+from datasets.video import read_video
+
+PACKAGES = ["torch==2.14.1", "torchvision==0.29.1", "lerobot-dataset==0.4.4", "torchcodec==0.17.0"]
+FFMPEG = ["libavcodec59", "libavformat59", "libavutil57", "libswscale6", "libswresample4", "libavdevice59",
+          "libavfilter8"]
+
+
+def ensure_env(venv: Path) -> Path:
+    py = venv / "bin" / "python"
+    probe = [str(py), "-c", "import ledataset.datasets.lerobot_dataset, torchcodec.decoders"]
+    if py.is_file() and subprocess.run(probe, capture_output=True, cwd=tempfile.gettempdir()).returncode == 0:
+        return py
+    if ctypes.util.find_library("avcodec") is None:
+        print(f"installing FFmpeg's shared libraries for torchcodec (apt-get: {' '.join(FFMPEG)})", file=sys.stderr)
+        subprocess.run(["apt-get", "install", "-y", "-qq", *FFMPEG], check=True, stdout=subprocess.DEVNULL)
+    if not py.is_file():
+        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    print(f"installing {' '.join(PACKAGES)} into {venv} (about 2 minutes)", file=sys.stderr)
+    subprocess.run([str(py), "-m", "pip", "install", "-q", *PACKAGES], check=True)
+    r = subprocess.run(probe, capture_output=True, text=True, cwd=tempfile.gettempdir())
+    if r.returncode != 0:
+        raise SystemExit(f"{venv}: LeRobot's reader does not import there:\n{r.stderr[-2000:]}")
+    return py
+
+
+def main(converted: Path, images: str, venv: Path, out: Path) -> dict:
+    py = ensure_env(venv)
+    with tempfile.TemporaryDirectory() as tmp:
+        ds = Path(tmp) / "dataset"
+        t0 = time.perf_counter()
+        info = export(converted, ds, images=images, progress=False)
+        export_s = time.perf_counter() - t0
+        dump = Path(tmp) / "read.npz"
+        env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
+        t0 = time.perf_counter()
+        # From a folder outside the checkout: the project's `datasets` package would shadow Hugging Face's.
+        subprocess.run([str(py), str(ROOT / "bench/lerobot_reader.py"), str(ds), str(dump)], check=True, env=env,
+                       cwd=tmp)
+        read_s = time.perf_counter() - t0
+        got = dict(np.load(dump))
+        data = pq.read_table(ds / "data/chunk-000/file-000.parquet").to_pydict()
+        rows = {"codebase_version": str(got["codebase_version"]), "video_backend": str(got["video_backend"]),
+                "frames": int(info["total_frames"]), "episodes": int(info["total_episodes"]),
+                "frames_read": int(len(got["index"])), "fps": float(got["fps"]), "export_s": export_s,
+                "read_s": read_s}
+        for key in ("observation.state", "action"):
+            rows[f"{key}_max_abs_diff"] = float(np.abs(got[key.replace(".", "__")] - np.array(data[key])).max())
+        rows["timestamp_max_abs_diff_s"] = float(np.abs(got["timestamp"] - np.array(data["timestamp"])).max())
+        rows["indices_equal"] = all(np.array_equal(got[k], np.array(data[k]))
+                                    for k in ("episode_index", "frame_index", "index"))
+        for key, feat in info["features"].items():
+            if feat["dtype"] != "video":
+                continue
+            ours = np.stack(list(read_video(ds / f"videos/{key}/chunk-000/file-000.mp4")))
+            theirs = got[key.replace(".", "__")]
+            d = np.abs(theirs.astype(int) - ours[: len(theirs)].astype(int))
+            rows[f"{key}_frames_in_video"] = int(len(ours))
+            rows[f"{key}_mean_abs_diff_255"] = float(d.mean())
+            rows[f"{key}_max_abs_diff_255"] = int(d.max())
+    result = {"machine": cpu_name(), "converted": str(converted), "images": images, "packages": PACKAGES, **rows}
+    write_json_atomic(out, result)
+    print("| check | value |\n|---|---|")
+    for k, v in rows.items():
+        print(f"| {k} | {v:.6g} |" if isinstance(v, float) else f"| {k} | {v} |")
+    print(f"wrote {out}")
+    return result
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--converted", type=Path, default=ROOT / "runs/converted", help="a convert.py output folder")
+    p.add_argument("--images", default="both", choices=["render", "translated", "both"])
+    p.add_argument("--venv", type=Path, default=ROOT / ".venv-lerobot")
+    p.add_argument("--out", type=Path, default=ROOT / "bench/results/lerobot_check.json")
+    a = p.parse_args()
+    main(a.converted, a.images, a.venv, a.out)

@@ -1,0 +1,295 @@
+"""Converted demos -> a LeRobot dataset (format v3.0), the format robot-learning code reads (`LeRobotDataset`).
+
+    python -m conversion lerobot converted/ --out lerobot_ds/ --task "pick up the block and place it"
+
+Every converted demo (a folder `convert.py` wrote: trajectory.json and its videos) becomes one episode:
+- `observation.state` [6] float32: the UR10's joint angles in radians at each frame, named as the URDF names them.
+- `action` [6] float32: the next frame's joint command, the position the arm is sent to next (the last frame holds
+  its own). Absolute joint positions, the convention of LeRobot's position-controlled arms, because a trajectory
+  is a path of positions; a velocity or delta action is one subtraction away and depends on the controller.
+- `observation.images.render` (the robot re-rendered executing the trajectory, render.mp4) and/or
+  `observation.images.translated` (the joint route's G(x), G.mp4): H.264 MP4, all episodes of a camera in one file.
+- `timestamp`, `frame_index`, `episode_index`, `index`, `task_index`.
+No gripper: neither route estimates a grasp, and a gripper column with no measurement behind it would be made up.
+
+The dataset's clock is one frame rate for all episodes (`fps`, by default the demos' source rate). A trajectory
+that conversion slowed down to respect the robot's limits (`time_scale` > 1) keeps its own timing: it is resampled
+at `fps` along its time stamps (joints linearly, frames the nearest), so an episode lasts as long as the robot takes.
+`meta/episodes/` records, per episode, the demo, its source video, the route and what made it (the checkpoint with
+its SHA-256, or the estimator and mapping), beside LeRobot's own columns; `meta/stats.json` holds the statistics
+LeRobot's normalisation reads (min, max, mean, std, count, q01-q99; images per channel in [0, 1]).
+
+The dataset is built under a temporary name beside `--out` and renamed into place when whole; an `--out` that is
+not empty is refused. Bad input names the demo and the frame (a joint that is not a finite angle, a video with fewer
+frames than its trajectory, frames of another size).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from tqdm import tqdm
+
+from conversion import outputs
+from datasets import format as fmt
+from datasets.video import read_video, write_video
+
+CODEBASE_VERSION = "v3.0"
+CHUNKS_SIZE = 1000
+# camera source -> (feature key, the converted file it comes from)
+CAMERAS = {"render": ("observation.images.render", "render.mp4"),
+           "translated": ("observation.images.translated", "G.mp4")}
+IMAGES = {"render": ("render",), "translated": ("translated",), "both": ("render", "translated")}
+QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
+IMAGE_STATS_FRAMES = 2000  # frames per camera the image statistics are computed from (evenly spaced)
+
+
+class ExportError(ValueError):
+    """A converted folder that cannot become an episode, or an --out that cannot take a dataset."""
+
+
+@dataclass
+class Episode:
+    name: str
+    folder: Path
+    q: np.ndarray  # [N, dof] radians at the trajectory's own time stamps
+    t: np.ndarray  # [N] seconds (the trajectory's, slowed where conversion scaled time)
+    names: list[str]
+    source_fps: float
+    meta: dict  # trajectory.json
+
+    def resample(self, fps: float) -> tuple[np.ndarray, np.ndarray]:
+        """(joints [M, dof] at k / fps, the source frame [M] shown at each) for k while k / fps is within it."""
+        n = int(np.floor(self.t[-1] * fps + 1e-3)) + 1  # time_s is rounded to the microsecond
+        times = np.arange(n) / fps
+        q = np.stack([np.interp(times, self.t, self.q[:, j]) for j in range(self.q.shape[1])], axis=1)
+        frame = np.round(np.interp(times, self.t, np.arange(len(self.t)))).astype(int)  # the nearest in time
+        return q, np.clip(frame, 0, len(self.t) - 1)
+
+
+def read_episode(folder: Path) -> Episode:
+    """One converted demo, checked: finite joints, increasing time stamps."""
+    path = folder / "trajectory.json"
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ExportError(f"{path}: expected convert.py's trajectory.json, could not read it ({exc})") from exc
+    traj = outputs.read_trajectory(path)  # checks the kind, the format version and that every angle is finite
+    t = np.asarray(meta.get("time_s") or [], float)
+    if len(t) != len(traj["q"]) or np.any(np.diff(t) <= 0):
+        raise ExportError(f"{path}: expected one increasing time stamp per frame (time_s), found {len(t)} for "
+                          f"{len(traj['q'])} frames")
+    return Episode(folder.name, folder, traj["q"], t, traj["names"], float(meta.get("source_fps") or traj["fps"]),
+                   meta)
+
+
+def converted_folders(converted: Path) -> list[Path]:
+    """The demo folders of a convert.py output, in its index.json's order (else every folder with a trajectory)."""
+    index = converted / "index.json"
+    if index.is_file():
+        entries = fmt.read_json(index, "index").get("sequences", [])
+        folders = [converted / fmt.plain_name(e.get("name"), "a sequence's name", index) for e in entries]
+    else:
+        folders = sorted(p.parent for p in converted.glob("*/trajectory.json"))
+    if not folders:
+        raise ExportError(f"{converted}: expected convert.py's output (an index.json, or folders holding "
+                          "trajectory.json), found none")
+    return folders
+
+
+def _stats(x: np.ndarray, axis=0) -> dict:
+    """LeRobot's per-feature statistics of x [N, ...] over `axis`."""
+    x = np.asarray(x, np.float64)
+    out = {"min": x.min(axis), "max": x.max(axis), "mean": x.mean(axis), "std": x.std(axis),
+           "count": np.array([x.shape[0]])}
+    for q, v in zip(QUANTILES, np.quantile(x, QUANTILES, axis=axis), strict=True):
+        out[f"q{round(q * 100):02d}"] = v
+    return out
+
+
+def _image_stats(frames: np.ndarray) -> dict:
+    """Per-channel statistics in [0, 1] of uint8 frames [N, H, W, 3], shaped [3, 1, 1] as LeRobot keeps them."""
+    s = _stats(frames.reshape(-1, 3).astype(np.float64) / 255.0)
+    return {k: v.reshape(3, 1, 1) for k, v in s.items() if k != "count"} | {"count": np.array([len(frames)])}
+
+
+def _jsonable(stats: dict) -> dict:
+    return {k: {s: np.asarray(v).tolist() for s, v in d.items()} for k, d in stats.items()}
+
+
+def _frames(ep: Episode, camera: str, n_frames: int) -> tuple[Path, list[np.ndarray]]:
+    path = ep.folder / CAMERAS[camera][1]
+    if not path.is_file():
+        raise ExportError(f"{ep.folder}: --images {camera} needs {path.name}, found none (convert with videos)")
+    frames = list(read_video(path))
+    if len(frames) < n_frames:
+        raise ExportError(f"{path}: {len(frames)} frames, fewer than the trajectory's {n_frames} (frame "
+                          f"{len(frames)} is missing): expected one video frame per trajectory frame")
+    return path, frames
+
+
+def _write_table(path: Path, table: pa.Table) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, path)
+
+
+def _hf_features(dof: int) -> bytes:
+    """The `huggingface` schema metadata LeRobot's own writer puts on its data files (the features of each column)."""
+    value = {"dtype": "float32", "_type": "Value"}
+    vec = {"feature": value, "length": dof, "_type": "List"}
+    feats = {"observation.state": vec, "action": vec, "timestamp": value,
+             **{k: {"dtype": "int64", "_type": "Value"} for k in ("frame_index", "episode_index", "index",
+                                                                  "task_index")}}
+    return json.dumps({"info": {"features": feats}}).encode()
+
+
+def _tasks_table(tasks: list[str]) -> pa.Table:
+    """meta/tasks.parquet as pandas writes it: the task strings are the index, `task_index` the one column."""
+    pandas = {"index_columns": ["__index_level_0__"],
+              "column_indexes": [{"name": None, "field_name": None, "pandas_type": "unicode", "numpy_type": "object",
+                                  "metadata": {"encoding": "UTF-8"}}],
+              "columns": [{"name": "task_index", "field_name": "task_index", "pandas_type": "int64",
+                           "numpy_type": "int64", "metadata": None},
+                          {"name": None, "field_name": "__index_level_0__", "pandas_type": "unicode",
+                           "numpy_type": "object", "metadata": None}],
+              "attributes": {}, "creator": {"library": "pyarrow", "version": pa.__version__}}
+    table = pa.table({"task_index": pa.array(range(len(tasks)), pa.int64()),
+                      "__index_level_0__": pa.array(tasks, pa.string())})
+    return table.replace_schema_metadata({b"pandas": json.dumps(pandas).encode()})
+
+
+def check_out(out: Path) -> None:
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        what = "a LeRobot dataset" if (out / "meta" / "info.json").is_file() else "files"
+        raise ExportError(f"{out}: holds {what} already; choose another --out or delete it (a dataset is never "
+                          "written over another)")
+
+
+def export(converted: Path, out: Path, task: str = "pick up the block and place it", images: str = "render",
+           fps: float | None = None, progress: bool = True) -> dict:
+    """Write the LeRobot dataset of every demo under `converted` to `out` (atomically); returns its info.json."""
+    converted, out = Path(converted), Path(out)
+    if images not in IMAGES:
+        raise ExportError(f"--images must be one of {list(IMAGES)}, found {images!r}")
+    if fps is not None and not (np.isfinite(fps) and fps > 0):
+        raise ExportError(f"--fps must be a positive frame rate, found {fps}")
+    check_out(out)
+    episodes = [read_episode(f) for f in converted_folders(converted)]
+    names = episodes[0].names
+    for ep in episodes[1:]:
+        if ep.names != names:
+            raise ExportError(f"{ep.folder}: joints {ep.names}, the first demo's are {names}: one dataset is one "
+                              "robot")
+    if fps is None:
+        rates = sorted({ep.source_fps for ep in episodes})
+        if len(rates) > 1:
+            raise ExportError(f"{converted}: the demos were filmed at {rates} frames/s; a LeRobot dataset has one "
+                              "clock: give --fps N")
+        fps = rates[0]
+    cams = IMAGES[images]
+    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        info = _write(episodes, tmp, task, cams, float(fps), names, progress)
+        if out.exists():
+            out.rmdir()  # empty (check_out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return info
+
+
+def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...], fps: float, names: list[str],
+           progress: bool) -> dict:
+    dof = len(names)
+    states, actions, ep_rows, index = [], [], [], 0
+    video_frames: dict[str, list[np.ndarray]] = {c: [] for c in cams}
+    sizes: dict[str, tuple[int, int]] = {}
+    for e, ep in enumerate(tqdm(episodes, desc="episodes", unit="demo", disable=not progress)):
+        q, shown = ep.resample(fps)
+        n = len(q)
+        row = {"episode_index": e, "tasks": [task], "length": n, "data/chunk_index": 0, "data/file_index": 0,
+               "dataset_from_index": index, "dataset_to_index": index + n}
+        for cam in cams:
+            key = CAMERAS[cam][0]
+            path, frames = _frames(ep, cam, len(ep.q))
+            size = frames[0].shape[:2]
+            if sizes.setdefault(cam, size) != size:
+                raise ExportError(f"{path}: frames of {size[1]}x{size[0]}, the first demo's {CAMERAS[cam][1]} are "
+                                  f"{sizes[cam][1]}x{sizes[cam][0]}: one camera key has one frame size")
+            start = len(video_frames[cam]) / fps
+            video_frames[cam].extend(frames[i] for i in shown)
+            row.update({f"videos/{key}/chunk_index": 0, f"videos/{key}/file_index": 0,
+                        f"videos/{key}/from_timestamp": start, f"videos/{key}/to_timestamp": start + n / fps})
+        action = np.concatenate([q[1:], q[-1:]])
+        states.append(q.astype(np.float32))
+        actions.append(action.astype(np.float32))
+        route = "pose" if "pose_route" in ep.meta else "joint"
+        made_by = ep.meta.get("pose_route") or {k: v for k, v in (ep.meta.get("checkpoint") or {}).items()
+                                               if k in ("path", "sha256", "mode", "step")}
+        ep_stats = {"observation.state": _stats(q), "action": _stats(action),
+                    "timestamp": _stats((np.arange(n) / fps)[:, None])}
+        row.update({f"stats/{k}/{s}": np.asarray(v).tolist() for k, d in ep_stats.items() for s, v in d.items()})
+        row.update({"meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
+                    "h2r/demo": ep.name, "h2r/source": (ep.meta.get("source") or {}).get("path", ""),
+                    "h2r/route": route, "h2r/made_by": json.dumps(made_by, sort_keys=True),
+                    "h2r/time_scale": float(ep.meta.get("time_scale") or 1.0)})
+        ep_rows.append(row)
+        index += n
+    state, action = np.concatenate(states), np.concatenate(actions)
+    total = len(state)
+    ep_index = np.concatenate([np.full(len(s), e) for e, s in enumerate(states)])
+    frame_index = np.concatenate([np.arange(len(s)) for s in states])
+    timestamp = (frame_index / fps).astype(np.float32)
+    vec = pa.list_(pa.float32(), dof)
+    data = pa.table({"observation.state": pa.FixedSizeListArray.from_arrays(pa.array(state.reshape(-1)), dof),
+                     "action": pa.FixedSizeListArray.from_arrays(pa.array(action.reshape(-1)), dof),
+                     "timestamp": pa.array(timestamp, pa.float32()),
+                     "frame_index": pa.array(frame_index, pa.int64()),
+                     "episode_index": pa.array(ep_index, pa.int64()),
+                     "index": pa.array(np.arange(total), pa.int64()),
+                     "task_index": pa.array(np.zeros(total, np.int64), pa.int64())})
+    assert data.schema.field("action").type == vec
+    _write_table(root / "data/chunk-000/file-000.parquet", data.replace_schema_metadata({b"huggingface":
+                                                                                         _hf_features(dof)}))
+    _write_table(root / "meta/episodes/chunk-000/file-000.parquet", pa.Table.from_pylist(ep_rows))
+    _write_table(root / "meta/tasks.parquet", _tasks_table([task]))
+    stats = {"observation.state": _stats(state), "action": _stats(action), "timestamp": _stats(timestamp[:, None]),
+             **{k: _stats(v[:, None]) for k, v in (("frame_index", frame_index), ("episode_index", ep_index),
+                                                   ("index", np.arange(total)), ("task_index", np.zeros(total)))}}
+    features = {"observation.state": {"dtype": "float32", "shape": [dof], "names": names},
+                "action": {"dtype": "float32", "shape": [dof], "names": names}}
+    for cam in cams:
+        key = CAMERAS[cam][0]
+        frames = video_frames[cam]
+        path = root / f"videos/{key}/chunk-000/file-000.mp4"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_video(path, iter(frames), fps)
+        pick = np.linspace(0, len(frames) - 1, min(IMAGE_STATS_FRAMES, len(frames))).round().astype(int)
+        stats[key] = _image_stats(np.stack([frames[i] for i in pick]))
+        h, w = sizes[cam]
+        features[key] = {"dtype": "video", "shape": [h, w, 3], "names": ["height", "width", "channels"],
+                         "info": {"video.height": h, "video.width": w, "video.codec": "h264",
+                                  "video.pix_fmt": "yuv420p", "video.is_depth_map": False, "video.fps": fps,
+                                  "video.channels": 3, "has_audio": False}}
+    features["timestamp"] = {"dtype": "float32", "shape": [1], "names": None}
+    for k in ("frame_index", "episode_index", "index", "task_index"):
+        features[k] = {"dtype": "int64", "shape": [1], "names": None}
+    fmt.write_json_atomic(root / "meta/stats.json", _jsonable(stats))
+    info = {"codebase_version": CODEBASE_VERSION, "robot_type": episodes[0].meta.get("robot") or "ur10",
+            "total_episodes": len(episodes), "total_frames": total, "total_tasks": 1, "chunks_size": CHUNKS_SIZE,
+            "data_files_size_in_mb": 100, "video_files_size_in_mb": 200, "fps": fps,
+            "splits": {"train": f"0:{len(episodes)}"},
+            "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
+            "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4" if cams else None,
+            "features": features}
+    fmt.write_json_atomic(root / "meta/info.json", info)
+    return info
