@@ -79,8 +79,9 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, ConvertOptions]:
                    "mediapipe)")
     p.add_argument("--estimator-checkpoint", type=Path, default=DEFAULT_ESTIMATOR,
                    help="pose route: the synthetic estimator (python -m pose train)")
-    p.add_argument("--mapping", choices=["retarget", "cycleae"],
-                   help="pose route: metric retargeting (the default) or the CycleAutoencoder")
+    p.add_argument("--mapping", choices=["retarget", "cycleae", "body"],
+                   help="pose route: metric retargeting through the camera (the default), the CycleAutoencoder, or "
+                   "body: the hand relative to the shoulder, scaled to the robot's reach, no camera needed")
     p.add_argument("--camera", type=Path, help="pose route: the camera file (YAML/JSON; default: the demos "
                    "dataset's manifest)")
     p.add_argument("--input", type=Path, help="a video, a folder of frames, a folder of videos, or a demos dataset")
@@ -177,22 +178,31 @@ def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
     """The pose route for this input: camera, scene, estimator and mapping, all checked before any work."""
 
     is_demos = (args.input / fmt.MANIFEST).is_file()
+    body = args.mapping == "body"
     if args.camera is not None:
         calib = calibration.from_file(args.camera)
     elif is_demos:
         calib = calibration.from_manifest(args.input)
+    elif body:
+        calib = None  # the body mapping needs no camera: the hand relative to the person's own shoulder
     else:
         raise calibration.CalibrationError(
             f"{args.input}: the pose route maps the person into the robot's world and needs the camera that filmed "
-            "it; give --camera FILE (YAML or JSON: width, height and eye/target/fov_deg or K and camera_T_world; "
-            "see pose/calibration.py)")
+            "it; give --camera FILE (pose/calibration.py: a look-at or calibrated YAML/JSON, an OpenCV or ROS "
+            "calibration; python -m camera calibrate makes one), or map the hand relative to the shoulder with no "
+            "camera: --mapping body")
     rcfg = typed_config.load(RenderConfig, args.scene) if args.scene is not None else \
         dataset_scene(args.input if is_demos else None)[0]
     if args.robot and args.robot != rcfg.robot.name:
         raise typed_config.ConfigError(f"the pose route maps to the scene's robot '{rcfg.robot.name}', not "
                                        f"'{args.robot}'")
     estimator = args.estimator
-    if estimator == "auto":  # the synthetic estimator where it knows the camera, else MediaPipe
+    if body and estimator == "synthetic":
+        raise EstimatorError("--mapping body reads MediaPipe's body-centred landmarks: use --estimator mediapipe "
+                             "(or auto)")
+    if estimator == "auto" and body:
+        estimator = "mediapipe"
+    elif estimator == "auto":  # the synthetic estimator where it knows the camera, else MediaPipe
         estimator = "mediapipe"
         if args.estimator_checkpoint is not None and args.estimator_checkpoint.is_file():
             synthetic = SyntheticEstimator(args.estimator_checkpoint)
@@ -208,8 +218,8 @@ def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
     except BaseException:
         stage.close()
         raise
-    print(f"pose route: estimator {route.estimator.name}, mapping {args.mapping}, camera {calib.source}",
-          file=sys.stderr)
+    print(f"pose route: estimator {route.estimator.name}, mapping {args.mapping}, camera "
+          f"{calib.source if calib is not None else 'none (the body mapping)'}", file=sys.stderr)
     return route, stage, typed_config.to_dict(rcfg)
 
 
@@ -220,6 +230,8 @@ def _convert(args: argparse.Namespace, opts: ConvertOptions, seqs, route: Route,
             r = convert_sequence(route, seq, args.out / seq.name, opts, stage, scene)
             results.append(r)
             print(_report(r), file=sys.stderr)
+            for warning in diagnose(r, getattr(route, "mapping", None)):
+                print(warning, file=sys.stderr)
     finally:
         if stage is not None:
             stage.close()
@@ -236,6 +248,34 @@ def _report(r: dict) -> str:
         flagged = ", ".join(f"{k} {v}" for k, v in r["flagged"].items() if v) or "no frame flagged"
         line += f"; time scale {r['time_scale']:.2f}; {flagged}"
     return line
+
+
+# When the pose route flags most frames, the likely reason and what to try (printed after the sequence's line).
+DIAGNOSES = {
+    "unreachable": "the person's hand is mapped outside the UR10's reach in most frames: the camera file probably "
+                   "does not place the camera in the robot's frame (z up, metres, the robot base at the origin), or "
+                   "the person stands elsewhere than stand_position. Calibrate the camera where it films "
+                   "(python -m camera calibrate --images ... --board-image ... --board-origin X,Y,Z) and set "
+                   "stand_position to where the person stands, or map the hand relative to the person's shoulder "
+                   "with no camera: --mapping body",
+    "unreachable/body": "the hand, scaled to the robot's reach from the person's shoulder, is outside the UR10's "
+                        "reach in most frames: an arm held out to the side, raised or behind the body has no "
+                        "tabletop pose; the body mapping suits a person reaching forward and down, as at a table",
+    "no_person": "no person was found in most frames: the person may be too small or cut off in the frame, or the "
+                 "estimator is the synthetic one on a real video (use --estimator mediapipe)",
+}
+
+
+def diagnose(r: dict, mapping: str | None = None, share: float = 0.5) -> list[str]:
+    """Warnings for a converted sequence whose frames are mostly `unreachable` or `no_person` (the reason depends
+    on the pose route's mapping)."""
+    out = []
+    for flag in ("unreachable", "no_person"):
+        why = DIAGNOSES.get(f"{flag}/{mapping}", DIAGNOSES[flag])
+        n = r.get("flagged", {}).get(flag, 0)
+        if r.get("frames") and n > share * r["frames"]:
+            out.append(f"warning: {r['name']}: {n} of {r['frames']} frames {flag}: {why}")
+    return out
 
 
 def replay(args: argparse.Namespace, opts: ConvertOptions) -> int:
@@ -294,7 +334,15 @@ def main(argv: list[str] | None = None) -> int:
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
             RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError, OutputLocked,
             PermissionError) as exc:
+        if fmt.out_of_space(exc):  # av's "No space left" is an OSError subclass that ValueError does not catch
+            print(f"error: {fmt.no_space_message(args.out)}", file=sys.stderr)
+            return 2
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if not fmt.out_of_space(exc):
+            raise
+        print(f"error: {fmt.no_space_message(args.out)}", file=sys.stderr)
         return 2
 
 

@@ -94,6 +94,12 @@ def main(argv: list[str] | None = None) -> int:
             OutputLocked, PermissionError, RunExists) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        if not fmt.out_of_space(exc):
+            raise
+        print(f"error: {fmt.no_space_message(args.out or Path('runs') / (args.config.stem if args.config else 'run'))}",
+              file=sys.stderr)
+        return 2
     finally:
         distributed.shutdown()
     if ctx is None or ctx.main:

@@ -16,6 +16,7 @@ before the kinds had their own tags carry `h2r_translation_checkpoint` with thei
 
 from __future__ import annotations
 
+import errno
 import os
 import pickle
 import struct
@@ -50,6 +51,12 @@ def save(path: Path, payload: dict, kind: str) -> Path:
     try:
         torch.save({"format_version": FORMAT_VERSION, "kind": kind, **payload}, tmp)
         os.replace(tmp, path)
+    except RuntimeError as exc:
+        tmp.unlink(missing_ok=True)
+        # torch's zip writer reports a short write (a full disk) only as "enforce fail ... unexpected pos"
+        if "unexpected pos" in str(exc) or "file write failed" in str(exc):
+            raise OSError(errno.ENOSPC, f"{path}: the checkpoint could not be written whole (no space left)") from exc
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -201,6 +201,11 @@ def export(converted: Path, out: Path, task: str = "pick up the block and place 
         if out.exists():
             out.rmdir()  # empty (check_out)
         os.replace(tmp, out)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if fmt.out_of_space(exc):
+            raise ExportError(fmt.no_space_message(out)) from exc
+        raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

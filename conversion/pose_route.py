@@ -19,7 +19,7 @@ import numpy as np
 
 from conversion.route import RouteOutput
 from pose.estimators import Landmarks, load_estimator
-from pose.mapping import CycleAEMapping, builtin_cycleae, fill_missing, retarget
+from pose.mapping import CycleAEMapping, body_targets, builtin_cycleae, fill_missing, retarget
 from sim.skeleton import KEYPOINTS
 
 # Skeleton edges drawn on the input frames (KEYPOINTS names).
@@ -66,7 +66,7 @@ class PoseRoute:
 
     def identity(self) -> dict:
         out = {"route": "pose", "estimator": self.estimator.name, "mapping": self.mapping,
-               "camera": self.calib.to_dict()}
+               "camera": self.calib.to_dict() if self.calib is not None else None}
         if getattr(self.estimator, "path", None) is not None:
             out["estimator_checkpoint"] = str(self.estimator.path)
         if self.cae is not None:
@@ -79,8 +79,13 @@ class PoseRoute:
 
     def joints_from(self, lm: Landmarks, source: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """(joints [N, dof] radians, flags) from landmarks."""
-        world, no_person = fill_missing(lm, source)
-        if self.mapping == "retarget":
+        world, no_person = fill_missing(lm, source, "body" if self.mapping == "body" else "world")
+        if self.mapping == "body":  # the hand as targets in the robot's world, through the same IK
+            targets = body_targets(world, self.stage.base_pose()[:3, 3])
+            world = np.zeros_like(world)
+            world[:, KEYPOINTS.index("right_hand")] = targets
+            q, unreachable = retarget(world, self.stage)
+        elif self.mapping == "retarget":
             q, unreachable = retarget(world, self.stage)
         else:
             q, unreachable = self.cae.map(world), np.zeros(len(world), bool)

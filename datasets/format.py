@@ -5,10 +5,13 @@ Writers and readers both import from here, so a path is spelled once.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import io
 import json
 import math
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -188,6 +191,52 @@ def inside(child: Path, parent: Path, what: str) -> Path:
         raise DatasetFormatError(f"{what}: {child} resolves to {real}, outside {root}; refused before anything is "
                                  "written")
     return real
+
+
+# Writes refused for want of room: the disk full, the user's quota, or the process's file-size limit.
+NO_SPACE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
+
+
+def out_of_space(exc: BaseException | None) -> bool:
+    """Whether `exc` (or an exception it was raised from) is a write refused for want of room."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, OSError) and exc.errno in NO_SPACE_ERRNOS:
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def no_space_message(folder: Path, what: str = "--out") -> str:
+    """The one message of every command that ran out of room writing `folder`."""
+    probe = Path(folder)
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    try:
+        free = f"{shutil.disk_usage(probe).free / 2**20:.1f} MB free there now"
+    except OSError:
+        free = "its free space unknown"
+    return (f"{folder}: out of disk space writing it ({free}); free some space or give {what} on another disk. "
+            "What was being written was under a temporary name and is removed; what was finished before is kept")
+
+
+@contextlib.contextmanager
+def temporaries_removed_when_full(folder: Path):
+    """Around a writer of `folder` that holds its lock (so no `.<name>.tmp-PID` entry is another run's): when the
+    disk fills, every temporary entry in `folder` and its sub-folders (the workers' unfinished shards or demos) is
+    removed before the error goes on, so the space comes back and nothing half-written stays."""
+    try:
+        yield
+    except OSError as exc:
+        if out_of_space(exc):
+            folder = Path(folder)
+            for stale in [*folder.glob(".*.tmp-*"), *folder.glob("*/.*.tmp-*")]:
+                if stale.is_dir() and not stale.is_symlink():
+                    shutil.rmtree(stale, ignore_errors=True)
+                else:
+                    stale.unlink(missing_ok=True)
+        raise
 
 
 def check_writable(folder: Path) -> None:

@@ -214,6 +214,28 @@ def _summarise(acc: dict[str, list], demos: list[Demo]) -> tuple[dict, dict]:
     return {"frames": float(sum(len(d.frames) for d in demos)), **summarise(cat)}, cat
 
 
+# Metrics that need more than one frame: (key prefix, frames needed, in one demo or over all, what is measured).
+NEEDS_FRAMES = (("flicker_", 2, "demo", "consecutive frames"), ("mean_abs_dq_rad", 2, "demo", "consecutive frames"),
+                ("mean_abs_jerk_rad_s3", 4, "demo", "a third difference over 4 frames"),
+                ("kid", 2, "all", "two sets of at least 2 frames"))
+
+
+def _explain_missing(m: dict, absent: dict, demos: list[Demo]) -> dict:
+    """Every metric left without a value says why in `absent` (under its own key when its group has no reason);
+    values that are not finite (KID of too few frames) become None with the same reason."""
+    have = {"demo": max((len(d.frames) for d in demos), default=0), "all": sum(len(d.frames) for d in demos)}
+    for key, value in list(m.items()):
+        if value is not None and np.isfinite(value):
+            continue
+        m[key] = None
+        for prefix, n, over, what in NEEDS_FRAMES:
+            if key.startswith(prefix) and have[over] < n:
+                where = "a demo of at least" if over == "demo" else "at least"
+                found = "the longest has" if over == "demo" else "the demos have"
+                absent.setdefault(key, f"needs {what}: {where} {n} frames, {found} {have[over]}")
+    return absent
+
+
 def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: dict, batch_size: int = 32,
                    progress: bool = True, label: str = "",
                    median_background: bool = False) -> tuple[dict, dict, list[DemoResult]]:
@@ -286,7 +308,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
         absent["judge_error"] = notes.get("truth", "no ground truth")
     if demos[0].reference is None:
         absent["images"] = notes.get("reference", "no reference renders")
-    return m, absent, results
+    return m, _explain_missing(m, absent, demos), results
 
 
 def evaluate_route(route: PoseRoute, demos: list[Demo], ctx: Context, notes: dict, progress: bool = True,
@@ -327,7 +349,7 @@ def evaluate_route(route: PoseRoute, demos: list[Demo], ctx: Context, notes: dic
         absent["estimator"] = notes.get("truth", "no ground truth")
     if demos[0].reference is None:
         absent["images"] = notes.get("reference", "no reference renders")
-    return m, absent, results
+    return m, _explain_missing(m, absent, demos), results
 
 
 def reference_floor(demos: list[Demo], ctx: Context) -> tuple[dict, dict]:

@@ -99,17 +99,20 @@ def _value(metrics: dict, key: str) -> float | None:
     return None if v is None or not np.isfinite(v) else v
 
 
+def _csv(value) -> str:
+    """A metric's CSV cell: empty where there is no value (never 'nan')."""
+    return "" if value is None or not np.isfinite(value) else f"{value:.6g}"
+
+
 def write_csv(path: Path, models: list[dict], reference: dict) -> None:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     keys = ["frames"] + [k for k, *_ in METRICS]
     w.writerow(["model", "checkpoint", *keys])
     for m in models:
-        w.writerow([m["name"], m["checkpoint"], *("" if m["metrics"].get(k) is None else f"{m['metrics'][k]:.6g}"
-                                                  for k in keys)])
+        w.writerow([m["name"], m["checkpoint"], *(_csv(m["metrics"].get(k)) for k in keys)])
     if reference:
-        w.writerow(["reference renders", "", *("" if reference.get(k) is None else f"{reference[k]:.6g}"
-                                               for k in keys)])
+        w.writerow(["reference renders", "", *(_csv(reference.get(k)) for k in keys)])
     fmt.write_text_atomic(path, buf.getvalue())
 
 
@@ -225,8 +228,8 @@ def demo_video(path: Path, demo, r, height: int = 192) -> None:
 def _cell(metrics: dict, absent: dict, key: str, group: str, digits: int, best: bool) -> str:
     v = _value(metrics, key)
     if v is None:
-        why = absent.get(group) or ("not defined for this model" if key.endswith("_J") or "render" in key
-                                    else "not computed")
+        why = absent.get(key) or absent.get(group) or (
+            "not defined for this model" if key.endswith("_J") or "render" in key else "not computed")
         return f'<td class="absent" title="{html.escape(why)}">&mdash;</td>'
     return f'<td{" class=best" if best else ""}>{v:.{digits}f}</td>'
 

@@ -4,7 +4,13 @@ and where the person stands.
 Two sources, never the ground truth:
 - a human-demos dataset: its manifest's render config (`camera` and `size`), the camera the frames were rendered
   with (`from_manifest`);
-- a user's file, YAML or JSON (`from_file`), in either of two forms:
+- a user's file (`from_file`): this project's camera file (`kind: h2r_camera`, what `python -m camera calibrate`
+  writes), the look-at or calibrated form below (YAML or JSON), an OpenCV `cv2.FileStorage` calibration
+  (`%YAML:1.0` with `camera_matrix` and `distortion_coefficients`, as OpenCV's calibration sample writes), or a ROS
+  `camera_info` YAML (`camera_matrix` and `distortion_coefficients` as rows/cols/data). OpenCV and ROS files hold
+  the intrinsics only: the camera's pose in the robot's frame comes with them as `camera_T_world` (or
+  `world_T_camera`) and `stand_position` keys added to the file, or from `python -m camera calibrate --board-image`.
+  The forms:
 
       # the render config's look-at form (configs/render/default.yaml, section camera)
       width: 1280
@@ -19,8 +25,12 @@ Two sources, never the ground truth:
       width: 1280
       height: 720
       K: [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
+      distortion: [k1, k2, p1, p2, k3]  # optional: OpenCV's lens distortion coefficients (4, 5, 8, 12 or 14)
       camera_T_world: [[...4 x 4...]]   # or world_T_camera
       stand_position: [0.0, 0.0]
+
+Lens distortion is applied where pixels meet rays: `project` distorts, `backproject` undistorts the pixels first
+(cv2.undistortPoints), so the estimators read keypoints off the frames as filmed.
 
 The world frame is the robot's: z up, metres, the robot base (and by default the person) at the origin, the table
 along +x. A file in any other frame would put the robot somewhere else; that is the point of calibrating.
@@ -32,6 +42,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 import yaml
 
@@ -42,8 +53,11 @@ from sim.camera import Camera
 from sim.config import RenderConfig
 
 _LOOK_AT = {"eye", "target", "up", "fov_deg"}
-_MATRIX = {"K", "camera_T_world", "world_T_camera"}
+_MATRIX = {"K", "camera_T_world", "world_T_camera", "distortion"}
 _COMMON = {"width", "height", "stand_position"}
+_OURS = {"kind", "format_version", "reprojection_error_px", "board"}  # what `python -m camera calibrate` adds
+KIND, FORMAT_VERSION = "h2r_camera", 1
+DISTORTION_SIZES = (4, 5, 8, 12, 14)  # the lengths OpenCV accepts
 
 
 class CalibrationError(ValueError):
@@ -58,6 +72,7 @@ class Calibration:
     height: int
     stand_position: tuple[float, float] = (0.0, 0.0)
     source: str = ""
+    distortion: tuple[float, ...] = ()  # OpenCV's (k1, k2, p1, p2[, k3, ...]); () for none
 
     def for_image(self, width: int, height: int) -> Calibration:
         """The same camera for frames resized to `width` x `height` (the aspect ratio must be the file's)."""
@@ -68,7 +83,9 @@ class Calibration:
                                    f"video's frames are {width}x{height} (another aspect ratio): give the camera "
                                    "of this video")
         s = np.diag([width / self.width, height / self.height, 1.0])
-        return Calibration(s @ self.K, self.camera_T_world, width, height, self.stand_position, self.source)
+        # distortion acts on normalised coordinates, which resizing the image does not change
+        return Calibration(s @ self.K, self.camera_T_world, width, height, self.stand_position, self.source,
+                           self.distortion)
 
     @property
     def eye(self) -> np.ndarray:
@@ -81,15 +98,33 @@ class Calibration:
         return (np.asarray(world, float) @ R.T + t)[..., 2]
 
     def project(self, world: np.ndarray) -> np.ndarray:
-        """Pixels (u, v) [..., 2] of world points [..., 3]."""
+        """Pixels (u, v) [..., 2] of world points [..., 3] (through the lens distortion, where there is one)."""
         R, t = self.camera_T_world[:3, :3], self.camera_T_world[:3, 3]
         cam = np.asarray(world, float) @ R.T + t
+        if any(self.distortion):
+            pts, _ = cv2.projectPoints(cam.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), self.K,
+                                       np.asarray(self.distortion, float))
+            return pts.reshape(*cam.shape[:-1], 2)
         uvw = cam @ self.K.T
         return uvw[..., :2] / uvw[..., 2:3]
 
-    def backproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
-        """World points [..., 3] at pixels `uv` [..., 2] and camera depths `depth` [...]."""
+    def undistort(self, uv: np.ndarray) -> np.ndarray:
+        """Pixels as an ideal pinhole camera with this K would see them (the identity without distortion)."""
         uv = np.asarray(uv, float)
+        if not any(self.distortion):
+            return uv
+        flat = uv.reshape(-1, 1, 2)
+        ok = np.isfinite(flat).all(-1)[:, 0]
+        out = np.full_like(flat, np.nan)
+        if ok.any():
+            out[ok] = cv2.undistortPoints(flat[ok], self.K, np.asarray(self.distortion, float), P=self.K,
+                                          criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12))
+        return out.reshape(uv.shape)
+
+    def backproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """World points [..., 3] at pixels `uv` [..., 2] (as filmed: undistorted first) and camera depths
+        `depth` [...]."""
+        uv = self.undistort(uv)
         rays = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], -1) @ np.linalg.inv(self.K).T
         cam = rays * np.asarray(depth, float)[..., None]
         R, t = self.camera_T_world[:3, :3], self.camera_T_world[:3, 3]
@@ -98,7 +133,18 @@ class Calibration:
     def to_dict(self) -> dict:
         return {"width": self.width, "height": self.height, "K": self.K.tolist(),
                 "camera_T_world": self.camera_T_world.tolist(), "stand_position": list(self.stand_position),
-                "source": self.source}
+                "source": self.source, **({"distortion": list(self.distortion)} if any(self.distortion) else {})}
+
+
+def write_file(calib: Calibration, path: Path, extra: dict | None = None) -> Path:
+    """This project's camera file (`kind: h2r_camera`, YAML), written atomically; `extra` adds keys of _OURS."""
+    body = {"kind": KIND, "format_version": FORMAT_VERSION, "width": calib.width, "height": calib.height,
+            "K": np.round(calib.K, 6).tolist(), "distortion": [round(float(v), 9) for v in calib.distortion],
+            "camera_T_world": np.round(calib.camera_T_world, 9).tolist(),
+            "stand_position": [float(v) for v in calib.stand_position], **(extra or {})}
+    fmt.write_text_atomic(Path(path), "# A camera for h2r (pose/calibration.py): OpenCV's convention, the robot's "
+                          "world frame (z up, metres)\n" + yaml.safe_dump(body, sort_keys=False))
+    return Path(path)
 
 
 def look_at(eye, target, up, fov_deg: float, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
@@ -169,8 +215,70 @@ class _PlainLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def _opencv_file(path: Path) -> dict:
+    """An OpenCV `cv2.FileStorage` calibration (`%YAML:1.0`, `!!opencv-matrix`) as this module's keys."""
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    try:
+        if not fs.isOpened():
+            raise CalibrationError(f"{path}: not a readable OpenCV FileStorage file")
+
+        def node(*names):
+            for name in names:
+                n = fs.getNode(name)
+                if not n.empty():
+                    return n
+            return None
+
+        out: dict = {}
+        for key, names in (("width", ("image_width", "width")), ("height", ("image_height", "height"))):
+            n = node(*names)
+            if n is not None:
+                out[key] = int(n.real())
+        for key, names in (("K", ("camera_matrix", "K", "M1")), ("distortion", ("distortion_coefficients", "D1")),
+                           ("camera_T_world", ("camera_T_world",)), ("world_T_camera", ("world_T_camera",))):
+            n = node(*names)
+            if n is not None:
+                m = n.mat()
+                if m is None:
+                    raise CalibrationError(f"{path}: '{names[0]}' is not an !!opencv-matrix")
+                out[key] = m.reshape(-1).tolist() if key == "distortion" else m.tolist()
+        n = node("stand_position")
+        if n is not None:
+            out["stand_position"] = [n.at(i).real() for i in range(n.size())]
+        if "K" not in out:
+            raise CalibrationError(f"{path}: an OpenCV calibration file without 'camera_matrix'")
+        return out
+    finally:
+        fs.release()
+
+
+def _ros_camera_info(data: dict, path: Path) -> dict:
+    """A ROS `camera_info` YAML (camera_matrix / distortion_coefficients as rows, cols, data) as this module's keys."""
+    def matrix(key, shape=None):
+        m = data[key]
+        if not isinstance(m, dict) or "data" not in m:
+            raise CalibrationError(f"{path}: ROS camera_info '{key}' must hold rows, cols and data, found {m!r}")
+        try:
+            a = np.asarray(m["data"], float)
+            return a.reshape(int(m.get("rows", 1)), int(m.get("cols", a.size))) if shape is None else a.reshape(shape)
+        except (TypeError, ValueError) as exc:
+            raise CalibrationError(f"{path}: ROS camera_info '{key}': {exc}") from exc
+
+    if data.get("distortion_model", "plumb_bob") not in ("plumb_bob", "rational_polynomial"):
+        raise CalibrationError(f"{path}: distortion_model {data['distortion_model']!r}; expected plumb_bob or "
+                               "rational_polynomial (OpenCV's)")
+    out = {"width": data.get("image_width"), "height": data.get("image_height"), "K": matrix("camera_matrix", (3, 3))
+           .tolist()}
+    if "distortion_coefficients" in data:
+        out["distortion"] = matrix("distortion_coefficients").reshape(-1).tolist()
+    for key in ("camera_T_world", "world_T_camera", "stand_position"):
+        if key in data:
+            out[key] = data[key]
+    return out
+
+
 def from_file(path: str | Path) -> Calibration:
-    """A camera file (YAML or JSON; the module docstring gives both forms)."""
+    """A camera file in any of the forms of the module docstring."""
     path = Path(path)
     if not path.is_file():
         raise CalibrationError(f"{path}: expected a camera file (YAML or JSON), found nothing")
@@ -182,13 +290,27 @@ def from_file(path: str | Path) -> Calibration:
     except UnicodeDecodeError as exc:
         raise CalibrationError(f"{path}: not a text file (byte {exc.start} is not UTF-8); expected a camera file in "
                                "YAML or JSON") from exc
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.load(text, _PlainLoader)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        raise CalibrationError(f"{path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'YAML'}: "
-                               f"{str(exc).splitlines()[0]}") from exc
-    if not isinstance(data, dict):
-        raise CalibrationError(f"{path}: expected a mapping of camera keys, found {type(data).__name__}")
+    if text.lstrip().startswith("%YAML:") or "!!opencv-matrix" in text:
+        data = _opencv_file(path)
+    else:
+        try:
+            data = json.loads(text) if path.suffix.lower() == ".json" else yaml.load(text, _PlainLoader)
+        except (json.JSONDecodeError, yaml.YAMLError) as exc:
+            raise CalibrationError(f"{path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'YAML'}: "
+                                   f"{str(exc).splitlines()[0]}") from exc
+        if not isinstance(data, dict):
+            raise CalibrationError(f"{path}: expected a mapping of camera keys, found {type(data).__name__}")
+        if "camera_matrix" in data and "image_width" in data:  # ROS camera_info
+            ros = {"camera_name", "image_width", "image_height", "camera_matrix", "distortion_model",
+                   "distortion_coefficients", "rectification_matrix", "projection_matrix"}
+            extra = sorted(set(data) - ros - {"camera_T_world", "world_T_camera", "stand_position"})
+            if extra:
+                raise CalibrationError(f"{path}: unknown keys {extra} in a ROS camera_info file")
+            data = _ros_camera_info(data, path)
+    if data.get("kind", KIND) != KIND or data.get("format_version", FORMAT_VERSION) != FORMAT_VERSION:
+        raise CalibrationError(f"{path}: kind {data.get('kind')!r} format_version {data.get('format_version')!r}; "
+                               f"this version reads kind {KIND!r} format_version {FORMAT_VERSION}")
+    data = {k: v for k, v in data.items() if k not in _OURS}
     unknown = sorted(set(data) - _LOOK_AT - _MATRIX - _COMMON)
     if unknown:
         raise CalibrationError(f"{path}: unknown keys {unknown}; expected {sorted(_COMMON)} with either "
@@ -218,6 +340,11 @@ def from_file(path: str | Path) -> Calibration:
             raise CalibrationError(f"{path}: 'eye' and 'target' must differ and the view must not be along 'up'")
         K, T = look_at(eye, target, up, float(fov), width, height)
     else:
+        if "K" in data and not ({"camera_T_world", "world_T_camera"} & set(data)):
+            raise CalibrationError(f"{path}: holds the camera's intrinsics (K) but not where it is in the robot's "
+                                   "frame: add exactly one of camera_T_world and world_T_camera (and stand_position), "
+                                   "or make the file with `python -m camera calibrate ... --board-image PHOTO "
+                                   "--board-origin X,Y,Z`")
         if "K" not in data or ("camera_T_world" in data) == ("world_T_camera" in data):
             raise CalibrationError(f"{path}: the calibrated form needs K and exactly one of camera_T_world and "
                                    "world_T_camera")
@@ -234,4 +361,18 @@ def from_file(path: str | Path) -> Calibration:
                                    "row 0 0 0 1)")
         if key == "world_T_camera":
             T = np.linalg.inv(T)
-    return Calibration(K, T, width, height, stand, str(path))
+    dist: tuple[float, ...] = ()
+    if "distortion" in data and data["distortion"] is not None:
+        d = data["distortion"]
+        try:
+            d = np.asarray(d, float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise CalibrationError(f"{path}: 'distortion' must be OpenCV's coefficients (numbers), found "
+                                   f"{d!r}") from exc
+        if len(d) == 0 or not any(d):
+            d = np.zeros(0)
+        elif d.size not in DISTORTION_SIZES or not np.isfinite(d).all():
+            raise CalibrationError(f"{path}: 'distortion' must be {DISTORTION_SIZES[0]}, 5, 8, 12 or 14 finite "
+                                   f"numbers (k1, k2, p1, p2, k3, ...), found {d.size}")
+        dist = tuple(float(v) for v in d)
+    return Calibration(K, T, width, height, stand, str(path), dist)

@@ -48,14 +48,18 @@ class Landmarks:
     score: np.ndarray  # [N] the estimator's confidence that a person is there, in [0, 1]
     found: np.ndarray  # [N] bool
     estimator: str
+    # [N, K, 3] metres in the estimator's own body-centred frame (MediaPipe's world landmarks: origin at the hips,
+    # camera-aligned axes), known without any camera; None where the estimator gives none
+    body: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.found)
 
     @classmethod
     def concat(cls, parts: list[Landmarks]) -> Landmarks:
+        body = np.concatenate([p.body for p in parts]) if all(p.body is not None for p in parts) else None
         return cls(*(np.concatenate([getattr(p, k) for p in parts]) for k in ("uv", "world", "score", "found")),
-                   parts[0].estimator)
+                   parts[0].estimator, body)
 
 
 def _square(frame: np.ndarray) -> tuple[np.ndarray, int, int]:
@@ -151,14 +155,17 @@ class MediaPipeEstimator:
         self.min_side, self.complexity, self.min_confidence = min_side, model_complexity, min_confidence
 
     def estimate(self, frames: Iterable[np.ndarray], calib, batch: int = 64) -> Landmarks:
-        uv, world, score, found = [], [], [], []
-        c = None
+        """The keypoints of every frame. `calib` None (`--mapping body`, no camera file): the world keypoints are
+        unknown (NaN) and `body`, MediaPipe's own metric hip-centred landmarks, is what there is."""
+        uv, world, score, found, body = [], [], [], [], []
+        c, n = None, 0
         with self._pose.Pose(static_image_mode=False, model_complexity=self.complexity,
                              min_detection_confidence=self.min_confidence,
                              min_tracking_confidence=self.min_confidence) as pose:
             for f in frames:
                 h, w = f.shape[:2]
-                if c is None:
+                n += 1
+                if c is None and calib is not None:
                     c = calib.for_image(w, h)
                 s = max(1.0, self.min_side / min(h, w))
                 img = cv2.resize(f, (round(w * s), round(h * s)), interpolation=cv2.INTER_CUBIC) if s > 1 else f
@@ -166,6 +173,7 @@ class MediaPipeEstimator:
                 if r.pose_landmarks is None or r.pose_world_landmarks is None:
                     uv.append(np.full((len(KEYPOINTS), 2), np.nan))
                     world.append(np.full((len(KEYPOINTS), 3), np.nan))
+                    body.append(np.full((len(KEYPOINTS), 3), np.nan))
                     score.append(0.0)
                     found.append(False)
                     continue
@@ -173,15 +181,19 @@ class MediaPipeEstimator:
                 vis = np.array([p.visibility for p in r.pose_landmarks.landmark])
                 wl = np.array([[p.x, p.y, p.z] for p in r.pose_world_landmarks.landmark])
                 k_uv, k_dz = _mp_keypoints(img_lm, wl)
-                hips_uv = img_lm[list(_MP_HIPS)].mean(0)
-                hips_depth = _depth_above_stand(c, hips_uv)
                 uv.append(k_uv)
-                world.append(c.backproject(k_uv, hips_depth + k_dz))
+                body.append(_mp_body(wl))
+                if c is None:
+                    world.append(np.full((len(KEYPOINTS), 3), np.nan))
+                else:
+                    hips_depth = _depth_above_stand(c, img_lm[list(_MP_HIPS)].mean(0))
+                    world.append(c.backproject(k_uv, hips_depth + k_dz))
                 score.append(float(vis[[11, 12, 23, 24]].mean()))
                 found.append(True)
-        if c is None:
+        if n == 0:
             raise EstimatorError("expected frames to estimate the pose on, found none")
-        return Landmarks(np.stack(uv), np.stack(world), np.asarray(score), np.asarray(found), self.name)
+        return Landmarks(np.stack(uv), np.stack(world), np.asarray(score), np.asarray(found), self.name,
+                         np.stack(body))
 
 
 def _mp_keypoints(img_lm: np.ndarray, world_lm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -197,6 +209,17 @@ def _mp_keypoints(img_lm: np.ndarray, world_lm: np.ndarray) -> tuple[np.ndarray,
             idx = list(_MP[name])
             uv[k], dz[k] = img_lm[idx].mean(0), world_lm[idx, 2].mean()
     return uv, dz
+
+
+def _mp_body(world_lm: np.ndarray) -> np.ndarray:
+    """MediaPipe's 33 world landmarks (metres, origin at the hips) -> KEYPOINTS [K, 3] in the same frame."""
+    out = np.zeros((len(KEYPOINTS), 3))
+    for k, name in enumerate(KEYPOINTS):
+        if name == "torso":
+            out[k] = 0.75 * world_lm[[11, 12]].mean(0) + 0.25 * world_lm[list(_MP_HIPS)].mean(0)
+        else:
+            out[k] = world_lm[list(_MP[name])].mean(0)
+    return out
 
 
 def _depth_above_stand(calib, uv: np.ndarray) -> float:

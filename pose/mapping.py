@@ -33,18 +33,29 @@ from robot.assets import cache_root
 from robot.ur_ik import follow_path
 from sim.skeleton import KEYPOINTS
 
-MAPPINGS = ("retarget", "cycleae")
+MAPPINGS = ("retarget", "cycleae", "body")
+# --mapping body: the person's right hand relative to the right shoulder, in the person's own frame (forward, left,
+# up), scaled so that a whole arm measures BODY_REACH metres, from an anchor BODY_ANCHOR above the robot's base:
+# a person reaching forward and down to a table reaches the robot's tabletop workspace (x 0.4-1.2 m), within the
+# UR10's 1.3 m, with no camera file.
+BODY_REACH = 1.0
+BODY_ANCHOR = 0.55
 HAND = KEYPOINTS.index("right_hand")
 CAE_MODE = "cycleae"
 
 
-def fill_missing(lm: Landmarks, source: str) -> tuple[np.ndarray, np.ndarray]:
-    """World keypoints [N, K, 3] with the frames without a person interpolated, and those frames [N] bool."""
-    found = np.asarray(lm.found, bool) & np.isfinite(lm.world).all(axis=(1, 2))
+def fill_missing(lm: Landmarks, source: str, key: str = "world") -> tuple[np.ndarray, np.ndarray]:
+    """Keypoints [N, K, 3] (`lm.world`, or `lm.body`) with the frames without a person interpolated, and those
+    frames [N] bool."""
+    points = getattr(lm, key)
+    if points is None:
+        raise EstimatorError(f"{source}: the {lm.estimator} estimator gives no body-centred keypoints; --mapping body "
+                             "needs --estimator mediapipe")
+    found = np.asarray(lm.found, bool) & np.isfinite(points).all(axis=(1, 2))
     if not found.any():
         raise EstimatorError(f"{source}: the {lm.estimator} estimator found no person in any of its {len(found)} "
                              "frames; expected a video of a person doing the task")
-    world = np.array(lm.world, float)
+    world = np.array(points, float)
     t, known = np.arange(len(found)), np.flatnonzero(found)
     for k in range(world.shape[1]):
         for c in range(3):
@@ -66,6 +77,30 @@ def retarget(world: np.ndarray, stage) -> tuple[np.ndarray, np.ndarray]:
     ik = follow_path(hand, robot.base_pose_matrix(), robot.joint_space, robot.spec.gripper_length,
                      robot.in_collision)
     return ik.joints, ~ik.reachable
+
+
+def body_targets(body: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """World TCP targets [N, 3] from keypoints in any metric, rigid frame [N, K, 3] (`--mapping body`): the right
+    hand relative to the right shoulder in the person's frame (left: shoulder to shoulder; up: chest to the
+    shoulders' middle; forward: left x up), scaled from the person's arm (its median length over the video) to
+    BODY_REACH, added to BODY_ANCHOR metres above the robot's base position `base` [3], the person's forward along
+    the robot's +x (the table), left along +y, up along +z."""
+    k = {n: body[:, KEYPOINTS.index(n)] for n in ("left_shoulder", "right_shoulder", "torso", "right_elbow",
+                                                   "right_hand")}
+    left = k["left_shoulder"] - k["right_shoulder"]
+    up = 0.5 * (k["left_shoulder"] + k["right_shoulder"]) - k["torso"]
+    up /= np.linalg.norm(up, axis=1, keepdims=True)
+    left -= np.sum(left * up, axis=1, keepdims=True) * up
+    left /= np.linalg.norm(left, axis=1, keepdims=True)
+    fwd = np.cross(left, up)
+    rel = k["right_hand"] - k["right_shoulder"]
+    local = np.stack([np.sum(rel * a, axis=1) for a in (fwd, left, up)], axis=1)
+    arm = np.median(np.linalg.norm(k["right_elbow"] - k["right_shoulder"], axis=1)
+                    + np.linalg.norm(k["right_hand"] - k["right_elbow"], axis=1))
+    if not np.isfinite(arm) or arm < 0.2:
+        raise EstimatorError(f"the person's right arm measures {arm:.2f} m (shoulder to elbow to palm); expected a "
+                             "person's (0.5-0.8 m)")
+    return np.asarray(base, float) + [0.0, 0.0, BODY_ANCHOR] + local * (BODY_REACH / arm)
 
 
 class CycleAEMapping:

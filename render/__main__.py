@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import typed_config
+from datasets import format as fmt
 from datasets.check import check_dataset
 from datasets.format import DatasetFormatError
 from datasets.output_lock import OutputLocked, output_lock
@@ -146,6 +147,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, RobotAssetError, UnsatisfiableMotionError, DatasetFormatError, PermissionError,
             DemoConfigError, VideoError, ValueError, OutputLocked) as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if not fmt.out_of_space(exc):
+            raise
+        print(f"error: {fmt.no_space_message(args.out)}", file=sys.stderr)
         return 2
 
 

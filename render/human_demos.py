@@ -398,7 +398,7 @@ def render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fram
     One run per folder at a time (datasets/output_lock.py)."""
 
     check_workers(workers)
-    with output_lock(Path(out_dir), "render human-demos"):
+    with output_lock(Path(out_dir), "render human-demos"), fmt.temporaries_removed_when_full(Path(out_dir)):
         return _render_human_demos(cfg, Path(out_dir), demos, random_frames, seed, workers, progress, reference)
 
 

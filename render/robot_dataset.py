@@ -218,7 +218,7 @@ def render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, wor
     """Render (or resume) a robot dataset. Returns the manifest plus a `run` summary. One run per folder at a
     time (datasets/output_lock.py): a second is refused while the first is alive."""
     check_workers(workers)
-    with output_lock(Path(out_dir), "render robot"):
+    with output_lock(Path(out_dir), "render robot"), fmt.temporaries_removed_when_full(Path(out_dir)):
         return _render_dataset(cfg, Path(out_dir), frames, seed, workers, shard_part, progress)
 
 

@@ -261,3 +261,41 @@ def test_pose_estimate_on_a_zero_byte_video_is_a_clear_error(tmp_path):
                         "--estimator", "mediapipe", "--camera", str(camera)], cwd=ROOT, capture_output=True,
                        text=True, timeout=300)
     assert r.returncode == 2 and "Traceback" not in r.stderr and f"{video}: not a readable video" in r.stderr
+
+
+def _with_file_size_limit(limit: int):
+    """A child process whose writes past `limit` bytes per file fail as a full disk's do (EFBIG, with SIGXFSZ
+    ignored): the kernel refuses the write, nothing is mocked."""
+    import resource
+    import signal
+
+    def start():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return start
+
+
+@pytest.mark.parametrize("command", ["render", "judge", "convert"])
+def test_out_of_space_is_one_clear_message_and_no_temporary_stays(tmp_path, tiny_dataset, tiny_joint, tiny_demos,
+                                                                   command):
+    """Disk full (issue 33 #4): render, train-like checkpoint writers (the judge) and conversion exit 2 with one
+    message naming the folder and what to do, no traceback; no temporary file or folder is left."""
+    from robot.assets import prepare_urdf, robot_spec
+
+    prepare_urdf(robot_spec("ur10"), 0.1)  # the mesh cache is written before the limit applies
+    out = tmp_path / "out"
+    argv = {"render": ["-m", "render", "robot", "--out", str(out), "--frames", "40", "--size", "64", "--workers", "1",
+                       "--quiet"],
+            "judge": ["evaluate.py", "judge", "--robot", str(tiny_dataset), "--steps", "2", "--out",
+                      str(out / "judge.pt"), "--quiet"],
+            "convert": ["convert.py", "--checkpoint", str(tiny_joint), "--input", str(tiny_demos), "--out", str(out),
+                        "--quiet"]}[command]
+    r = subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                       preexec_fn=_with_file_size_limit(20_000))
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert "out of disk space writing it" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
+    assert str(out) in r.stderr
+    left = [p for p in out.rglob("*") if ".tmp-" in p.name] if out.exists() else []
+    assert left == []
+    assert not (out / "judge.pt").exists() and not (out / fmt.MANIFEST).exists()

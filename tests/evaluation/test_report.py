@@ -132,6 +132,27 @@ def test_videos_without_ground_truth_get_the_metrics_that_need_none(tiny_joint, 
     assert "without ground truth" in (out / "index.html").read_text()
 
 
+def test_a_one_frame_input_says_why_each_metric_is_missing(tiny_joint, tiny_demos, judge_path, tmp_path):
+    """Issue 33 #10: a metric that needs more frames than the input has is None with its own reason in `absent`
+    (and on the page), and metrics.csv leaves its cell empty rather than writing nan."""
+    import cv2
+
+    clip = tmp_path / "frames" / "clip"
+    clip.mkdir(parents=True)
+    seq = open_sequences(tiny_demos, split="test", random_frames=False)[0]
+    cv2.imwrite(str(clip / "000000.png"), seq.frame(0)[:, :, ::-1])
+    out = tmp_path / "report"
+    assert report("--checkpoints", tiny_joint, "--demos", clip.parent, "--out", out, "--judge", judge_path) == 0
+    m = json.loads((out / "metrics.json").read_text())["models"][0]
+    missing = [k for k, v in m["metrics"].items() if v is None]
+    assert {"flicker_G", "mean_abs_dq_rad", "mean_abs_jerk_rad_s3", "kid"} <= set(missing)
+    assert "a demo of at least 4 frames, the longest has 1" in m["absent"]["mean_abs_jerk_rad_s3"]
+    assert "at least 2 frames, the demos have 1" in m["absent"]["kid"]
+    assert all(k in m["absent"] for k in missing), [k for k in missing if k not in m["absent"]]
+    assert "nan" not in (out / "metrics.csv").read_text()
+    assert "the longest has 1" in (out / "index.html").read_text()
+
+
 def test_a_silhouette_model_is_reported_against_each_demos_median_scene(
         tiny_silhouette_joint, tiny_joint, tiny_demos, judge_path, tmp_path, capsys):
     """--background median: the silhouette J_E reads each demo against the median of its own frames, as
