@@ -20,7 +20,7 @@ default) or by the CycleAutoencoder (`--mapping cycleae`; its checkpoint from `e
 keypoint network, trained on the renderer's ground truth: for videos of the rendered scene) or `mediapipe` (for
 real people); `auto` picks the synthetic one when its checkpoint exists and the camera is the one it was trained
 for, MediaPipe otherwise. The pose route needs the camera: a demos dataset carries it in its manifest; for a video
-give `--camera FILE` (pose/calibration.py documents the YAML/JSON form).
+give `--camera FILE` (datasets/camera_file.py documents the YAML/JSON form).
 
 Each input sequence gets a folder OUT/<name>/ (written atomically): trajectory.csv / .json / .npy, and the
 videos G.mp4, J.mp4, render.mp4 (the robot executing the trajectory in PyBullet) and side_by_side.mp4.
@@ -51,13 +51,13 @@ from conversion.pose_route import PoseRoute
 from conversion.postprocess import derivatives
 from conversion.robot import scene_config
 from conversion.route import JointRoute, Route
+from datasets import camera_file as calibration
 from datasets import format as fmt
 from datasets.format import DatasetFormatError, dataset_scene, write_json_atomic
 from datasets.output_lock import OutputLocked, output_lock
 from datasets.sequences import open_sequences
 from datasets.transforms import MEDIAN_MIN_FRAMES
 from datasets.video import VideoError, write_video
-from pose import calibration
 from pose.estimators import EstimatorError, SyntheticEstimator
 from robot.assets import RobotAssetError, robot_spec
 from robot.joint_space import within_limits
@@ -188,7 +188,7 @@ def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
     else:
         raise calibration.CalibrationError(
             f"{args.input}: the pose route maps the person into the robot's world and needs the camera that filmed "
-            "it; give --camera FILE (pose/calibration.py: a look-at or calibrated YAML/JSON, an OpenCV or ROS "
+            "it; give --camera FILE (datasets/camera_file.py: a look-at or calibrated YAML/JSON, an OpenCV or ROS "
             "calibration; python -m camera calibrate makes one), or map the hand relative to the shoulder with no "
             "camera: --mapping body")
     rcfg = typed_config.load(RenderConfig, args.scene) if args.scene is not None else \

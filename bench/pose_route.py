@@ -31,12 +31,12 @@ sys.path.insert(0, str(ROOT))
 
 from bench.machine import cpu_name
 from conversion.postprocess import PostprocessConfig, postprocess
+from datasets import camera_file as calibration
 from datasets import format as fmt
 from datasets.format import dataset_scene
 from datasets.human_demos import load_truth
 from datasets.sequences import open_sequences
 from evaluation.metrics import tcp_error_cm
-from pose import calibration
 from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays
 from pose.mapping import CycleAEMapping, fill_missing, retarget
 from robot.ur_ik import follow_path

@@ -22,7 +22,7 @@ import yaml
 
 from camera import calibrate as cal
 from datasets import format as fmt
-from pose.calibration import CalibrationError, write_file
+from datasets.camera_file import CalibrationError, write_file
 
 
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:

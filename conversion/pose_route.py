@@ -34,7 +34,7 @@ class PoseRoute:
     estimator: object  # pose.estimators.SyntheticEstimator or MediaPipeEstimator
     mapping: str  # "retarget" or "cycleae"
     cae: CycleAEMapping | None
-    calib: object  # pose.calibration.Calibration
+    calib: object  # datasets.camera_file.Calibration
     stage: object  # sim.stage.RobotStage
 
     @classmethod

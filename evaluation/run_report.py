@@ -14,13 +14,13 @@ from conversion.inference import Translator, check_robot
 from conversion.outputs import atomic_folder
 from conversion.pose_route import PoseRoute
 from conversion.robot import scene_config
+from datasets import camera_file as calibration
 from datasets import format as fmt
 from datasets.format import dataset_scene
 from datasets.transforms import MEDIAN_MIN_FRAMES
 from evaluation import report as rep
 from evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
 from evaluation.judge import Judge, train_judge
-from pose import calibration
 from pose.estimators import ESTIMATORS
 from pose.mapping import MAPPINGS
 from sim.stage import RobotStage
@@ -228,4 +228,4 @@ def _route_camera(camera: Path | None, demos_path: Path):
     if (Path(demos_path) / fmt.MANIFEST).is_file():
         return calibration.from_manifest(demos_path)
     raise calibration.CalibrationError(f"{demos_path}: the pose routes need the camera of these videos; give "
-                                       "--camera FILE (pose/calibration.py)")
+                                       "--camera FILE (datasets/camera_file.py)")

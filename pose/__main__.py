@@ -20,11 +20,11 @@ import numpy as np
 import compute
 import typed_config
 from checkpoints import CheckpointError
+from datasets import camera_file as calibration
 from datasets import format as fmt
 from datasets.human_demos import load_truth
 from datasets.sequences import open_sequences
 from datasets.video import VideoError
-from pose import calibration
 from pose.estimators import ESTIMATORS, EstimatorError, keypoint_errors, load_estimator
 from pose.keypoint_net import KeypointNetConfig
 from pose.keypoint_net import train as fit
@@ -75,7 +75,7 @@ def estimate(args: argparse.Namespace, overrides: list[str]) -> int:
     calib = calibration.from_file(args.camera) if args.camera else (
         calibration.from_manifest(args.input) if is_demos else None)
     if calib is None:
-        raise calibration.CalibrationError(f"{args.input}: give --camera FILE (pose/calibration.py)")
+        raise calibration.CalibrationError(f"{args.input}: give --camera FILE (datasets/camera_file.py)")
     kwargs = {"min_side": args.min_side} if args.estimator == "mediapipe" else {}
     est = load_estimator(args.estimator, args.estimator_checkpoint, **kwargs)
     seqs = open_sequences(args.input, split=args.split, random_frames=False)

@@ -1,7 +1,7 @@
 """Human pose estimators behind one interface: frames in, the person's keypoints (pixels and world) out.
 
     est = load_estimator("synthetic", "runs/pose_estimator/estimator.pt")   # or load_estimator("mediapipe")
-    lm = est.estimate(frames, calib)       # uint8 RGB frames [H, W, 3]; calib: pose.calibration.Calibration
+    lm = est.estimate(frames, calib)       # uint8 RGB frames [H, W, 3]; calib: datasets.camera_file.Calibration
     lm.uv, lm.world, lm.found              # [N, K, 2] pixels, [N, K, 3] metres (world), [N] bool
 
 Keypoints are sim/skeleton.py's KEYPOINTS (head, torso, shoulders, elbows, wrists, and the palms: `*_hand` is the

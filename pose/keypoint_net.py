@@ -37,11 +37,11 @@ import checkpoints as ckpt_io
 import compute
 from compute import precision
 from datasets import format as fmt
+from datasets.camera_file import from_manifest
 from datasets.format import dataset_scene
 from datasets.human_demos import load_truth, read_manifest, sequence_dir
 from datasets.images import read_image
 from datasets.sequences import image_files
-from pose.calibration import from_manifest
 from sim.skeleton import KEYPOINTS
 from sim.stage import RobotStage
 

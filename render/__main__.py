@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import typed_config
+from datasets import camera_file
 from datasets import format as fmt
 from datasets.check import check_dataset
 from datasets.format import DatasetFormatError
@@ -96,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     robot.add_argument("--shard", type=_shard, default=(0, 1), metavar="I/N",
                        help="render only the I-th of N disjoint parts (merge them with `merge`)")
     robot.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
+    robot.add_argument("--camera", type=Path, help="film from this camera file (datasets/camera_file.py: a "
+                       "calibration, OpenCV or ROS file with its pose, or a look-at file)")
     robot.add_argument("--quiet", action="store_true", help="no progress bar")
     human = sub.add_parser("human-demos", help="render pick-and-place demos by a synthetic person, with ground truth")
     human.add_argument("--out", required=True, type=Path, help="dataset folder (created; resumable)")
@@ -109,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
                        help="render the reference UR10 at the person's poses (false: the reference joints are still "
                             "computed, not drawn)")
     human.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
+    human.add_argument("--camera", type=Path, help="film from this camera file (as render robot's)")
     human.add_argument("--quiet", action="store_true", help="no progress bar")
     merge = sub.add_parser("merge", help="write the manifest of a folder assembled from --shard parts")
     merge.add_argument("dir", type=Path)
@@ -131,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
             with output_lock(args.dir, "render merge"):
                 print(_summary(merge_parts(args.dir), args.dir))
             return 0
-        overrides = dotted + ([f"size={args.size}"] if args.size is not None else [])
+        camera = camera_file.render_settings(camera_file.from_file(args.camera)) if args.camera else []
+        overrides = camera + dotted + ([f"size={args.size}"] if args.size is not None else [])
         cfg = load(RenderConfig, args.config, overrides)
         if args.command == "human-demos":
 

@@ -192,7 +192,7 @@ def test_postprocess_values_are_checked_with_their_range():
      b"camera_T_world: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n", "K must be"),
 ])
 def test_camera_files_that_cannot_be_a_camera_are_named(tmp_path, content, message):
-    from pose import calibration
+    from datasets import camera_file as calibration
 
     path = tmp_path / "camera.yaml"
     path.write_bytes(content)
@@ -202,7 +202,7 @@ def test_camera_files_that_cannot_be_a_camera_are_named(tmp_path, content, messa
 
 
 def test_a_camera_file_too_large_is_not_read(tmp_path):
-    from pose import calibration
+    from datasets import camera_file as calibration
 
     path = tmp_path / "camera.yaml"
     path.write_bytes(b"# " + b"x" * (calibration.MAX_FILE_BYTES + 10))

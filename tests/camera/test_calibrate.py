@@ -1,6 +1,6 @@
-"""Camera calibration (camera/) and camera files (pose/calibration.py): OpenCV's own checkerboard photos give OpenCV's
-own intrinsics; a board photo gives the camera's pose in the robot's frame; OpenCV FileStorage, ROS camera_info and
-our own files are read, lens distortion included; bad files are refused naming the key and the file."""
+"""Camera calibration (camera/) and camera files (datasets/camera_file.py): OpenCV's own checkerboard photos give
+OpenCV's own intrinsics; a board photo gives the camera's pose in the robot's frame; OpenCV FileStorage, ROS
+camera_info and our own files are read, lens distortion included; bad files are refused naming the key and file."""
 
 from pathlib import Path
 
@@ -10,8 +10,8 @@ import pytest
 
 from camera import calibrate as cal
 from camera.__main__ import main as camera_main
-from pose import calibration
-from pose.calibration import CalibrationError, look_at
+from datasets import camera_file as calibration
+from datasets.camera_file import CalibrationError, look_at
 
 PHOTOS = Path(__file__).resolve().parents[1] / "data" / "opencv_left"
 
@@ -106,3 +106,28 @@ def test_distortion_is_applied_where_pixels_meet_rays():
     np.testing.assert_allclose(lens.undistort(uv_lens), uv_plain, atol=1e-3)
     half = lens.for_image(320, 240)  # resizing keeps the coefficients (they act on normalised coordinates)
     np.testing.assert_allclose(half.project(world), uv_lens / 2, atol=1e-6)
+
+
+def test_the_renderer_films_from_a_camera_file(tmp_path):
+    """`render ... --camera FILE`: a calibrated file (K and camera_T_world) renders what the same look-at settings
+    render; a camera the renderer cannot match (principal point off the centre) is refused naming the file."""
+    import json
+
+    from render.__main__ import main as render_main
+
+    K, T = look_at((2.2, 1.6, 2.1), (0.5, 0.0, 0.9), (0, 0, 1), 50.0, 64, 64)
+    cam = tmp_path / "cam.yaml"
+    calibration.write_file(calibration.Calibration(K, T, 64, 64, (0.1, 0.0)), cam)
+    common = ["robot", "--frames", "10", "--size", "64", "--workers", "1", "--quiet", "--motion.episode_frames=10",
+              "--shard_frames=10"]
+    assert render_main([*common, "--out", str(tmp_path / "file"), "--camera", str(cam)]) == 0
+    assert render_main([*common, "--out", str(tmp_path / "set"), "--camera.eye=[2.2,1.6,2.1]",
+                        "--camera.target=[0.5,0.0,0.9]", "--camera.fov_deg=50", "--human.stand_position=[0.1,0]"]) == 0
+    a, b = (json.loads((tmp_path / n / "dataset.json").read_text())["config"] for n in ("file", "set"))
+    np.testing.assert_allclose(a["camera"]["eye"], b["camera"]["eye"], atol=1e-5)
+    assert a["camera"]["fov_deg"] == pytest.approx(50.0, abs=1e-4) and a["human"]["stand_position"] == [0.1, 0.0]
+    fa, fb = (cv2.imread(str(sorted((tmp_path / n / "shards").rglob("*.png"))[0])) for n in ("file", "set"))
+    assert np.abs(fa.astype(int) - fb.astype(int)).mean() < 0.5  # the same view (float round-off at edges)
+    K[0, 2] += 10
+    calibration.write_file(calibration.Calibration(K, T, 64, 64), cam)
+    assert render_main([*common, "--out", str(tmp_path / "bad"), "--camera", str(cam)]) == 2

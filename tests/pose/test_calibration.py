@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from datasets import camera_file as calibration
+from datasets.camera_file import CalibrationError
 from datasets.human_demos import load_truth, read_manifest
-from pose import calibration
-from pose.calibration import CalibrationError
 
 
 def test_the_manifest_camera_is_the_one_the_frames_were_rendered_with(tiny_demos):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from conversion.pose_route import PoseRoute
+from datasets import camera_file as calibration
 from datasets.human_demos import load_truth, read_manifest
 from datasets.sequences import open_sequences
-from pose import calibration
 from pose.estimators import EstimatorError, Landmarks, SyntheticEstimator, _depth_above_stand, _mp_keypoints
 from pose.mapping import CycleAEMapping, fill_missing, retarget
 from pose_mapping.pairs import human_features

@@ -136,13 +136,33 @@ class Calibration:
                 "source": self.source, **({"distortion": list(self.distortion)} if any(self.distortion) else {})}
 
 
+def render_settings(calib: Calibration) -> list[str]:
+    """The render config settings (`--camera.eye=...`, ...) of the renderer's look-at camera that films as `calib`
+    does: its centre square, since the renderer's images are square and every model reads the centre square of a
+    frame. Refused where the renderer cannot match it: a principal point off the centre, or fx and fy apart (more
+    than 1%). Lens distortion is not rendered: the renders are what the lens would show undistorted."""
+    K, R = calib.K, calib.camera_T_world[:3, :3]
+    if abs(K[0, 0] - K[1, 1]) > 0.01 * K[1, 1] or abs(K[0, 2] - calib.width / 2) > 0.01 * calib.width \
+            or abs(K[1, 2] - calib.height / 2) > 0.01 * calib.height:
+        raise CalibrationError(f"{calib.source}: the renderer's camera has square pixels and its principal point at "
+                               f"the centre; this one has fx {K[0, 0]:.1f}, fy {K[1, 1]:.1f}, principal point "
+                               f"({K[0, 2]:.1f}, {K[1, 2]:.1f}) in {calib.width}x{calib.height}")
+    side = min(calib.width, calib.height)  # the centre square's vertical field of view
+    fov = float(np.degrees(2 * np.arctan(side / 2 / K[1, 1])))
+    eye = calib.eye
+    forward, down = R[2], R[1]  # the camera's z and y axes, in the world
+    vec = lambda v: "[" + ",".join(f"{float(x):.6g}" for x in v) + "]"  # noqa: E731
+    return [f"--camera.eye={vec(eye)}", f"--camera.target={vec(eye + forward)}", f"--camera.up={vec(-down)}",
+            f"--camera.fov_deg={fov:.6g}", f"--human.stand_position={vec(calib.stand_position)}"]
+
+
 def write_file(calib: Calibration, path: Path, extra: dict | None = None) -> Path:
     """This project's camera file (`kind: h2r_camera`, YAML), written atomically; `extra` adds keys of _OURS."""
     body = {"kind": KIND, "format_version": FORMAT_VERSION, "width": calib.width, "height": calib.height,
             "K": np.round(calib.K, 6).tolist(), "distortion": [round(float(v), 9) for v in calib.distortion],
             "camera_T_world": np.round(calib.camera_T_world, 9).tolist(),
             "stand_position": [float(v) for v in calib.stand_position], **(extra or {})}
-    fmt.write_text_atomic(Path(path), "# A camera for h2r (pose/calibration.py): OpenCV's convention, the robot's "
+    fmt.write_text_atomic(Path(path), "# A camera for h2r (datasets/camera_file.py): OpenCV's convention, the robot's "
                           "world frame (z up, metres)\n" + yaml.safe_dump(body, sort_keys=False))
     return Path(path)
 
