@@ -334,9 +334,6 @@ def main(argv: list[str] | None = None) -> int:
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
             RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError, OutputLocked,
             PermissionError) as exc:
-        if fmt.out_of_space(exc):  # av's "No space left" is an OSError subclass that ValueError does not catch
-            print(f"error: {fmt.no_space_message(args.out)}", file=sys.stderr)
-            return 2
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -18,7 +18,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from camera import calibrate as cal
 from datasets import format as fmt
@@ -92,12 +91,7 @@ def main(argv: list[str] | None = None) -> int:
                                   pose_photo=str(args.board_image))
             write_file(calib, args.out, extra)
         else:
-            body = {"kind": "h2r_camera", "format_version": 1, "width": intr.width, "height": intr.height,
-                    "K": np.round(intr.K, 6).tolist(), "distortion": [round(float(v), 9) for v in intr.distortion],
-                    **extra}
-            fmt.write_text_atomic(args.out, "# Intrinsics only: add camera_T_world (python -m camera calibrate "
-                                  "--board-image ...) before the metric route can use it\n"
-                                  + yaml.safe_dump(body, sort_keys=False))
+            write_file(None, args.out, extra, intrinsics=(intr.K, intr.distortion, intr.width, intr.height))
         print(args.out)
         return 0
     except (CalibrationError, PermissionError) as exc:

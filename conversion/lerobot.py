@@ -77,11 +77,8 @@ class Episode:
 def read_episode(folder: Path) -> Episode:
     """One converted demo, checked: finite joints, increasing time stamps."""
     path = folder / "trajectory.json"
-    try:
-        meta = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ExportError(f"{path}: expected convert.py's trajectory.json, could not read it ({exc})") from exc
     traj = outputs.read_trajectory(path)  # checks the kind, the format version and that every angle is finite
+    meta = traj["meta"]
     t = np.asarray(meta.get("time_s") or [], float)
     if len(t) != len(traj["q"]) or np.any(np.diff(t) <= 0):
         raise ExportError(f"{path}: expected one increasing time stamp per frame (time_s), found {len(t)} for "
@@ -254,7 +251,6 @@ def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...]
     ep_index = np.concatenate([np.full(len(s), e) for e, s in enumerate(states)])
     frame_index = np.concatenate([np.arange(len(s)) for s in states])
     timestamp = (frame_index / fps).astype(np.float32)
-    vec = pa.list_(pa.float32(), dof)
     data = pa.table({"observation.state": pa.FixedSizeListArray.from_arrays(pa.array(state.reshape(-1)), dof),
                      "action": pa.FixedSizeListArray.from_arrays(pa.array(action.reshape(-1)), dof),
                      "timestamp": pa.array(timestamp, pa.float32()),
@@ -262,7 +258,6 @@ def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...]
                      "episode_index": pa.array(ep_index, pa.int64()),
                      "index": pa.array(np.arange(total), pa.int64()),
                      "task_index": pa.array(np.zeros(total, np.int64), pa.int64())})
-    assert data.schema.field("action").type == vec
     _write_table(root / "data/chunk-000/file-000.parquet", data.replace_schema_metadata({b"huggingface":
                                                                                          _hf_features(dof)}))
     _write_table(root / "meta/episodes/chunk-000/file-000.parquet", pa.Table.from_pylist(ep_rows))

@@ -139,7 +139,7 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
             raise TrajectoryError(f"{path}: joints_rad must be [frames, joints] numbers and fps a number ({exc})"
                                   ) from exc
         out = {"q": q, "fps": fps or file_fps, "names": list(names), "robot": d.get("robot"), "source": str(path),
-               "scene": d.get("scene")}
+               "scene": d.get("scene"), "meta": d}
     elif suffix == ".csv":
         with open(path, newline="") as f:
             rows = list(csv.reader(f))

@@ -156,14 +156,23 @@ def render_settings(calib: Calibration) -> list[str]:
             f"--camera.fov_deg={fov:.6g}", f"--human.stand_position={vec(calib.stand_position)}"]
 
 
-def write_file(calib: Calibration, path: Path, extra: dict | None = None) -> Path:
-    """This project's camera file (`kind: h2r_camera`, YAML), written atomically; `extra` adds keys of _OURS."""
-    body = {"kind": KIND, "format_version": FORMAT_VERSION, "width": calib.width, "height": calib.height,
-            "K": np.round(calib.K, 6).tolist(), "distortion": [round(float(v), 9) for v in calib.distortion],
-            "camera_T_world": np.round(calib.camera_T_world, 9).tolist(),
-            "stand_position": [float(v) for v in calib.stand_position], **(extra or {})}
-    fmt.write_text_atomic(Path(path), "# A camera for h2r (datasets/camera_file.py): OpenCV's convention, the robot's "
-                          "world frame (z up, metres)\n" + yaml.safe_dump(body, sort_keys=False))
+def write_file(calib: Calibration | None, path: Path, extra: dict | None = None,
+               intrinsics: tuple[np.ndarray, np.ndarray, int, int] | None = None) -> Path:
+    """This project's camera file (`kind: h2r_camera`, YAML), written atomically; `extra` adds keys of _OURS.
+    With `calib` None, the intrinsics alone (K, distortion, width, height), which the metric route refuses until
+    a pose is added."""
+    K, dist, width, height = intrinsics if calib is None else (calib.K, calib.distortion, calib.width, calib.height)
+    body = {"kind": KIND, "format_version": FORMAT_VERSION, "width": int(width), "height": int(height),
+            "K": np.round(K, 6).tolist(), "distortion": [round(float(v), 9) for v in dist]}
+    if calib is not None:
+        body.update(camera_T_world=np.round(calib.camera_T_world, 9).tolist(),
+                    stand_position=[float(v) for v in calib.stand_position])
+        head = ("# A camera for h2r (datasets/camera_file.py): OpenCV's convention, the robot's world frame (z up, "
+                "metres)")
+    else:
+        head = ("# Intrinsics only: add camera_T_world (python -m camera calibrate --board-image ...) before the "
+                "metric route can use it")
+    fmt.write_text_atomic(Path(path), head + "\n" + yaml.safe_dump({**body, **(extra or {})}, sort_keys=False))
     return Path(path)
 
 
