@@ -122,17 +122,28 @@ bench: $(STAMP)
 	$(PY) bench/pose_route.py --out bench/results/pose_route.json
 	$(PY) bench/joint_ceiling.py --out bench/results/joint_ceiling.json
 
-# The joint route's accuracy table (about an hour and a half on 2 cores): configs/bench_joint.yaml, plain CycleGAN,
-# the paper's own form (configs/quick_joint_paper.yaml) and make demo's config with its levers taken away (the person
-# prior; then the silhouettes, J_E reading the frames) trained after make demo (whose J_D, robot data and judge they
-# use), scored next to make demo's model and the constant baselines on the test demos and the seed-1 demos. Finished trainings are kept (delete runs/bench/NAME to
-# train one again).
+# The joint route's bench table (bench/joint_route.py): make demo's model, and trained after make demo (whose J_D,
+# robot data and judge they use) over BENCH_SEEDS training seeds each: configs/bench_joint.yaml, plain CycleGAN, the
+# paper's own form (configs/quick_joint_paper.yaml), make demo's config with G's levers taken away (all of them, then
+# each but one: the arm sketch, the composite over the empty scene, the arm-weighted L_diff), with J(x) in place of
+# the sketch, and with J_E's levers taken away (the person prior; then the silhouettes, J_E reading the frames). Each
+# is scored next to the constant baselines on the test demos, the seed-1 demos and a third set whose person differs
+# in build and clothing. About 7 hours on 2 cores with three seeds (BENCH_SEEDS=0: one, about 2.5 hours). Finished
+# trainings are kept (delete runs/bench/NAME_seedN to train one again).
+BENCH_SEEDS ?= 0,1,2
+QJ = configs/quick_joint.yaml
+NO_G_LEVERS = --model.generator_condition=none --model.generator_composite=false --loss.diff_arm_weight=0
 bench-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
-	$(PY) bench/joint_route.py --row quick_joint=$(RUNS)/quick_joint/checkpoints/final.pt \
+	$(PY) bench/joint_route.py --seeds $(BENCH_SEEDS) --row demo=$(RUNS)/quick_joint/checkpoints/final.pt \
 		--row bench_joint=configs/bench_joint.yaml --row quick_cyclegan=configs/quick_cyclegan.yaml \
 		--row paper_form=configs/quick_joint_paper.yaml \
-		--row "no_person_prior=configs/quick_joint.yaml --loss.robot_label_person=0" \
-		--row "rgb_encoder=configs/quick_joint.yaml --model.encoder_input=rgb --loss.robot_label_person=0" \
+		--row "quick_joint=$(QJ)" --row "g_as_the_paper=$(QJ) $(NO_G_LEVERS)" \
+		--row "g_sketch_only=$(QJ) --model.generator_composite=false --loss.diff_arm_weight=0" \
+		--row "g_composite_only=$(QJ) --model.generator_condition=none --loss.diff_arm_weight=0" \
+		--row "g_arm_weight_only=$(QJ) --model.generator_condition=none --model.generator_composite=false" \
+		--row "g_reads_J=$(QJ) --model.generator_condition=joints" \
+		--row "no_person_prior=$(QJ) --loss.robot_label_person=0" \
+		--row "rgb_encoder=$(QJ) --model.encoder_input=rgb --loss.robot_label_person=0" \
 		--runs $(RUNS)/bench --out bench/results/joint_route.json
 
 # After make demo: its converted test demos as a LeRobot dataset, read back by LeRobot's own reader

@@ -1,23 +1,29 @@
-"""The joint route's accuracy, trained and scored on this machine: the evidence table of the joint-route issue.
+"""The joint route's accuracy and its robot frames, trained and scored on this machine: the joint-route bench table.
 
     .venv/bin/python bench/joint_route.py --row quick=runs/quick_joint/checkpoints/final.pt \
-        --row bench=configs/bench_joint.yaml [--runs runs/bench] [--out bench/results/joint_route.json]
+        --row bench=configs/bench_joint.yaml [--seeds 0,1,2] [--runs runs/bench] [--out bench/results/joint_route.json]
 
-A row is NAME=CONFIG.yaml, trained by `train.py` into RUNS/NAME unless RUNS/NAME/checkpoints/final.pt is already
-there (a second run only scores it; training's wall and CPU minutes are kept in RUNS/NAME/bench_train.json), or
-NAME=CHECKPOINT.pt, scored as it is. A config may be followed by train.py's overrides, in the same argument:
-`--row "no_prior=configs/quick_joint.yaml --loss.robot_label_person=0"` (a lever taken away).
-Every row is scored by `evaluate.py report` (the report's own figures, the judge `runs/judge/judge.pt`, made by
-`make demo`) on the built-in test demos and on all demos of a second set rendered with seed 1
-(`data/bench/demos_seed1`, rendered when missing): the TCP-to-hand error, median and p90 in cm, the wrapped joint
-RMSE, the share of frames within the joint limits and free of self-collision, G(x)'s silhouette IoU against the
-reference renders. Then J_E's median error in cm on robot frames it never trained on (the judge's episodes), read
-directly and translated to the person's domain by F first (the issue's "J_E on F(y) against on x", with J_E on y
-beside it), and on the demos' reference renders (the robot at the person's poses: a perfect translation, J_E's
-floor on those demos, so that its error on the person splits into reading the robot and crossing to the person).
-A checkpoint without the joint branch (plain CycleGAN) is scored by the judge reading its G(x), R(G(x)), the
-median only. Baselines: the train demos' mean hand position through the IK, and the robot data's mean pose
-(`data/demo/robot`). Prints a table and writes JSON (atomically).
+A row is NAME=CONFIG.yaml, trained by `train.py` into RUNS/NAME (RUNS/NAME_seedN with --seeds, one run per training
+seed) unless its checkpoints/final.pt is already there (a second run only scores it; training's wall and CPU minutes
+are kept in bench_train.json beside it), or NAME=CHECKPOINT.pt[,CHECKPOINT.pt...], scored as they are (one per
+training seed). A config may be followed by train.py's overrides, in the same argument:
+`--row "no_prior=configs/quick_joint.yaml --loss.robot_label_person=0"` (a lever taken away). A row of several runs
+shows each figure as their mean ±sd.
+
+Every run is scored by `evaluate.py report` (the report's own figures, the judge `runs/judge/judge.pt`, made by
+`make demo`) on three demo sets: the built-in test demos, all demos of a second set rendered with seed 1
+(`data/bench/demos_seed1`), and all demos of a third whose person differs in build and clothing from every
+demonstrator the models saw (`data/bench/demos_other_person`, RENDER below); both are rendered when missing. Figures:
+the TCP-to-hand error, median and p90 in cm, the wrapped joint RMSE, the share of frames within the joint limits
+and free of self-collision; G(x)'s and J(x)'s silhouette IoU against the reference renders; the judge's reading of
+G(x) against the trajectory (TCP distance, median: does G(x) show the robot where the trajectory puts it?) beside
+the judge's reading of the trajectory's own re-render (the judge's floor on that figure). Then J_E's median error
+in cm on robot frames it never trained on (the judge's episodes), read directly and translated to the person's
+domain by F first (J_E on F(y) against on y), and on the test demos' reference renders (the robot at the person's
+poses: a perfect translation, J_E's floor on those demos, so that its error on the person splits into reading the
+robot and crossing to the person). A checkpoint without the joint branch (plain CycleGAN) is scored by the judge
+reading its G(x), R(G(x)), the median only. Baselines: the train demos' mean hand position through the IK, and the
+robot data's mean pose (`data/demo/robot`). Prints a table and writes JSON (atomically).
 """
 
 from __future__ import annotations
@@ -50,7 +56,19 @@ from sim.stage import RobotStage
 from translation.models import build_generator
 
 PY = sys.executable
-SETS = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all")}
+SETS = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all"),
+        "other person": ("data/bench/demos_other_person", "all")}
+# How each set is rendered when missing. The third is a person unlike every demonstrator the models trained on (or
+# were tested on): taller than any of them (1.93-1.98 m against 1.60-1.88) and dressed in a near-white shirt and
+# khaki trousers (the drawn demonstrators wear shirts of any colour and dark blue trousers). The joint models'
+# person prior draws generic figures from the robot's labels, not this renderer's body; this set shows whether
+# what they learnt fits one person.
+RENDER = {"seed 1": ["--demos", "10", "--seed", "1"],
+          "other person": ["--demos", "8", "--seed", "2", "--human.height_range=[1.93,1.98]",
+                           "--human.shirt=[0.92,0.92,0.90]", "--human.trousers=[0.72,0.62,0.42]"]}
+# The report's figures each row keeps, per set.
+KEPT = ("ee_error_cm_median", "ee_error_cm_p90", "joint_rmse_rad", "within_limits", "free_of_self_collision", "iou_G",
+        "iou_J", "judge_to_trajectory_cm_median", "judge_render_to_trajectory_cm_median", "judge_ee_error_cm_median")
 
 
 def child_cpu_s() -> float:
@@ -180,65 +198,99 @@ def main() -> None:
                    metavar="'NAME=CONFIG.yaml [--section.key=value ...]'|NAME=CHECKPOINT.pt")
     p.add_argument("--runs", type=Path, default=ROOT / "runs" / "bench")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "joint_route.json")
+    p.add_argument("--seeds", default="", metavar="0,1,2",
+                   help="train every CONFIG row once per training seed (--runtime.seed) and report mean ±sd; "
+                        "default: once, at the config's seed")
     args = p.parse_args()
+    try:
+        seeds = [int(v) for v in args.seeds.split(",")] if args.seeds else [None]
+    except ValueError:
+        raise SystemExit(f"--seeds: expected training seeds like 0,1,2, found {args.seeds!r}") from None
     rows = []
     for spec in args.row:
         head, *overrides = spec.split()
         name, sep, path = head.partition("=")
-        if (not sep or not name or Path(path).suffix not in (".yaml", ".pt")
-                or (overrides and Path(path).suffix != ".yaml")
-                or any(not o.startswith("--") or "=" not in o for o in overrides)):
-            raise SystemExit(f"--row: expected 'NAME=CONFIG.yaml [--section.key=value ...]' or NAME=CHECKPOINT.pt, "
-                             f"found {spec!r}")
-        rows.append((name, Path(path), overrides))
-    if not (ROOT / SETS["seed 1"][0] / "dataset.json").is_file():
-        subprocess.run([PY, "-m", "render", "human-demos", "--out", SETS["seed 1"][0], "--demos", "10",
-                        "--random-frames", "0", "--size", "128", "--workers", "2", "--seed", "1", "--quiet"],
-                       check=True, cwd=ROOT)
+        paths = [Path(v) for v in path.split(",")]
+        yaml = len(paths) == 1 and paths[0].suffix == ".yaml"
+        if (not sep or not name or not (yaml or all(v.suffix == ".pt" for v in paths))
+                or (overrides and not yaml) or any(not o.startswith("--") or "=" not in o for o in overrides)):
+            raise SystemExit(f"--row: expected 'NAME=CONFIG.yaml [--section.key=value ...]' or "
+                             f"NAME=CHECKPOINT.pt[,CHECKPOINT.pt...] (one per training seed), found {spec!r}")
+        rows.append((name, [(s, paths[0]) for s in seeds] if yaml else [(None, v) for v in paths], overrides))
+    for name, args_ in RENDER.items():
+        if not (ROOT / SETS[name][0] / "dataset.json").is_file():
+            subprocess.run([PY, "-m", "render", "human-demos", "--out", SETS[name][0], "--random-frames", "0",
+                            "--size", "128", "--workers", "2", "--quiet", *args_], check=True, cwd=ROOT)
 
     results = []
-    for name, path, overrides in rows:
-        ckpt, cost = train(name, path, args.runs, overrides) if path.suffix == ".yaml" else (path, {})
-        scores, steps = report(ckpt, args.runs / name)
-        results.append({"name": name, "source": " ".join([str(path), *overrides]), "checkpoint": str(ckpt),
-                        "steps": steps, **cost,
-                        "robot_frames_cm": robot_readings(ckpt),
-                        "sets": {s: {k: scores[s].get(k) for k in (
-                            "ee_error_cm_median", "ee_error_cm_p90", "joint_rmse_rad", "within_limits",
-                            "free_of_self_collision", "iou_G")} for s in SETS}})
+    for name, paths, overrides in rows:
+        runs = []
+        for seed, path in paths:
+            if path.suffix == ".yaml":
+                run_name = name if seed is None else f"{name}_seed{seed}"
+                extra = [] if seed is None else [f"--runtime.seed={seed}"]
+                ckpt, cost = train(run_name, path, args.runs, [*overrides, *extra])
+            else:
+                ckpt, cost = path, {}
+            scores, steps = report(ckpt, args.runs / (name if len(paths) == 1 else f"{name}_{len(runs)}"))
+            runs.append({"checkpoint": str(ckpt), "seed": seed, "steps": steps, **cost,
+                         "robot_frames_cm": robot_readings(ckpt),
+                         "sets": {s: {k: scores[s].get(k) for k in KEPT} for s in SETS}})
+        results.append({"name": name, "source": " ".join([",".join(str(p) for _, p in paths), *overrides]),
+                        "runs": runs})
     base = constants()
-
-    def f(v, fmt="{:.1f}"):
-        return "" if v is None else fmt.format(v)
-
-    def fy(v):  # J_E's median on the judge's robot frames, read directly and through F
-        return "" if v is None else f"{v['y']:.1f} / {v['F(y)']:.1f}"
-
-    def ref(v):  # J_E's median on the demos' reference renders, test / seed 1
-        return "" if v is None else f"{v['reference']['test']:.1f} / {v['reference']['seed 1']:.1f}"
-
-    def cm(m):  # median (p90), or the median alone where there is no p90 (R(G(x)))
-        return f(m["ee_error_cm_median"]) + (f" ({f(m['ee_error_cm_p90'])})" if m.get("ee_error_cm_p90") else "")
-
-    lines = [f"Joint route, TCP-to-hand error in cm, median (p90) (CPU: {cpu_name()})", "",
-             "| row | test demos | seed-1 demos | joint RMSE, rad (test) | within limits / collision-free (test) | "
-             "G(x) IoU (test) | J_E on y / on F(y) | J_E on the reference renders, test / seed 1 | steps | "
-             "training, wall / CPU min |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        t, s1 = r["sets"]["test"], r["sets"]["seed 1"]
-        name = r["name"] + ("" if t.get("joint_rmse_rad") is not None else ", R(G(x))")
-        lines.append(f"| {name} | {cm(t)} | {cm(s1)} | "
-                     f"{f(t['joint_rmse_rad'], '{:.3f}')} | "
-                     f"{f(t['within_limits'], '{:.0%}')} / {f(t['free_of_self_collision'], '{:.0%}')} | "
-                     f"{f(t['iou_G'], '{:.3f}')} | {fy(r['robot_frames_cm'])} | {ref(r['robot_frames_cm'])} | "
-                     f"{r['steps']} | "
-                     f"{f(r.get('wall_min'))} / {f(r.get('cpu_min'))} |")
-    for label, v in base.items():
-        lines.append(f"| {label} | {v['test']['median']:.1f} ({v['test']['p90']:.1f}) | "
-                     f"{v['seed 1']['median']:.1f} ({v['seed 1']['p90']:.1f}) | | | | | | | |")
-    print("\n".join(lines))
+    print(table(results, base))
     write_json_atomic(args.out, {"cpu": cpu_name(), "rows": results, "constants": base})
+
+
+def spread(values: list, fmt: str = "{:.1f}") -> str:
+    """One run's value, or the runs' mean ± their standard deviation; '' where a run has none."""
+    if not values or any(v is None for v in values):
+        return ""
+    if len(values) == 1:
+        return fmt.format(values[0])
+    return f"{fmt.format(float(np.mean(values)))} ±{fmt.format(float(np.std(values)))}"
+
+
+def table(results: list[dict], base: dict) -> str:
+    """The bench table: one line per row (over its runs: one per training seed)."""
+
+    def col(r, path, fmt="{:.1f}"):
+        values = []
+        for run in r["runs"]:
+            v = run
+            for k in path:
+                v = None if v is None else v.get(k)
+            values.append(v)
+        return spread(values, fmt)
+
+    def per_set(r, key, fmt="{:.1f}"):
+        return " / ".join(col(r, ("sets", s, key), fmt) for s in SETS)
+
+    names = " / ".join(SETS)
+    lines = [f"Joint route, TCP-to-hand error in cm; several runs: mean ±sd over training seeds (CPU: {cpu_name()})",
+             "", f"| row | runs | median, {names} | p90, test | joint RMSE, rad (test) | within limits / "
+             f"collision-free (test) | G(x) IoU, {names} | J(x) IoU (test) | judge on G(x) to the trajectory, median "
+             f"(test) | judge on the re-render to the trajectory (test) | J_E on y / on F(y) | J_E on the reference "
+             "renders, test | steps | training, wall / CPU min |", "|" + "---|" * 14]
+    for r in results:
+        first = r["runs"][0]["sets"]["test"]
+        name = r["name"] + ("" if first.get("joint_rmse_rad") is not None else ", R(G(x))")
+        lines.append(
+            f"| {name} | {len(r['runs'])} | {per_set(r, 'ee_error_cm_median')} | "
+            f"{col(r, ('sets', 'test', 'ee_error_cm_p90'))} | {col(r, ('sets', 'test', 'joint_rmse_rad'), '{:.3f}')} | "
+            f"{col(r, ('sets', 'test', 'within_limits'), '{:.0%}')} / "
+            f"{col(r, ('sets', 'test', 'free_of_self_collision'), '{:.0%}')} | {per_set(r, 'iou_G', '{:.3f}')} | "
+            f"{col(r, ('sets', 'test', 'iou_J'), '{:.3f}')} | "
+            f"{col(r, ('sets', 'test', 'judge_to_trajectory_cm_median'))} | "
+            f"{col(r, ('sets', 'test', 'judge_render_to_trajectory_cm_median'))} | "
+            f"{col(r, ('robot_frames_cm', 'y'))} / {col(r, ('robot_frames_cm', 'F(y)'))} | "
+            f"{col(r, ('robot_frames_cm', 'reference', 'test'))} | {r['runs'][0]['steps']} | "
+            f"{col(r, ('wall_min',))} / {col(r, ('cpu_min',))} |")
+    for label, v in base.items():
+        medians = " / ".join(f"{v[s]['median']:.1f}" for s in SETS)
+        lines.append(f"| {label} | | {medians} | {v['test']['p90']:.1f} |" + " |" * 10)
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

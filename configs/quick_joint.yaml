@@ -19,6 +19,12 @@ model:
   # J_E reads silhouettes against the empty scene and learns from the robot frames' own joints (below): the one
   # way of crossing from the robot to the person we measured to beat a constant pose (docs/results.md).
   encoder_input: silhouette
+  # G's levers, for robot frames that show the robot where the trajectory puts it (docs/method.md): G reads the
+  # robot's kinematic skeleton at J_E(x) beside x, and draws over the robot's empty scene. With L_diff weighted where
+  # the arm is (below), G(x)'s silhouette IoU on the test demos went from 0.26 to 0.36 and the judge's reading of it
+  # from 20 to 9.7 cm off the trajectory (three training seeds; docs/results.md).
+  generator_condition: sketch
+  generator_composite: true
 loss:
   lambda_robot_label: 1.0  # J_E reads 16 labelled robot silhouettes per step, changed in shape (0-2 px, cut-outs)
   # 30% of them made to look like the person (translation/person_prior.py): the robot erased, the person's static body
@@ -39,6 +45,7 @@ loss:
   # L_real and L_seq, which pull it towards the nearest robot pose and the previous frame's, at the constant's
   # level (27-31 cm); without them it is at 17 cm (docs/results.md).
   diff_into: generator
+  diff_arm_weight: 10.0  # the arm's pixels count 11 times in L_diff
   lambda_joint_cycle: 0.0
   lambda_real: 0.0
   lambda_seq: 0.0

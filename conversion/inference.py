@@ -99,7 +99,7 @@ class Translator:
         preprocess = Preprocess.from_dict(pre, cfg.data.load_size, cfg.data.crop_size)
         dev = pick_device(device)
         dof = len(ckpt.joint_names)
-        builders = {"G": lambda: build_generator(cfg)}
+        builders = {"G": lambda: build_generator(cfg, robot_side=True)}
         if mode == "joint":
             builders["J_E"] = lambda: build_encoder(cfg, dof)
             builders["J_D"] = lambda: build_decoder(cfg, dof)
@@ -199,8 +199,9 @@ class Translator:
         each frame's J_E input that stands out of the empty scene."""
         x = self.prepare(frames)
         out: dict[str, np.ndarray] = {}
+        conditioned = self.conditioned
         with self.autocast():
-            if joints and self.has_joints:
+            if (joints or (images and conditioned)) and self.has_joints:
                 x_enc = x
                 if self.silhouette is not None:
                     x_enc = self.prepare(frames, silhouettes=True)
@@ -208,12 +209,22 @@ class Translator:
                 z = self.nets["J_E"](x_enc, fp32_head=True)
                 out["joints"] = z.float().cpu().numpy().astype(np.float64)
                 if images:
-                    out["J"] = to_uint8(self.nets["J_D"](z))
+                    j_img = self.nets["J_D"](z)
+                    out["J"] = to_uint8(j_img)
                     if self.silhouette is not None:  # what J_E read, for the side-by-side video
                         out["J_E_input"] = to_uint8(x_enc)
             if images:
-                out["G"] = to_uint8(self.nets["G"](x))
+                condition = z if self.cfg.model.generator_condition == "sketch" else j_img if conditioned else None
+                out["G"] = to_uint8(self.nets["G"](x, condition) if conditioned else self.nets["G"](x))
+        if not joints:
+            for key in ("joints", "foreground"):
+                out.pop(key, None)
         return out
+
+    @property
+    def conditioned(self) -> bool:
+        """G reads J(x), or the arm sketch at J_E(x), beside x (model.generator_condition)."""
+        return self.cfg.model.generator_condition != "none"
 
 
 def check_robot(ckpt: ckpt_io.Checkpoint, path: Path, robot: str | None) -> None:

@@ -44,6 +44,7 @@ from evaluation import images as im
 from evaluation.judge import Judge
 from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, summarise, tcp_error_cm
 from pose.estimators import keypoint_error_arrays
+from robot.ur_ik import tcp_position
 from sim.stage import RobotStage
 from translation.losses import nearest_in_bank
 
@@ -127,6 +128,8 @@ class DemoResult:
     judge_ee_error_cm: np.ndarray | None = None
     series: dict = field(default_factory=dict)
     landmarks: np.ndarray | None = None  # [N, K, 2] pixels of the input (the pose route)
+    figures: dict = field(default_factory=dict)  # this demo's own headline figures (PER_DEMO), for its video
+
 
     def __len__(self) -> int:
         return len(self.G) if self.G is not None else len(self.q)
@@ -204,7 +207,24 @@ def _score_trajectory(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: Con
         add("psnr_render", im.psnr(R, ref))
         add("l1_mask_render", im.masked_l1(R, ref, mask))
         add("iou_render", im.iou(M, mask))
+        # By the method G(x) is scored with: what a G(x) that drew the trajectory's robot exactly would score.
+        add("iou_render_silhouette", im.iou(silhouette(R, ctx.empty), mask))
     return R, M
+
+
+# A demo's own figures, shown with its video: (key, what of its per-frame values).
+PER_DEMO = (("iou_G", np.mean), ("iou_J", np.mean), ("iou_render_silhouette", np.mean), ("ee_error_cm", np.median),
+            ("judge_to_trajectory_cm", np.median))
+
+
+def _demo_figures(acc: dict[str, list], start: dict[str, int]) -> dict[str, float]:
+    """The PER_DEMO figures of the values `acc` gained since `start` (each key's list length before the demo)."""
+    out = {}
+    for key, stat in PER_DEMO:
+        new = acc.get(key, [])[start.get(key, 0):]
+        if new:
+            out[key] = float(stat(np.concatenate(new)))
+    return out
 
 
 def _summarise(acc: dict[str, list], demos: list[Demo]) -> tuple[dict, dict]:
@@ -251,6 +271,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
 
     for demo in tqdm(demos, desc=label or model.path.stem, unit="demo",
                      disable=not progress, leave=False):
+        start = {k: len(v) for k, v in acc.items()}
         out = route.joints(demo.seq, images=True) if model.has_joints else route.images(demo.seq)
         res = out.extras
         box = model.preprocess.box
@@ -268,6 +289,11 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
         if model.has_joints:
             J = im.resize(res["J"], size)
             R, M = _score_trajectory(add, r, out, demo, ctx, route)
+            # Does G(x) show the robot where the trajectory puts it? The judge's reading of G(x) against the
+            # trajectory, and (its floor) the judge's reading of the trajectory's own re-render.
+            tcp = tcp_position(r.q, ctx.stage.base_pose(), ctx.stage.tcp_offset)
+            add("judge_to_trajectory_cm", _ee_error_cm(r.q_judge, tcp, ctx))
+            add("judge_render_to_trajectory_cm", _ee_error_cm(judge.read(r.render)[0], tcp, ctx))
             add("consistency_iou", im.iou(sil_g, M))
             add("consistency_ssim", im.ssim(G, R))
             add("flicker_J", im.warping_error(J))
@@ -293,6 +319,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
                 add(f"psnr_{name}", im.psnr(img, ref))
                 add(f"l1_mask_{name}", im.masked_l1(img, ref, mask))
                 add(f"iou_{name}", im.iou(sil_g if name == "G" else silhouette(img, ctx.empty), mask))
+        r.figures = _demo_figures(acc, start)
         results.append(r)
 
     m, cat = _summarise(acc, demos)
@@ -323,6 +350,7 @@ def evaluate_route(route: PoseRoute, demos: list[Demo], ctx: Context, notes: dic
         acc.setdefault(key, []).append(np.atleast_1d(np.asarray(values, float)))
 
     for demo in tqdm(demos, desc=label or route.name, unit="demo", disable=not progress, leave=False):
+        start = {k: len(v) for k, v in acc.items()}
         out = route.joints(demo.seq)
         lm = out.extras["landmarks"]
         r = DemoResult(demo.name, None, landmarks=lm.uv)
@@ -334,6 +362,7 @@ def evaluate_route(route: PoseRoute, demos: list[Demo], ctx: Context, notes: dic
             add("_hand_2d_px", e["hand_2d_px"])
             add("_hand_3d_cm", e["hand_3d_cm"])
             add("keypoints_2d_px", e["keypoints_2d_px"])
+        r.figures = _demo_figures(acc, start)
         results.append(r)
     m, cat = _summarise(acc, demos)
     for key in ("_hand_2d_px", "_hand_3d_cm"):

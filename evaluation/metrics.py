@@ -59,7 +59,9 @@ def p90(x) -> float:
 
 
 # Per-frame keys whose summary also gives a median (and a p90), and squared-error keys that give an RMSE.
-DISTRIBUTIONS = {"ee_error_cm": {"median": np.median, "p90": p90}, "judge_ee_error_cm": {"median": np.median}}
+DISTRIBUTIONS = {"ee_error_cm": {"median": np.median, "p90": p90}, "judge_ee_error_cm": {"median": np.median},
+                 "judge_to_trajectory_cm": {"median": np.median},
+                 "judge_render_to_trajectory_cm": {"median": np.median}}
 RMSES = {"_joint_sq": "joint_rmse_rad", "_judge_sq": "judge_joint_rmse_rad"}
 
 

@@ -55,9 +55,16 @@ METRICS = [
     ("psnr_render", "PSNR of the re-render vs reference (dB)", "images", "higher", 2),
     ("l1_mask_render", "L1 of the re-render inside the robot mask", "images", "lower", 4),
     ("iou_render", "robot silhouette IoU of the re-render (its own mask)", "images", "higher", 3),
+    ("iou_render_silhouette", "robot silhouette IoU of the re-render, by G(x)'s method (a G(x) drawing the "
+     "trajectory exactly)", "images", "higher", 3),
     ("consistency_iou", "G(x) vs re-render at J_E(x): silhouette IoU", "consistency", "higher", 3),
     ("consistency_ssim", "G(x) vs re-render at J_E(x): SSIM", "consistency", "higher", 3),
     ("consistency_judge_iou", "G(x) vs render at the judge's joints: silhouette IoU", "consistency", "higher", 3),
+    ("judge_to_trajectory_cm", "judge on G(x) vs the trajectory: TCP distance, mean (cm)", "consistency", "lower", 1),
+    ("judge_to_trajectory_cm_median", "judge on G(x) vs the trajectory: TCP distance, median (cm)", "consistency",
+     "lower", 1),
+    ("judge_render_to_trajectory_cm_median", "judge on the re-render vs the trajectory: TCP distance, median (cm; "
+     "the judge's own floor)", "consistency", "lower", 1),
     ("judge_joint_rmse_rad", "judge on G(x): joint RMSE vs reference (rad)", "judge_error", "lower", 3),
     ("judge_ee_error_cm", "judge on G(x): end-effector error, mean (cm)", "judge_error", "lower", 1),
     ("judge_ee_error_cm_median", "judge on G(x): end-effector error, median (cm)", "judge_error", "lower", 1),
@@ -219,6 +226,18 @@ def _columns(demo, r, i: int, height: int) -> dict[str, np.ndarray]:
 def image_grid(path: Path, demo, r, frames: list[int], height: int = 128) -> None:
     rows = [side_by_side(_columns(demo, r, i, height), height) for i in frames]
     write_png_atomic(path, np.concatenate(rows, 0)[:, :, ::-1])
+
+
+# How a demo's own figures (evaluation.artifacts.PER_DEMO) read in its video's caption.
+FIGURE_WORDS = {"iou_G": "G(x) IoU {:.2f}", "iou_J": "J(x) IoU {:.2f}", "iou_render_silhouette": "re-render IoU {:.2f}",
+                "ee_error_cm": "TCP to hand {:.1f} cm (median)",
+                "judge_to_trajectory_cm": "the judge on G(x) {:.1f} cm from the trajectory (median)"}
+
+
+def video_caption(model: str, demo: str, figures: dict) -> str:
+    """`model on demo`, then the demo's own figures where it has them."""
+    said = [FIGURE_WORDS[k].format(v) for k, v in figures.items() if k in FIGURE_WORDS and np.isfinite(v)]
+    return f"{model} on {demo}" + (": " + ", ".join(said) if said else "")
 
 
 def demo_video(path: Path, demo, r, height: int = 192) -> None:

@@ -169,7 +169,7 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
             for d, r in list(zip(demos, e["results"], strict=True))[:opts.videos]:
                 src = f"videos/{stem}_{rep.slug(d.name)}.mp4"
                 rep.demo_video(tmp / src, d, r)
-                pictures["videos"].append((src, f"{e['name']} on {d.name}"))
+                pictures["videos"].append((src, rep.video_caption(e["name"], d.name, r.figures)))
         info = {"generated": f"h2r artifact report, {datetime.now(UTC).strftime('%Y-%m-%d')}",
                 "demos": str(demos_path), "frames": int(sum(len(d.frames) for d in demos)),
                 "demo_count": len(demos), "size": size,

@@ -28,7 +28,7 @@ import math
 import os
 import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -259,6 +259,10 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
     rng = _sequence_rng(seed, 0 if kind == "demo" else 1, index)
     settings = episode_settings(cfg, rng, index)
     appearance = random_appearance(rng, tuple(h.height_range), h.randomize_appearance)
+    for part in ("shirt", "trousers"):
+        colour = getattr(h, part)
+        if colour is not None:
+            appearance = replace(appearance, **{part: tuple(float(v) for v in colour)})
     env = settings["env_setting"]
     start_xy = tuple(cfg.scene.block_locations[env])
     if kind == "demo":
@@ -368,8 +372,15 @@ def split_of(index: int, cfg: RenderConfig) -> str:
     return "test" if k > 0 and index % k == k - 1 else "train"
 
 
+# Human settings added after datasets were rendered, whose unset value (None) renders what was rendered before: left
+# out of the hash while unset, so that those datasets still resume.
+LATER_HUMAN_KEYS = ("shirt", "trousers")
+
+
 def config_hash(cfg: RenderConfig, seed: int) -> str:
-    blob = json.dumps({"cfg": to_dict(cfg), "seed": seed, "format_version": fmt.FORMAT_VERSION,
+    d = to_dict(cfg)
+    d["human"] = {k: v for k, v in d["human"].items() if not (k in LATER_HUMAN_KEYS and v is None)}
+    blob = json.dumps({"cfg": d, "seed": seed, "format_version": fmt.FORMAT_VERSION,
                        "kind": fmt.KIND_HUMAN_DEMOS}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

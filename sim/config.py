@@ -111,6 +111,10 @@ class HumanConfig:
     stand_position: Vec2 = (0.0, 0.0)  # where the person stands (x, y): the robot base's place by default
     height_range: Vec2 = (1.60, 1.88)  # body height in metres, drawn per demo (equal bounds: no variation)
     randomize_appearance: bool = True  # skin, shirt, trousers, shoes, sleeves drawn per demo
+    # Clothes of one colour (RGB in [0, 1]) for every demo instead of drawn ones: a person dressed unlike the drawn
+    # demonstrators (whose trousers are dark blues), e.g. the third demo set of docs/results.md. None: drawn.
+    shirt: Vec3 | None = None
+    trousers: Vec3 | None = None
     ready_position: Vec3 = (0.42, -0.30, 0.95)  # the right hand before and after the task, above the table edge
     goal_x: Vec2 = (0.50, 0.95)  # goal region on the table (world x, y ranges), drawn per demo
     goal_y: Vec2 = (-0.45, 0.45)
@@ -167,5 +171,9 @@ class RenderConfig:
                 f"shard_frames ({self.shard_frames}) must be a multiple of motion.episode_frames "
                 f"({self.motion.episode_frames})"
             )
+        for key in ("shirt", "trousers"):
+            colour = getattr(self.human, key)
+            if colour is not None and not (len(colour) == 3 and all(0 <= v <= 1 for v in colour)):
+                raise ValueError(f"human.{key} must be a colour [r, g, b] with each in [0, 1], found {list(colour)}")
         if len(self.scene.block_locations) < 1:
             raise ValueError("scene.block_locations: expected at least one environment setting")

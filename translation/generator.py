@@ -3,7 +3,7 @@
 The reference ResNet generator (Johnson et al.; junyanz `ResnetGenerator`): c7s1-ngf, two stride-2 downsamplings
 (d2ngf, d4ngf), `n_blocks` residual blocks at 4*ngf, two transposed-convolution upsamplings and c7s1-3 with tanh.
 The defaults (ngf 64, 9 blocks, instance norm, no dropout) are the reference's `resnet_9blocks`: 11.378 M
-parameters.
+parameters. `GroundedGenerator` is joint mode's G with its levers (reading J(x), drawing over the empty scene).
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 from translation import conv_blocks as cb
+from translation.arm_sketch import ArmSketch
 
 
 class ResnetGenerator(nn.Module):
@@ -31,5 +32,51 @@ class ResnetGenerator(nn.Module):
         cb.init_weights(self)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """[N, 3, H, W] in [-1, 1] -> [N, 3, H, W] in [-1, 1]."""
+        """[N, in_channels, H, W] in [-1, 1] -> [N, out_channels, H, W] in [-1, 1]."""
         return self.model(x)
+
+
+class GroundedGenerator(nn.Module):
+    """G with joint mode's own levers around the reference generator (`model.generator_condition`,
+    `model.generator_composite`):
+
+    - conditioned: G reads [x, c], c a robot image of where the arm should be (J(x) = J_D(J_E(x)) for a human
+      frame), 6 channels in; with `sketch`, c is drawn from the joints it is given by their kinematics
+      (translation/arm_sketch.py);
+    - composite: G draws colour and coverage a in [0, 1], laid over the robot domain's empty scene, a buffer kept
+      with the weights (`background`, [1, 3, S, S] in [-1, 1]): out = a * rgb + (1 - a) * background.
+    """
+
+    def __init__(self, size: int, ngf: int = 64, n_blocks: int = 9, norm: str = "instance", dropout: float = 0.0,
+                 conditioned: bool = False, composite: bool = False, sketch: bool = False):
+        super().__init__()
+        conditioned = conditioned or sketch
+        self.conditioned, self.composite = conditioned, composite
+        # With `sketch`, the condition G is given is the normalised joints [N, dof], and G reads their arm sketch.
+        self.sketch = ArmSketch() if sketch else None
+        self.net = ResnetGenerator(6 if conditioned else 3, 4 if composite else 3, ngf, n_blocks, norm=norm,
+                                   dropout=dropout)
+        self.divisor = self.net.divisor
+        if composite:
+            # Set from the robot dataset's empty scene before training (`set_background`); loaded with the weights.
+            self.register_buffer("background", torch.zeros(1, 3, size, size))
+
+    def set_background(self, image: torch.Tensor) -> None:
+        """The robot domain's empty scene, [3, S, S] in [-1, 1], preprocessed as the robot frames are."""
+        if tuple(image.shape) != tuple(self.background.shape[1:]):
+            raise ValueError(f"G's empty scene must be {list(self.background.shape[1:])}, found {list(image.shape)}")
+        self.background.copy_(image[None])
+
+    def forward(self, x: torch.Tensor, condition: torch.Tensor | None = None) -> torch.Tensor:
+        """x [N, 3, S, S] (and `condition` [N, 3, S, S] when conditioned) in [-1, 1] -> [N, 3, S, S] in [-1, 1]."""
+        if self.conditioned:
+            if condition is None:
+                raise ValueError("this G reads a condition beside x (model.generator_condition): pass condition")
+            if self.sketch is not None:
+                condition = self.sketch(condition)
+            x = torch.cat([x, condition.to(x.dtype, memory_format=torch.preserve_format)], 1)
+        out = self.net(x)
+        if not self.composite:
+            return out
+        a = (out[:, 3:] + 1) * 0.5
+        return a * out[:, :3] + (1 - a) * self.background.to(out.dtype)

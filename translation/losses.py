@@ -42,6 +42,21 @@ def image_l2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return nnf.mse_loss(a, b)
 
 
+ARM_THRESHOLD = 24 / 255  # 12 of 255 in [-1, 1] units: evaluation's silhouette threshold (datasets.transforms)
+
+
+def arm_weighted_l2(a: torch.Tensor, b: torch.Tensor, background: torch.Tensor, weight: float) -> torch.Tensor:
+    """L_diff weighted where the arm is: the mean of w * (a - b)^2, w = 1 + `weight` where a or b differs from the
+    empty scene `background` [1, 3, H, W] by more than ARM_THRESHOLD (mean over channels), else 1. `weight` 0 is
+    `image_l2`. The weights carry no gradient."""
+    with torch.no_grad():
+        bg = background.to(a.dtype)
+        arm = ((a - bg).abs().mean(1, keepdim=True) > ARM_THRESHOLD) | ((b - bg).abs().mean(1, keepdim=True)
+                                                                        > ARM_THRESHOLD)
+        w = 1 + weight * arm.to(a.dtype)
+    return (w * (a.float() - b.float()).pow(2)).mean()
+
+
 def joint_distance(a: torch.Tensor, b: torch.Tensor, squared: bool) -> torch.Tensor:
     """Per-row distance between joint vectors [N, dof] -> [N]: mean squared difference per joint, or the L2 norm."""
     if squared:

@@ -32,7 +32,7 @@ from compute import precision
 from translation import compiled
 from translation import losses as L
 from translation.discriminator import PatchDiscriminator
-from translation.generator import ResnetGenerator
+from translation.generator import GroundedGenerator, ResnetGenerator
 from translation.image_pool import ImagePool
 from translation.joint_branch import JointDecoder, JointEncoder
 from translation.schedule import linear_decay
@@ -66,8 +66,14 @@ def _jitter(x: torch.Tensor, shift: int = 2) -> torch.Tensor:
     return (x * gain).clamp(-1, 1)
 
 
-def build_generator(cfg: TrainConfig) -> ResnetGenerator:
+def build_generator(cfg: TrainConfig, robot_side: bool = False) -> ResnetGenerator | GroundedGenerator:
+    """A generator of the config; `robot_side`: joint mode's G (human -> robot), with its levers when the config
+    turns one on (`GroundedGenerator`), else the reference generator."""
     m = cfg.model
+    if robot_side and m.mode == "joint" and (m.generator_condition != "none" or m.generator_composite):
+        return GroundedGenerator(cfg.data.crop_size, m.ngf, m.n_blocks, m.norm, m.dropout,
+                                 conditioned=m.generator_condition == "joints", composite=m.generator_composite,
+                                 sketch=m.generator_condition == "sketch")
     return ResnetGenerator(ngf=m.ngf, n_blocks=m.n_blocks, norm=m.norm, dropout=m.dropout)
 
 
@@ -229,11 +235,21 @@ class CycleGAN(TranslationModel):
     def _generators(self) -> list[nn.Module]:
         return [self.nets["G"], self.nets["F"]]
 
+    def _g(self, images: torch.Tensor, out: dict, side: str) -> torch.Tensor:
+        """G of `images`: human frames (`side` "human") or images of the robot batch's frames ("robot": y itself, or
+        F(y)); `out` holds what a joint model's G may read beside them."""
+        return self.nets["G"](images)
+
     def _translate(self, batch: dict, x: torch.Tensor, y: torch.Tensor) -> dict[str, torch.Tensor]:
-        G, F = self.nets["G"], self.nets["F"]
-        fake_y = G(x)
-        fake_x = F(y)
-        return {"fake_robot": fake_y, "rec_human": F(fake_y), "fake_human": fake_x, "rec_robot": G(fake_x)}
+        F = self.nets["F"]
+        out = self._before_translation(batch)
+        out["fake_robot"] = fake_y = self._g(x, out, "human")
+        out["fake_human"] = fake_x = F(y)
+        out.update(rec_human=F(fake_y), rec_robot=self._g(fake_x, out, "robot"))
+        return out
+
+    def _before_translation(self, batch: dict) -> dict[str, torch.Tensor]:
+        return {}
 
     def _cycle_losses(self, x, y, out) -> dict[str, torch.Tensor]:
         c, n = self.cfg.loss, self.nets
@@ -245,7 +261,7 @@ class CycleGAN(TranslationModel):
         }
         if c.lambda_identity > 0:
             w = c.lambda_identity * c.lambda_cycle
-            terms["idt_robot"] = w * L.reconstruction_loss(n["G"](y), y)
+            terms["idt_robot"] = w * L.reconstruction_loss(self._g(y, out, "robot"), y)
             terms["idt_human"] = w * L.reconstruction_loss(n["F"](x), x)
         return terms
 
@@ -311,8 +327,14 @@ class JointDecoderPretrain(TranslationModel):
 
     mode = "joint_decoder"
 
-    def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0):
+    def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0,
+                 background: torch.Tensor | None = None):
         super().__init__(cfg, dof, device, rank)
+        self.background = None
+        if cfg.loss.decoder_arm_weight > 0:
+            if background is None:
+                raise ValueError("loss.decoder_arm_weight needs the robot domain's empty scene (background [3, S, S])")
+            self.background = background[None].float().to(device)
         self.optimizers["J_D"] = self._adam(_params(self.nets["J_D"]))
         if "D_Y" in self.nets:
             self.optimizers["D"] = self._adam(_params(self.nets["D_Y"]))
@@ -333,7 +355,10 @@ class JointDecoderPretrain(TranslationModel):
         self.optimizers["J_D"].zero_grad(set_to_none=True)
         with self.autocast():
             fake = n["J_D"](j)
-            terms = {"l2": L.image_l2(fake, y)}
+            if self.background is not None:  # Eq. 5 weighted where the arm is (loss.decoder_arm_weight)
+                terms = {"l2": L.arm_weighted_l2(fake, y, self.background, c.decoder_arm_weight)}
+            else:
+                terms = {"l2": L.image_l2(fake, y)}
             if gan:
                 terms["gan"] = c.decoder_gan * L.gan_loss(n["D_Y"](fake), True, c.gan_mode)
         sum(terms.values()).backward()
@@ -376,6 +401,7 @@ class JointDecoderPretrain(TranslationModel):
 class JointCycleGAN(CycleGAN):
     """The full method: CycleGAN plus J = J_D . J_E with L_diff, L_real and L_seq (Eq. 6-10).
 
+    `background` is the robot domain's empty scene [3, S, S] in [-1, 1], for G's levers (`set_background`).
     `bank` is the set J_Ag of recorded normalised robot joint vectors [M, dof] (Eq. 7), `bank_groups` the
     episode of each. `real_tolerance` is in units of the bank's resolution (`losses.bank_spacing`: the median
     distance between vectors of different episodes), so that L_real is zero for encodings as close to the bank
@@ -385,7 +411,8 @@ class JointCycleGAN(CycleGAN):
     mode = "joint"
 
     def __init__(self, cfg: TrainConfig, dof: int, device: torch.device, rank: int = 0,
-                 bank: torch.Tensor | None = None, bank_groups: torch.Tensor | None = None):
+                 bank: torch.Tensor | None = None, bank_groups: torch.Tensor | None = None,
+                 background: torch.Tensor | None = None):
         if bank is None or bank.ndim != 2 or bank.shape[1] != dof:
             raise ValueError(f"joint mode needs a joint bank [M, {dof}], found "
                              f"{None if bank is None else list(bank.shape)}")
@@ -399,6 +426,12 @@ class JointCycleGAN(CycleGAN):
             if bank_groups is not None else 0.0
         self.seq_tolerance = c.seq_tolerance * self.step_scale
         super().__init__(cfg, dof, device, rank)
+        self.background = None
+        if cfg.model.generator_composite or c.diff_arm_weight > 0:
+            if background is None:
+                raise ValueError("model.generator_composite and loss.diff_arm_weight need the robot domain's empty "
+                                 "scene (background [3, S, S])")
+            self.set_background(background)
 
     def _add_optimizers(self) -> None:
         _requires_grad([self.nets["J_D"]], self.cfg.model.finetune_decoder)
@@ -407,6 +440,7 @@ class JointCycleGAN(CycleGAN):
 
     def build_networks(self, cfg, dof):
         nets = super().build_networks(cfg, dof)
+        nets["G"] = build_generator(cfg, robot_side=True)
         nets["J_E"] = self._encoder()
         nets["J_D"] = self._decoder(dof)
         return nets
@@ -419,11 +453,39 @@ class JointCycleGAN(CycleGAN):
         """What J_E reads of batch[key]: the frames, or their silhouettes (batch[key + '_enc'])."""
         return self.prepare_images(batch[key + "_enc"] if self.cfg.model.encoder_input == "silhouette" else batch[key])
 
-    def _translate(self, batch, x, y):
-        out = super()._translate(batch, x, y)
-        out["joints"] = self.nets["J_E"](self.encoder_view(batch))  # J_E(x)
+    def _before_translation(self, batch):
+        out = {"joints": self.nets["J_E"](self.encoder_view(batch))}  # J_E(x)
         out["J(x)"] = self.nets["J_D"](out["joints"])  # J(x) = J_D(J_E(x))
+        if self.cfg.model.generator_condition != "none":
+            out["y_joints"] = batch["joints"].to(self.device)  # a robot-batch frame's own joints
+        if self.cfg.model.generator_condition == "joints":
+            with torch.no_grad():  # what G reads beside a robot-batch image: J_D of that frame's own joints
+                out["J(y)"] = self.nets["J_D"](out["y_joints"])
         return out
+
+    def set_sketch(self, camera, base_pose, tcp_offset: float, limits, preprocess) -> None:
+        """The geometry of G's arm sketch (model.generator_condition: sketch; translation/arm_sketch.py): the robot
+        camera at the frames' size, world_T_base_link, the TCP offset, the joints' (lower, upper) and the frames'
+        preprocessing. Lines are a 32nd of the frame wide (4 px at 128), about the UR10's forearm."""
+        self.nets["G"].sketch.set_geometry(camera, base_pose, tcp_offset, *limits, preprocess,
+                                           line_px=camera.width / 32)
+
+    def _g(self, images, out, side):
+        how = self.cfg.model.generator_condition
+        if how == "none":
+            return self.nets["G"](images)
+        if how == "sketch":  # the joints themselves: G draws their arm sketch
+            condition = out["joints"].detach() if side == "human" else out["y_joints"]
+        else:
+            condition = out["J(x)"].detach() if side == "human" else out["J(y)"]
+        return self.nets["G"](images, condition)
+
+    def set_background(self, image: torch.Tensor) -> None:
+        """The robot domain's empty scene [3, S, S] in [-1, 1]: what a composite G draws over, and where
+        loss.diff_arm_weight finds the arm."""
+        self.background = image[None].float().to(self.device)
+        if self.cfg.model.generator_composite:
+            self.nets["G"].set_background(image.to(self.device))
 
     def _generator_terms(self, batch, x, y, out):
         """L_full (Eq. 9) and L_JE (Eq. 10) as one dict; they are back-propagated in one call. L_JE's graph holds
@@ -434,7 +496,10 @@ class JointCycleGAN(CycleGAN):
         if c.lambda_diff > 0:
             g = out["fake_robot"] if c.diff_into != "encoder" else out["fake_robot"].detach()
             j = out["J(x)"] if c.diff_into != "generator" else out["J(x)"].detach()
-            terms["diff"] = c.lambda_diff * L.image_l2(g, j)  # Eq. 6
+            if c.diff_arm_weight > 0:  # Eq. 6, weighted where the arm is
+                terms["diff"] = c.lambda_diff * L.arm_weighted_l2(g, j, self.background, c.diff_arm_weight)
+            else:
+                terms["diff"] = c.lambda_diff * L.image_l2(g, j)  # Eq. 6
         if c.lambda_joint_cycle > 0:
             # x -> J -> F should come back to x. J(x) can only carry the 6 joint values J_E chose (J_D renders
             # nothing else), so this cannot be met by a constant encoding: it keeps J_E from collapsing.
@@ -498,7 +563,7 @@ class JointCycleGAN(CycleGAN):
                 "plain_seq": float(L.joint_distance(z, z_next, False).mean())}
 
     def _extra_visuals(self, batch, x):
-        return {"J(x)": self.nets["J_D"](self.nets["J_E"](self.encoder_view(batch)))}
+        return {"J(x)": self._before_translation(batch)["J(x)"]}
 
     def load_decoder(self, state: dict) -> None:
         self.nets["J_D"].load_state_dict(state)

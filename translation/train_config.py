@@ -53,6 +53,17 @@ class ModelConfig:
     # checkpoint, so conversion computes the same silhouettes. G, F and the discriminators always see the frame.
     encoder_input: Literal["rgb", "silhouette"] = "rgb"
     silhouette_threshold: int = 24
+    # joint mode, G's own levers (both off: the paper's G, a plain CycleGAN generator). generator_condition: joints
+    # makes G read J(x) = J_D(J_E(x)) beside x (6 input channels, J(x) without gradient; a robot frame y as G's input,
+    # in the identity and y -> F -> G terms, comes with J_D of y's own joints), so that G knows where the arm is.
+    # generator_composite: G draws colour and coverage, laid over the robot domain's empty scene (rendered from the
+    # robot dataset's scene and kept in G's weights): out = a * rgb + (1 - a) * empty, so that the scene cannot
+    # move and whatever G draws is the robot.
+    # generator_condition: sketch gives G, instead of J(x), the robot's kinematic skeleton at J_E(x) drawn in the robot
+    # camera's view (translation/arm_sketch.py; for a robot frame, at its own joints): where every link is, sharp,
+    # where J_D's regression blurs the thin links.
+    generator_condition: Literal["none", "joints", "sketch"] = "none"
+    generator_composite: bool = False
 
 
 @dataclass
@@ -65,6 +76,10 @@ class LossConfig:
     # L_diff's gradient: G and J_E (the paper), J_E only (G as the teacher), or G only (J as the teacher: for a J_E
     # that learns from the robot frames' labels, so that J(x) grounds G(x) and G cannot pull J_E off them)
     diff_into: Literal["both", "encoder", "generator"] = "both"
+    # L_diff weighted where the arm is (our addition; 0 = the paper's plain mean square): a pixel where J(x) or G(x)
+    # stands out of the robot domain's empty scene (by more than 12 of 255, the report's silhouette) counts
+    # 1 + diff_arm_weight times, so that the arm's few pixels, not the scene's many, decide L_diff.
+    diff_arm_weight: float = 0.0
     # The robot frames' own labels (not in the paper, 0 = the paper's form): each step J_E also learns the joints of
     # robot_label_batch robot frames read directly (L1 on normalised joints), the supervised reader R of
     # bench/joint_ceiling.py inside the joint model. With encoder_input: silhouette the frames are silhouettes changed
@@ -91,6 +106,9 @@ class LossConfig:
     real_tolerance: float = 1.0  # L_real is zero within this many bank spacings of the bank (0: the plain minimum)
     seq_tolerance: float = 1.0  # L_seq is zero for steps up to this many robot frame steps (0: the plain distance)
     decoder_gan: float = 0.0  # joint_decoder: weight of D_Y's adversarial loss on J_D(j) (the paper's Eq. 1 option)
+    # joint_decoder: Eq. 5's mean square weighted where the arm is, as loss.diff_arm_weight weighs L_diff (0: the
+    # paper's plain mean square, under which J_D draws the arm's thin light links faint against the scene)
+    decoder_arm_weight: float = 0.0
     pool_size: int = 50  # image pool of each discriminator (0: no pool)
 
 
@@ -166,6 +184,18 @@ class TrainConfig:
                              "(train one with configs/quick_joint_decoder.yaml)")
         if self.data.flip_robot and self.model.mode != "cyclegan":
             raise ValueError("data.flip_robot: flipping joint-labelled robot images would break their labels")
+        m = self.model
+        if self.loss.decoder_arm_weight and self.model.mode != "joint_decoder":
+            raise ValueError(f"loss.decoder_arm_weight weighs J_D's pre-training (model.mode: joint_decoder), found "
+                             f"model.mode: {self.model.mode}")
+        if self.model.mode != "joint" and (m.generator_condition != "none" or m.generator_composite
+                                           or self.loss.diff_arm_weight):
+            raise ValueError(f"model.generator_condition, model.generator_composite and loss.diff_arm_weight are "
+                             f"levers of joint mode's G (they need J_D and the robot scene), found model.mode: "
+                             f"{self.model.mode}")
+        for key in ("diff_arm_weight", "decoder_arm_weight"):
+            if not math.isfinite(getattr(self.loss, key)) or getattr(self.loss, key) < 0:
+                raise ValueError(f"loss.{key} must be a finite number, 0 or more, found {getattr(self.loss, key)}")
 
 
 # Keys earlier versions wrote into every run's config and checkpoint, since removed with the options no config used.

@@ -21,6 +21,7 @@ into the person's static body with an arm drawn to the robot's TCP, translation/
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -135,6 +136,20 @@ class TrainingData:
         return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
                            lean=loss.robot_label_person_trunk == "lean",
                            twist_max=np.radians(loss.robot_label_person_twist)), tcp
+
+    @functools.cached_property
+    def robot_background(self) -> torch.Tensor:
+        """The robot dataset's scene without robot or person, [3, S, S] in [-1, 1], preprocessed as its frames are
+        (what joint mode's G levers draw over and weigh against)."""
+        with RobotStage(dataset_scene(self.cfg.data.robot)[0]) as stage:
+            return self.preprocess(stage.render_empty())
+
+    @functools.cached_property
+    def robot_geometry(self) -> tuple[Camera, np.ndarray, float]:
+        """The robot frames' camera (at their size), world_T_base_link and TCP offset: where the arm sketch draws."""
+        scene = dataset_scene(self.cfg.data.robot)[0]
+        with RobotStage(scene) as stage:
+            return Camera.from_config(scene.camera, self.robot.size[0]), stage.base_pose(), stage.tcp_offset
 
     @property
     def joint_names(self) -> list[str]:

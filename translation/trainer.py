@@ -112,7 +112,13 @@ class Trainer:
                 raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained on {view(theirs)}, this "
                                                f"run sees {view(ours)} (data.workspace_crop must match)")
         extra = {"bank": self.data.bank, "bank_groups": self.data.bank_groups} if mode == "joint" else {}
+        c = cfg.loss
+        if ((mode == "joint" and (cfg.model.generator_composite or c.diff_arm_weight > 0))
+                or (mode == "joint_decoder" and c.decoder_arm_weight > 0)):
+            extra["background"] = self.data.robot_background  # the robot scene G's levers draw over and weigh against
         self.model: TranslationModel = MODELS[mode](cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
+        if mode == "joint" and cfg.model.generator_condition == "sketch":
+            self.model.set_sketch(*self.data.robot_geometry, self.data.joint_limits, self.data.preprocess)
         # What the run computes with, printed at its start and kept in config.yaml, runtime.json, every metrics line
         # and the checkpoint, so that a figure says what it was measured with.
         self.runtime = {**self.model.precision.to_dict(), "threads": self.threads, "world_size": self.ctx.world}

@@ -69,7 +69,8 @@ def test_report_compares_a_joint_model_and_cyclegan_and_renders_in_chromium(
     for key in ("ee_error_cm", "ee_error_cm_p90", "joint_rmse_rad", "within_limits", "clear_of_table",
                 "mean_abs_jerk_rad_s3", "l_real_distance", "ssim_G", "psnr_G", "l1_mask_G", "iou_G", "iou_J",
                 "consistency_iou", "consistency_judge_iou", "judge_joint_rmse_rad", "judge_ee_error_cm", "kid",
-                "flicker_G", "flicker_J", "flicker_render"):
+                "flicker_G", "flicker_J", "flicker_render", "judge_to_trajectory_cm_median",
+                "judge_render_to_trajectory_cm_median"):
         assert joint["metrics"][key] is not None and np.isfinite(joint["metrics"][key]), key
     # CycleGAN is scored on every image and judge metric; what needs a joint branch says why it is absent.
     for key in ("ssim_G", "iou_G", "consistency_judge_iou", "judge_ee_error_cm", "kid", "flicker_G"):
@@ -91,6 +92,9 @@ def test_report_compares_a_joint_model_and_cyclegan_and_renders_in_chromium(
     assert not broken, f"broken images: {broken}"
     bad = [v for v in page["videos"] if v[2] is not None or v[1] < 2 or v[3] == 0]
     assert not bad, f"videos that do not play: {bad}"
+    # Each joint model's video says its demo's own IoU of G(x) and how far the judge reads G(x) from the trajectory.
+    html = (out / "index.html").read_text()
+    assert html.count("G(x) IoU ") >= 2 and "cm from the trajectory" in html
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 

@@ -77,3 +77,18 @@ def test_image_pool_mixes_old_images_and_resumes_exactly():
     again = ImagePool(size=0)
     again.load_state_dict(state)
     assert all(torch.equal(a, again.query(torch.full((1, 1, 2, 2), 10.0 + i))) for i, a in enumerate(later))
+
+
+def test_diff_arm_weight_counts_the_arm_more():
+    """loss.diff_arm_weight: a difference where the arm is (out of the empty scene) costs 1 + weight times one in
+    the scene; weight 0 is the plain mean square."""
+    from translation import losses as L
+
+    bg = torch.zeros(1, 3, 4, 4)
+    a, b = bg.clone(), bg.clone()
+    a[..., 0, 0] = 0.5  # out of the scene in a: the arm
+    b[..., 3, 3] = 0.05  # within the threshold of the scene in both: the scene
+    plain = L.image_l2(a, b)
+    assert float(L.arm_weighted_l2(a, b, bg, 0.0)) == pytest.approx(float(plain))
+    weighted = L.arm_weighted_l2(a, b, bg, 9.0)
+    assert float(weighted) == pytest.approx((3 * 10 * 0.25 + 3 * 0.0025) / 48)

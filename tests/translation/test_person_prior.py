@@ -118,3 +118,17 @@ def test_the_trunk_twists_the_reaching_shoulder_towards_the_hand_by_at_most_its_
     assert np.allclose(twist_in(neck, right, ahead, 0.0), right)
     beside = neck + [0.0, -0.6, -0.5]  # straight out to the shoulder's own side: nothing to turn
     assert np.allclose(twist_in(neck, right, beside, np.radians(30)), right)
+
+
+def test_the_prior_knows_nothing_of_the_demonstrator_it_is_scored_on():
+    """No circularity: the person prior draws generic figures from the robot's labels and the videos' own
+    silhouettes; it imports neither the demonstrator's body model nor its appearance sampler (sim, render)."""
+    import ast
+    from pathlib import Path
+
+    import translation.person_prior as prior
+
+    tree = ast.parse(Path(prior.__file__).read_text())
+    names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    names |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    assert names and not {m for m in names if m.split(".")[0] in ("sim", "render")}, names

@@ -299,3 +299,87 @@ def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset
     assert all(torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])  # no gradient reached J_E
     _, before, after = one_step("both", diff_into="both")
     assert any(not torch.equal(before["J_E"][n], after["J_E"][n]) for n in before["J_E"])
+
+
+def test_grounded_generator_reads_j_and_draws_over_the_empty_scene(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """model.generator_condition: joints and model.generator_composite: G reads J(x) beside x, its output is the
+    robot scene wherever it draws no coverage, the scene is kept in G's weights, and conversion loads and runs it."""
+    from conversion.inference import Translator
+    from datasets.transforms import to_uint8
+    from translation.generator import GroundedGenerator
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint",
+                            model={"joint_decoder": str(tiny_decoder), "generator_condition": "joints",
+                                   "generator_composite": True},
+                            loss={"lambda_real": 0.0, "lambda_seq": 0.0, "diff_arm_weight": 10.0})
+    t = Trainer(cfg, tmp_path / "run")
+    G = t.model.nets["G"]
+    assert isinstance(G, GroundedGenerator) and G.net.model[1].in_channels == 6
+    scene = t.data.robot_background
+    assert torch.equal(G.background[0], scene) and scene.std() > 0  # the rendered empty scene, not zeros
+    x, c = torch.rand(2, 3, 32, 32) * 2 - 1, torch.rand(2, 3, 32, 32) * 2 - 1
+    with pytest.raises(ValueError, match="condition"):
+        G(x)
+    with torch.no_grad():  # no coverage anywhere: the output is the empty scene, whatever x and J(x) are
+        last = G.net.model[-2]
+        last.weight[3].zero_()
+        last.bias[3].fill_(-50.0)
+        assert torch.allclose(G(x, c), scene.expand(2, -1, -1, -1), atol=1e-6)
+    seen = run_recording(t)
+    assert all(s["diff"] > 0 for s in seen.values())
+    tr = Translator.load(t.run())
+    assert tr.conditioned and torch.equal(tr.nets["G"].background[0], scene)
+    frames = [to_uint8(torch.rand(3, 32, 32) * 2 - 1)] * 2
+    out = tr.infer(frames, joints=False)
+    assert out["G"].shape == (2, 32, 32, 3) and "joints" not in out
+
+
+def test_grounded_generator_options_are_joint_mode_only(tiny_dataset):
+    with pytest.raises(ValueError, match="levers of joint mode"):
+        tiny_train_config(tiny_dataset, mode="cyclegan", model={"generator_composite": True})
+    with pytest.raises(ValueError, match="diff_arm_weight"):
+        tiny_train_config(tiny_dataset, mode="cyclegan", loss={"diff_arm_weight": -1.0})
+    with pytest.raises(ValueError, match="decoder_arm_weight"):
+        tiny_train_config(tiny_dataset, mode="cyclegan", loss={"decoder_arm_weight": 5.0})
+
+
+def test_decoder_arm_weight_weighs_j_ds_pretraining_where_the_arm_is(tmp_path, tiny_dataset):
+    """loss.decoder_arm_weight: J_D's Eq. 5 weighted against the robot scene; the held-out L2 stays the plain one."""
+    plain = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder"), tmp_path / "plain")
+    weighted = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder", loss={"decoder_arm_weight": 10.0}),
+                       tmp_path / "weighted")
+    assert plain.model.background is None
+    assert torch.equal(weighted.model.background[0], weighted.data.robot_background)
+    a, b = run_recording(plain, until=1)[1], run_recording(weighted, until=1)[1]
+    assert b["l2"] > a["l2"] > 0  # the same first batch and weights: the arm's pixels count 11 times
+
+
+def test_arm_sketch_lies_on_the_robot_and_conditions_g(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """model.generator_condition: sketch: the kinematic skeleton drawn at a robot frame's own joints lies on that
+    frame's robot (its render mask), G reads it, and a converted checkpoint draws the same sketch."""
+    import numpy as np
+
+    from conversion.inference import Translator
+    from datasets.robot_frames import RobotFrames
+    from datasets.transforms import to_uint8
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint",
+                            model={"joint_decoder": str(tiny_decoder), "generator_condition": "sketch"},
+                            loss={"lambda_real": 0.0, "lambda_seq": 0.0})
+    t = Trainer(cfg, tmp_path / "run")
+    sketch = t.model.nets["G"].sketch
+    frames = RobotFrames(tiny_dataset, load_masks=True)
+    idx = list(range(0, len(frames), max(1, len(frames) // 8)))
+    z = torch.as_tensor(np.stack([frames.labels["joints_norm"][i] for i in idx]), dtype=torch.float32)
+    drawn = sketch(z)
+    lit = (drawn > -0.5).any(1).numpy()  # [N, S, S]
+    masks = np.stack([t.data.preprocess(np.repeat(frames.mask(i)[..., None] * 255, 3, -1).astype(np.uint8))[0]
+                      > -1 for i in idx])
+    grown = torch.nn.functional.max_pool2d(torch.as_tensor(masks, dtype=torch.float32)[:, None], 3, 1, 1)[:, 0] > 0
+    assert lit.sum() > 0 and (lit & grown.numpy()).sum() / lit.sum() > 0.8  # the sketch is where the robot is
+    assert not torch.equal(sketch(z[:1]), sketch(z[1:2]))  # other joints, another sketch
+    run_recording(t)
+    tr = Translator.load(t.run())
+    assert tr.conditioned and torch.equal(tr.nets["G"].sketch(z), drawn)
+    out = tr.infer([to_uint8(torch.rand(3, 32, 32) * 2 - 1)] * 2)
+    assert out["G"].shape == (2, 32, 32, 3)
