@@ -247,9 +247,8 @@ def spread(values: list, fmt: str = "{:.1f}") -> str:
     """One run's value, or the runs' mean ± their standard deviation; '' where a run has none."""
     if not values or any(v is None for v in values):
         return ""
-    if len(values) == 1:
-        return fmt.format(values[0])
-    return f"{fmt.format(float(np.mean(values)))} ±{fmt.format(float(np.std(values)))}"
+    mean, sd = fmt.format(float(np.mean(values))), fmt.format(float(np.std(values)))
+    return mean if len(values) == 1 or sd == fmt.format(0.0) else f"{mean} ±{sd}"
 
 
 def table(results: list[dict], base: dict) -> str:

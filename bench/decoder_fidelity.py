@@ -1,0 +1,77 @@
+"""How faithfully J_D draws the robot: its render at the test demos' true joints, scored by the report's silhouette
+IoU against the reference renders' robot masks (the ceiling of anything taught by J(x) = J_D(J_E(x))), beside the
+reference renders themselves (the silhouette method's own ceiling).
+
+    .venv/bin/python bench/decoder_fidelity.py runs/quick_joint/checkpoints/final.pt \
+        [--decoder runs/X/checkpoints/final.pt ...] [--demos data/demo/human] [--out bench/results/decoder_fidelity.json]
+
+The joint checkpoint gives the preprocessing (the workspace cut) and its own J_D; each `--decoder` (a joint_decoder
+run's checkpoint at the same size and cut) is scored in its place. Prints a table and writes JSON (atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.machine import cpu_name
+from conversion.inference import Translator
+from datasets.format import dataset_scene, write_json_atomic
+from datasets.transforms import silhouette, to_uint8
+from evaluation import images as im
+from evaluation.artifacts import load_demos
+from sim.stage import RobotStage
+from translation.checkpoint import Checkpoint
+
+
+def decoder_iou(model: Translator, demos, empty_full: np.ndarray, size: int = 64) -> float:
+    """Mean silhouette IoU of model's J_D at each demo frame's true joints against its reference mask, the images
+    pasted back into full frames and scored at `size` as the report scores G(x)."""
+    lo, hi = model.joint_limits
+    empty = im.resize(empty_full[None], size)[0]
+    ious = []
+    for d in demos:
+        z = (d.truth["robot_joints_rad"] - lo) / (hi - lo)
+        with torch.inference_mode():
+            img = to_uint8(model.nets["J_D"](torch.as_tensor(z, dtype=torch.float32)))
+        full = im.paste_box(img, model.preprocess.box, im.resize(empty_full[None], d.frames.shape[1])[0])
+        ious.append(im.iou(silhouette(im.resize(full, size), empty), im.resize(d.reference_mask, size, nearest=True)))
+    return float(np.mean(np.concatenate(ious)))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("checkpoint", type=Path, help="a joint checkpoint (its preprocessing, and its J_D)")
+    p.add_argument("--decoder", type=Path, action="append", default=[], help="a joint_decoder checkpoint to score")
+    p.add_argument("--demos", type=Path, default=ROOT / "data/demo/human")
+    p.add_argument("--out", type=Path, default=ROOT / "bench/results/decoder_fidelity.json")
+    args = p.parse_args()
+    model = Translator.load(args.checkpoint, device="cpu")
+    demos, _ = load_demos(args.demos)
+    with RobotStage(dataset_scene(model.cfg.data.robot)[0]) as stage:
+        empty_full = stage.render_empty()
+    size = 64
+    empty = im.resize(empty_full[None], size)[0]
+    rows = {"reference renders (the silhouette method's ceiling)": float(np.mean(np.concatenate(
+        [im.iou(silhouette(im.resize(d.reference, size), empty), im.resize(d.reference_mask, size, nearest=True))
+         for d in demos])))}
+    rows[f"J_D of {args.checkpoint}"] = decoder_iou(model, demos, empty_full, size)
+    for path in args.decoder:
+        model.nets["J_D"].load_state_dict(Checkpoint.read(path).network("J_D"))
+        rows[f"J_D of {path}"] = decoder_iou(model, demos, empty_full, size)
+    print(f"J_D at the true joints, silhouette IoU against the reference masks ({args.demos}; CPU: {cpu_name()})\n")
+    print("| renderer | IoU |\n|---|---|")
+    for name, v in rows.items():
+        print(f"| {name} | {v:.3f} |")
+    write_json_atomic(args.out, {"cpu": cpu_name(), "demos": str(args.demos), "iou": rows})
+
+
+if __name__ == "__main__":
+    main()
