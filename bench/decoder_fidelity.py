@@ -3,7 +3,8 @@ IoU against the reference renders' robot masks (the ceiling of anything taught b
 reference renders themselves (the silhouette method's own ceiling).
 
     .venv/bin/python bench/decoder_fidelity.py runs/quick_joint/checkpoints/final.pt \
-        [--decoder runs/X/checkpoints/final.pt ...] [--demos data/demo/human] [--out bench/results/decoder_fidelity.json]
+        [--decoder runs/X/checkpoints/final.pt ...] [--demos data/demo/human] \
+        [--out bench/results/decoder_fidelity.json]
 
 The joint checkpoint gives the preprocessing (the workspace cut) and its own J_D; each `--decoder` (a joint_decoder
 run's checkpoint at the same size and cut) is scored in its place. Prints a table and writes JSON (atomically).
