@@ -35,6 +35,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,6 +45,9 @@ import typed_config
 from bench.machine import cpu_name
 from compute import configure, cpu_kind
 from datasets.format import write_json_atomic
+from datasets.transforms import Preprocess
+from sim.camera import Camera, workspace_crop
+from sim.config import RenderConfig
 from translation.losses import l_real
 from translation.models import MODELS
 from translation.train_config import TrainConfig
@@ -72,9 +76,16 @@ def build(family: str, mode: str, precision: str):
         cfg = typed_config.load(TrainConfig, None, ["--data.load_size=128", "--data.crop_size=128",
                                                     f"--model.mode={mode}", *flags])
     torch.manual_seed(0)
-    extra = {"bank": torch.rand(1200, 6), "bank_groups": torch.arange(1200) // 40} if mode == "joint" else {}
-    model = MODELS[mode](cfg, 6, torch.device("cpu"), **extra)
     size, b = cfg.data.crop_size, cfg.optim.batch_size
+    extra = {"bank": torch.rand(1200, 6), "bank_groups": torch.arange(1200) // 40,
+             "background": torch.rand(3, size, size) * 2 - 1} if mode == "joint" else {}
+    model = MODELS[mode](cfg, 6, torch.device("cpu"), **extra)
+    if mode == "joint" and cfg.model.generator_condition == "sketch":  # the default scene's camera and robot base
+        scene = RenderConfig()
+        base = np.eye(4)
+        base[:3, 3] = scene.robot.base_position
+        model.set_sketch(Camera.from_config(scene.camera, 128), base, 0.15, ([-np.pi] * 6, [np.pi] * 6),
+                         Preprocess(size, size, workspace_crop(scene) if cfg.data.workspace_crop else None))
     batch = {k: torch.rand(b, 3, size, size) * 2 - 1 for k in ("human", "human_next", "robot")}
     batch["joints"] = torch.rand(b, 6)
     if mode == "joint":  # what J_E reads (silhouettes, in the quick config) and the robot frames it learns from
