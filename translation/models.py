@@ -440,7 +440,11 @@ class JointCycleGAN(CycleGAN):
 
     def build_networks(self, cfg, dof):
         nets = super().build_networks(cfg, dof)
-        nets["G"] = build_generator(cfg, robot_side=True)
+        m = cfg.model
+        if m.generator_condition != "none" or m.generator_composite or cfg.loss.diff_arm_weight > 0:
+            # With any of G's levers, G is drawn again after the reference networks (the runs behind
+            # docs/results.md drew it so); without them the draws are the paper form's, as before the levers.
+            nets["G"] = build_generator(cfg, robot_side=True)
         nets["J_E"] = self._encoder()
         nets["J_D"] = self._decoder(dof)
         return nets
