@@ -22,6 +22,7 @@ into the person's static body with an arm drawn to the robot's TCP, translation/
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,9 +36,18 @@ from datasets.sequences import Sequence, image_files, open_sequences
 from datasets.transforms import Preprocess, Silhouette, silhouette_augment
 from robot.ur_ik import tcp_position
 from sim.camera import Camera, workspace_crop
+from sim.config import RenderConfig
 from sim.stage import RobotStage
 from translation.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
 from translation.train_config import TrainConfig
+
+
+@dataclass(frozen=True)
+class StageFacts:
+    scene: RenderConfig
+    empty: np.ndarray  # uint8 [H, W, 3]: the scene without robot or person
+    base_pose: np.ndarray  # world_T_base_link
+    tcp_offset: float
 
 
 class DataError(ValueError):
@@ -77,11 +87,7 @@ class TrainingData:
                             "joint, model.encoder_input: silhouette and loss.lambda_robot_label > 0")
         if mode == "joint" and cfg.model.encoder_input == "silhouette":
 
-            scene = dataset_scene(d.robot)[0]
-            with RobotStage(scene) as stage:
-                self.silhouette = Silhouette(stage.render_empty(), cfg.model.silhouette_threshold)
-                self._tcp_frame = (stage.base_pose(), stage.tcp_offset)
-            self._scene = scene
+            self.silhouette = Silhouette(self._robot_stage.empty, cfg.model.silhouette_threshold)
         self.robot: RobotFrames | None = None
         self.robot_folder: Sequence | None = None
         if d.folder_b and mode == "cyclegan":
@@ -130,26 +136,33 @@ class TrainingData:
             raise DataError(f"loss.robot_label_person: the person's static body needs a video of at least "
                             f"{STATIC_MIN_FRAMES} frames in data.human ({self.cfg.data.human}), found none")
         size = self.robot.size[0]
-        camera = Camera.from_config(self._scene.camera, size)
-        tcp = tcp_position(np.asarray(self.robot.labels["joints_rad"], float), *self._tcp_frame)
+        st = self._robot_stage
+        camera = Camera.from_config(st.scene.camera, size)
+        tcp = tcp_position(np.asarray(self.robot.labels["joints_rad"], float), st.base_pose, st.tcp_offset)
         loss = self.cfg.loss
-        return PersonPrior(bodies, camera, np.array([*self._scene.human.stand_position, 0.0]),
+        return PersonPrior(bodies, camera, np.array([*st.scene.human.stand_position, 0.0]),
                            lean=loss.robot_label_person_trunk == "lean",
                            twist_max=np.radians(loss.robot_label_person_twist)), tcp
 
     @functools.cached_property
+    def _robot_stage(self) -> StageFacts:
+        """What the robot dataset's scene gives, read once from one PyBullet stage: the scene, its empty render, the
+        robot's base pose and TCP offset."""
+        scene = dataset_scene(self.cfg.data.robot)[0]
+        with RobotStage(scene) as stage:
+            return StageFacts(scene, stage.render_empty(), stage.base_pose(), stage.tcp_offset)
+
+    @property
     def robot_background(self) -> torch.Tensor:
         """The robot dataset's scene without robot or person, [3, S, S] in [-1, 1], preprocessed as its frames are
         (what joint mode's G levers draw over and weigh against)."""
-        with RobotStage(dataset_scene(self.cfg.data.robot)[0]) as stage:
-            return self.preprocess(stage.render_empty())
+        return self.preprocess(self._robot_stage.empty)
 
-    @functools.cached_property
+    @property
     def robot_geometry(self) -> tuple[Camera, np.ndarray, float]:
         """The robot frames' camera (at their size), world_T_base_link and TCP offset: where the arm sketch draws."""
-        scene = dataset_scene(self.cfg.data.robot)[0]
-        with RobotStage(scene) as stage:
-            return Camera.from_config(scene.camera, self.robot.size[0]), stage.base_pose(), stage.tcp_offset
+        st = self._robot_stage
+        return Camera.from_config(st.scene.camera, self.robot.size[0]), st.base_pose, st.tcp_offset
 
     @property
     def joint_names(self) -> list[str]:
