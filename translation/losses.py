@@ -46,15 +46,24 @@ ARM_THRESHOLD = 24 / 255  # 12 of 255 in [-1, 1] units: evaluation's silhouette 
 
 
 def arm_weighted_l2(a: torch.Tensor, b: torch.Tensor, background: torch.Tensor, weight: float) -> torch.Tensor:
-    """L_diff weighted where the arm is: the mean of w * (a - b)^2, w = 1 + `weight` where a or b differs from the
-    empty scene `background` [1, 3, H, W] by more than ARM_THRESHOLD (mean over channels), else 1. `weight` 0 is
-    `image_l2`. The weights carry no gradient."""
-    with torch.no_grad():
-        bg = background.to(a.dtype)
-        arm = ((a - bg).abs().mean(1, keepdim=True) > ARM_THRESHOLD) | ((b - bg).abs().mean(1, keepdim=True)
-                                                                        > ARM_THRESHOLD)
-        w = 1 + weight * arm.to(a.dtype)
-    return (w * (a.float() - b.float()).pow(2)).mean()
+    """L_diff weighted where the arm is: the mean of w * (a - b)^2, w = `arm_weights`. `weight` 0 is `image_l2`."""
+    return (arm_weights(a, b, background, weight) * (a.float() - b.float()).pow(2)).mean()
+
+
+def arm_weighted_l1(a: torch.Tensor, b: torch.Tensor, background: torch.Tensor, weight: float) -> torch.Tensor:
+    """The mean of w * |a - b|, w = `arm_weights`: `reconstruction_loss` weighted where the arm is (`weight` 0 is
+    it)."""
+    return (arm_weights(a, b, background, weight) * (a.float() - b.float()).abs()).mean()
+
+
+@torch.no_grad()
+def arm_weights(a: torch.Tensor, b: torch.Tensor, background: torch.Tensor, weight: float) -> torch.Tensor:
+    """[N, 1, H, W]: 1 + `weight` where a or b differs from the empty scene `background` [1, 3, H, W] by more than
+    ARM_THRESHOLD (mean over channels), else 1. No gradient."""
+    bg = background.to(a.dtype)
+    arm = ((a - bg).abs().mean(1, keepdim=True) > ARM_THRESHOLD) | ((b - bg).abs().mean(1, keepdim=True)
+                                                                    > ARM_THRESHOLD)
+    return 1 + weight * arm.float()
 
 
 def joint_distance(a: torch.Tensor, b: torch.Tensor, squared: bool) -> torch.Tensor:

@@ -504,6 +504,11 @@ class JointCycleGAN(CycleGAN):
                 terms["diff"] = c.lambda_diff * L.arm_weighted_l2(g, j, self.background, c.diff_arm_weight)
             else:
                 terms["diff"] = c.lambda_diff * L.image_l2(g, j)  # Eq. 6
+        if c.lambda_robot_pair > 0:  # G(x, c(y)) = y: x does not show y's pose, so only the condition can say it
+            drawn = self._g(x, out, "robot")
+            pair = L.arm_weighted_l1(drawn, y, self.background, c.diff_arm_weight) if c.diff_arm_weight > 0 \
+                else L.reconstruction_loss(drawn, y)
+            terms["robot_pair"] = c.lambda_robot_pair * pair
         if c.lambda_joint_cycle > 0:
             # x -> J -> F should come back to x. J(x) can only carry the 6 joint values J_E chose (J_D renders
             # nothing else), so this cannot be met by a constant encoding: it keeps J_E from collapsing.

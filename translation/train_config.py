@@ -85,6 +85,12 @@ class LossConfig:
     # bench/joint_ceiling.py inside the joint model. With encoder_input: silhouette the frames are silhouettes changed
     # in shape (thickened by up to robot_label_augment px, patches cut out: datasets.transforms.silhouette_augment);
     # with rgb, photometrically jittered. This trains J_E only.
+    # The robot frames as pairs for G (our addition; 0 = off): each step G also draws, from the batch's human frame x
+    # and the robot frame y's own condition (its arm sketch, or J(y)), the frame y itself: |G(x, c(y)) - y|, L1
+    # weighted where the arm is by 1 + diff_arm_weight. x does not show y's pose, so G can only meet it by drawing
+    # the robot where the condition says: the supervision that L_diff's J(x) gives blurred (J_D's IoU 0.41).
+    # Needs model.generator_condition.
+    lambda_robot_pair: float = 0.0
     lambda_robot_label: float = 0.0
     robot_label_batch: int = 16
     robot_label_augment: int = 2
@@ -193,7 +199,10 @@ class TrainConfig:
             raise ValueError(f"model.generator_condition, model.generator_composite and loss.diff_arm_weight are "
                              f"levers of joint mode's G (they need J_D and the robot scene), found model.mode: "
                              f"{self.model.mode}")
-        for key in ("diff_arm_weight", "decoder_arm_weight"):
+        if self.loss.lambda_robot_pair and m.generator_condition == "none":
+            raise ValueError("loss.lambda_robot_pair draws robot frames from their own condition: it needs "
+                             "model.generator_condition (joints or sketch), found none")
+        for key in ("diff_arm_weight", "decoder_arm_weight", "lambda_robot_pair"):
             if not math.isfinite(getattr(self.loss, key)) or getattr(self.loss, key) < 0:
                 raise ValueError(f"loss.{key} must be a finite number, 0 or more, found {getattr(self.loss, key)}")
 

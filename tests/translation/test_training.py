@@ -334,6 +334,37 @@ def test_grounded_generator_reads_j_and_draws_over_the_empty_scene(tmp_path, tin
     assert out["G"].shape == (2, 32, 32, 3) and "joints" not in out
 
 
+def test_robot_pair_draws_a_robot_frame_from_its_own_sketch(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """loss.lambda_robot_pair: G reads the batch's human frame with the robot frame's own sketch, and its output is
+    scored against that robot frame, weighted where the arm is; it trains G and not J_E."""
+    from translation import losses as L
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint",
+                            model={"joint_decoder": str(tiny_decoder), "generator_condition": "sketch",
+                                   "generator_composite": True},
+                            loss={"lambda_real": 0.0, "lambda_seq": 0.0, "lambda_diff": 0.0, "lambda_cycle": 0.0,
+                                  "lambda_identity": 0.0, "diff_arm_weight": 4.0, "lambda_robot_pair": 3.0})
+    t = Trainer(cfg, tmp_path / "run")
+    m, batch = t.model, t.data.batch(0)
+    x, y = m.prepare_images(batch["human"]), m.prepare_images(batch["robot"])
+    with torch.no_grad():
+        out = m._before_translation(batch)
+        terms = m._generator_terms(batch, x, y, {**out, **m._translate(batch, x, y)})
+        drawn = m.nets["G"](x, batch["joints"])
+        expected = 3.0 * L.arm_weighted_l1(drawn, y, m.background, 4.0)
+    assert float(terms["robot_pair"]) == pytest.approx(float(expected), rel=1e-5) and float(expected) > 0
+    assert float(L.arm_weighted_l1(drawn, y, m.background, 0.0)) == pytest.approx(float(L.reconstruction_loss(drawn, y)))
+    encoder = {k: v.clone() for k, v in m.nets["J_E"].state_dict().items()}
+    generator = {k: v.clone() for k, v in m.nets["G"].state_dict().items()}
+    seen = run_recording(t, until=1)
+    assert seen[1]["robot_pair"] > 0
+    assert all(torch.equal(encoder[k], v) for k, v in m.nets["J_E"].state_dict().items())  # no robot label: J_E idle
+    assert any(not torch.equal(generator[k], v) for k, v in m.nets["G"].state_dict().items())
+    with pytest.raises(ValueError, match="generator_condition"):
+        tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)},
+                          loss={"lambda_robot_pair": 1.0})
+
+
 def test_grounded_generator_options_are_joint_mode_only(tiny_dataset):
     with pytest.raises(ValueError, match="levers of joint mode"):
         tiny_train_config(tiny_dataset, mode="cyclegan", model={"generator_composite": True})
