@@ -505,9 +505,18 @@ class JointCycleGAN(CycleGAN):
             else:
                 terms["diff"] = c.lambda_diff * L.image_l2(g, j)  # Eq. 6
         if c.lambda_robot_pair > 0:  # G(x, c(y)) = y: x does not show y's pose, so only the condition can say it
-            drawn = self._g(x, out, "robot")
-            pair = L.arm_weighted_l1(drawn, y, self.background, c.diff_arm_weight) if c.diff_arm_weight > 0 \
-                else L.reconstruction_loss(drawn, y)
+            drawn, target = self._g(x, out, "robot"), y
+            if "pair_robot" in batch:  # loss.robot_pair_batch more robot frames, beside the batch's human frames
+                target = torch.cat([y, self.prepare_images(batch["pair_robot"])])
+                joints = batch["pair_joints"].to(self.device)
+                more = {"y_joints": joints}
+                if self.cfg.model.generator_condition == "joints":
+                    with torch.no_grad():
+                        more["J(y)"] = self.nets["J_D"](joints)
+                x_more = x[torch.arange(len(joints), device=x.device) % len(x)]
+                drawn = torch.cat([drawn, self._g(x_more, more, "robot")])
+            pair = L.arm_weighted_l1(drawn, target, self.background, c.diff_arm_weight) if c.diff_arm_weight > 0 \
+                else L.reconstruction_loss(drawn, target)
             terms["robot_pair"] = c.lambda_robot_pair * pair
         if c.lambda_joint_cycle > 0:
             # x -> J -> F should come back to x. J(x) can only carry the 6 joint values J_E chose (J_D renders

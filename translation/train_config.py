@@ -91,6 +91,9 @@ class LossConfig:
     # the robot where the condition says: the supervision that L_diff's J(x) gives blurred (J_D's IoU 0.41).
     # Needs model.generator_condition.
     lambda_robot_pair: float = 0.0
+    # How many robot frames the term draws each step, beside the batch's own (0: the batch's own alone); the human
+    # frames beside them are the batch's, repeated.
+    robot_pair_batch: int = 0
     lambda_robot_label: float = 0.0
     robot_label_batch: int = 16
     robot_label_augment: int = 2
@@ -202,6 +205,8 @@ class TrainConfig:
         if self.loss.lambda_robot_pair and m.generator_condition == "none":
             raise ValueError("loss.lambda_robot_pair draws robot frames from their own condition: it needs "
                              "model.generator_condition (joints or sketch), found none")
+        if self.loss.robot_pair_batch < 0:
+            raise ValueError(f"loss.robot_pair_batch must be 0 or more, found {self.loss.robot_pair_batch}")
         for key in ("diff_arm_weight", "decoder_arm_weight", "lambda_robot_pair"):
             if not math.isfinite(getattr(self.loss, key)) or getattr(self.loss, key) < 0:
                 raise ValueError(f"loss.{key} must be a finite number, 0 or more, found {getattr(self.loss, key)}")

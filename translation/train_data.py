@@ -16,7 +16,9 @@ When J_E reads silhouettes (`model.encoder_input: silhouette`), a batch also hol
 `loss.lambda_robot_label`, it holds `label_robot` (robot frames for J_E, silhouettes or frames as J_E reads them)
 and `label_joints`, a second robot draw of `loss.robot_label_batch` frames (silhouettes changed in shape here,
 from the batch's own generator, so that resumed runs draw the same; a share `loss.robot_label_person` of them turned
-into the person's static body with an arm drawn to the robot's TCP, translation/person_prior.py).
+into the person's static body with an arm drawn to the robot's TCP, translation/person_prior.py). With
+`loss.lambda_robot_pair`, `pair_robot` and `pair_joints`: `loss.robot_pair_batch` more robot frames with their
+joints, drawn after the rest.
 """
 
 from __future__ import annotations
@@ -204,7 +206,8 @@ class TrainingData:
         size = size or self.cfg.optim.batch_size
         rng = np.random.default_rng([self.cfg.runtime.seed, self.rank, step])
         out: dict[str, list] = {k: [] for k in ("robot", "joints", "human", "human_next", "human_enc",
-                                                "human_next_enc", "label_robot", "label_joints")}
+                                                "human_next_enc", "label_robot", "label_joints", "pair_robot",
+                                                "pair_joints")}
         for i in rng.choice(self.robot_train, size):
             img, j = self._robot(int(i), rng)
             out["robot"].append(img)
@@ -229,6 +232,11 @@ class TrainingData:
                     frame = self.person.frame(frame, mask, self._tcp[i], rng)
                 out["label_robot"].append(self.preprocess(frame, rng, flip=False))
                 out["label_joints"].append(torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32)))
+        if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_pair > 0:
+            for i in rng.choice(self.robot_train, self.cfg.loss.robot_pair_batch):
+                img, j = self._robot(int(i), rng)
+                out["pair_robot"].append(img)
+                out["pair_joints"].append(j)
         batch = {k: torch.stack(v) for k, v in out.items() if v}
         if self.silhouette is not None and "label_robot" in batch:
             batch["label_robot"] = silhouette_augment(batch["label_robot"], self.cfg.loss.robot_label_augment, rng)

@@ -363,6 +363,15 @@ def test_robot_pair_draws_a_robot_frame_from_its_own_sketch(tmp_path, tiny_datas
     with pytest.raises(ValueError, match="generator_condition"):
         tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)},
                           loss={"lambda_robot_pair": 1.0})
+    # robot_pair_batch more robot frames: drawn after the rest of the batch, which stays as it was
+    more = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint",
+                                     model={"joint_decoder": str(tiny_decoder), "generator_condition": "sketch"},
+                                     loss={"lambda_real": 0.0, "lambda_seq": 0.0, "lambda_robot_pair": 1.0,
+                                           "robot_pair_batch": 3}), tmp_path / "more")
+    b = more.data.batch(0)
+    assert b["pair_robot"].shape == (3, 3, 32, 32) and b["pair_joints"].shape == (3, 6)
+    assert all(torch.equal(b[k], batch[k]) for k in batch)
+    assert run_recording(more, until=1)[1]["robot_pair"] > 0
 
 
 def test_grounded_generator_options_are_joint_mode_only(tiny_dataset):
