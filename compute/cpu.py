@@ -23,15 +23,30 @@ def _flags() -> set[str]:
     return set()
 
 
+BF16_UNITS = ("amx_bf16", "avx512_bf16")  # the x86 flags of bf16 arithmetic units
+
+
 def onednn_bf16() -> bool:
-    """oneDNN's own answer: does this process get native bf16 kernels? It honours ONEDNN_MAX_CPU_ISA, so an AVX2
-    restriction on a CPU with AMX answers False, as an AVX2-only CPU does."""
+    """oneDNN's own answer: does this process get bf16 kernels? It honours ONEDNN_MAX_CPU_ISA, so an AVX2
+    restriction on a CPU with AMX answers False, as an AVX2-only CPU does. It also answers True on any AVX512 core
+    (Skylake, Cascade Lake), where its bf16 is emulated and slower than fp32: `native_bf16` asks the flags too."""
     import torch  # torch is imported when a network runs: `python -m compute` answers without it
 
     try:
         return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
     except (AttributeError, RuntimeError):
         return False
+
+
+def native_bf16_cpu() -> bool:
+    """Whether this process runs bf16 on bf16 units: oneDNN gives it bf16 kernels and, on an x86 CPU whose flags can
+    be read, the CPU has AMX-BF16 or AVX512-BF16 (an AVX512 core without them emulates bf16: 2.4x slower than fp32
+    per convolution on an Intel Xeon @ 2.00GHz, docs/results.md). Elsewhere oneDNN's report is the answer."""
+    flags = _flags()
+    x86 = platform.machine().lower() in ("x86_64", "amd64", "i686", "x86")
+    if x86 and flags and not any(f in flags for f in BF16_UNITS):
+        return False
+    return onednn_bf16()
 
 
 def cpu_kind() -> str:

@@ -1,7 +1,8 @@
 """The precision a network runs in: bf16 autocast where the device has native bf16 kernels, fp32 elsewhere.
 
 A setting is `auto` (the default of every config and command), `true` / `bf16` or `false` / `fp32`. `auto` asks
-the device: on a CPU, oneDNN's own report (native on AMX and AVX512-BF16; it honours ONEDNN_MAX_CPU_ISA); on CUDA,
+the device: on a CPU, oneDNN's own report (it honours ONEDNN_MAX_CPU_ISA) where the CPU has bf16 units (AMX-BF16,
+AVX512-BF16; oneDNN also reports bf16 on AVX512 cores without them, where it is emulated); on CUDA,
 `torch.cuda.is_bf16_supported()`; fp32 on anything else. On a CPU without bf16 units, bf16 autocast is emulated and
 several times slower than fp32 (docs/results.md has the figures), so an explicit `true` there warns once, naming the
 CPU. Weights and optimiser state stay fp32 in every case: autocast changes the arithmetic, not what is stored.
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 
 import torch
 
-from compute.cpu import cpu_name, onednn_bf16
+from compute.cpu import cpu_name, native_bf16_cpu
 
 SETTINGS = ("auto", True, False, "bf16", "fp32")
 _warned: set[str] = set()  # device types already warned about (once per process)
@@ -48,7 +49,7 @@ def native_bf16(device: torch.device | str) -> bool:
     """Whether `device` runs bf16 arithmetic natively (not emulated)."""
     kind = torch.device(device).type
     if kind == "cpu":
-        return onednn_bf16()
+        return native_bf16_cpu()
     if kind == "cuda":
         return bool(torch.cuda.is_available() and torch.cuda.is_bf16_supported())
     return False

@@ -85,15 +85,6 @@ class LossConfig:
     # bench/joint_ceiling.py inside the joint model. With encoder_input: silhouette the frames are silhouettes changed
     # in shape (thickened by up to robot_label_augment px, patches cut out: datasets.transforms.silhouette_augment);
     # with rgb, photometrically jittered. This trains J_E only.
-    # The robot frames as pairs for G (our addition; 0 = off): each step G also draws, from the batch's human frame x
-    # and the robot frame y's own condition (its arm sketch, or J(y)), the frame y itself: |G(x, c(y)) - y|, L1
-    # weighted where the arm is by 1 + diff_arm_weight. x does not show y's pose, so G can only meet it by drawing
-    # the robot where the condition says: the supervision that L_diff's J(x) gives blurred (J_D's IoU 0.41).
-    # Needs model.generator_condition.
-    lambda_robot_pair: float = 0.0
-    # How many robot frames the term draws each step, beside the batch's own (0: the batch's own alone); the human
-    # frames beside them are the batch's, repeated.
-    robot_pair_batch: int = 0
     lambda_robot_label: float = 0.0
     robot_label_batch: int = 16
     robot_label_augment: int = 2
@@ -109,6 +100,15 @@ class LossConfig:
     # With lean: the most (degrees) the trunk also turns about the vertical to bring the reaching shoulder towards the
     # hand, as a reaching person twists (0: no turn). The elbow goes half-way, up to 15 cm lower.
     robot_label_person_twist: float = 0.0
+    # The robot frames as pairs for G (our addition; 0 = off): each step G also draws, from the batch's human frame x
+    # and the robot frame y's own condition (its arm sketch, or J(y)), the frame y itself: |G(x, c(y)) - y|, L1
+    # weighted where the arm is by 1 + diff_arm_weight. x does not show y's pose, so G can only meet it by drawing
+    # the robot where the condition says: the supervision that L_diff's J(x) gives blurred (J_D's IoU 0.41).
+    # Needs model.generator_condition.
+    lambda_robot_pair: float = 0.0
+    # How many robot frames the term draws each step, beside the batch's own (0: the batch's own alone); the human
+    # frames beside them are the batch's, repeated.
+    robot_pair_batch: int = 0
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm

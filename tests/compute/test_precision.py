@@ -14,7 +14,7 @@ import torch
 import compute
 import typed_config
 from compute import precision
-from compute.cpu import onednn_bf16
+from compute.cpu import native_bf16_cpu
 from translation.train_config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -28,7 +28,7 @@ def _python(code: str, env: dict[str, str]) -> subprocess.CompletedProcess:
 
 def test_auto_follows_the_devices_own_report_and_explicit_settings_win():
     auto = precision.resolve("auto", "cpu")
-    assert auto.bf16 == onednn_bf16() == auto.native
+    assert auto.bf16 == native_bf16_cpu() == auto.native
     assert auto.setting == "auto" and auto.device == "cpu"
     assert precision.resolve(None, "cpu").bf16 == auto.bf16
     for value in (False, "fp32", "false"):
@@ -63,6 +63,24 @@ def test_an_avx2_only_cpu_gets_fp32_and_an_explicit_bf16_warns_once():
     assert "no bf16" in " ".join(cpu)
     assert r.stderr.count("warning:") == 1, r.stderr
     assert "runtime.bf16" in r.stderr and "emulated" in r.stderr
+
+
+def test_an_avx512_core_without_bf16_units_gets_fp32_though_onednn_reports_bf16(monkeypatch):
+    """oneDNN reports bf16 on any AVX512 core (Skylake, Cascade Lake), where it emulates it; auto asks the flags."""
+    from compute import cpu
+
+    monkeypatch.setattr(cpu, "onednn_bf16", lambda: True)
+    monkeypatch.setattr(cpu.platform, "machine", lambda: "x86_64")
+    for flags, native in (({"avx2", "avx512f", "avx512bw"}, False), ({"avx512f", "avx512_bf16"}, True),
+                          ({"avx512f", "amx_bf16"}, True), (set(), True)):  # unreadable flags: oneDNN's word
+        monkeypatch.setattr(cpu, "_flags", lambda flags=flags: flags)
+        assert precision.resolve("auto", "cpu").bf16 is native, flags
+    monkeypatch.setattr(cpu, "onednn_bf16", lambda: False)  # ONEDNN_MAX_CPU_ISA=AVX2 on a CPU with AMX
+    assert not precision.resolve("auto", "cpu").bf16
+    monkeypatch.setattr(cpu.platform, "machine", lambda: "aarch64")  # not x86: oneDNN's word
+    monkeypatch.setattr(cpu, "onednn_bf16", lambda: True)
+    monkeypatch.setattr(cpu, "_flags", lambda: {"fp", "asimd"})
+    assert precision.resolve("auto", "cpu").bf16
 
 
 def test_the_config_reads_auto_true_and_false_and_refuses_the_rest(tmp_path):
