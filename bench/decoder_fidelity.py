@@ -39,13 +39,14 @@ def decoder_iou(model: Translator, demos, empty_full: np.ndarray, size: int = 64
     """Mean silhouette IoU of model's J_D at each demo frame's true joints against its reference mask, the images
     pasted back into full frames and scored at `size` as the report scores G(x)."""
     lo, hi = model.joint_limits
-    empty = im.resize(empty_full[None], size)[0]
     ious = []
     for d in demos:
         z = (d.truth["robot_joints_rad"] - lo) / (hi - lo)
         with torch.inference_mode():
             img = to_uint8(model.nets["J_D"](torch.as_tensor(z, dtype=torch.float32)))
-        full = im.paste_box(img, model.preprocess.box, im.resize(empty_full[None], d.frames.shape[1])[0])
+        background = im.resize(empty_full[None], d.frames.shape[1])[0]
+        full = im.paste_box(img, model.preprocess.box, background)
+        empty = im.round_trip(background, model.preprocess, size)  # the empty scene as J_D's frames give it back
         ious.append(im.iou(silhouette(im.resize(full, size), empty), im.resize(d.reference_mask, size, nearest=True)))
     return float(np.mean(np.concatenate(ious)))
 
@@ -54,7 +55,6 @@ def generator_iou(model: Translator, demos, empty_full: np.ndarray, size: int = 
     """Mean silhouette IoU of model's G given each demo frame x and the condition of its true joints (their arm
     sketch, or J_D of them), against the reference mask, scored as `decoder_iou` scores J_D."""
     lo, hi = model.joint_limits
-    empty = im.resize(empty_full[None], size)[0]
     sketch = model.cfg.model.generator_condition == "sketch"
     ious = []
     for d in demos:
@@ -66,6 +66,7 @@ def generator_iou(model: Translator, demos, empty_full: np.ndarray, size: int = 
                 drawn.append(to_uint8(model.nets["G"](x, z if sketch else model.nets["J_D"](z))))
         background = im.resize(empty_full[None], d.frames.shape[1])[0]
         full = im.paste_box(np.concatenate(drawn), model.preprocess.box, background)
+        empty = im.round_trip(background, model.preprocess, size)
         ious.append(im.iou(silhouette(im.resize(full, size), empty), im.resize(d.reference_mask, size, nearest=True)))
     return float(np.mean(np.concatenate(ious)))
 

@@ -275,15 +275,16 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
         out = route.joints(demo.seq, images=True) if model.has_joints else route.images(demo.seq)
         res = out.extras
         box = model.preprocess.box
+        full = im.resize(ctx.empty_full[None], demo.frames.shape[1])[0]
         if box is not None:  # a workspace-crop model: its images back into full frames over the empty scene
-            full = im.resize(ctx.empty_full[None], demo.frames.shape[1])[0]
             res = {**res, **{k: im.paste_box(res[k], box, full) for k in ("G", "J") if k in res}}
+        empty_seen = im.round_trip(full, model.preprocess, size)  # the empty scene as the model gives it back
         r = DemoResult(demo.name, res["G"], res.get("J"))
         G = im.resize(res["G"], size)
         r.q_judge, g_feats = judge.read(res["G"])
         add("_judge_features", g_feats.reshape(-1))
         judge_render, judge_mask = zip(*stage.render_with_masks(r.q_judge), strict=True)
-        sil_g = silhouette(G, ctx.empty)
+        sil_g = silhouette(G, empty_seen)
         add("consistency_judge_iou", im.iou(sil_g, im.resize(np.stack(judge_mask), size, nearest=True)))
         add("flicker_G", im.warping_error(G))
         if model.has_joints:
@@ -318,7 +319,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
                 add(f"ssim_{name}", im.ssim(img, ref))
                 add(f"psnr_{name}", im.psnr(img, ref))
                 add(f"l1_mask_{name}", im.masked_l1(img, ref, mask))
-                add(f"iou_{name}", im.iou(sil_g if name == "G" else silhouette(img, ctx.empty), mask))
+                add(f"iou_{name}", im.iou(sil_g if name == "G" else silhouette(img, empty_seen), mask))
         r.figures = _demo_figures(acc, start)
         results.append(r)
 

@@ -8,7 +8,8 @@ a distribution.
   empty scene lacks. `IoU` then compares silhouettes. On the reference renders of the built-in test demos (an
   ideal translation) this method scores IoU 0.73 against the true robot mask at 64 px, 0.90 at 128 px (12 is the
   better threshold of 12 and 24; a 3x3 opening, tried, erased the thin arm at 64 px): the report shows it as the
-  reference renders' score, the ceiling for the models.
+  reference renders' score, the ceiling for the models. A model's own images (G(x), J(x), at its size, in its
+  cut) are compared with the empty scene as the model gives it back (`round_trip`), not as rendered.
 - `warping_error`: temporal flicker. Dense optical flow (OpenCV's Farneback) from frame t to frame t+1 of the
   translated sequence warps t+1 back onto t; the mean absolute residual (0-1 scale) is what motion does not
   explain: popping, texture crawl, brightness flicker. The same number on the reference renders is the floor.
@@ -23,7 +24,7 @@ import cv2
 import numpy as np
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
-from datasets.transforms import Preprocess
+from datasets.transforms import Preprocess, to_uint8
 
 
 def resize(images: np.ndarray, size: int, nearest: bool = False) -> np.ndarray:
@@ -118,3 +119,13 @@ def paste_box(images: np.ndarray, box: tuple[float, float, float] | None, backgr
     out = np.repeat(background[None], len(images), axis=0)
     out[:, top:top + side, left:left + side] = resize(images, side)
     return out
+
+
+def round_trip(frame: np.ndarray, preprocess: Preprocess, size: int) -> np.ndarray:
+    """`frame` [H, W, 3] (the empty scene) as a model with `preprocess` sees it and gives it back, at `size`: cut and
+    resized to the model's frames, put back into the full frame (`paste_box`) and resized to `size`, as its G(x) and
+    J(x) are. A model that drew the empty scene exactly would give this, not the frame resized directly: with
+    `make demo`'s workspace box the two differ along the table's edges by 70 of 4,096 pixels at 64 px, as many as the
+    robot's own, so the silhouettes of a model's images are taken against this (docs/results.md)."""
+    seen = to_uint8(preprocess(frame)[None])
+    return resize(paste_box(seen, preprocess.box, frame), size)[0]

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from datasets.transforms import silhouette
+from datasets.transforms import Preprocess, silhouette, to_uint8
 from evaluation import images as im
 
 
@@ -53,3 +53,23 @@ def test_kid_is_near_zero_for_one_distribution_and_grows_with_a_shift():
     same, _ = im.kid(a, b, subsets=20, subset_size=100)
     far, _ = im.kid(a, b + 1.0, subsets=20, subset_size=100)
     assert abs(same) < 0.05 and far > 10 * max(abs(same), 1e-3)
+
+
+def test_a_models_images_are_compared_with_the_empty_scene_as_the_model_gives_it_back():
+    """A workspace-crop model that draws the empty scene exactly: its frame, cut to 64 px, pasted back and resized,
+    differs from the empty scene resized directly along sharp edges (silhouette pixels where nothing stands);
+    against `round_trip` it has none, and a robot it draws is found where it is."""
+    rng = np.random.default_rng(0)
+    empty = np.full((128, 128, 3), 150, np.uint8)
+    empty[70:, :] = (170, 110, 60)  # a table top with a sharp edge, and a textured floor below it
+    empty[100:] = rng.integers(40, 200, (28, 128, 3))
+    pre = Preprocess(64, 64, (0.0625, 0.1875, 0.8047))  # make demo's workspace box
+    seen = im.paste_box(to_uint8(pre(empty)[None]), pre.box, empty)  # the model's view of the empty scene
+    at64 = im.resize(seen, 64)
+    assert silhouette(at64, im.resize(empty[None], 64)[0]).sum() > 20  # the direct comparison sees edges
+    assert silhouette(at64, im.round_trip(empty, pre, 64)).sum() == 0
+    robot = empty.copy()
+    robot[30:60, 60:66] = 20  # a dark link in the box
+    drawn = im.resize(im.paste_box(to_uint8(pre(robot)[None]), pre.box, empty), 64)
+    sil = silhouette(drawn, im.round_trip(empty, pre, 64))[0]
+    assert sil[16:29, 31:32].all() and sil.sum() < 4 * 3 * 15
