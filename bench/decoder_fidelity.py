@@ -35,6 +35,13 @@ from sim.stage import RobotStage
 from translation.checkpoint import Checkpoint
 
 
+def render_iou(demos, empty_full: np.ndarray, size: int = 64) -> float:
+    """Mean silhouette IoU of the demos' reference renders against their robot masks: the method's own ceiling."""
+    empty = im.resize(empty_full[None], size)[0]
+    return float(np.mean(np.concatenate([im.iou(silhouette(im.resize(d.reference, size), empty),
+                                                im.resize(d.reference_mask, size, nearest=True)) for d in demos])))
+
+
 def decoder_iou(model: Translator, demos, empty_full: np.ndarray, size: int = 64) -> float:
     """Mean silhouette IoU of model's J_D at each demo frame's true joints against its reference mask, the images
     pasted back into full frames and scored at `size` as the report scores G(x)."""
@@ -85,10 +92,7 @@ def main() -> None:
     with RobotStage(dataset_scene(model.cfg.data.robot)[0]) as stage:
         empty_full = stage.render_empty()
     size = 64
-    empty = im.resize(empty_full[None], size)[0]
-    rows = {"reference renders (the silhouette method's ceiling)": float(np.mean(np.concatenate(
-        [im.iou(silhouette(im.resize(d.reference, size), empty), im.resize(d.reference_mask, size, nearest=True))
-         for d in demos])))}
+    rows = {"reference renders (the silhouette method's ceiling)": render_iou(demos, empty_full, size)}
     rows[f"J_D of {args.checkpoint}"] = decoder_iou(model, demos, empty_full, size)
     for path in args.decoder:
         model.nets["J_D"].load_state_dict(Checkpoint.read(path).network("J_D"))

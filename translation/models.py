@@ -504,20 +504,8 @@ class JointCycleGAN(CycleGAN):
                 terms["diff"] = c.lambda_diff * L.arm_weighted_l2(g, j, self.background, c.diff_arm_weight)
             else:
                 terms["diff"] = c.lambda_diff * L.image_l2(g, j)  # Eq. 6
-        if c.lambda_robot_pair > 0:  # G(x, c(y)) = y: x does not show y's pose, so only the condition can say it
-            drawn, target = self._g(x, out, "robot"), y
-            if "pair_robot" in batch:  # loss.robot_pair_batch more robot frames, beside the batch's human frames
-                target = torch.cat([y, self.prepare_images(batch["pair_robot"])])
-                joints = batch["pair_joints"].to(self.device)
-                more = {"y_joints": joints}
-                if self.cfg.model.generator_condition == "joints":
-                    with torch.no_grad():
-                        more["J(y)"] = self.nets["J_D"](joints)
-                x_more = x[torch.arange(len(joints), device=x.device) % len(x)]
-                drawn = torch.cat([drawn, self._g(x_more, more, "robot")])
-            pair = L.arm_weighted_l1(drawn, target, self.background, c.diff_arm_weight) if c.diff_arm_weight > 0 \
-                else L.reconstruction_loss(drawn, target)
-            terms["robot_pair"] = c.lambda_robot_pair * pair
+        if c.lambda_robot_pair > 0:
+            terms["robot_pair"] = c.lambda_robot_pair * self.robot_pair_loss(batch, x, y, out)
         if c.lambda_joint_cycle > 0:
             # x -> J -> F should come back to x. J(x) can only carry the 6 joint values J_E chose (J_D renders
             # nothing else), so this cannot be met by a constant encoding: it keeps J_E from collapsing.
@@ -537,6 +525,30 @@ class JointCycleGAN(CycleGAN):
             terms["robot_label"] = c.lambda_robot_label * _label_l1(self.nets["J_E"], y_label,
                                                                     batch["label_joints"].to(self.device))
         return terms
+
+    def robot_pair_loss(self, batch: dict, x: torch.Tensor, y: torch.Tensor | None = None,
+                        out: dict | None = None) -> torch.Tensor:
+        """|G(x, c(y)) - y| (loss.lambda_robot_pair), L1 weighted where the arm is by 1 + loss.diff_arm_weight: G
+        draws robot frames from the human frames x and the robot frames' own condition. x does not show y's pose, so
+        only the condition can say it. The frames are the batch's y (with `out`'s y_joints) unless y is None, and
+        batch['pair_robot'] where the batch has them (loss.robot_pair_batch), each beside one of x, repeated."""
+        drawn, target = [], []
+        if y is not None:
+            drawn.append(self._g(x, out, "robot"))
+            target.append(y)
+        if "pair_robot" in batch:
+            joints = batch["pair_joints"].to(self.device)
+            more = {"y_joints": joints}
+            if self.cfg.model.generator_condition == "joints":
+                with torch.no_grad():
+                    more["J(y)"] = self.nets["J_D"](joints)
+            drawn.append(self._g(x[torch.arange(len(joints), device=x.device) % len(x)], more, "robot"))
+            target.append(self.prepare_images(batch["pair_robot"]))
+        if not drawn:
+            raise ValueError("robot_pair_loss: no robot frames (pass y, or a batch with pair_robot)")
+        drawn, target = torch.cat(drawn), torch.cat(target)
+        w = self.cfg.loss.diff_arm_weight
+        return L.arm_weighted_l1(drawn, target, self.background, w) if w > 0 else L.reconstruction_loss(drawn, target)
 
     def _generator_optimizers(self) -> list[str]:
         return ["G", "J_E"]
