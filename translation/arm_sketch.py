@@ -2,7 +2,7 @@
 joints reads beside the frame (`model.generator_condition: sketch`).
 
 J_D draws the arm from six numbers by regression and blurs its thin links (its silhouette IoU at the true joints is
-0.41 on the test demos, against 0.73 for the renders themselves: docs/results.md); the UR10's forward kinematics and
+0.61 on the test demos, against 0.73 for the renders themselves: docs/results.md); the UR10's forward kinematics and
 the camera put every link exactly. The sketch is the chain of DH frame origins from the base to the TCP, one
 colour per link, drawn over black at the robot frames' size and cut and resized as the frames are
 (`datasets.transforms.Preprocess`). It is a picture of where the links are, not of the robot: G learns the robot's

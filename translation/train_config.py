@@ -103,7 +103,7 @@ class LossConfig:
     # The robot frames as pairs for G (our addition; 0 = off): each step G also draws, from the batch's human frame x
     # and the robot frame y's own condition (its arm sketch, or J(y)), the frame y itself: |G(x, c(y)) - y|, L1
     # weighted where the arm is by 1 + diff_arm_weight. x does not show y's pose, so G can only meet it by drawing
-    # the robot where the condition says: the supervision that L_diff's J(x) gives blurred (J_D's IoU 0.41).
+    # the robot where the condition says: the supervision that L_diff's J(x) gives blurred.
     # Needs model.generator_condition.
     lambda_robot_pair: float = 0.0
     # How many robot frames the term draws each step, beside the batch's own (0: the batch's own alone); the human
