@@ -3,20 +3,27 @@ renderer, beside J_D's (bench/decoder_fidelity.py).
 
     .venv/bin/python bench/sketch_renderer.py [--config configs/quick_joint.yaml] \
         [--decoder runs/quick_joint_decoder/checkpoints/final.pt] [--steps 1000] [--batch 8] \
-        [--run runs/bench/sketch_renderer] [--out bench/results/sketch_renderer.json]
+        [--run runs/bench/sketch_renderer] [--joint runs/quick_joint/checkpoints/final.pt] \
+        [--out bench/results/sketch_renderer.json]
 
 G as the config builds it (its arm sketch at the robot frames' joints beside a human frame, drawn over the empty
 scene when the config composites) is trained on the robot frames as pairs alone (`robot_pair_loss`: |G(x, c(y)) - y|,
 L1 weighted where the arm is, `--batch` robot frames a step, each beside a human frame of the config's data), with
-no GAN, cycle or L_diff; Adam at the config's learning rate, constant. The run is kept as a joint checkpoint (RUN/final.pt;
-its J_D is --decoder's, its J_E untrained) and scored as decoder_fidelity scores a G told the test demos' true
-joints: the report's silhouette IoU against the reference renders' robot masks, beside J_D's and the renders' own.
+no GAN, cycle or L_diff; Adam at the config's learning rate, constant. The run is kept as a joint checkpoint
+(RUN/final.pt; its J_D is --decoder's, its J_E untrained) and scored as decoder_fidelity scores a G told the test
+demos' true joints: the report's silhouette IoU against the reference renders' robot masks, beside J_D's and the
+renders' own.
+With `--joint` (a joint run's checkpoint of the same config), that run's G is replaced by this one (RUN/with_joint.pt:
+the joint run's J_E, G the sketch renderer drawing at J_E(x)'s sketch) and both are scored by `evaluate.py report` on
+the test demos with `--judge`: G(x)'s IoU and the judge's reading of G(x) against the trajectory, beside its floor.
 A second call with the checkpoint there only scores it. Prints a table and writes JSON (atomically).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -34,6 +41,7 @@ from conversion.inference import Translator
 from datasets.format import dataset_scene, write_json_atomic
 from evaluation.artifacts import load_demos
 from sim.stage import RobotStage
+from translation import checkpoint as ckpt_io
 from translation.train_config import TrainConfig
 from translation.trainer import Trainer
 
@@ -60,6 +68,24 @@ def train(cfg: TrainConfig, run: Path) -> tuple[Path, float]:
     return trainer.save(trainer.ckpt_dir / "final.pt"), seconds
 
 
+def with_joint(renderer: Path, joint: Path, out: Path) -> Path:
+    """The joint checkpoint `joint` with its G replaced by the sketch renderer's, written to `out`."""
+    theirs, ours = ckpt_io.load(joint), ckpt_io.load(renderer)
+    g, g_joint = ours["networks"]["G"], theirs["networks"]["G"]
+    if {k: tuple(v.shape) for k, v in g.items()} != {k: tuple(v.shape) for k, v in g_joint.items()}:
+        raise SystemExit(f"{joint}: its G is not the sketch renderer's network (another config?)")
+    theirs["networks"]["G"] = g
+    return ckpt_io.save(out, theirs)
+
+
+def report(ckpt: Path, demos: Path, judge: Path, out: Path) -> dict:
+    """evaluate.py report's figures of `ckpt` on the test demos."""
+    subprocess.run([sys.executable, "evaluate.py", "report", "--checkpoints", str(ckpt), "--demos", str(demos),
+                    "--judge", str(judge), "--out", str(out), "--videos", "0", "--quiet"], check=True, cwd=ROOT)
+    m = json.loads((out / "metrics.json").read_text())["models"][0]["metrics"]
+    return {k: m[k] for k in ("iou_G", "judge_to_trajectory_cm_median", "judge_render_to_trajectory_cm_median", "kid")}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--config", type=Path, default=ROOT / "configs/quick_joint.yaml")
@@ -68,6 +94,8 @@ def main() -> None:
     p.add_argument("--batch", type=int, default=8, help="robot frames a step")
     p.add_argument("--demos", type=Path, default=ROOT / "data/demo/human")
     p.add_argument("--run", type=Path, default=ROOT / "runs/bench/sketch_renderer")
+    p.add_argument("--joint", type=Path, help="a joint run's checkpoint to pair the sketch renderer with")
+    p.add_argument("--judge", type=Path, default=ROOT / "runs/judge/judge.pt")
     p.add_argument("--out", type=Path, default=ROOT / "bench/results/sketch_renderer.json")
     args = p.parse_args()
     cfg = typed_config.load(TrainConfig, args.config, [
@@ -92,8 +120,19 @@ def main() -> None:
     print("| renderer | IoU |\n|---|---|")
     for name, v in rows.items():
         print(f"| {name} | {v:.3f} |")
+    paired = {}
+    if args.joint is not None:
+        swapped = with_joint(ckpt, args.joint, args.run / "with_joint.pt")
+        paired = {str(args.joint): report(args.joint, args.demos, args.judge, args.run / "report_joint"),
+                  "the same, G the sketch renderer": report(swapped, args.demos, args.judge,
+                                                            args.run / "report_with_joint")}
+        print("\n| G of | G(x) IoU | judge on G(x) to the trajectory, median cm (floor) | KID |\n|---|---|---|---|")
+        for name, m in paired.items():
+            print(f"| {name} | {m['iou_G']:.3f} | {m['judge_to_trajectory_cm_median']:.1f} "
+                  f"({m['judge_render_to_trajectory_cm_median']:.1f}) | {m['kid']:.2f} |")
     write_json_atomic(args.out, {"cpu": cpu_name(), "demos": str(args.demos), "config": str(args.config),
-                                 "steps": args.steps, "batch": args.batch, "train_s": seconds, "iou": rows})
+                                 "steps": args.steps, "batch": args.batch, "train_s": seconds, "iou": rows,
+                                 "with_joint": paired})
 
 
 if __name__ == "__main__":
