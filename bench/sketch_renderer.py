@@ -106,6 +106,8 @@ def main() -> None:
     ckpt, seconds = args.run / "checkpoints/final.pt", None
     if not ckpt.is_file():
         ckpt, seconds = train(cfg, args.run)
+    elif args.out.is_file():  # only scored again: the training time is the first call's
+        seconds = json.loads(args.out.read_text()).get("train_s")
     model = Translator.load(ckpt, device="cpu")
     demos, _ = load_demos(args.demos)
     with RobotStage(dataset_scene(model.cfg.data.robot)[0]) as stage:

@@ -29,7 +29,7 @@ BF16_UNITS = ("amx_bf16", "avx512_bf16")  # the x86 flags of bf16 arithmetic uni
 def onednn_bf16() -> bool:
     """oneDNN's own answer: does this process get bf16 kernels? It honours ONEDNN_MAX_CPU_ISA, so an AVX2
     restriction on a CPU with AMX answers False, as an AVX2-only CPU does. It also answers True on any AVX512 core
-    (Skylake, Cascade Lake), where its bf16 is emulated and slower than fp32: `native_bf16` asks the flags too."""
+    (Skylake, Cascade Lake), where its bf16 is emulated and slower than fp32: `native_bf16_cpu` asks the flags too."""
     import torch  # torch is imported when a network runs: `python -m compute` answers without it
 
     try:
