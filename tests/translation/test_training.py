@@ -353,7 +353,8 @@ def test_robot_pair_draws_a_robot_frame_from_its_own_sketch(tmp_path, tiny_datas
         drawn = m.nets["G"](x, batch["joints"])
         expected = 3.0 * L.arm_weighted_l1(drawn, y, m.background, 4.0)
     assert float(terms["robot_pair"]) == pytest.approx(float(expected), rel=1e-5) and float(expected) > 0
-    assert float(L.arm_weighted_l1(drawn, y, m.background, 0.0)) == pytest.approx(float(L.reconstruction_loss(drawn, y)))
+    plain = float(L.reconstruction_loss(drawn, y))
+    assert float(L.arm_weighted_l1(drawn, y, m.background, 0.0)) == pytest.approx(plain)
     encoder = {k: v.clone() for k, v in m.nets["J_E"].state_dict().items()}
     generator = {k: v.clone() for k, v in m.nets["G"].state_dict().items()}
     seen = run_recording(t, until=1)
