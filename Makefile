@@ -27,12 +27,12 @@ install: $(STAMP)
 
 # The main job on the built-in default data: a joint-labelled UR10 dataset and the synthetic human
 # demonstrations with their ground truth (both resumable: a second run reuses what is already rendered), then
-# the full method's quick config: J_D pre-training, then CycleGAN + joint branch; the conversion of the held-out
-# test demos into robot trajectories, and the artifact report on them. A finished training run is kept (its
-# final.pt is the target); delete runs/ to train again.
+# the full method's quick config: J_D pre-training, then CycleGAN + joint branch, then its G trained again on robot
+# pairs (the renderer stage); the conversion of the held-out test demos into robot trajectories, and the artifact
+# report on them. A finished training run is kept (its final.pt is the target); delete runs/ to train again.
 #
 # It runs in two lanes at once, one core each (H2R_THREADS=1, one render worker): the joint route (robot frames,
-# demos, J_D, the joint run, its conversion) beside the pose route and the judge (their frames, the estimator, its
+# demos, J_D, the joint run, the renderer stage, its conversion) beside the pose route and the judge (their frames, the estimator, its
 # conversion, the judge), then the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of
 # one two-thread training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto).
 RUNS ?= runs
@@ -49,7 +49,7 @@ demo: $(STAMP)
 	$(LANE) demo-lane-joint & j=$$!; trap 'kill $$j 2>/dev/null' INT TERM; \
 		$(LANE) demo-lane-pose; pose=$$?; wait $$j; joint=$$?; test $$pose -eq 0 -a $$joint -eq 0
 	$(MAKE) --no-print-directory RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) $(RUNS)/report/index.html
-	@echo "checkpoint: $(RUNS)/quick_joint/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
+	@echo "checkpoint: $(RUNS)/quick_renderer/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
 	@echo "converted test demos (trajectories and videos), joint route: $(RUNS)/converted/"
 	@echo "converted test demos, pose route (synthetic estimator, retargeting): $(RUNS)/converted_pose/"
 	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
@@ -74,8 +74,14 @@ $(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoint
 	$(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint --resume auto \
 		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt
 
+# The renderer stage: the joint run's G trained again on the robot frames as pairs, so that G(x) shows the robot where
+# the trajectory puts it; J_E, and so the trajectory, stay the joint run's. Its checkpoint is the route's model.
+$(RUNS)/quick_renderer/checkpoints/final.pt: $(RUNS)/quick_joint/checkpoints/final.pt
+	$(PY) train.py --config configs/quick_renderer.yaml --out $(RUNS)/quick_renderer --resume auto \
+		--model.renderer_of=$<
+
 # The held-out test demos of the built-in data, converted into UR10 trajectories and robot videos.
-$(RUNS)/converted/index.json: $(RUNS)/quick_joint/checkpoints/final.pt
+$(RUNS)/converted/index.json: $(RUNS)/quick_renderer/checkpoints/final.pt
 	$(PY) convert.py --checkpoint $< --input $(DEMO_DIR)/human --out $(RUNS)/converted --quiet
 
 # The pose route: the synthetic keypoint estimator, trained on the renderer's ground truth of random human motion
@@ -102,7 +108,7 @@ $(RUNS)/judge/judge.pt: $(DEMO_DIR)/judge/dataset.json $(DEMO_DIR)/robot/dataset
 	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --steps $(JUDGE_STEPS) \
 		--out $@
 
-$(RUNS)/report/index.html: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt \
+$(RUNS)/report/index.html: $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/judge/judge.pt \
 		$(RUNS)/pose_estimator/estimator.pt
 	$(PY) evaluate.py report --checkpoints $< --demos $(DEMO_DIR)/human --judge $(RUNS)/judge/judge.pt \
 		--routes pose:synthetic:retarget pose:synthetic:cycleae pose:mediapipe:retarget \
@@ -122,7 +128,8 @@ bench: $(STAMP)
 	$(PY) bench/pose_route.py --out bench/results/pose_route.json
 	$(PY) bench/joint_ceiling.py --out bench/results/joint_ceiling.json
 
-# The joint route's bench table (bench/joint_route.py): make demo's model, and trained after make demo (whose J_D,
+# The joint route's bench table (bench/joint_route.py): make demo's model (and its joint run, G before the renderer
+# stage; and the renderer stage over the seeds, on make demo's joint run), and trained after make demo (whose J_D,
 # robot data and judge they use) over BENCH_SEEDS training seeds each: configs/bench_joint.yaml, plain CycleGAN, the
 # paper's own form (configs/quick_joint_paper.yaml), make demo's config with G's levers taken away (all of them, then
 # each but one: the arm sketch, the composite over the empty scene, the arm-weighted L_diff), with J(x) in place of
@@ -133,8 +140,10 @@ bench: $(STAMP)
 BENCH_SEEDS ?= 0,1,2
 QJ = configs/quick_joint.yaml
 NO_G_LEVERS = --model.generator_condition=none --model.generator_composite=false --loss.diff_arm_weight=0
-bench-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
-	$(PY) bench/joint_route.py --seeds $(BENCH_SEEDS) --row demo=$(RUNS)/quick_joint/checkpoints/final.pt \
+bench-joint: $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/judge/judge.pt
+	$(PY) bench/joint_route.py --seeds $(BENCH_SEEDS) --row demo=$(RUNS)/quick_renderer/checkpoints/final.pt \
+		--row demo_joint_run=$(RUNS)/quick_joint/checkpoints/final.pt \
+		--row "renderer_stage=configs/quick_renderer.yaml --model.renderer_of=$(RUNS)/quick_joint/checkpoints/final.pt" \
 		--row bench_joint=configs/bench_joint.yaml --row quick_cyclegan=configs/quick_cyclegan.yaml \
 		--row paper_form=configs/quick_joint_paper.yaml \
 		--row "quick_joint=$(QJ)" --row "g_as_the_paper=$(QJ) $(NO_G_LEVERS)" \

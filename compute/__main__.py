@@ -29,6 +29,11 @@ ROOT = Path(__file__).resolve().parents[1]  # the configs are read from the chec
 # Measured: 18 min 1 s in all, about 2.5 of them the set-up; the calibration 31-34 ms. The same machine under the
 # AVX2 restriction took 31 min 51 s with a 65 ms calibration, where this estimates 30.5 min after the set-up.
 REFERENCE = {"cpu": "Intel Xeon with AMX-BF16, 2 cores", "demo_min": 15.5, "calibration_ms": 33.0}
+# The renderer stage came after that measurement. Its own, in make demo's lane (one thread, beside another one-thread
+# training): a median 0.95 s a step, 31.4 min for 2,000, on an Intel Xeon @ 2.00GHz without bf16 units, whose
+# calibration took 158-161 ms (docs/results.md). It adds to the estimate at that rate, scaled by the calibration
+# like the rest.
+RENDERER = {"cpu": "Intel Xeon @ 2.00GHz, AVX512 without bf16 units", "step_s": 0.95, "calibration_ms": 160.0}
 
 
 def calibrate(repeats: int = 7) -> tuple[float, str]:
@@ -66,15 +71,18 @@ def _steps(config: str) -> int:
 def plan(runs: Path, judge_steps: int, pose_steps: int) -> None:
     ms, prec = calibrate()
     done = {name: (runs / path).exists() for name, path in (
-        ("joint", "quick_joint/checkpoints/final.pt"), ("pose", "pose_estimator/estimator.pt"),
+        ("joint", "quick_joint/checkpoints/final.pt"), ("renderer", "quick_renderer/checkpoints/final.pt"),
+        ("pose", "pose_estimator/estimator.pt"),
         ("judge", "judge/judge.pt"), ("report", "report/index.html"))}
     kept = [k for k, v in done.items() if v]
     scale = ms / REFERENCE["calibration_ms"]
     minutes = REFERENCE["demo_min"] * scale
+    minutes += _steps("configs/quick_renderer.yaml") * RENDERER["step_s"] * ms / RENDERER["calibration_ms"] / 60
     print(f"make demo on {compute.cpu_name()}, {compute.available_cores()} cores; {prec}", file=sys.stderr)
     print(f"  lane 1 (one core): robot frames (1,200) and human demos (20 + 500 frames) -> J_D "
           f"({_steps('configs/quick_joint_decoder.yaml'):,} steps) -> the joint run "
-          f"({_steps('configs/quick_joint.yaml'):,} steps) -> the 4 test demos converted", file=sys.stderr)
+          f"({_steps('configs/quick_joint.yaml'):,} steps) -> the renderer stage "
+          f"({_steps('configs/quick_renderer.yaml'):,} steps) -> the 4 test demos converted", file=sys.stderr)
     print(f"  lane 2 (one core): the pose estimator's frames (17,435) -> its training ({pose_steps:,} "
           f"steps) -> the test demos converted; the judge's frames (4,000) -> its training ({judge_steps:,} steps)",
           file=sys.stderr)
@@ -84,7 +92,7 @@ def plan(runs: Path, judge_steps: int, pose_steps: int) -> None:
     if len(kept) < len(done):
         print(f"  about {minutes:.0f} min from nothing on this CPU, after the set-up: the calibration took {ms:.1f} ms "
               f"here against {REFERENCE['calibration_ms']:.1f} ms on the reference ({REFERENCE['cpu']}, "
-              f"{REFERENCE['demo_min']:.0f} min)", file=sys.stderr)
+              f"{REFERENCE['demo_min']:.0f} min before the renderer stage)", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

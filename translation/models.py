@@ -11,6 +11,8 @@ Where each gradient flows in `joint` mode (one training step):
 - L_JE = L_real + L_seq (Eq. 10) is back-propagated separately; its graph holds only J_E, so it reaches J_E alone.
   J_E's Adam steps on the sum of what L_diff and L_JE gave it; G and F step on L_full's gradient.
 - The discriminators then step on their own loss (Eq. 1-2) against pooled fakes, with the fakes detached.
+- The renderer stage (`model.renderer_of`, configs/quick_renderer.yaml) is joint mode started from a finished joint
+  run: its training step is G's alone, on robot frames drawn from their own arm sketch (`robot_pair_loss`).
 - Our additions, off by default: J_E may read the frame's silhouette instead of the frame (`model.encoder_input`;
   the batch's `*_enc` images), and learn the robot frames' own joints (`loss.lambda_robot_label`). They train J_E only.
 
@@ -528,10 +530,20 @@ class JointCycleGAN(CycleGAN):
 
     def robot_pair_loss(self, batch: dict, x: torch.Tensor, y: torch.Tensor | None = None,
                         out: dict | None = None) -> torch.Tensor:
-        """|G(x, c(y)) - y| (loss.lambda_robot_pair), L1 weighted where the arm is by 1 + loss.diff_arm_weight: G
-        draws robot frames from the human frames x and the robot frames' own condition. x does not show y's pose, so
-        only the condition can say it. The frames are the batch's y (with `out`'s y_joints) unless y is None, and
-        batch['pair_robot'] where the batch has them (loss.robot_pair_batch), each beside one of x, repeated."""
+        """|G(x, c(y)) - y| (loss.lambda_robot_pair), L1 weighted where the arm is by 1 + loss.diff_arm_weight, of
+        the robot pairs (`robot_pairs`)."""
+        return self.pair_l1(*self.robot_pairs(batch, x, y, out))
+
+    def pair_l1(self, drawn: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        w = self.cfg.loss.diff_arm_weight
+        return L.arm_weighted_l1(drawn, target, self.background, w) if w > 0 else L.reconstruction_loss(drawn, target)
+
+    def robot_pairs(self, batch: dict, x: torch.Tensor, y: torch.Tensor | None = None,
+                    out: dict | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(G(x, c(y)), y): G draws robot frames from the human frames x and the robot frames' own condition. x does
+        not show y's pose, so only the condition can say it. The frames are the batch's y (with `out`'s y_joints)
+        unless y is None, and batch['pair_robot'] where the batch has them (loss.robot_pair_batch), each beside one
+        of x, repeated."""
         drawn, target = [], []
         if y is not None:
             drawn.append(self._g(x, out, "robot"))
@@ -546,9 +558,47 @@ class JointCycleGAN(CycleGAN):
             target.append(self.prepare_images(batch["pair_robot"]))
         if not drawn:
             raise ValueError("robot_pair_loss: no robot frames (pass y, or a batch with pair_robot)")
-        drawn, target = torch.cat(drawn), torch.cat(target)
-        w = self.cfg.loss.diff_arm_weight
-        return L.arm_weighted_l1(drawn, target, self.background, w) if w > 0 else L.reconstruction_loss(drawn, target)
+        return torch.cat(drawn), torch.cat(target)
+
+    def train_step(self, batch: dict) -> dict[str, float]:
+        if not self.cfg.model.renderer_of:
+            return super().train_step(batch)
+        # The renderer stage (model.renderer_of): G alone, on robot frames drawn from their own condition; with
+        # loss.renderer_gan, D_Y also judges the drawings and learns beside G, as in pix2pix.
+        d_y, gan = self.nets["D_Y"], self.cfg.loss.renderer_gan
+        _requires_grad([d_y], False)
+        self.optimizers["G"].zero_grad(set_to_none=True)
+        with self.autocast():
+            drawn, target = self.robot_pairs(batch, self.prepare_images(batch["human"]))
+            terms = {"robot_pair": self.pair_l1(drawn, target)}
+            if gan > 0:
+                terms["renderer_gan"] = gan * L.gan_loss(d_y(drawn), True, self.cfg.loss.gan_mode)
+        sum(terms.values()).backward()
+        self._step("G", _params(self.nets["G"]))
+        logged = _floats(terms)
+        if gan > 0:
+            _requires_grad([d_y], True)
+            self.optimizers["D"].zero_grad(set_to_none=True)
+            mode = self.cfg.loss.gan_mode
+            with self.autocast():
+                d = 0.5 * (L.gan_loss(d_y(target), True, mode) + L.gan_loss(d_y(drawn.detach()), False, mode))
+            d.backward()
+            self._step("D", _params(d_y))
+            logged["D_Y"] = float(d.detach())
+        return logged
+
+    def _renderer_optimizers(self) -> list[str]:
+        return ["G", "D"] if self.cfg.loss.renderer_gan > 0 else ["G"]
+
+    def end_step(self) -> None:
+        if not self.cfg.model.renderer_of:
+            return super().end_step()
+        for name in self._renderer_optimizers():  # the renderer stage steps these optimisers alone
+            self.schedulers[name].step()
+
+    def learning_rates(self) -> dict[str, float]:
+        rates = super().learning_rates()
+        return {k: rates[k] for k in self._renderer_optimizers()} if self.cfg.model.renderer_of else rates
 
     def _generator_optimizers(self) -> list[str]:
         return ["G", "J_E"]

@@ -64,6 +64,14 @@ class ModelConfig:
     # where J_D's regression blurs the thin links.
     generator_condition: Literal["none", "joints", "sketch"] = "none"
     generator_composite: bool = False
+    # joint mode, the renderer stage (configs/quick_renderer.yaml): the checkpoint of a finished joint run of the same
+    # model and data. This run starts from all of its networks and trains G alone, on robot frames as pairs (each
+    # drawn from its own condition beside a human frame: loss.robot_pair_batch of them a step, L1 weighted where the
+    # arm is by loss.diff_arm_weight; no GAN, cycle or L_diff); J_E, J_D, F and the discriminators stay the joint
+    # run's. Its checkpoint is that joint run with a G that draws the robot where the trajectory puts it: the route's
+    # model. renderer_init: G starts from the joint run's G, or fresh.
+    renderer_of: str = ""
+    renderer_init: Literal["joint_run", "fresh"] = "joint_run"
 
 
 @dataclass
@@ -109,6 +117,10 @@ class LossConfig:
     # How many robot frames the term draws each step, beside the batch's own (0: the batch's own alone); the human
     # frames beside them are the batch's, repeated.
     robot_pair_batch: int = 0
+    # The renderer stage (model.renderer_of) only: G's drawn pairs also judged by D_Y (the joint run's robot
+    # discriminator, trained beside G: the robot frames real, the drawings fake), at this weight beside their L1, as
+    # pix2pix trains (its L1 weighs 100 to the GAN's 1). 0: the L1 alone.
+    renderer_gan: float = 0.0
     lambda_real: float = 1.0  # L_real (Eq. 7) in the encoder's loss L_JE (Eq. 10)
     lambda_seq: float = 1.0  # L_seq (Eq. 8) in L_JE
     squared_joint_distance: bool = True  # L_real / L_seq as mean squared joint difference, not the plain L2 norm
@@ -188,7 +200,7 @@ class TrainConfig:
         if self.optim.decay_steps > self.optim.steps:
             raise ValueError(f"optim.decay_steps ({self.optim.decay_steps}) must not exceed optim.steps "
                              f"({self.optim.steps})")
-        if self.model.mode == "joint" and not self.model.joint_decoder:
+        if self.model.mode == "joint" and not (self.model.joint_decoder or self.model.renderer_of):
             raise ValueError("model.joint_decoder: joint mode needs the checkpoint of a joint_decoder run "
                              "(train one with configs/quick_joint_decoder.yaml)")
         if self.data.flip_robot and self.model.mode != "cyclegan":
@@ -205,9 +217,16 @@ class TrainConfig:
         if self.loss.lambda_robot_pair and m.generator_condition == "none":
             raise ValueError("loss.lambda_robot_pair draws robot frames from their own condition: it needs "
                              "model.generator_condition (joints or sketch), found none")
+        if m.renderer_of and (m.mode != "joint" or m.generator_condition == "none"
+                              or self.loss.robot_pair_batch < 1):
+            raise ValueError(f"model.renderer_of trains a joint model's G on robot pairs: it needs model.mode: joint, "
+                             f"model.generator_condition (joints or sketch) and loss.robot_pair_batch of 1 or more, "
+                             f"found {m.mode}, {m.generator_condition} and {self.loss.robot_pair_batch}")
         if self.loss.robot_pair_batch < 0:
             raise ValueError(f"loss.robot_pair_batch must be 0 or more, found {self.loss.robot_pair_batch}")
-        for key in ("diff_arm_weight", "decoder_arm_weight", "lambda_robot_pair"):
+        if self.loss.renderer_gan and not m.renderer_of:
+            raise ValueError("loss.renderer_gan weighs the renderer stage's GAN term: it needs model.renderer_of")
+        for key in ("diff_arm_weight", "decoder_arm_weight", "lambda_robot_pair", "renderer_gan"):
             if not math.isfinite(getattr(self.loss, key)) or getattr(self.loss, key) < 0:
                 raise ValueError(f"loss.{key} must be a finite number, 0 or more, found {getattr(self.loss, key)}")
 

@@ -223,7 +223,8 @@ class TrainingData:
             rng.bit_generator.state = state
             t_next = min(t + 1, len(seq) - 1)
             self._views(seq.frame(t_next), rng, flip, f"{seq.name} frame {t_next}", out, "human_next")
-        if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_label > 0:
+        renderer = bool(self.cfg.model.renderer_of)  # the renderer stage trains G alone: no labels for J_E
+        if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_label > 0 and not renderer:
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_label_batch):
                 rgb = self.robot.rgb(int(i))
                 frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
@@ -232,7 +233,7 @@ class TrainingData:
                     frame = self.person.frame(frame, mask, self._tcp[i], rng)
                 out["label_robot"].append(self.preprocess(frame, rng, flip=False))
                 out["label_joints"].append(torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32)))
-        if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_pair > 0:
+        if self.cfg.model.mode == "joint" and (self.cfg.loss.lambda_robot_pair > 0 or renderer):
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_pair_batch):
                 img, j = self._robot(int(i), rng)
                 out["pair_robot"].append(img)

@@ -70,6 +70,27 @@ def clear_run(out: Path) -> None:
             path.unlink()
 
 
+# What a renderer stage may change of its joint run's config: the stage's own keys. All else of `model` and `data`
+# (the networks, J_E's input, the robot data and its crop) must be the joint run's, for its J_E to read as it learnt.
+RENDERER_KEYS = ("joint_decoder", "renderer_of", "renderer_init")
+
+
+def check_renderer_of(cfg: TrainConfig, joint_run: ckpt_io.Checkpoint) -> None:
+    """model.renderer_of must be a finished joint run of this config's model and data."""
+    path = cfg.model.renderer_of
+    if joint_run.mode != "joint" or joint_run.config["model"].get("renderer_of"):
+        kind = "renderer stage" if joint_run.mode == "joint" else f"'{joint_run.mode}'"
+        raise envelope.CheckpointError(f"{path}: model.renderer_of must be a joint run's checkpoint, found a {kind} "
+                                      f"one")
+    ours = typed_config.to_dict(cfg)
+    differ = [f"{section}.{k} (this run {ours[section][k]!r}, the joint run {theirs.get(k)!r})"
+              for section in ("model", "data") for theirs in [joint_run.config[section]]
+              for k in ours[section] if k not in RENDERER_KEYS and theirs.get(k, ours[section][k]) != ours[section][k]]
+    if differ:
+        raise envelope.CheckpointError(f"{path}: the renderer stage must use its joint run's model and data, but "
+                                      f"{'; '.join(differ)}")
+
+
 def _load_or_explain(load, path, what: str) -> None:
     """Load a state dict; networks of other sizes are a CheckpointError naming the file, not a traceback."""
     try:
@@ -90,13 +111,18 @@ class Trainer:
         resumed = ckpt_io.Checkpoint.read(resume) if resume else None
         if resumed is not None and resumed.mode != mode:
             raise envelope.CheckpointError(f"{resume}: a '{resumed.mode}' checkpoint cannot resume a '{mode}' run")
-        decoder = ckpt_io.Checkpoint.read(cfg.model.joint_decoder) if mode == "joint" else None
+        # The renderer stage (model.renderer_of) starts from a joint run's networks, J_D among them.
+        joint_run = ckpt_io.Checkpoint.read(cfg.model.renderer_of) if cfg.model.renderer_of else None
+        if joint_run is not None:
+            check_renderer_of(cfg, joint_run)
+        decoder = ckpt_io.Checkpoint.read(cfg.model.joint_decoder) \
+            if mode == "joint" and joint_run is None else None
         if decoder is not None and decoder.mode != "joint_decoder":
             raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: model.joint_decoder must be a joint_decoder "
                                           f"checkpoint, found a '{decoder.mode}' one")
         self.data = TrainingData(cfg, self.ctx.rank)
         names = self.data.joint_names
-        for other, path in ((resumed, resume), (decoder, cfg.model.joint_decoder)):
+        for other, path in ((resumed, resume), (decoder, cfg.model.joint_decoder), (joint_run, cfg.model.renderer_of)):
             if other is not None and mode != "cyclegan":
                 ckpt_io.check_joints(other, names, path, f"the robot dataset {cfg.data.robot}")
         if decoder is not None:
@@ -127,6 +153,8 @@ class Trainer:
         if decoder is not None:
             _load_or_explain(lambda: self.model.load_decoder(decoder["networks"]["J_D"]), cfg.model.joint_decoder,
                              "J_D")
+        if joint_run is not None and resumed is None:
+            self._start_from(joint_run)
         if self.ctx.world > 1:
             for net in self.model.nets.values():
                 distributed.broadcast_parameters(net)
@@ -156,6 +184,14 @@ class Trainer:
                 self.writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
         self._monitored = self.model.monitor_data(self.data)
         self._preview = self.data.batch(2**40, size=min(4, max(1, len(self.data.robot_train))))
+
+    def _start_from(self, joint_run: ckpt_io.Checkpoint) -> None:
+        """The renderer stage's start: every network of the joint run, G too unless model.renderer_init: fresh."""
+        fresh = self.cfg.model.renderer_init == "fresh"
+        for name, net in self.model.nets.items():
+            if not (fresh and name == "G"):
+                _load_or_explain(lambda net=net, name=name: net.load_state_dict(joint_run.network(name)),
+                                 self.cfg.model.renderer_of, f"the joint run's {name}")
 
     # -- checkpoints ----------------------------------------------------------------------------------------
     def payload(self) -> dict:
@@ -237,9 +273,8 @@ class Trainer:
         show = (log.progress if progress is None else progress) and self.ctx.main
         bar = None
         if show:
-
-            bar = tqdm(total=until, initial=self.step, desc=cfg.model.mode, unit="step", dynamic_ncols=True,
-                       file=sys.stderr)
+            desc = "renderer" if cfg.model.renderer_of else cfg.model.mode
+            bar = tqdm(total=until, initial=self.step, desc=desc, unit="step", dynamic_ncols=True, file=sys.stderr)
         window = self._window  # restored on resume: the first line after it averages the same steps as unbroken
         last, saved_at = None, -1
         started, started_at = time.perf_counter(), self.step

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -373,6 +374,61 @@ def test_robot_pair_draws_a_robot_frame_from_its_own_sketch(tmp_path, tiny_datas
     assert b["pair_robot"].shape == (3, 3, 32, 32) and b["pair_joints"].shape == (3, 6)
     assert all(torch.equal(b[k], batch[k]) for k in batch)
     assert run_recording(more, until=1)[1]["robot_pair"] > 0
+
+
+def test_the_renderer_stage_trains_g_alone_from_a_joint_run_and_keeps_its_trajectory(tmp_path, tiny_dataset,
+                                                                                    tiny_demos, tiny_decoder):
+    """model.renderer_of: a finished joint run's networks, then G alone on robot pairs; J_E, J_D, F and the
+    discriminators stay the joint run's, and the checkpoint converts like any joint one. A joint run of another model,
+    or a checkpoint of another kind, is refused by name."""
+    from conversion.inference import Translator
+
+    model = {"joint_decoder": str(tiny_decoder), "generator_condition": "sketch", "generator_composite": True}
+    losses = {"lambda_real": 0.0, "lambda_seq": 0.0, "diff_arm_weight": 4.0}
+    joint = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model=model, loss=losses),
+                    tmp_path / "joint").run()
+    theirs = ckpt_io.load(joint)["networks"]
+    stage = {"model": {**model, "renderer_of": str(joint)}, "loss": {**losses, "robot_pair_batch": 3},
+             "optim": {"steps": 2, "decay_steps": 0}}
+    t = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", **stage), tmp_path / "renderer")
+    assert all(torch.equal(theirs["G"][k], v) for k, v in t.model.nets["G"].state_dict().items())
+    assert "label_robot" not in t.data.batch(0) and t.data.batch(0)["pair_robot"].shape[0] == 3
+    seen = run_recording(t)
+    assert set(seen[1]) == {"robot_pair"} and seen[1]["robot_pair"] > 0
+    assert set(t.model.learning_rates()) == {"G"}
+    out = ckpt_io.load(t.ckpt_dir / "final.pt")
+    assert out["mode"] == "joint" and out["config"]["model"]["renderer_of"] == str(joint)
+    for name, net in out["networks"].items():
+        same = all(torch.equal(theirs[name][k], v) for k, v in net.items())
+        assert same == (name != "G"), name
+    frames = [t.data.human[0].frame(i) for i in range(2)]
+    a = Translator.load(joint, device="cpu").infer(frames)
+    b = Translator.load(t.ckpt_dir / "final.pt", device="cpu").infer(frames)
+    assert np.array_equal(a["joints"], b["joints"]) and not np.array_equal(a["G"], b["G"])  # the joint run's
+    # loss.renderer_gan: D_Y judges the drawings and learns beside G (pix2pix's recipe)
+    gan = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", **{
+        **stage, "loss": {**stage["loss"], "renderer_gan": 0.5}}), tmp_path / "gan")
+    seen = run_recording(gan, until=1)
+    assert set(seen[1]) == {"robot_pair", "renderer_gan", "D_Y"} and set(gan.model.learning_rates()) == {"G", "D"}
+    assert not all(torch.equal(theirs["D_Y"][k], v) for k, v in gan.model.nets["D_Y"].state_dict().items())
+    assert all(torch.equal(theirs["D_X"][k], v) for k, v in gan.model.nets["D_X"].state_dict().items())
+    with pytest.raises(ValueError, match="renderer_gan"):
+        joint_config(tiny_dataset, tiny_demos, tiny_decoder, loss={"renderer_gan": 0.5})
+    fresh = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", **{
+        **stage, "model": {**stage["model"], "renderer_init": "fresh"}}), tmp_path / "fresh")
+    assert not all(torch.equal(theirs["G"][k], v) for k, v in fresh.model.nets["G"].state_dict().items())
+    assert all(torch.equal(theirs["J_E"][k], v) for k, v in fresh.model.nets["J_E"].state_dict().items())
+    with pytest.raises(envelope.CheckpointError, match=r"model.ngf \(this run 8, the joint run 4\)"):
+        Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", **{
+            **stage, "model": {**stage["model"], "ngf": 8}}), tmp_path / "other")
+    with pytest.raises(envelope.CheckpointError, match="found a 'joint_decoder' one"):
+        Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", **{
+            **stage, "model": {**stage["model"], "renderer_of": str(tiny_decoder)}}), tmp_path / "decoder")
+    with pytest.raises(envelope.CheckpointError, match="found a renderer stage one"):
+        Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", **{
+            **stage, "model": {**stage["model"], "renderer_of": str(t.ckpt_dir / "final.pt")}}), tmp_path / "again")
+    with pytest.raises(ValueError, match="robot_pair_batch of 1 or more"):
+        tiny_train_config(tiny_dataset, tiny_demos, "joint", **{**stage, "loss": losses})
 
 
 def test_grounded_generator_options_are_joint_mode_only(tiny_dataset):

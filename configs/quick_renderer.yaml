@@ -1,0 +1,21 @@
+# The joint route's last stage in `make demo`: make demo's joint run (configs/quick_joint.yaml, the same model and
+# data) with its G trained again on the robot frames as pairs alone, so that G(x) shows the robot where J_E's
+# trajectory puts it. G reads the arm sketch of a robot frame's own joints beside a human frame (which cannot say the
+# robot's pose) and learns to draw that frame: |G(x, sketch(y)) - y|, the arm's pixels weighted 11 times
+# (loss.diff_arm_weight); no GAN, cycle or L_diff. J_E, J_D, F and the discriminators stay the joint run's, so the
+# trajectory is the joint run's. Its checkpoint is the route's model (convert.py, the report, the LeRobot export).
+# model.renderer_of names the joint run (make demo passes it); docs/method.md says why, docs/results.md what it buys.
+base: quick_joint.yaml
+model:
+  renderer_of: runs/quick_joint/checkpoints/final.pt
+  renderer_init: fresh  # G drawn anew: level with starting from the joint run's G (docs/results.md)
+loss:
+  robot_pair_batch: 8  # robot frames a step, each beside the step's human frame
+optim:
+  steps: 2000
+  decay_steps: 0  # Adam at the GAN's learning rate throughout
+log:
+  every: 25
+  image_every: 500
+  checkpoint_every: 500
+  val_every: 500
