@@ -385,8 +385,8 @@ def test_the_renderer_stage_trains_g_alone_from_a_joint_run_and_keeps_its_trajec
 
     model = {"joint_decoder": str(tiny_decoder), "generator_condition": "sketch", "generator_composite": True}
     losses = {"lambda_real": 0.0, "lambda_seq": 0.0, "diff_arm_weight": 4.0}
-    joint = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model=model, loss=losses),
-                    tmp_path / "joint").run()
+    joint = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model=model, loss=losses,
+                                      optim={"steps": 2, "decay_steps": 0}), tmp_path / "joint").run()
     theirs = ckpt_io.load(joint)["networks"]
     stage = {"model": {**model, "renderer_of": str(joint)}, "loss": {**losses, "robot_pair_batch": 3},
              "optim": {"steps": 2, "decay_steps": 0}}
