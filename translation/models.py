@@ -11,8 +11,9 @@ Where each gradient flows in `joint` mode (one training step):
 - L_JE = L_real + L_seq (Eq. 10) is back-propagated separately; its graph holds only J_E, so it reaches J_E alone.
   J_E's Adam steps on the sum of what L_diff and L_JE gave it; G and F step on L_full's gradient.
 - The discriminators then step on their own loss (Eq. 1-2) against pooled fakes, with the fakes detached.
-- The renderer stage (`model.renderer_of`, configs/quick_renderer.yaml) is joint mode started from a finished joint
-  run: its training step is G's alone, on robot frames drawn from their own arm sketch (`robot_pair_loss`).
+- The renderer stage (`model.renderer_of`, configs/quick_renderer.yaml; `model_class` picks `RendererStage`) is
+  joint mode started from a finished joint run: its training step is G's alone, on robot frames drawn from their own
+  arm sketch (`robot_pairs`).
 - Our additions, off by default: J_E may read the frame's silhouette instead of the frame (`model.encoder_input`;
   the batch's `*_enc` images), and learn the robot frames' own joints (`loss.lambda_robot_label`). They train J_E only.
 
@@ -560,46 +561,6 @@ class JointCycleGAN(CycleGAN):
             raise ValueError("robot_pair_loss: no robot frames (pass y, or a batch with pair_robot)")
         return torch.cat(drawn), torch.cat(target)
 
-    def train_step(self, batch: dict) -> dict[str, float]:
-        if not self.cfg.model.renderer_of:
-            return super().train_step(batch)
-        # The renderer stage (model.renderer_of): G alone, on robot frames drawn from their own condition; with
-        # loss.renderer_gan, D_Y also judges the drawings and learns beside G, as in pix2pix.
-        d_y, gan = self.nets["D_Y"], self.cfg.loss.renderer_gan
-        _requires_grad([d_y], False)
-        self.optimizers["G"].zero_grad(set_to_none=True)
-        with self.autocast():
-            drawn, target = self.robot_pairs(batch, self.prepare_images(batch["human"]))
-            terms = {"robot_pair": self.pair_l1(drawn, target)}
-            if gan > 0:
-                terms["renderer_gan"] = gan * L.gan_loss(d_y(drawn), True, self.cfg.loss.gan_mode)
-        sum(terms.values()).backward()
-        self._step("G", _params(self.nets["G"]))
-        logged = _floats(terms)
-        if gan > 0:
-            _requires_grad([d_y], True)
-            self.optimizers["D"].zero_grad(set_to_none=True)
-            mode = self.cfg.loss.gan_mode
-            with self.autocast():
-                d = 0.5 * (L.gan_loss(d_y(target), True, mode) + L.gan_loss(d_y(drawn.detach()), False, mode))
-            d.backward()
-            self._step("D", _params(d_y))
-            logged["D_Y"] = float(d.detach())
-        return logged
-
-    def _renderer_optimizers(self) -> list[str]:
-        return ["G", "D"] if self.cfg.loss.renderer_gan > 0 else ["G"]
-
-    def end_step(self) -> None:
-        if not self.cfg.model.renderer_of:
-            return super().end_step()
-        for name in self._renderer_optimizers():  # the renderer stage steps these optimisers alone
-            self.schedulers[name].step()
-
-    def learning_rates(self) -> dict[str, float]:
-        rates = super().learning_rates()
-        return {k: rates[k] for k in self._renderer_optimizers()} if self.cfg.model.renderer_of else rates
-
     def _generator_optimizers(self) -> list[str]:
         return ["G", "J_E"]
 
@@ -649,8 +610,53 @@ class JointCycleGAN(CycleGAN):
         self.nets["J_D"].load_state_dict(state)
 
 
+class RendererStage(JointCycleGAN):
+    """The renderer stage (`model.renderer_of`, configs/quick_renderer.yaml): a joint model, started from a finished
+    joint run, whose training step is G's alone, on robot frames drawn from their own condition (`robot_pairs`); with
+    loss.renderer_gan, D_Y also judges the drawings and learns beside G, as in pix2pix. The other networks are never
+    stepped, so its checkpoint is the joint run with another G."""
+
+    def train_step(self, batch: dict) -> dict[str, float]:
+        d_y, gan = self.nets["D_Y"], self.cfg.loss.renderer_gan
+        _requires_grad([d_y], False)
+        self.optimizers["G"].zero_grad(set_to_none=True)
+        with self.autocast():
+            drawn, target = self.robot_pairs(batch, self.prepare_images(batch["human"]))
+            terms = {"robot_pair": self.pair_l1(drawn, target)}
+            if gan > 0:
+                terms["renderer_gan"] = gan * L.gan_loss(d_y(drawn), True, self.cfg.loss.gan_mode)
+        sum(terms.values()).backward()
+        self._step("G", _params(self.nets["G"]))
+        logged = _floats(terms)
+        if gan > 0:
+            _requires_grad([d_y], True)
+            self.optimizers["D"].zero_grad(set_to_none=True)
+            mode = self.cfg.loss.gan_mode
+            with self.autocast():
+                d = 0.5 * (L.gan_loss(d_y(target), True, mode) + L.gan_loss(d_y(drawn.detach()), False, mode))
+            d.backward()
+            self._step("D", _params(d_y))
+            logged["D_Y"] = float(d.detach())
+        return logged
+
+    def _stepped(self) -> list[str]:
+        return ["G", "D"] if self.cfg.loss.renderer_gan > 0 else ["G"]
+
+    def end_step(self) -> None:
+        for name in self._stepped():  # the optimisers this stage steps, alone
+            self.schedulers[name].step()
+
+    def learning_rates(self) -> dict[str, float]:
+        return {k: self.optimizers[k].param_groups[0]["lr"] for k in self._stepped()}
+
+
 MODELS: dict[str, type[TranslationModel]] = {
     "cyclegan": CycleGAN,
     "joint_decoder": JointDecoderPretrain,
     "joint": JointCycleGAN,
 }
+
+
+def model_class(cfg: TrainConfig) -> type[TranslationModel]:
+    """The class that trains `cfg`: its mode's (`MODELS`), or the renderer stage's for a joint run's `renderer_of`."""
+    return RendererStage if cfg.model.mode == "joint" and cfg.model.renderer_of else MODELS[cfg.model.mode]

@@ -33,7 +33,7 @@ from datasets import format as fmt
 from translation import checkpoint as ckpt_io
 from translation import distributed
 from translation.curves import plot_metrics
-from translation.models import MODELS, TranslationModel
+from translation.models import TranslationModel, model_class
 from translation.train_config import TrainConfig
 from translation.train_data import TrainingData
 
@@ -142,7 +142,7 @@ class Trainer:
         if ((mode == "joint" and (cfg.model.generator_composite or c.diff_arm_weight > 0))
                 or (mode == "joint_decoder" and c.decoder_arm_weight > 0)):
             extra["background"] = self.data.robot_background  # the robot scene G's levers draw over and weigh against
-        self.model: TranslationModel = MODELS[mode](cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
+        self.model: TranslationModel = model_class(cfg)(cfg, len(names), self.ctx.device, self.ctx.rank, **extra)
         if mode == "joint" and cfg.model.generator_condition == "sketch":
             self.model.set_sketch(*self.data.robot_geometry, self.data.joint_limits, self.data.preprocess)
         # What the run computes with, printed at its start and kept in config.yaml, runtime.json, every metrics line
