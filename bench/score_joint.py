@@ -1,7 +1,8 @@
 """Joint-route checkpoints' raw J_E(x) scored in TCP centimetres against the person's hand, on the built-in test
 demos and on a second demo set (all demos of `--second`), next to the constant at the train demos' mean hand
 position through the IK; with the spread of the normalised joints over the frames (0: a collapsed J_E) and the share
-of frames free of collision. Prints a table and writes JSON (`--out`).
+of frames free of collision, and the miss split by the camera's ray through the hand (median cm along it: the depth
+one view does not show; across it: what the image shows). Prints a table and writes JSON (`--out`).
 
 - `--background median`: a silhouette J_E reads each demo against the median of its own frames
   (`convert.py --background median`) instead of the empty scene stored in the checkpoint.
@@ -31,8 +32,9 @@ from conversion.inference import Translator
 from datasets.format import dataset_scene, write_json_atomic
 from datasets.transforms import median_background
 from evaluation.artifacts import load_demos
-from evaluation.metrics import p90, tcp_error_cm
+from evaluation.metrics import p90, ray_split_cm, tcp_error_cm
 from robot.joint_space import JointSpace
+from robot.ur_ik import tcp_position
 from sim.stage import RobotStage
 
 
@@ -81,17 +83,20 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                 readings[path, name] = np.concatenate(z)
         rows = [(p, [p]) for p in paths] + ([(f"ensemble of {len(paths)}", paths)] if ensemble else [])
         hands = {name: np.concatenate([d.truth["hand_position"] for d in ds]) for name, ds in sets.items()}
+        extrinsics = {name: np.concatenate([d.truth["camera_extrinsics"] for d in ds]) for name, ds in sets.items()}
         lo, hi = limits
         for label, keys in rows:
             for name in sets:
                 z = np.mean([readings[k, name] for k in keys], axis=0)
                 q = lo + z * (hi - lo)
                 e = tcp_error_cm(q, hands[name], base, offset)
+                along, across = ray_split_cm(tcp_position(q, base, offset), hands[name], extrinsics[name])
                 flags = stage.collision_flags(q, 0.0)
                 free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
                 row(f"{label}{' (median background)' if background else ''}"
                     f"{' (reference renders)' if reference else ''}", name, e, spread=float(z.std(0).mean()),
-                    collision_free=float(free))
+                    collision_free=float(free), along_ray_cm=float(np.median(np.abs(along))),
+                    across_ray_cm=float(np.median(across)))
     if out is not None:
         write_json_atomic(out, result)
         print(f"wrote {out}")

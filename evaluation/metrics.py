@@ -27,6 +27,19 @@ def tcp_error_cm(q: np.ndarray, hand: np.ndarray, base_pose: np.ndarray, tcp_off
     return 100 * np.linalg.norm(tcp_position(q, base_pose, tcp_offset) - hand, axis=-1)
 
 
+def ray_split_cm(tcp: np.ndarray, hand: np.ndarray, camera_T_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The TCP's miss [N, 3] from the hand split by the camera's ray through the hand (cm, [N] each): along it (the
+    depth a single view cannot see directly; signed, + beyond the hand) and across it (what the image shows).
+    `camera_T_world` [N, 4, 4] or [4, 4], the demos' extrinsics."""
+    E = np.broadcast_to(np.asarray(camera_T_world, float), (len(hand), 4, 4))
+    eye = -np.einsum("nji,nj->ni", E[:, :3, :3], E[:, :3, 3])  # the camera centre in the world: -R^T t
+    ray = hand - eye
+    ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
+    miss = tcp - hand
+    along = np.sum(miss * ray, axis=-1)
+    return 100 * along, 100 * np.linalg.norm(miss - along[:, None] * ray, axis=-1)
+
+
 def joint_sq_error(q: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Squared wrapped joint errors [N, D] (rad^2): RMSE is the square root of their mean over any set of frames."""
     return angle_diff(q, reference) ** 2

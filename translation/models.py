@@ -522,12 +522,17 @@ class JointCycleGAN(CycleGAN):
         if c.lambda_seq > 0:  # Eq. 8
             terms["seq"] = c.lambda_seq * L.l_seq(z, z_next, c.squared_joint_distance, self.seq_tolerance)
         if c.lambda_robot_label > 0:  # the robot frames' own joints, read directly (the reader R's loss)
-            y_label = self.prepare_images(batch["label_robot"])
-            if self.cfg.model.encoder_input == "rgb":
-                y_label = _jitter(y_label)
-            terms["robot_label"] = c.lambda_robot_label * _label_l1(self.nets["J_E"], y_label,
-                                                                    batch["label_joints"].to(self.device))
+            terms["robot_label"] = self.robot_label_loss(batch)
         return terms
+
+    def robot_label_loss(self, batch: dict) -> torch.Tensor:
+        """loss.lambda_robot_label times the L1 between J_E's reading of the batch's labelled robot frames (the
+        person prior's among them) and their joints."""
+        y_label = self.prepare_images(batch["label_robot"])
+        if self.cfg.model.encoder_input == "rgb":
+            y_label = _jitter(y_label)
+        return self.cfg.loss.lambda_robot_label * _label_l1(self.nets["J_E"], y_label,
+                                                            batch["label_joints"].to(self.device))
 
     def robot_pair_loss(self, batch: dict, x: torch.Tensor, y: torch.Tensor | None = None,
                         out: dict | None = None) -> torch.Tensor:

@@ -59,3 +59,20 @@ def test_trajectory_metrics_use_the_reports_names():
     assert m["ee_error_cm"] == pytest.approx(2.0) and m["ee_error_cm_median"] == pytest.approx(2.0)
     assert m["joint_rmse_rad"] == 0.0 and m["within_limits"] == 1.0 and m["frames"] == 3
     assert "ee_error_cm_mean" not in m
+
+
+def test_the_miss_splits_along_and_across_the_cameras_ray_through_the_hand():
+    from sim.camera import Camera
+    from sim.config import RenderConfig
+
+    cam = Camera.from_config(RenderConfig().camera, 64)
+    hand = np.array([[0.7, 0.0, 0.8], [0.6, 0.2, 0.9]])
+    eye = np.asarray(cam.eye, float)
+    ray = (hand - eye) / np.linalg.norm(hand - eye, axis=1, keepdims=True)
+    side = np.cross(ray, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    tcp = hand + 0.05 * ray + 0.02 * side  # 5 cm beyond the hand, 2 cm to its side
+    along, across = metrics.ray_split_cm(tcp, hand, cam.extrinsics())
+    assert along == pytest.approx([5.0, 5.0], abs=1e-6) and across == pytest.approx([2.0, 2.0], abs=1e-6)
+    along, _ = metrics.ray_split_cm(hand - 0.03 * ray, hand, np.stack([cam.extrinsics()] * 2))
+    assert along == pytest.approx([-3.0, -3.0], abs=1e-6)  # nearer the camera than the hand: negative

@@ -1,0 +1,199 @@
+"""J_E alone, as a joint run of `make demo`'s config trains it: a fast bench for the joint route's trajectory.
+
+In `configs/quick_joint.yaml` J_E has one teacher, the robot frames' own joints (`loss.lambda_robot_label`, with the
+person prior's frames among them): L_diff goes into G only (`diff_into: generator`), and the joint cycle, L_real and
+L_seq are off. So the trajectory J_E(x) does not depend on the CycleGAN beside it, and this script trains J_E with
+that loss alone: the run's own data draws (`TrainingData.batch`, the same per-step generator), J_E's own Adam and
+learning-rate schedule, its precision. What it leaves out is the CycleGAN's cost (about 0.7-1.5 s a step on a CPU),
+so it is its joint run's J_E up to floating-point rounding (tests/translation/test_joint_reader.py), which 2,000
+steps amplify into a seed's worth of spread (seed 0 read the test / seed-1 demos at 11.2 / 10.5 cm, its joint run's
+J_E at 10.9 / 9.7). A config whose J_E learns from anything else is refused: there it would not be the run's J_E.
+
+    .venv/bin/python bench/joint_reader.py --run runs/bench/reader [--config configs/quick_joint.yaml] \
+        [--seed 0] [--steps N] [--section.key=value ...]
+
+It writes RUN/checkpoints/final.pt, a joint checkpoint whose G, F and discriminators are untrained (score its J_E,
+never its G), then scores J_E (`bench/score_joint.py`) on the test demos, the seed-1 demos and the other person, and on
+its own teacher's frames: robot frames as they are and as the person prior draws them. Each as the TCP's median
+distance from the hand, and that miss split by the camera's ray through the hand (along it: the depth one view does
+not show; across it: what the image shows). A table on stdout; RUN/test_demos.png (the hand and the TCP J_E reads, per
+test demo and world axis); RUN/reader.json (config overrides, steps, seconds, CPU, the figures). A RUN that holds
+its final.pt is scored again, not retrained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import torch
+from tqdm import tqdm
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import typed_config
+from bench import score_joint
+from bench.joint_ceiling import SEED1
+from bench.machine import cpu_name
+from conversion.inference import Translator
+from datasets.format import dataset_scene, write_json_atomic
+from evaluation.artifacts import load_demos
+from evaluation.metrics import ray_split_cm
+from robot.ur_ik import tcp_position
+from sim.stage import RobotStage
+from translation import checkpoint as ckpt_io
+from translation.models import build_encoder
+from translation.train_config import TrainConfig
+from translation.train_data import TrainingData
+from translation.trainer import Trainer
+
+# Beside the built-in test demos, J_E is scored on a second demo set (seed 1) and on a person unlike every
+# demonstrator the models saw; bench/joint_route.py renders both when missing.
+OTHER = "data/bench/demos_other_person"
+
+
+def check_reader_only(cfg: TrainConfig) -> None:
+    """The config's J_E must learn from the robot labels alone, or a reader trained apart is not the run's J_E."""
+    c = cfg.loss
+    others = {"loss.lambda_real": c.lambda_real, "loss.lambda_seq": c.lambda_seq,
+              "loss.lambda_joint_cycle": c.lambda_joint_cycle}
+    wrong = [f"{k}={v}" for k, v in others.items() if v > 0]
+    if c.lambda_diff > 0 and c.diff_into != "generator":
+        wrong.append(f"loss.diff_into={c.diff_into} (L_diff reaches J_E)")
+    if cfg.model.mode != "joint" or c.lambda_robot_label <= 0:
+        wrong.append(f"model.mode={cfg.model.mode}, loss.lambda_robot_label={c.lambda_robot_label} (no labels)")
+    if wrong:
+        raise SystemExit(f"J_E of this config learns from more than the robot labels ({', '.join(wrong)}): train it "
+                         f"with train.py")
+
+
+def train_reader(cfg: TrainConfig, run: Path, progress: bool = True) -> Path:
+    check_reader_only(cfg)
+    trainer = Trainer(cfg, run)
+    model, enc = trainer.model, trainer.model.nets["J_E"]
+    opt, sched = model.optimizers["J_E"], model.schedulers["J_E"]
+    steps = cfg.optim.steps
+    enc.train()
+    for step in tqdm(range(steps), desc="reader", unit="step", disable=not progress, file=sys.stderr):
+        batch = trainer.data.batch(step)
+        opt.zero_grad(set_to_none=True)
+        with model.autocast():
+            loss = model.robot_label_loss(batch)
+        loss.backward()
+        opt.step()
+        sched.step()
+    trainer.step = steps
+    path = trainer.save(trainer.ckpt_dir / "final.pt")
+    trainer.close()
+    return path
+
+
+def own_frames(cfg: TrainConfig, checkpoint: Path, count: int = 300, seed: int = 5) -> dict:
+    """J_E of `checkpoint` on `count` of the robot frames it learns from, as they are and as the person prior draws
+    them (TCP to the frame's TCP, median cm, and that miss split by the camera's ray): how well J_E reads its own
+    teacher's frames, to put beside the person's."""
+    data = TrainingData(cfg)
+    enc = build_encoder(cfg, len(data.joint_names))
+    enc.load_state_dict(ckpt_io.Checkpoint.read(checkpoint).network("J_E"))
+    enc.eval()
+    rng = np.random.default_rng(seed)
+    picks = rng.choice(len(data.robot), min(count, len(data.robot)), replace=False)
+    lower, upper = (np.asarray(v, float) for v in data.joint_limits)
+    camera, base, offset = data.robot_geometry
+    truth = tcp_position(np.asarray(data.robot.labels["joints_rad"], float)[picks], base, offset)
+    out = {}
+    for kind in ("robot", "person prior") if data.person is not None else ("robot",):
+        frames = []
+        for i in picks:
+            f = data.silhouette(data.robot.rgb(int(i)), f"robot frame {i}")
+            if kind != "robot":
+                f = data.person.frame(f, data.robot.mask(int(i)), data._tcp[i], rng)
+            frames.append(data.preprocess(f, rng, flip=False))
+        with torch.no_grad():
+            z = enc(torch.stack(frames)).float().numpy()
+        tcp = tcp_position(lower + z * (upper - lower), base, offset)
+        along, across = ray_split_cm(tcp, truth, camera.extrinsics())
+        out[kind] = {"median_cm": float(np.median(100 * np.linalg.norm(tcp - truth, axis=1))),
+                     "along_ray_cm": float(np.median(np.abs(along))), "across_ray_cm": float(np.median(across))}
+    return out
+
+
+def plot_test_demos(checkpoint: Path, out: Path, demos: Path = ROOT / "data/demo/human") -> Path:
+    """out (PNG): for each test demo, the hand's world x, y and z over its frames beside the TCP of J_E's raw reading
+    (and the reading of the demo's reference renders, the robot at the person's poses): where the miss lies."""
+    model = Translator.load(checkpoint, device="cpu")
+    lower, upper = (np.asarray(v, float) for v in model.joint_limits)
+    shown, _ = load_demos(demos, "test")
+    with RobotStage(dataset_scene(demos)[0]) as stage:
+        base, offset = stage.base_pose(), stage.tcp_offset
+    fig, axes = plt.subplots(len(shown), 3, figsize=(11, 2.2 * len(shown)), squeeze=False, sharex="row")
+    for row, d in zip(axes, shown, strict=True):
+        hand = d.truth["hand_position"]
+        reads = {"J_E(x)": d.frames} | ({"J_E(reference render)": d.reference} if d.reference is not None else {})
+        for label, frames in reads.items():
+            tcp = tcp_position(lower + model.infer(frames, images=False)["joints"] * (upper - lower), base, offset)
+            for k, ax in enumerate(row):
+                ax.plot(tcp[:, k], lw=1.2, alpha=0.8 if label == "J_E(x)" else 0.5, label=label)
+        for k, ax in enumerate(row):
+            ax.plot(hand[:, k], "k", lw=1.5, label="the hand")
+            ax.set_ylabel(f"{d.name}\n{'xyz'[k]} (m)" if k == 0 else f"{'xyz'[k]} (m)", fontsize=8)
+            ax.tick_params(labelsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("frame", fontsize=8)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"J_E alone ({checkpoint}) on the test demos: the TCP it reads against the hand, world metres",
+                 fontsize=9)
+    fig.tight_layout()
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}.png")
+    fig.savefig(tmp, dpi=80)
+    plt.close(fig)
+    tmp.replace(out)
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", type=Path, default=ROOT / "configs/quick_joint.yaml")
+    p.add_argument("--run", type=Path, required=True)
+    p.add_argument("--seed", type=int, default=0, help="the training seed (runtime.seed)")
+    p.add_argument("--steps", type=int, help="optim.steps (default: the config's)")
+    args, overrides = p.parse_known_args()
+    extra = [f"--runtime.seed={args.seed}"] + ([f"--optim.steps={args.steps}"] if args.steps else [])
+    cfg = typed_config.load(TrainConfig, args.config, [*extra, *overrides])
+    path, seconds = args.run / "checkpoints/final.pt", None
+    if not path.is_file():
+        t0 = time.perf_counter()
+        path = train_reader(cfg, args.run)
+        seconds = time.perf_counter() - t0
+    elif (args.run / "reader.json").is_file():  # only scored again: the training time is the first call's
+        seconds = json.loads((args.run / "reader.json").read_text()).get("train_s")
+    check_reader_only(cfg)
+    own = own_frames(cfg, path)
+    people = {}
+    for name, demos in (("seed-1 demos", SEED1), ("other person", OTHER)):
+        rows = [r for r in score_joint.main([str(path)], second=ROOT / demos)["rows"] if r["row"] == str(path)]
+        people.setdefault("test demos", next(r for r in rows if r["set"] == "test"))
+        people[name] = next(r for r in rows if r["set"] == "second set")
+    print(f"\nJ_E trained alone ({args.run}; CPU: {cpu_name()}), TCP to hand, median cm (along / across the ray)\n")
+    print("| frames | median | along the ray | across it |\n|---|---|---|---|")
+    for name, r in {**{f"its own {k} frames": v for k, v in own.items()}, **people}.items():
+        print(f"| {name} | {r['median_cm']:.1f} | {r['along_ray_cm']:.1f} | {r['across_ray_cm']:.1f} |")
+    print(f"trajectories: {plot_test_demos(path, args.run / 'test_demos.png')}")
+    write_json_atomic(args.run / "reader.json", {"cpu": cpu_name(), "config": str(args.config), "seed": args.seed,
+                                                 "steps": cfg.optim.steps, "overrides": overrides,
+                                                 "train_s": seconds, "checkpoint": str(path), "own_frames": own,
+                                                 "people": people})
+
+
+if __name__ == "__main__":
+    main()
