@@ -72,9 +72,11 @@ def check_reader_only(cfg: TrainConfig) -> None:
         wrong.append(f"loss.diff_into={c.diff_into} (L_diff reaches J_E)")
     if cfg.model.mode != "joint" or c.lambda_robot_label <= 0:
         wrong.append(f"model.mode={cfg.model.mode}, loss.lambda_robot_label={c.lambda_robot_label} (no labels)")
+    if cfg.model.renderer_of:
+        wrong.append(f"model.renderer_of={cfg.model.renderer_of} (a renderer stage trains G alone)")
     if wrong:
-        raise SystemExit(f"J_E of this config learns from more than the robot labels ({', '.join(wrong)}): train it "
-                         f"with train.py")
+        raise SystemExit(f"J_E of this config does not learn from the robot labels alone ({', '.join(wrong)}): a "
+                         f"reader trained apart would not be its J_E; train it with train.py")
 
 
 def train_reader(cfg: TrainConfig, run: Path, progress: bool = True) -> Path:

@@ -27,10 +27,15 @@ def test_the_reader_learns_what_the_joint_runs_j_e_learns(tmp_path, tiny_dataset
     assert all(torch.equal(reader["G"][k], v) for k, v in start["G"].state_dict().items())  # G is not its business
 
 
-@pytest.mark.parametrize("loss", [{"lambda_real": 0.1}, {"lambda_seq": 0.1}, {"lambda_joint_cycle": 1.0},
-                                  {"diff_into": "both"}, {"lambda_robot_label": 0.0}])
-def test_a_config_whose_j_e_has_another_teacher_is_refused(loss, tiny_dataset, tiny_demos, tiny_decoder):
-    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)},
-                            loss={**LABELS_ONLY, **loss})
-    with pytest.raises(SystemExit, match="more than the robot labels"):
+@pytest.mark.parametrize("change", [
+    {"loss": {"lambda_real": 0.1}}, {"loss": {"lambda_seq": 0.1}}, {"loss": {"lambda_joint_cycle": 1.0}},
+    {"loss": {"diff_into": "both"}}, {"loss": {"lambda_robot_label": 0.0}},
+    {"model": {"renderer_of": "joint.pt", "generator_condition": "sketch"}, "loss": {"robot_pair_batch": 2}}])
+def test_a_config_whose_j_e_has_another_teacher_is_refused(change, tiny_dataset, tiny_demos, tiny_decoder):
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint",
+                            model={"joint_decoder": str(tiny_decoder), **change.get("model", {})},
+                            loss={**LABELS_ONLY, **change.get("loss", {})})
+    with pytest.raises(SystemExit, match="robot labels alone") as refused:
         check_reader_only(cfg)
+    key, value = next(iter(next(iter(change.values())).items()))
+    assert f"{key}={value}" in str(refused.value)  # it names what is in the way
