@@ -115,12 +115,7 @@ def own_frames(cfg: TrainConfig, checkpoint: Path, count: int = 300, seed: int =
     truth = tcp_position(np.asarray(data.robot.labels["joints_rad"], float)[picks], base, offset)
     out = {}
     for kind in ("robot", "person prior") if data.person is not None else ("robot",):
-        frames = []
-        for i in picks:
-            f = data.silhouette(data.robot.rgb(int(i)), f"robot frame {i}")
-            if kind != "robot":
-                f = data.person.frame(f, data.robot.mask(int(i)), data._tcp[i], rng)
-            frames.append(data.preprocess(f, rng, flip=False))
+        frames = [data.label_frame(int(i), rng, as_person=kind != "robot") for i in picks]
         with torch.no_grad():
             z = enc(torch.stack(frames)).float().numpy()
         tcp = tcp_position(lower + z * (upper - lower), base, offset)

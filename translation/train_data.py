@@ -202,6 +202,21 @@ class TrainingData:
                 rng.bit_generator.state = state
             out[key + "_enc"].append(self.preprocess(self.silhouette(frame, source), rng, flip))
 
+    def label_frame(self, i: int, rng: np.random.Generator, as_person: bool | None = None) -> torch.Tensor:
+        """Robot frame `i` as J_E's label term reads it, preprocessed: its silhouette (or its colours), drawn as the
+        person by the prior (translation/person_prior.py) when `as_person`, or, when None, in a share
+        loss.robot_label_person of draws from `rng`. The batch's shape augmentation comes after, in `batch`."""
+        rgb = self.robot.rgb(i)
+        frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
+        if as_person is None:
+            as_person = self.person is not None and rng.random() < self.cfg.loss.robot_label_person
+        if as_person:
+            if self.person is None:
+                raise ValueError("label_frame: this data has no person prior (loss.robot_label_person is 0)")
+            mask = self.robot.mask(i) if self.robot.load_masks else None
+            frame = self.person.frame(frame, mask, self._tcp[i], rng)
+        return self.preprocess(frame, rng, flip=False)
+
     def batch(self, step: int, size: int | None = None) -> dict[str, torch.Tensor]:
         size = size or self.cfg.optim.batch_size
         rng = np.random.default_rng([self.cfg.runtime.seed, self.rank, step])
@@ -226,12 +241,7 @@ class TrainingData:
         renderer = bool(self.cfg.model.renderer_of)  # the renderer stage trains G alone: no labels for J_E
         if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_label > 0 and not renderer:
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_label_batch):
-                rgb = self.robot.rgb(int(i))
-                frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
-                mask = self.robot.mask(int(i)) if self.robot.load_masks else None
-                if self.person is not None and rng.random() < self.cfg.loss.robot_label_person:
-                    frame = self.person.frame(frame, mask, self._tcp[i], rng)
-                out["label_robot"].append(self.preprocess(frame, rng, flip=False))
+                out["label_robot"].append(self.label_frame(int(i), rng))
                 out["label_joints"].append(torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32)))
         if self.cfg.model.mode == "joint" and (self.cfg.loss.lambda_robot_pair > 0 or renderer):
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_pair_batch):
