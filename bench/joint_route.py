@@ -146,9 +146,6 @@ def robot_readings(ckpt: Path, frames: int = 300) -> dict | None:
         if model.silhouette is not None:
             sil = Silhouette(to_uint8(model.preprocess(model.silhouette.background)), model.silhouette.threshold)
             fy = torch.stack([torch.from_numpy(sil(img)).permute(2, 0, 1).float() / 127.5 - 1 for img in to_uint8(fy)])
-            side = model.cfg.encoder_side
-            if side != fy.shape[-1]:  # a J_E that reads finer silhouettes than F draws (model.encoder_size)
-                fy = torch.nn.functional.interpolate(fy, size=(side, side), mode="bilinear", align_corners=False)
         z_fy = model.nets["J_E"](fy, fp32_head=True).float().numpy()
     lo, hi = (np.asarray(v, float) for v in model.joint_limits)
     out = {k: float(np.median(tcp_error_cm(lo + z * (hi - lo), tcp[pick], base, offset)))

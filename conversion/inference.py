@@ -187,13 +187,9 @@ class Translator:
 
     def prepare(self, frames: Sequence[np.ndarray], silhouettes: bool = False) -> torch.Tensor:
         """Frames as the networks saw them in training; `silhouettes`: as J_E saw them (its silhouettes)."""
-        pre = self.preprocess
         if silhouettes:
             frames = [self.silhouette(f, f"frame {i}") for i, f in enumerate(frames)]
-            side = self.cfg.encoder_side
-            if side != pre.crop_size:  # J_E reads them finer than G's frames (model.encoder_size)
-                pre = Preprocess(side, side, pre.box)
-        x = torch.stack([pre(f) for f in frames]).to(self.device)
+        x = torch.stack([self.preprocess(f) for f in frames]).to(self.device)
         return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
 
     @torch.inference_mode()

@@ -87,7 +87,7 @@ def build_discriminator(cfg: TrainConfig) -> PatchDiscriminator:
 
 def build_encoder(cfg: TrainConfig, dof: int) -> JointEncoder:
     m = cfg.model
-    return JointEncoder(dof, cfg.encoder_side, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
+    return JointEncoder(dof, cfg.data.crop_size, ngf=m.joint_ngf, max_channels=m.joint_max_channels,
                         hidden=tuple(m.encoder_hidden))
 
 

@@ -53,10 +53,6 @@ class ModelConfig:
     # checkpoint, so conversion computes the same silhouettes. G, F and the discriminators always see the frame.
     encoder_input: Literal["rgb", "silhouette"] = "rgb"
     silhouette_threshold: int = 24
-    # J_E's input side in pixels (0: data.crop_size, G's). A J_E that reads silhouettes may read them finer than G
-    # draws: the same workspace crop, resized to this side (a power of two times 4; it needs data.load_size equal to
-    # data.crop_size, no random crop). J_D and G stay at data.crop_size; the joints are all that J_E hands on.
-    encoder_size: int = 0
     # joint mode, G's own levers (both off: the paper's G, a plain CycleGAN generator). generator_condition: joints
     # makes G read J(x) = J_D(J_E(x)) beside x (6 input channels, J(x) without gradient; a robot frame y as G's input,
     # in the identity and y -> F -> G terms, comes with J_D of y's own joints), so that G knows where the arm is.
@@ -182,11 +178,6 @@ class TrainConfig:
     log: LogConfig = field(default_factory=LogConfig)
     runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
 
-    @property
-    def encoder_side(self) -> int:
-        """The side of J_E's input in pixels (model.encoder_size, else data.crop_size)."""
-        return self.model.encoder_size or self.data.crop_size
-
     def __post_init__(self):
         o = self.optim
         for name in ("steps", "batch_size"):
@@ -212,17 +203,6 @@ class TrainConfig:
         if self.model.mode == "joint" and not (self.model.joint_decoder or self.model.renderer_of):
             raise ValueError("model.joint_decoder: joint mode needs the checkpoint of a joint_decoder run "
                              "(train one with configs/quick_joint_decoder.yaml)")
-        if self.model.encoder_size:
-            if self.model.mode != "joint" or self.model.encoder_input != "silhouette":
-                raise ValueError(f"model.encoder_size sets the side of the silhouettes J_E reads: it needs model.mode: "
-                                 f"joint and model.encoder_input: silhouette, found {self.model.mode} and "
-                                 f"{self.model.encoder_input}")
-            if self.data.load_size != self.data.crop_size:
-                raise ValueError(f"model.encoder_size needs data.load_size equal to data.crop_size (no random crop), "
-                                 f"found {self.data.load_size} and {self.data.crop_size}")
-            if self.model.encoder_size < 8:
-                raise ValueError(f"model.encoder_size must be 0 (data.crop_size) or a side of 8 px or more, found "
-                                 f"{self.model.encoder_size}")
         if self.data.flip_robot and self.model.mode != "cyclegan":
             raise ValueError("data.flip_robot: flipping joint-labelled robot images would break their labels")
         m = self.model

@@ -75,8 +75,6 @@ class TrainingData:
 
             box = workspace_crop(dataset_scene(d.robot)[0])
         self.preprocess = Preprocess(d.load_size, d.crop_size, box)
-        side = cfg.encoder_side  # J_E's silhouettes (model.encoder_size), else G's frames' preprocessing
-        self.encoder_preprocess = Preprocess(side, side, box) if side != d.crop_size else self.preprocess
         mode = cfg.model.mode
         self.silhouette: Silhouette | None = None
         labels = mode == "joint" and cfg.loss.lambda_robot_label > 0
@@ -202,7 +200,7 @@ class TrainingData:
         if self.silhouette is not None:
             if rng is not None:
                 rng.bit_generator.state = state
-            out[key + "_enc"].append(self.encoder_preprocess(self.silhouette(frame, source), rng, flip))
+            out[key + "_enc"].append(self.preprocess(self.silhouette(frame, source), rng, flip))
 
     def label_frame(self, i: int, rng: np.random.Generator, as_person: bool | None = None) -> torch.Tensor:
         """Robot frame `i` as J_E's label term reads it, preprocessed: its silhouette (or its colours), drawn as the
@@ -217,7 +215,7 @@ class TrainingData:
                 raise ValueError("label_frame: this data has no person prior (loss.robot_label_person is 0)")
             mask = self.robot.mask(i) if self.robot.load_masks else None
             frame = self.person.frame(frame, mask, self._tcp[i], rng)
-        return self.encoder_preprocess(frame, rng, flip=False)
+        return self.preprocess(frame, rng, flip=False)
 
     def batch(self, step: int, size: int | None = None) -> dict[str, torch.Tensor]:
         size = size or self.cfg.optim.batch_size

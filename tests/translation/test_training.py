@@ -284,43 +284,6 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     assert not (tmp_path / "median_short").exists()
 
 
-def test_encoder_size_gives_j_e_finer_silhouettes_than_g_and_conversion_the_same(tmp_path, tiny_dataset, tiny_demos,
-                                                                                tiny_decoder):
-    """model.encoder_size: J_E reads the workspace silhouettes at its own side (here twice G's 32 px), in training
-    (the human views and the labelled robot frames) and in conversion; G, J_D and the robot frames stay at 32 px.
-    A config that cannot give J_E its own side is refused, by key."""
-    from conversion.inference import Translator
-    from datasets.transforms import Preprocess, Silhouette
-    from translation.train_config import TrainConfig
-    from typed_config import from_dict
-
-    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", loss={"lambda_robot_label": 1.0, "robot_label_batch": 2},
-                            model={"joint_decoder": str(tiny_decoder), "encoder_input": "silhouette",
-                                   "encoder_size": 64})
-    trainer = Trainer(cfg, tmp_path / "run")
-    batch = trainer.data.batch(1)
-    assert batch["human"].shape[-1] == 32 and batch["robot"].shape[-1] == 32
-    assert batch["human_enc"].shape[-1] == 64 and batch["label_robot"].shape[-1] == 64
-    model = Translator.load(trainer.run(), device="cpu", bf16=False)
-    frames = [trainer.data.human[0].frame(t) for t in range(2)]
-    box = trainer.data.preprocess.box
-    x = torch.stack([Preprocess(64, 64, box)(Silhouette(trainer.data.silhouette.background)(f)) for f in frames])
-    with torch.inference_mode():
-        direct = model.nets["J_E"](x, fp32_head=True).numpy()
-    out = model.infer(frames)
-    np.testing.assert_allclose(out["joints"], direct, atol=1e-5)
-    assert out["G"].shape[1:3] == (32, 32) and out["J_E_input"].shape[1:3] == (64, 64)
-
-    base = {"data": {"robot": str(tiny_dataset), "load_size": 32, "crop_size": 32},
-            "model": {"mode": "joint", "joint_decoder": "x", "encoder_input": "silhouette", "encoder_size": 64}}
-    for section, bad, match in (("model", {"encoder_input": "rgb"}, "encoder_input: silhouette"),
-                                ("data", {"load_size": 36}, "load_size equal to data.crop_size")):
-        conf = {k: dict(v) for k, v in base.items()}
-        conf[section].update(bad)
-        with pytest.raises(ValueError, match=match):
-            from_dict(TrainConfig, conf)
-
-
 def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
     """loss.diff_into: generator: L_diff pulls G(x) towards J(x) and does not reach J_E (J as the teacher)."""
     def one_step(name, **loss):
