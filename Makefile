@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 DEMO_DIR ?= data/demo
 
-.PHONY: install demo demo-lane-joint demo-lane-pose test bench bench-joint bench-lerobot lint clean
+.PHONY: install demo demo-lane-joint demo-lane-pose test bench bench-joint bench-lerobot bench-replay pictures lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -159,6 +159,16 @@ bench-joint: $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/judge/judge.pt
 # (lerobot-dataset==0.4.4 in .venv-lerobot/, made on first use) and compared frame by frame.
 bench-lerobot: $(RUNS)/converted/index.json
 	$(PY) bench/lerobot_check.py --converted $(RUNS)/converted --out bench/results/lerobot_check.json
+
+# After make demo: each route's converted demonstrations executed in physics (the block free, gravity on), beside the
+# instrument check (the demos' own reference trajectories must succeed, shifted 10 cm must fail), on the built-in
+# test split and two sets rendered with other seeds (made when missing); a few minutes.
+bench-replay: $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/pose_estimator/estimator.pt
+	$(PY) bench/replay.py --videos --out bench/results/replay.json
+
+# Every picture README.md and docs/ show, made again from make demo's outputs (docs/make_pictures.py).
+pictures: $(RUNS)/report/index.html $(RUNS)/converted/index.json
+	$(PY) docs/make_pictures.py --runs $(RUNS) --demos $(DEMO_DIR)/human
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

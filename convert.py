@@ -7,6 +7,7 @@
     python convert.py --checkpoint CKPT --input demo.mp4 --out converted/ --videos=false  # the trajectory only
     python convert.py --checkpoint CYCLEGAN.pt --input demo.mp4 --out converted/ --images_only=true
     python convert.py --replay converted/demo/trajectory.json --out replay/          # render a trajectory
+    python convert.py --replay converted/demo/trajectory.json --physics --out replay/  # does it do the task?
     python convert.py --checkpoint CKPT --input data/demo/human --out converted/ --lerobot lerobot_ds/  # + a dataset
     python convert.py --route pose --input data/demo/human --out converted_pose/     # the pose route
     python convert.py --route pose --input demo.mp4 --camera camera.yaml --out converted_pose/ --estimator mediapipe
@@ -45,6 +46,7 @@ import compute
 import typed_config
 from checkpoints import CheckpointError
 from conversion import lerobot, outputs
+from conversion import replay as physics_replay
 from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence, write_index
 from conversion.pose_route import PoseRoute
@@ -86,6 +88,12 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, ConvertOptions]:
                    "dataset's manifest)")
     p.add_argument("--input", type=Path, help="a video, a folder of frames, a folder of videos, or a demos dataset")
     p.add_argument("--replay", type=Path, help="render a trajectory (.json, .csv or .npy) instead of converting")
+    p.add_argument("--physics", action="store_true", help="with --replay: execute the trajectory in physics "
+                   "(gravity, friction, the gripper closing and opening at its events) with the block at its start, "
+                   "and write OUT/<demo>/replay.json (success: the block ends within 3 cm of the goal, resting on "
+                   "the table, no collision) and replay.mp4")
+    p.add_argument("--block", help="with --replay --physics: the block's start X,Y (metres, robot frame) where the "
+                   "trajectory's source demo has no ground truth (default: the trajectory's pick point)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--robot", help="the robot the trajectory is for (default: the checkpoint's)")
     p.add_argument("--background", help="joint route, a J_E that reads silhouettes: an image of your camera's empty "
@@ -113,6 +121,15 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, ConvertOptions]:
     opts.progress = opts.progress and not args.quiet
     if (args.replay is None) == (args.input is None):
         p.error("give --input (with --checkpoint) to convert, or --replay TRAJECTORY")
+    if (args.physics or args.block is not None) and args.replay is None:
+        p.error("--physics and --block go with --replay TRAJECTORY")
+    if args.block is not None and not args.physics:
+        p.error("--block is the block's start for --physics")
+    if args.block is not None:
+        try:
+            args.block = physics_replay.parse_block(args.block)
+        except ValueError as exc:
+            p.error(str(exc))
     if args.route is None:
         args.route = "joint" if args.checkpoint is not None else "pose"
     if args.route == "joint" and args.input is not None and args.checkpoint is None:
@@ -157,7 +174,10 @@ def convert(args: argparse.Namespace, opts: ConvertOptions) -> int:
                                            f"checkpoint's '{model.robot}'")
         stage = RobotStage(rcfg)
         scene = typed_config.to_dict(rcfg)
-    return _convert(args, opts, seqs, JointRoute(model, opts.batch_size, median), stage, scene)
+    # The object is looked for with the robot renders' camera only where the video is taken to be of their scene.
+    camera = calibration.from_render_config(rcfg, str(args.scene or where)) if stage is not None and \
+        args.background is None else None
+    return _convert(args, opts, seqs, JointRoute(model, opts.batch_size, median, camera), stage, scene)
 
 
 def _open_inputs(args: argparse.Namespace) -> list:
@@ -279,7 +299,7 @@ def diagnose(r: dict, mapping: str | None = None, share: float = 0.5) -> list[st
 
 
 def replay(args: argparse.Namespace, opts: ConvertOptions) -> int:
-    traj = outputs.read_trajectory(args.replay, opts.fps)
+    traj = outputs.read_trajectory(args.replay, opts.fps, dof=len(robot_spec(args.robot or "ur10").joint_names))
     robot = args.robot or traj["robot"] or "ur10"
     if traj["robot"] and args.robot and traj["robot"] != args.robot:
         raise RobotAssetError(f"{args.replay}: the trajectory is for the robot '{traj['robot']}', not '{args.robot}'")
@@ -293,12 +313,15 @@ def replay(args: argparse.Namespace, opts: ConvertOptions) -> int:
                               f"{len(spec.joint_names)}")
     # The scene the trajectory was converted in (its JSON records it), unless --scene names another.
     rcfg, _ = scene_config(None, args.scene, recorded=traj["scene"] or None)
+    if args.physics:
+        return _replay_physics(args, opts, traj, rcfg)
     with RobotStage(rcfg) as stage:
         lo, hi = stage.robot_limits
         within = within_limits(q, lo, hi)
         v, a = derivatives(q, 1.0 / traj["fps"])
         flags = stage.collision_flags(q, opts.post.clearance)
-        frames = list(tqdm(stage.render(q), total=len(q), desc="render", unit="frame", disable=args.quiet))
+        frames = list(tqdm(stage.render(q, traj["gripper"]), total=len(q), desc="render", unit="frame",
+                           disable=args.quiet))
     args.out.mkdir(parents=True, exist_ok=True)
     write_video(args.out / "replay.mp4", frames, traj["fps"])
     report = {"trajectory": traj["source"], "robot": robot, "frames": len(q), "fps": traj["fps"],
@@ -310,6 +333,23 @@ def replay(args: argparse.Namespace, opts: ConvertOptions) -> int:
     counts = ", ".join(f"{k} {len(v)}" for k, v in report.items() if isinstance(v, list) and v) or "no frame flagged"
     print(f"replayed {len(q)} frames: {counts}", file=sys.stderr)
     print(args.out / "replay.mp4")
+    return 0
+
+
+def _replay_physics(args: argparse.Namespace, opts: ConvertOptions, traj: dict, rcfg: RenderConfig) -> int:
+    meta = traj.get("meta") or {}
+    name = (meta.get("source") or {}).get("name") or Path(traj["source"]).parent.name or "trajectory"
+    out = args.out / fmt.plain_name(name, "the trajectory's source name", Path(traj["source"]))
+    with RobotStage(rcfg) as stage:
+        task = physics_replay.replay_task(traj, stage, args.block)
+        report = physics_replay.physics_replay(traj, stage, task, out, videos=opts.videos,
+                                               clearance=opts.post.clearance)
+    err = report["placed_error_cm"]
+    print(f"{name}: {'success' if report['success'] else 'failure'}"
+          + (f", the block {err:.1f} cm from the goal" if err is not None else "")
+          + (f" ({report['why']})" if report["why"] else "")
+          + f"; block from {task.block_from}, goal from {task.goal_from or 'nowhere'}", file=sys.stderr)
+    print(out / "replay.json")
     return 0
 
 

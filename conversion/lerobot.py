@@ -3,14 +3,18 @@
     python -m conversion lerobot converted/ --out lerobot_ds/ --task "pick up the block and place it"
 
 Every converted demo (a folder `convert.py` wrote: trajectory.json and its videos) becomes one episode:
-- `observation.state` [6] float32: the UR10's joint angles in radians at each frame, named as the URDF names them.
-- `action` [6] float32: the next frame's joint command, the position the arm is sent to next (the last frame holds
-  its own). Absolute joint positions, the convention of LeRobot's position-controlled arms, because a trajectory
-  is a path of positions; a velocity or delta action is one subtraction away and depends on the controller.
+- `observation.state` [7] float32: the UR10's joint angles in radians at each frame, named as the URDF names them,
+  then `gripper` (0 open .. 1 closed, the trajectory's gripper state: conversion/gripper.py says how each route
+  estimates it).
+- `action` [7] float32: the next frame's joint and gripper command, the position the arm is sent to next (the last
+  frame holds its own). Absolute joint positions, the convention of LeRobot's position-controlled arms, because a
+  trajectory is a path of positions; a velocity or delta action is one subtraction away and depends on the
+  controller.
 - `observation.images.render` (the robot re-rendered executing the trajectory, render.mp4) and/or
   `observation.images.translated` (the joint route's G(x), G.mp4): H.264 MP4, all episodes of a camera in one file.
 - `timestamp`, `frame_index`, `episode_index`, `index`, `task_index`.
-No gripper: neither route estimates a grasp, and a gripper column with no measurement behind it would be made up.
+A trajectory written before the gripper (format version 1) is refused: an export mixes no episodes without one.
+`meta/episodes/` also records each episode's grasp and release events (`h2r/events`).
 
 The dataset's clock is one frame rate for all episodes (`fps`, by default the demos' source rate). A trajectory
 that conversion slowed down to respect the robot's limits (`time_scale` > 1) keeps its own timing: it is resampled
@@ -60,18 +64,20 @@ class Episode:
     name: str
     folder: Path
     q: np.ndarray  # [N, dof] radians at the trajectory's own time stamps
+    gripper: np.ndarray  # [N] 0 open .. 1 closed
     t: np.ndarray  # [N] seconds (the trajectory's, slowed where conversion scaled time)
     names: list[str]
     source_fps: float
     meta: dict  # trajectory.json
 
     def resample(self, fps: float) -> tuple[np.ndarray, np.ndarray]:
-        """(joints [M, dof] at k / fps, the source frame [M] shown at each) for k while k / fps is within it."""
+        """(joints and gripper [M, dof + 1] at k / fps, the source frame [M] shown at each) for k while k / fps is
+        within it: joints interpolated linearly, the gripper (a switch) and the frame taken from the nearest."""
         n = int(np.floor(self.t[-1] * fps + 1e-3)) + 1  # time_s is rounded to the microsecond
         times = np.arange(n) / fps
         q = np.stack([np.interp(times, self.t, self.q[:, j]) for j in range(self.q.shape[1])], axis=1)
-        frame = np.round(np.interp(times, self.t, np.arange(len(self.t)))).astype(int)  # the nearest in time
-        return q, np.clip(frame, 0, len(self.t) - 1)
+        frame = np.clip(np.round(np.interp(times, self.t, np.arange(len(self.t)))).astype(int), 0, len(self.t) - 1)
+        return np.concatenate([q, self.gripper[frame, None]], axis=1), frame
 
 
 def read_episode(folder: Path) -> Episode:
@@ -83,8 +89,11 @@ def read_episode(folder: Path) -> Episode:
     if len(t) != len(traj["q"]) or np.any(np.diff(t) <= 0):
         raise ExportError(f"{path}: expected one increasing time stamp per frame (time_s), found {len(t)} for "
                           f"{len(traj['q'])} frames")
-    return Episode(folder.name, folder, traj["q"], t, traj["names"], float(meta.get("source_fps") or traj["fps"]),
-                   meta)
+    if traj["gripper"] is None:
+        raise ExportError(f"{path}: no gripper state (a trajectory of format version {meta.get('format_version')}, "
+                          "written before conversion gave one); convert the demo again")
+    return Episode(folder.name, folder, traj["q"], traj["gripper"], t, traj["names"],
+                   float(meta.get("source_fps") or traj["fps"]), meta)
 
 
 def converted_folders(converted: Path) -> list[Path]:
@@ -179,10 +188,10 @@ def export(converted: Path, out: Path, task: str = "pick up the block and place 
         raise ExportError(f"--fps must be a positive frame rate, found {fps}")
     check_out(out)
     episodes = [read_episode(f) for f in converted_folders(converted)]
-    names = episodes[0].names
+    names = [*episodes[0].names, outputs.GRIPPER]
     for ep in episodes[1:]:
-        if ep.names != names:
-            raise ExportError(f"{ep.folder}: joints {ep.names}, the first demo's are {names}: one dataset is one "
+        if [*ep.names, outputs.GRIPPER] != names:
+            raise ExportError(f"{ep.folder}: joints {ep.names}, the first demo's are {names[:-1]}: one dataset is one "
                               "robot")
     if fps is None:
         rates = sorted({ep.source_fps for ep in episodes})
@@ -243,7 +252,8 @@ def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...]
         row.update({"meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
                     "h2r/demo": ep.name, "h2r/source": (ep.meta.get("source") or {}).get("path", ""),
                     "h2r/route": route, "h2r/made_by": json.dumps(made_by, sort_keys=True),
-                    "h2r/time_scale": float(ep.meta.get("time_scale") or 1.0)})
+                    "h2r/time_scale": float(ep.meta.get("time_scale") or 1.0),
+                    "h2r/events": json.dumps(ep.meta.get("events") or [])})
         ep_rows.append(row)
         index += n
     state, action = np.concatenate(states), np.concatenate(actions)

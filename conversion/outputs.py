@@ -4,10 +4,11 @@ Each converted sequence gets one folder, built under a hidden temporary name and
 (an existing folder of the same name is replaced only then), so an interrupted conversion never leaves a
 half-written result:
 
-    trajectory.csv    time_s, one column per joint (radians, named as the robot names them), flags
+    trajectory.csv    time_s, one column per joint (radians, named as the robot names them), gripper, flags
     trajectory.json   joint names and limits, fps, source, checkpoint identity and config, settings, per-frame
-                      flags, the trajectory itself and J_E's raw outputs
-    trajectory.npy    [N, dof] float64 radians
+                      flags, the trajectory itself, the gripper (state, events, the object's pick and place
+                      points) and J_E's raw outputs
+    trajectory.npy    [N, dof + 1] float64: the joints in radians, then the gripper (0 open .. 1 closed)
     trajectory.png    each joint over time: J_E's output (unwrapped) and the final trajectory, flagged frames shaded
     G.mp4, J.mp4      G(x) and J(x) = J_D(J_E(x)) (H.264)
     render.mp4        the trajectory executed by the robot in PyBullet
@@ -32,7 +33,11 @@ import numpy as np
 from datasets import format as fmt
 
 KIND = "h2r_trajectory"
-FORMAT_VERSION = 1
+# 2: the gripper (trajectory.json `gripper`, `events`, `object`; a csv column; the .npy's last column). Version 1
+# (joints only) is still read, with no gripper.
+FORMAT_VERSION = 2
+READS = (1, 2)
+GRIPPER = "gripper"  # the gripper's column name in trajectory.csv and the LeRobot export
 
 
 class TrajectoryError(ValueError):
@@ -85,31 +90,48 @@ def atomic_folder(final: Path) -> Iterator[Path]:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def trajectory_csv(t: np.ndarray, q: np.ndarray, names: list[str], frame_flags: list[list[str]]) -> str:
+def trajectory_csv(t: np.ndarray, q: np.ndarray, names: list[str], frame_flags: list[list[str]],
+                   gripper: np.ndarray) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["time_s", *names, "flags"])
-    for ti, qi, fl in zip(t, q, frame_flags, strict=True):
-        w.writerow([f"{ti:.6f}", *(f"{v:.6f}" for v in qi), ";".join(fl)])
+    w.writerow(["time_s", *names, GRIPPER, "flags"])
+    for ti, qi, gi, fl in zip(t, q, gripper, frame_flags, strict=True):
+        w.writerow([f"{ti:.6f}", *(f"{v:.6f}" for v in qi), f"{gi:.3f}", ";".join(fl)])
     return buf.getvalue()
 
 
-def write_trajectory(folder: Path, meta: dict, t: np.ndarray, q: np.ndarray, frame_flags: list[list[str]]) -> None:
+def write_trajectory(folder: Path, meta: dict, t: np.ndarray, q: np.ndarray, frame_flags: list[list[str]],
+                     gripper: np.ndarray) -> None:
+    """trajectory.csv, .json and .npy of joints `q` [N, dof] (radians) and the gripper state [N] (0..1) at times
+    `t` [N]; `meta` holds the rest of trajectory.json (the gripper's events and object among it)."""
     names = meta["joints"]["names"]
-    fmt.write_text_atomic(folder / "trajectory.csv", trajectory_csv(t, q, names, frame_flags))
+    gripper = np.asarray(gripper, float)
+    fmt.write_text_atomic(folder / "trajectory.csv", trajectory_csv(t, q, names, frame_flags, gripper))
     body = {"kind": KIND, "format_version": FORMAT_VERSION, **meta, "frames": len(q),
             "time_s": [round(float(v), 6) for v in t], "joints_rad": np.round(q, 6).tolist(),
-            "frame_flags": frame_flags}
+            GRIPPER: np.round(gripper, 3).tolist(), "frame_flags": frame_flags}
     fmt.write_json_atomic(folder / "trajectory.json", body)
     tmp = folder / ".trajectory.npy.tmp"
     with open(tmp, "wb") as f:  # a file object, or np.save would append .npy to the temporary name
-        np.save(f, np.asarray(q, np.float64))
+        np.save(f, np.concatenate([np.asarray(q, np.float64), gripper[:, None]], axis=1))
     os.replace(tmp, folder / "trajectory.npy")
 
 
-def read_trajectory(path: Path, fps: float | None = None) -> dict:
-    """{"q" [N, dof], "fps", "names", "robot", "scene" (None where unknown), "source"} from trajectory.json, a
-    CSV with a time_s column and one column per joint, or an .npy of [N, dof] radians (which needs `fps`)."""
+def _gripper_column(values, n: int, path: Path) -> np.ndarray:
+    g = np.asarray(values, float) if values is not None else None
+    if g is None:
+        return None
+    if g.shape != (n,) or not np.all(np.isfinite(g)) or g.min() < 0 or g.max() > 1:
+        raise TrajectoryError(f"{path}: expected the gripper as one number from 0 (open) to 1 (closed) per frame "
+                              f"({n}), found shape {list(g.shape)}"
+                              + (f", range [{np.nanmin(g):g}, {np.nanmax(g):g}]" if g.size else ""))
+    return g
+
+
+def read_trajectory(path: Path, fps: float | None = None, dof: int | None = None) -> dict:
+    """{"q" [N, dof], "gripper" [N] or None, "fps", "names", "robot", "scene" (None where unknown), "source"} from
+    trajectory.json, a CSV with a time_s column, one column per joint and optionally `gripper`, or an .npy of
+    [N, dof] radians or [N, dof + 1] with the gripper last (which needs `fps`; `dof` tells the two apart)."""
     path = Path(path)
     if path.is_dir():
         path = path / "trajectory.json"
@@ -124,9 +146,9 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
         if not isinstance(d, dict) or d.get("kind") != KIND:
             raise TrajectoryError(f"{path}: expected a trajectory written by convert.py (kind '{KIND}'), found "
                                   f"{d.get('kind') if isinstance(d, dict) else type(d).__name__!r}")
-        if d.get("format_version") != FORMAT_VERSION:
+        if d.get("format_version") not in READS:
             raise TrajectoryError(f"{path}: trajectory format_version {d.get('format_version')!r}, this version "
-                                  f"reads {FORMAT_VERSION}")
+                                  f"reads {' and '.join(map(str, READS))}")
         missing = [k for k in ("joints_rad", "joints", "fps") if k not in d]
         names = d.get("joints", {}).get("names") if isinstance(d.get("joints"), dict) else None
         if missing or not isinstance(names, list):
@@ -139,7 +161,8 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
             raise TrajectoryError(f"{path}: joints_rad must be [frames, joints] numbers and fps a number ({exc})"
                                   ) from exc
         out = {"q": q, "fps": fps or file_fps, "names": list(names), "robot": d.get("robot"), "source": str(path),
-               "scene": d.get("scene"), "meta": d}
+               "scene": d.get("scene"), "meta": d,
+               "gripper": _gripper_column(d.get(GRIPPER), len(q) if q.ndim else 0, path)}
     elif suffix == ".csv":
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
@@ -147,17 +170,19 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
             raise TrajectoryError(f"{path}: expected a CSV whose header starts with time_s and then names the "
                                   f"joints, found {rows[0][:3] if rows else 'an empty file'}")
         header = rows[0]
-        names = [h for h in header[1:] if h != "flags"]
+        names = [h for h in header[1:] if h not in ("flags", GRIPPER)]
+        g_col = header.index(GRIPPER) if GRIPPER in header else None
         try:
             table = np.array([[float(v) for v in r[1:1 + len(names)]] for r in rows[1:]], float)
             times = np.array([float(r[0]) for r in rows[1:]], float)
+            grip = [float(r[g_col]) for r in rows[1:]] if g_col is not None else None
         except (ValueError, IndexError) as exc:
             raise TrajectoryError(f"{path}: expected numbers in every time and joint column ({exc})") from exc
         dts = np.diff(times)
         if fps is None and (len(times) < 2 or np.any(dts <= 0)):
             raise TrajectoryError(f"{path}: time_s must increase from row to row (or give --fps=N)")
         out = {"q": table, "fps": fps or float(1.0 / np.median(dts)), "names": names, "robot": None,
-               "source": str(path), "scene": None}
+               "source": str(path), "scene": None, "gripper": _gripper_column(grip, len(table), path)}
     elif suffix == ".npy":
         if fps is None:
             raise TrajectoryError(f"{path}: an .npy trajectory holds no timing; give --fps=N")
@@ -165,8 +190,12 @@ def read_trajectory(path: Path, fps: float | None = None) -> dict:
             q = np.load(path, allow_pickle=False)
         except ValueError as exc:
             raise TrajectoryError(f"{path}: not a readable .npy array ({exc})") from exc
-        out = {"q": np.asarray(q, float), "fps": fps, "names": None, "robot": None, "source": str(path),
-               "scene": None}
+        q = np.asarray(q, float)
+        grip = None
+        if dof is not None and q.ndim == 2 and q.shape[1] == dof + 1:  # the gripper's column last
+            q, grip = q[:, :dof], _gripper_column(q[:, dof], len(q), path)
+        out = {"q": q, "fps": fps, "names": None, "robot": None, "source": str(path), "scene": None,
+               "gripper": grip}
     else:
         raise TrajectoryError(f"{path}: expected a trajectory .json, .csv or .npy, found '{suffix}'")
     q = out["q"]

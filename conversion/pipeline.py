@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from conversion.demonstration import DemoSettings, demonstrate
 from conversion.outputs import atomic_folder, plot_trajectory, side_by_side, write_trajectory
 from conversion.pose_route import draw_landmarks
 from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
@@ -37,6 +38,7 @@ class ConvertOptions:
     `--videos=false`, `--fps=30`)."""
 
     post: PostprocessConfig = field(default_factory=PostprocessConfig)
+    demo: DemoSettings = field(default_factory=DemoSettings)  # the gripper and the object (conversion/demonstration.py)
     fps: float | None = None  # the input's frame rate (default: the video's; 15 for a folder of frames)
     videos: bool = True  # false: the trajectory only
     images_only: bool = False  # G(x) (and J(x)) videos only, no trajectory (a translation checkpoint)
@@ -75,29 +77,39 @@ def convert_sequence(route: Route, seq: Sequence, out: Path, opts: ConvertOption
     fps = float(opts.fps or seq.fps or DEFAULT_FPS)
     result = {"name": seq.name, "source": str(seq.source), "frames": n, "fps": fps, "folder": str(out)}
     with atomic_folder(out) as tmp:
-        traj = None
+        traj, gtrack = None, None
         if "background" in res.extras:
             write_png(tmp / "background.png", res.extras["background"][:, :, ::-1])  # inside the atomic folder
         if want_joints:
             t1 = time.perf_counter()
-            traj = postprocess(res.radians, fps, route.joint_limits, stage.robot_limits, stage.max_velocity,
-                               route.joint_names, opts.post)
+
+            def repost(radians: np.ndarray) -> Trajectory:
+                return postprocess(radians, fps, route.joint_limits, stage.robot_limits, stage.max_velocity,
+                                   route.joint_names, opts.post)
+
+            traj = repost(res.radians)
+            traj.flags.update(res.flags)
             timings["postprocess_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()
-            traj.flags.update(res.flags)
+            demo = demonstrate(res, traj, seq.frames, stage, getattr(route, "camera", None), fps, repost, opts.demo)
+            traj, gtrack = demo.traj, demo.gripper
+            timings["gripper_object_s"] = time.perf_counter() - t1
+            t1 = time.perf_counter()
             traj.flags.update(stage.collision_flags(traj.q, opts.post.clearance))
             timings["collision_check_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()
-            write_trajectory(tmp, _meta(route, seq, stage, traj, fps, res, opts, scene), traj.t, traj.q,
-                             traj.frame_flags())
+            write_trajectory(tmp, {**_meta(route, seq, stage, traj, fps, res, opts, scene), **demo.meta()},
+                             traj.t, traj.q, traj.frame_flags(), gtrack.state)
             timings["write_trajectory_s"] = time.perf_counter() - t1
             if opts.videos:  # the pictures go with the videos; videos=false is the lean path
                 plot_trajectory(tmp / "trajectory.png", traj.t, traj.raw, traj.q, route.joint_names, traj.flags,
                                 stage.robot_limits if opts.post.limits == "robot" else route.joint_limits, seq.name)
-            result.update(time_scale=traj.time_scale, flagged=_summary(traj))
+            result.update(time_scale=traj.time_scale, flagged=_summary(traj),
+                          events=[(e["kind"], e["frame"]) for e in gtrack.events],
+                          object={"seen": demo.meta()["object"]["seen"], "refined": demo.refined})
         if opts.videos:
             t1 = time.perf_counter()
-            _write_videos(tmp, seq, res, traj, stage, fps, opts)
+            _write_videos(tmp, seq, res, traj, stage, fps, opts, gtrack.state if gtrack is not None else None)
             timings["videos_s"] = time.perf_counter() - t1
     timings["total_s"] = time.perf_counter() - t0
     result["timings"] = timings
@@ -130,7 +142,7 @@ def _meta(route: Route, seq: Sequence, stage: RobotStage, traj: Trajectory, fps:
 
 
 def _write_videos(folder: Path, seq: Sequence, out: RouteOutput, traj: Trajectory | None,
-                  stage: RobotStage | None, fps: float, opts: ConvertOptions) -> None:
+                  stage: RobotStage | None, fps: float, opts: ConvertOptions, gripper: np.ndarray | None) -> None:
     columns = {}
     res = out.extras
     if "J_E_input" in res:  # a silhouette J_E: what it read, against which empty scene
@@ -142,7 +154,7 @@ def _write_videos(folder: Path, seq: Sequence, out: RouteOutput, traj: Trajector
         write_video(folder / "J.mp4", res["J"], fps)
         columns["J(x)"] = res["J"]
     if traj is not None:
-        rendered = np.stack(list(stage.render(traj.q)))
+        rendered = np.stack(list(stage.render(traj.q, gripper)))
         # The re-render plays at the trajectory's own (possibly slowed) timing in render.mp4; side by side, one
         # frame per input frame.
         write_video(folder / "render.mp4", rendered, fps / traj.time_scale)

@@ -61,6 +61,11 @@ class PoseRoute:
         return self.stage.task_limits
 
     @property
+    def camera(self):
+        """The camera the object is looked for with (conversion/demonstration.py): the route's calibration."""
+        return self.calib
+
+    @property
     def name(self) -> str:
         return f"pose/{self.estimator.name}/{self.mapping}"
 

@@ -11,7 +11,8 @@ The steps, in order (`PostprocessConfig` holds every setting and why it has its 
    causal filter such as One Euro is not; One Euro is there for streams.
 4. **Clamping** to the joint limits: the robot's own (its URDF's, the default) or the task ranges J_E was
    trained in. Clamped frames are flagged.
-5. **Timing.** Joint speeds (central differences) and accelerations are checked against the robot's limits
+5. **Timing.** Joint speeds and accelerations, on the moves the robot executes (forward differences between
+   consecutive frames, at the trajectory's timing), are checked against the robot's limits
    (speeds from its URDF, accelerations from `max_acceleration`). `timing: scale` slows the whole trajectory
    uniformly by the smallest factor that brings every frame within both limits (the path is unchanged, the
    time stamps stretch); `timing: flag` keeps the video's timing and flags the frames over a limit.
@@ -133,11 +134,16 @@ def smooth(q: np.ndarray, fps: float, cfg: PostprocessConfig) -> np.ndarray:
 
 
 def derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Joint velocity and acceleration [N, dof] (second-order central differences, one-sided at the ends)."""
+    """Joint velocity and acceleration [N, dof] as the robot executes them: frame i's velocity is the forward
+    difference to frame i + 1 (the move it makes next; the last frame holds, 0), its acceleration the change from
+    the move that brought it there to the move it makes next (0 at the first frame, which starts from its own
+    speed, and at the last). A central difference would be blind to a joint that alternates every frame."""
+    v, a = np.zeros_like(q, dtype=float), np.zeros_like(q, dtype=float)
     if len(q) < 2:
-        return np.zeros_like(q), np.zeros_like(q)
-    v = np.gradient(q, dt, axis=0)
-    a = np.gradient(v, dt, axis=0) if len(q) > 2 else np.zeros_like(q)
+        return v, a
+    step = np.diff(q, axis=0) / dt  # [N-1] the velocity of each move between consecutive frames
+    v[:-1] = step
+    a[1:-1] = np.diff(step, axis=0) / dt
     return v, a
 
 

@@ -84,12 +84,15 @@ def _batches(frames: Iterator[np.ndarray], size: int) -> Iterator[list[np.ndarra
 class JointRoute:
     """The joint route: a translation checkpoint's J_E (and, for pictures, G and J_D) on every frame.
     `median_background`: a silhouette J_E reads each sequence against the per-pixel median of its own frames
-    (`convert.py --background median`); that empty scene comes back as `extras["background"]`."""
+    (`convert.py --background median`); that empty scene comes back as `extras["background"]`. `camera`: the
+    camera the video is taken to be filmed from (the robot renders' own, where no other scene is given), for
+    seeing the object (conversion/demonstration.py); None where it is not known."""
 
     kind = "joint"
 
-    def __init__(self, model: Translator, batch_size: int = 16, median_background: bool = False):
+    def __init__(self, model: Translator, batch_size: int = 16, median_background: bool = False, camera=None):
         self.model, self.batch_size, self.median_background = model, batch_size, median_background
+        self.camera = camera
 
     @property
     def robot(self) -> str:

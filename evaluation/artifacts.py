@@ -18,6 +18,10 @@ metrics, grouped by what they need:
   (ground truth), and KID between its features of G(x) and of real robot images: the demos' reference renders,
   or the robot dataset's frames where there are none (`make_context`).
 - **flicker** (none needed): the warping error of consecutive G(x), J(x) and re-render frames.
+- **demonstration** (a trajectory and ground truth): the trajectory as conversion writes it (`timing: scale`), its
+  gripper and object (conversion/demonstration.py), executed in physics with the block at the demo's true start
+  (sim/physics.py): task success, the gripper events' F1 within 3 frames against the phases and the matched events'
+  timing, and the executed TCP's distance to the hand.
 What cannot be computed says why in `absent`.
 """
 
@@ -30,10 +34,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from conversion import gripper as grip
+from conversion.demonstration import demonstrate
 from conversion.inference import Translator
 from conversion.pose_route import PoseRoute
 from conversion.postprocess import PostprocessConfig, postprocess
 from conversion.route import JointRoute, Route, RouteOutput
+from datasets import camera_file as calibration
 from datasets import format as fmt
 from datasets.human_demos import load_truth, read_manifest, sequence_dir
 from datasets.images import read_image
@@ -45,6 +52,7 @@ from evaluation.judge import Judge
 from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, summarise, tcp_error_cm
 from pose.estimators import keypoint_error_arrays
 from robot.ur_ik import tcp_position
+from sim.physics import PhysicsReplay
 from sim.stage import RobotStage
 from translation.losses import nearest_in_bank
 
@@ -129,6 +137,8 @@ class DemoResult:
     series: dict = field(default_factory=dict)
     landmarks: np.ndarray | None = None  # [N, K, 2] pixels of the input (the pose route)
     figures: dict = field(default_factory=dict)  # this demo's own headline figures (PER_DEMO), for its video
+    replay_frames: list | None = None  # the physics replay, frame by frame (demos with ground truth)
+    replay: dict | None = None  # its result (sim.physics.ReplayResult.to_dict)
 
 
     def __len__(self) -> int:
@@ -145,6 +155,7 @@ class Context:
     empty: np.ndarray  # the empty scene at `size`
     real_features: np.ndarray  # judge features of real robot renders
     empty_full: np.ndarray  # the empty scene at the render size (where a workspace-crop model's images go back)
+    physics: PhysicsReplay | None = None  # made on first use, in the stage's client
 
 
 def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | None, demos: list[Demo],
@@ -209,12 +220,43 @@ def _score_trajectory(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: Con
         add("iou_render", im.iou(M, mask))
         # By the method G(x) is scored with: what a G(x) that drew the trajectory's robot exactly would score.
         add("iou_render_silhouette", im.iou(silhouette(R, ctx.empty), mask))
+    if demo.truth is not None:
+        _score_demonstration(add, r, out, demo, ctx, route)
     return R, M
+
+
+def _score_demonstration(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: Context, route: Route) -> None:
+    """The demonstration conversion writes (timing scaled to the robot's limits, the gripper, the object seen)
+    executed in physics from the demo's true block start; its success, events and TCP error. Fills `r.replay`."""
+    stage = ctx.stage
+
+    def repost(radians: np.ndarray):
+        return postprocess(radians, demo.fps, route.joint_limits, stage.robot_limits, stage.max_velocity,
+                           route.joint_names, PostprocessConfig())
+
+    traj = repost(out.radians)
+    traj.flags.update(out.flags)
+    shown = demonstrate(out, traj, lambda: iter(demo.frames), stage, getattr(route, "camera", None), demo.fps, repost)
+    truth = demo.truth
+    score = grip.event_f1(shown.gripper.events, grip.from_phases(truth["phase"], truth["hand_position"]).events)
+    add("event_f1", score["f1"])
+    add("_event_timing_frames", score["timing_frames"])
+    add("demo_ee_error_cm", _ee_error_cm(shown.traj.q, truth["hand_position"], ctx))
+    if ctx.physics is None:
+        ctx.physics = PhysicsReplay(stage)
+    r.replay_frames = []
+    result = ctx.physics.run(shown.traj.q, shown.traj.t, shown.gripper.state, truth["block_position"][0],
+                             truth["block_position"][-1][:2], on_frame=lambda i: r.replay_frames.append(
+                                 stage.snapshot()[0]))
+    r.replay = {**result.to_dict(), "object_refined": shown.refined}
+    add("replay_success", float(result.success))
+    if result.placed_error_cm is not None:
+        add("placed_error_cm", result.placed_error_cm)
 
 
 # A demo's own figures, shown with its video: (key, what of its per-frame values).
 PER_DEMO = (("iou_G", np.mean), ("iou_J", np.mean), ("iou_render_silhouette", np.mean), ("ee_error_cm", np.median),
-            ("judge_to_trajectory_cm", np.median))
+            ("judge_to_trajectory_cm", np.median), ("replay_success", np.mean), ("placed_error_cm", np.mean))
 
 
 def _demo_figures(acc: dict[str, list], start: dict[str, int]) -> dict[str, float]:
@@ -232,6 +274,13 @@ def _summarise(acc: dict[str, list], demos: list[Demo]) -> tuple[dict, dict]:
     arrays."""
     cat = {k: np.concatenate(v) for k, v in acc.items()}
     return {"frames": float(sum(len(d.frames) for d in demos)), **summarise(cat)}, cat
+
+
+def _event_timing(m: dict, cat: dict) -> None:
+    """The matched gripper events' mean timing error (frames), where any matched."""
+    t = cat.get("_event_timing_frames")
+    if t is not None and t.size:
+        m["event_timing_frames"] = float(np.mean(t))
 
 
 # Metrics that need more than one frame: (key prefix, frames needed, in one demo or over all, what is measured).
@@ -262,7 +311,9 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
     """(metrics, absent: group -> reason, per-demo results) of one model on `demos`. `median_background`: its
     silhouette J_E reads each demo against that demo's own estimated empty scene (`convert.py --background median`)."""
     stage, judge, size = ctx.stage, ctx.judge, ctx.size
-    route = JointRoute(model, batch_size, median_background)
+    # The object is looked for with the robot renders' camera where the demos are taken to be of their scene.
+    camera = None if median_background else calibration.from_render_config(stage.cfg, "the robot renders' camera")
+    route = JointRoute(model, batch_size, median_background, camera)
     acc: dict[str, list] = {}
     results = []
 
@@ -324,6 +375,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
         results.append(r)
 
     m, cat = _summarise(acc, demos)
+    _event_timing(m, cat)
     feats = cat["_judge_features"].reshape(-1, ctx.real_features.shape[1])
     m["kid"], m["kid_std"] = im.kid(feats, ctx.real_features)
     absent = {}
@@ -332,6 +384,7 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
             f"a '{model.mode}' model has no joint branch: no J_E(x), J(x) or trajectory")
         absent["consistency"] = "G(x) against the re-render at J_E(x) needs a joint branch (the judge's is given)"
     if demos[0].truth is None:
+        absent["demonstration"] = notes.get("truth", "no ground truth")
         absent["trajectory"] = absent.get("trajectory") or notes.get("truth", "no ground truth")
         absent["judge_error"] = notes.get("truth", "no ground truth")
     if demos[0].reference is None:
@@ -366,6 +419,7 @@ def evaluate_route(route: PoseRoute, demos: list[Demo], ctx: Context, notes: dic
         r.figures = _demo_figures(acc, start)
         results.append(r)
     m, cat = _summarise(acc, demos)
+    _event_timing(m, cat)
     for key in ("_hand_2d_px", "_hand_3d_cm"):
         if key in cat and cat[key].size:
             m[f"estimator{key}_median"] = float(np.median(cat[key]))
@@ -376,6 +430,7 @@ def evaluate_route(route: PoseRoute, demos: list[Demo], ctx: Context, notes: dic
               "flicker": "the pose route draws no G(x) or J(x) (the re-render's flicker is given)"}
     if demos[0].truth is None:
         absent["trajectory"] = notes.get("truth", "no ground truth")
+        absent["demonstration"] = notes.get("truth", "no ground truth")
         absent["estimator"] = notes.get("truth", "no ground truth")
     if demos[0].reference is None:
         absent["images"] = notes.get("reference", "no reference renders")

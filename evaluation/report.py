@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from conversion.outputs import side_by_side  # noqa: E402
+from conversion.outputs import panel, side_by_side  # noqa: E402
 from conversion.pose_route import draw_landmarks  # noqa: E402
 from datasets import format as fmt  # noqa: E402
 from datasets.images import write_png_atomic  # noqa: E402
@@ -32,6 +32,13 @@ from datasets.video import write_video  # noqa: E402
 
 # (key, label, group, which way is better, digits)
 METRICS = [
+    ("replay_success", "physics replay: task done (share of demos; the block within 3 cm of the goal)",
+     "demonstration", "higher", 2),
+    ("placed_error_cm", "physics replay: the block's distance from the goal, mean (cm)", "demonstration", "lower", 1),
+    ("event_f1", "gripper events: F1 within 3 frames (grasp, release)", "demonstration", "higher", 2),
+    ("event_timing_frames", "gripper events: timing error of the matched ones (frames)", "demonstration", "lower", 2),
+    ("demo_ee_error_cm", "executed demonstration: TCP to hand, mean (cm; the object seen)", "demonstration",
+     "lower", 1),
     ("ee_error_cm", "end-effector error, mean (cm)", "trajectory", "lower", 1),
     ("ee_error_cm_median", "end-effector error, median (cm)", "trajectory", "lower", 1),
     ("ee_error_cm_p90", "end-effector error, 90th percentile (cm)", "trajectory", "lower", 1),
@@ -79,8 +86,8 @@ METRICS = [
     ("flicker_J", "flicker: warping error of J(x)", "flicker", "lower", 4),
     ("flicker_render", "flicker: warping error of the re-render", "flicker", "lower", 4),
 ]
-BARS = ["ee_error_cm_median", "joint_rmse_rad", "ssim_G", "iou_G", "consistency_judge_iou", "judge_ee_error_cm", "kid",
-        "flicker_G"]
+BARS = ["replay_success", "ee_error_cm_median", "joint_rmse_rad", "ssim_G", "iou_G", "consistency_judge_iou",
+        "judge_ee_error_cm", "kid", "flicker_G"]
 
 
 def slug(name: str) -> str:
@@ -231,7 +238,8 @@ def image_grid(path: Path, demo, r, frames: list[int], height: int = 128) -> Non
 # How a demo's own figures (evaluation.artifacts.PER_DEMO) read in its video's caption.
 FIGURE_WORDS = {"iou_G": "G(x) IoU {:.2f}", "iou_J": "J(x) IoU {:.2f}", "iou_render_silhouette": "re-render IoU {:.2f}",
                 "ee_error_cm": "TCP to hand {:.1f} cm (median)",
-                "judge_to_trajectory_cm": "the judge on G(x) {:.1f} cm from the trajectory (median)"}
+                "judge_to_trajectory_cm": "the judge on G(x) {:.1f} cm from the trajectory (median)",
+                "replay_success": "physics replay {:.0%}", "placed_error_cm": "the block {:.1f} cm from the goal"}
 
 
 def video_caption(model: str, demo: str, figures: dict) -> str:
@@ -242,6 +250,15 @@ def video_caption(model: str, demo: str, figures: dict) -> str:
 
 def demo_video(path: Path, demo, r, height: int = 192) -> None:
     write_video(path, (side_by_side(_columns(demo, r, i, height), height) for i in range(len(r))), demo.fps)
+
+
+def replay_video(path: Path, demo, r, height: int = 192) -> bool:
+    """The physics replay of a demo (the robot, the gripper and the block), where one was run."""
+    if not r.replay_frames:
+        return False
+    word = "task done" if r.replay["success"] else f"failed: {r.replay['why']}"
+    write_video(path, (panel(f, height, f"physics replay: {word}") for f in r.replay_frames), demo.fps)
+    return True
 
 
 def _cell(metrics: dict, absent: dict, key: str, group: str, digits: int, best: bool) -> str:

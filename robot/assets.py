@@ -4,9 +4,10 @@ PyBullet strips `package://` from mesh paths and then looks for the rest relativ
 breaks for example-robot-data's layout, and it drops the colours of COLLADA (.dae) meshes. So the first use
 of a robot writes a *prepared* URDF into a cache folder: every COLLADA visual is split into one OBJ per
 material with that material's colour in the URDF (optionally decimated), every other mesh path is made
-absolute, and a simple two-finger gripper is attached to the flange (the UR10 description has none, and a
-pick-and-place demonstration needs a visible tool). The cache is keyed by the source file and the options,
-and written atomically, so parallel workers can share it.
+absolute, and a two-finger parallel gripper is attached to the flange (the UR10 description has none, and a
+pick-and-place demonstration needs a tool): two prismatic fingers (`GRIPPER_JOINTS`), open at 0 (the pose every
+robot frame is rendered in), closing towards each other by up to `GRIPPER_TRAVEL` each. The cache is keyed by the
+source file and the options, and written atomically, so parallel workers can share it.
 """
 
 from __future__ import annotations
@@ -24,7 +25,13 @@ from pathlib import Path
 import numpy as np
 
 # Bump when the prepared URDF changes shape, so stale caches are not reused.
-_PREPARE_VERSION = "6"
+_PREPARE_VERSION = "7"
+
+
+# The gripper's two prismatic finger joints (left, right) and how far each travels from open (0) to closed: the
+# inner faces stand 7.5 cm apart when open, so a 5 cm block fits with 1.25 cm to spare on each side.
+GRIPPER_JOINTS = ("finger_left_joint", "finger_right_joint")
+GRIPPER_TRAVEL = 0.035  # metres per finger: closed, the faces would meet 0.5 cm past the middle (the grip presses)
 
 
 @dataclass(frozen=True)
@@ -139,11 +146,24 @@ def _split_collada(mesh_file: Path, out_dir: Path, stem: str, detail: float) -> 
 
 
 def _gripper_xml(flange: str, length: float) -> list[ET.Element]:
-    """A simple parallel gripper: a flange adapter and two fingers, ending at a `tcp` frame."""
+    """A parallel gripper: a flange adapter and two fingers on prismatic joints (`GRIPPER_JOINTS`, open at 0 and
+    closing inwards along the tool's y axis by `GRIPPER_TRAVEL`), ending at a `tcp` frame between the fingertips."""
     dark, alu = "0.15 0.15 0.17 1", "0.72 0.74 0.78 1"
-    # PyBullet warns about (and invents) inertia for links without any; these are visual-only parts.
+    # PyBullet warns about (and invents) inertia for links without any.
     inertial = ('<inertial><mass value="0.2"/>'
                 '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>')
+
+    def finger(side: str, y: float, axis: str) -> str:
+        return f"""
+      <link name="finger_{side}">{inertial}
+        <visual><origin xyz="0 0 0.04"/><geometry><box size="0.03 0.015 0.08"/></geometry>
+          <material name="gripper_dark"><color rgba="{dark}"/></material></visual>
+        <collision><origin xyz="0 0 0.04"/><geometry><box size="0.03 0.015 0.08"/></geometry></collision>
+      </link>
+      <joint name="finger_{side}_joint" type="prismatic"><parent link="gripper_body"/><child link="finger_{side}"/>
+        <origin xyz="0 {y} {length - 0.08}"/><axis xyz="0 {axis} 0"/>
+        <limit lower="0" upper="{GRIPPER_TRAVEL}" effort="100" velocity="0.2"/></joint>"""
+
     xml = f"""
     <robot>
       <link name="gripper_body">{inertial}
@@ -154,21 +174,7 @@ def _gripper_xml(flange: str, length: float) -> list[ET.Element]:
         <collision><origin xyz="0 0 0.045"/><geometry><box size="0.09 0.13 0.09"/></geometry></collision>
       </link>
       <joint name="gripper_mount" type="fixed"><parent link="{flange}"/><child link="gripper_body"/>
-        <origin xyz="0 0 0"/></joint>
-      <link name="finger_left">{inertial}
-        <visual><origin xyz="0 0 0.04"/><geometry><box size="0.03 0.015 0.08"/></geometry>
-          <material name="gripper_dark"><color rgba="{dark}"/></material></visual>
-        <collision><origin xyz="0 0 0.04"/><geometry><box size="0.03 0.015 0.08"/></geometry></collision>
-      </link>
-      <joint name="finger_left_mount" type="fixed"><parent link="gripper_body"/><child link="finger_left"/>
-        <origin xyz="0 0.045 {length - 0.08 - 0.0}"/></joint>
-      <link name="finger_right">{inertial}
-        <visual><origin xyz="0 0 0.04"/><geometry><box size="0.03 0.015 0.08"/></geometry>
-          <material name="gripper_dark"><color rgba="{dark}"/></material></visual>
-        <collision><origin xyz="0 0 0.04"/><geometry><box size="0.03 0.015 0.08"/></geometry></collision>
-      </link>
-      <joint name="finger_right_mount" type="fixed"><parent link="gripper_body"/><child link="finger_right"/>
-        <origin xyz="0 -0.045 {length - 0.08}"/></joint>
+        <origin xyz="0 0 0"/></joint>{finger("left", 0.045, "-1")}{finger("right", -0.045, "1")}
       <link name="tcp">{inertial}</link>
       <joint name="tcp_fixed" type="fixed"><parent link="{flange}"/><child link="tcp"/>
         <origin xyz="0 0 {length}"/></joint>

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pybullet as p
 
-from robot.assets import RobotAssetError, prepare_urdf, robot_spec, source_urdf
+from robot.assets import GRIPPER_JOINTS, GRIPPER_TRAVEL, RobotAssetError, prepare_urdf, robot_spec, source_urdf
 from robot.joint_space import JointSpace
 from sim.camera import Camera
 from sim.config import RenderConfig
@@ -59,12 +59,19 @@ class RobotScene:
                 )
         self.flange = self.links[self.spec.flange_link]
         self.tcp = self.links["tcp"]
+        self.finger_ids = [by_joint[n] for n in GRIPPER_JOINTS]
         self._self_pairs = self._collision_pairs()
 
     # -- state -----------------------------------------------------------------------------------------------
     def set_joints(self, q: np.ndarray) -> None:
         for j, v in zip(self.joint_ids, q, strict=True):
             p.resetJointState(self.robot, j, float(v), physicsClientId=self.client)
+
+    def set_gripper(self, closed: float) -> None:
+        """Both fingers at `closed` (0 open, the pose every robot frame is rendered in, .. 1 closed)."""
+        for j in self.finger_ids:
+            p.resetJointState(self.robot, j, float(np.clip(closed, 0.0, 1.0)) * GRIPPER_TRAVEL,
+                              physicsClientId=self.client)
 
     def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         s = p.getLinkState(self.robot, link, computeForwardKinematics=True, physicsClientId=self.client)
@@ -84,12 +91,15 @@ class RobotScene:
                 if p.getCollisionShapeData(self.robot, j, physicsClientId=c)]
 
     def _rigid_group(self) -> dict[int, int]:
-        """Link -> the first link of the rigid body it belongs to (links joined by fixed joints move as one)."""
+        """Link -> the first link of the rigid body it belongs to (links joined by fixed joints move as one). The
+        fingers count as part of the hand: they slide a few centimetres, and the self-collision check is about the
+        arm folding onto itself."""
         c = self.client
         group = {-1: -1}
         for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
             info = p.getJointInfo(self.robot, j, physicsClientId=c)
-            group[j] = group[info[16]] if info[2] == p.JOINT_FIXED else j
+            rigid = info[2] == p.JOINT_FIXED or j in self.finger_ids
+            group[j] = group[info[16]] if rigid else j
         return group
 
     def _collision_pairs(self) -> list[tuple[int, int]]:

@@ -1,8 +1,9 @@
 """The robot executing a trajectory in the task scene: collision checks and the PyBullet re-render.
 
 The scene is the one the robot frames were rendered in (conversion.robot.scene_config picks it), so the re-render
-shows the robot where J_D learned to draw it. The block is taken out of the scene: where the person's block is, is
-not known from joints alone.
+shows the robot where J_D learned to draw it, its fingers at the trajectory's gripper state. The scene's static
+block is taken out: the re-render is kinematic, and a block there would not follow the fingers; the physics replay
+(sim/physics.py) puts a free block into this stage's client and lets the gripper carry it.
 """
 
 from __future__ import annotations
@@ -59,16 +60,28 @@ class RobotStage:
                 flags[COLLISION_FLAGS[hit]][i] = True
         return flags
 
-    def render(self, q: np.ndarray) -> Iterator[np.ndarray]:
-        """RGB uint8 [S, S, 3] frames of the robot at each joint vector of `q` [N, dof]."""
-        for rgb, _ in self.render_with_masks(q):
+    def render(self, q: np.ndarray, gripper: np.ndarray | None = None) -> Iterator[np.ndarray]:
+        """RGB uint8 [S, S, 3] frames of the robot at each joint vector of `q` [N, dof], the gripper at `gripper`
+        [N] (0 open .. 1 closed; None: open, as the robot frames are rendered)."""
+        for rgb, _ in self.render_with_masks(q, gripper):
             yield rgb
 
-    def render_with_masks(self, q: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """(RGB uint8 [S, S, 3], robot mask [S, S] bool) at each joint vector of `q` [N, dof]."""
-        for qi in q:
-            self.scene.set_joints(qi)
-            yield self.scene.render(self.camera, self.light, self._view, self._proj)
+    def render_with_masks(self, q: np.ndarray, gripper: np.ndarray | None = None
+                          ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """(RGB uint8 [S, S, 3], robot mask [S, S] bool) at each joint vector of `q` [N, dof] (and `gripper`)."""
+        try:
+            for i, qi in enumerate(q):
+                self.scene.set_joints(qi)
+                if gripper is not None:
+                    self.scene.set_gripper(gripper[i])
+                yield self.snapshot()
+        finally:
+            if gripper is not None:
+                self.scene.set_gripper(0.0)
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
+        """(RGB, robot mask) of the scene as it stands (the physics replay renders its own state)."""
+        return self.scene.render(self.camera, self.light, self._view, self._proj)
 
     def render_empty(self) -> np.ndarray:
         """The scene with the robot out of it (and no block)."""

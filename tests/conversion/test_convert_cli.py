@@ -45,17 +45,22 @@ def test_a_video_becomes_a_trajectory_and_robot_videos(tiny_joint, demo_video, d
     n = len(demo_frames)
     with open(folder / "trajectory.csv", newline="") as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["time_s", *JOINTS, "flags"] and len(rows) == n + 1
+    assert rows[0] == ["time_s", *JOINTS, "gripper", "flags"] and len(rows) == n + 1
     meta = json.loads((folder / "trajectory.json").read_text())
     assert meta["joints"]["names"] == JOINTS and meta["robot"] == "ur10" and meta["frames"] == n
     assert meta["source_fps"] == 15 and meta["source"]["path"] == str(demo_video)
     assert meta["checkpoint"]["sha256"] == file_digest(tiny_joint) and meta["checkpoint"]["mode"] == "joint"
     assert meta["checkpoint"]["config"]["data"]["crop_size"] == 32 and len(meta["frame_flags"]) == n
     assert set(meta["flags"]) >= {"unwrapped", "clamped", "table_collision", "self_collision"}
-    q = np.load(folder / "trajectory.npy")
-    assert q.shape == (n, 6)
+    qg = np.load(folder / "trajectory.npy")
+    assert qg.shape == (n, 7)  # the joints, then the gripper
+    q = qg[:, :6]
     assert np.allclose(q, np.array([[float(v) for v in r[1:7]] for r in rows[1:]]), atol=1e-6)
     assert np.allclose(q, meta["joints_rad"], atol=1e-6)
+    assert np.allclose(qg[:, 6], meta["gripper"]) and np.allclose(qg[:, 6], [float(r[7]) for r in rows[1:]])
+    assert set(np.unique(qg[:, 6])) <= {0.0, 1.0} and meta["gripper_estimate"]["source"] == "motion"
+    assert all(set(e) == {"kind", "frame", "time_s", "tcp"} for e in meta["events"])
+    assert set(meta["object"]) >= {"pick", "place", "seen"}
     lo, hi = np.array(meta["joints"]["lower"]), np.array(meta["joints"]["upper"])
     assert np.all((q >= lo) & (q <= hi))
     # The raw outputs are J_E's on exactly the training preprocessing of each decoded frame.
@@ -78,7 +83,7 @@ def test_the_rerender_shows_the_trajectory(tiny_joint, demo_video, tmp_path):
     """render.mp4 is the robot at the trajectory's joints, rendered in the checkpoint's scene."""
     out = tmp_path / "out"
     assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", out) == 0
-    q = np.load(out / "pick" / "trajectory.npy")
+    q = np.load(out / "pick" / "trajectory.npy")[:, :6]
     ckpt = torch.load(tiny_joint, weights_only=True)
     from typed_config import from_dict
 
@@ -90,7 +95,9 @@ def test_the_rerender_shows_the_trajectory(tiny_joint, demo_video, tmp_path):
 
 def test_replay_renders_json_csv_and_npy(tiny_joint, demo_video, tmp_path):
     out = tmp_path / "out"
-    assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", out, "--videos=false") == 0
+    # the video's clock kept (timing flag), so every format replays at its 15 fps
+    assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", out, "--videos=false",
+               "--post.timing=flag") == 0
     folder = out / "pick"
     assert sorted(p.name for p in folder.iterdir()) == ["trajectory.csv", "trajectory.json", "trajectory.npy"]
     n = len(np.load(folder / "trajectory.npy"))

@@ -39,19 +39,19 @@ def trajectories(converted):
     return [json.loads((converted / s["name"] / "trajectory.json").read_text()) for s in index]
 
 
-def test_every_frame_is_a_row_with_the_joints_and_the_next_command(dataset, converted):
+def test_every_frame_is_a_row_with_the_joints_the_gripper_and_the_next_command(dataset, converted):
     info = json.loads((dataset / "meta/info.json").read_text())
     trajs = trajectories(converted)
     table = pq.read_table(dataset / DATA)
     schema = table.schema
-    assert str(schema.field("observation.state").type) == "fixed_size_list<element: float>[6]"
-    assert str(schema.field("action").type) == "fixed_size_list<element: float>[6]"
+    assert str(schema.field("observation.state").type) == "fixed_size_list<element: float>[7]"
+    assert str(schema.field("action").type) == "fixed_size_list<element: float>[7]"
     assert str(schema.field("timestamp").type) == "float"
     assert all(str(schema.field(k).type) == "int64" for k in ("frame_index", "episode_index", "index", "task_index"))
     rows = table.to_pydict()
     state, action = np.array(rows["observation.state"]), np.array(rows["action"])
     episode = np.array(rows["episode_index"])
-    assert state.shape == (info["total_frames"], 6) and rows["index"] == list(range(info["total_frames"]))
+    assert state.shape == (info["total_frames"], 7) and rows["index"] == list(range(info["total_frames"]))
     fps = info["fps"]
     assert fps == trajs[0]["source_fps"] and info["total_episodes"] == len(trajs)
     for e, traj in enumerate(trajs):
@@ -64,13 +64,16 @@ def test_every_frame_is_a_row_with_the_joints_and_the_next_command(dataset, conv
         times = np.arange(n) / fps
         np.testing.assert_allclose(np.array(rows["timestamp"])[mine], times, atol=1e-6)
         want = np.stack([np.interp(times, t, q[:, j]) for j in range(6)], axis=1)
-        np.testing.assert_allclose(state[mine], want, atol=1e-5)
+        np.testing.assert_allclose(state[mine][:, :6], want, atol=1e-5)
+        nearest = np.clip(np.round(np.interp(times, t, np.arange(len(t)))).astype(int), 0, len(t) - 1)
+        np.testing.assert_allclose(state[mine][:, 6], np.array(traj["gripper"])[nearest])  # a switch: not blended
         np.testing.assert_allclose(action[mine][:-1], state[mine][1:])  # the next frame's command
         np.testing.assert_allclose(action[mine][-1], state[mine][-1])  # the last holds
     assert set(rows["task_index"]) == {0}
-    assert info["features"]["observation.state"]["names"] == trajs[0]["joints"]["names"]
+    assert info["features"]["observation.state"]["names"] == [*trajs[0]["joints"]["names"], "gripper"]
+    assert info["features"]["action"]["names"][-1] == "gripper"
     assert info["codebase_version"] == "v3.0" and info["splits"] == {"train": f"0:{len(trajs)}"}
-    assert json.loads(schema.metadata[b"huggingface"])["info"]["features"]["action"]["length"] == 6
+    assert json.loads(schema.metadata[b"huggingface"])["info"]["features"]["action"]["length"] == 7
 
 
 def test_the_episodes_say_where_their_frames_are_and_what_made_them(dataset, converted, tiny_joint):
@@ -82,6 +85,7 @@ def test_the_episodes_say_where_their_frames_are_and_what_made_them(dataset, con
         assert row["episode_index"] == e and row["tasks"] == ["pick up the block and place it"]
         assert (row["dataset_from_index"], row["dataset_to_index"]) == (start, start + row["length"])
         assert row["h2r/route"] == "joint" and json.loads(row["h2r/made_by"])["path"] == str(tiny_joint)
+        assert json.loads(row["h2r/events"]) == trajs[e]["events"]
         for key in ("observation.images.render", "observation.images.translated"):
             assert row[f"videos/{key}/from_timestamp"] == pytest.approx(start / 15)
             assert row[f"videos/{key}/to_timestamp"] == pytest.approx((start + row["length"]) / 15)
@@ -159,7 +163,9 @@ def test_convert_can_write_the_dataset_at_the_end(tmp_path, tiny_joint, tiny_dem
 
 def test_resampling_keeps_a_slowed_trajectorys_timing():
     t = np.arange(5) * 0.1  # a trajectory slowed to 10 frames/s
-    ep = lerobot.Episode("d", None, np.c_[np.arange(5.0), np.zeros(5)], t, ["a", "b"], 15.0, {})
+    gripper = np.array([0, 1, 1, 0, 0.0])
+    ep = lerobot.Episode("d", None, np.c_[np.arange(5.0), np.zeros(5)], gripper, t, ["a", "b"], 15.0, {})
     q, frame = ep.resample(15.0)  # at 15 frames/s: 7 samples over its 0.4 s
     assert len(q) == 7 and np.allclose(q[:, 0], np.arange(7) / 15 * 10)  # joints interpolated along its time
     assert frame.tolist() == [0, 1, 1, 2, 3, 3, 4]  # the frame nearest in time
+    assert q[:, 2].tolist() == [0, 1, 1, 1, 0, 0, 0]  # the gripper: the nearest frame's, never blended

@@ -92,3 +92,22 @@ def test_short_sequences_survive():
     for n in (1, 2, 4):
         traj = run(np.zeros((n, 2)))
         assert traj.q.shape == (n, 2) and len(traj.frame_flags()) == n
+
+
+def test_the_speed_check_sees_frame_to_frame_jitter_and_a_single_spike():
+    """The moves the robot executes: a joint alternating +-0.5 rad every frame moves at 15 rad/s each frame, and a
+    one-frame spike is two fast moves (a central difference sees neither)."""
+    n = 54
+    jitter = np.zeros((n, 2))
+    jitter[:, 0] = 0.5 * (-1.0) ** np.arange(n)
+    traj = run(jitter, smoothing="none", timing="flag")
+    assert traj.flagged()["over_velocity"] == list(range(n - 1))  # every move; the last frame makes none
+    assert traj.flagged()["over_acceleration"] == list(range(1, n - 1))
+    v, a = derivatives(jitter, 1 / 15)
+    assert np.allclose(np.abs(v[:-1, 0]), 15.0) and np.allclose(np.abs(a[1:-1, 0]), 450.0)
+    scaled = run(jitter, smoothing="none", timing="scale")
+    assert scaled.time_scale >= 15.0 / VMAX[0] - 1e-9  # slowed until each move is within the limit
+    spike = np.zeros((n, 2))
+    spike[20, 0] = 0.5
+    flagged = run(spike, smoothing="none", timing="flag").flagged()["over_velocity"]
+    assert flagged == [19, 20]  # the move up to the spike and the move back

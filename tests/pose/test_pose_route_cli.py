@@ -33,7 +33,7 @@ def test_a_demos_dataset_becomes_trajectories_with_the_synthetic_estimator(tiny_
     assert meta["pose_route"]["estimator"] == "synthetic" and meta["pose_route"]["mapping"] == "retarget"
     assert meta["joints"]["names"] == JOINTS
     q = np.load(folder / "trajectory.npy")
-    assert q.shape == (seq["frames"], 6) and np.isfinite(q).all()
+    assert q.shape == (seq["frames"], 7) and np.isfinite(q).all()  # six joints and the gripper
     assert len(meta["landmarks"]["uv"]) == seq["frames"]
     frames = list(read_video(folder / "side_by_side.mp4"))
     assert len(frames) == seq["frames"] and frames[0].shape[1] == 2 * frames[0].shape[0]  # input | robot
@@ -56,7 +56,7 @@ def test_mediapipe_on_a_demo_video_with_a_camera_file(tiny_demos, tmp_path):
     assert found.mean() > 0.5, "MediaPipe should find the rendered person in most frames"
     # Frames where it did not are filled and flagged, never dropped.
     assert len(meta["flags"].get("no_person", [])) == int((~found).sum())
-    assert np.load(out / "pick" / "trajectory.npy").shape == (len(seq), 6)
+    assert np.load(out / "pick" / "trajectory.npy").shape == (len(seq), 7)
 
 
 def test_a_video_without_a_person_is_a_clear_error(tmp_path, capsys):

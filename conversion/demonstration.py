@@ -1,0 +1,117 @@
+"""From an arm path to a demonstration: the gripper's state and events, and, where the object is seen, the grasp and
+release poses put on it. Conversion (conversion/pipeline.py) and the artifact report (evaluation/artifacts.py) call
+`demonstrate` alike, after post-processing a route's joints.
+
+    demo = demonstrate(res, traj, frames, stage, camera, fps, repost, DemoSettings())
+    demo.traj, demo.gripper, demo.meta()      # the (maybe refined) trajectory, its gripper, trajectory.json's keys
+
+1. The gripper: the route's own estimate where it gives one (`RouteOutput.extras["gripper"]`), else the motion rule
+   on the trajectory's TCP (conversion/gripper.py).
+2. The object (`DemoSettings.object`): with `auto` and a camera, the scene's block is looked for in the video before
+   the grasp and after the release (conversion/object_sight.py). Where it is seen within `max_refine` of the grasp's
+   TCP, the TCP path is shifted onto it (grasp) and its seen goal (release), the IK solved again along it (tool
+   down, clear of the table, as the pose route retargets), and the joints post-processed again. trajectory.json
+   says whether it was seen, where, and whether the path was refined.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from conversion import gripper as grip
+from conversion.object_sight import BlockSight, find_block, refine_tcp
+from conversion.postprocess import Trajectory
+from conversion.route import RouteOutput
+from datasets.camera_file import CalibrationError
+from robot.ur_ik import follow_path, tcp_position
+from sim.stage import RobotStage
+
+
+@dataclass
+class DemoSettings:
+    """convert.py's `--demo.key=value`."""
+
+    # auto: look for the scene's block with the route's camera and put the grasp and release on it where seen;
+    # off: the route's own path, the object's place only from the gripper events.
+    object: Literal["auto", "off"] = "auto"
+    # metres: a block seen farther than this from the grasp's TCP is not trusted to move the path (another red
+    # thing, another camera); the joint route misses the hand by about 10 cm, the pose route by about 2.
+    max_refine: float = 0.15
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_refine) and self.max_refine >= 0):
+            raise ValueError(f"demo.max_refine must be a distance in metres of at least 0, found {self.max_refine}")
+
+
+@dataclass
+class Demonstration:
+    traj: Trajectory
+    gripper: grip.GripperTrack
+    tcp: np.ndarray  # [N, 3] the final trajectory's TCP
+    sight: BlockSight | None
+    refined: bool
+    object_note: str
+
+    def meta(self) -> dict:
+        """trajectory.json's keys for the gripper and the object (the per-frame state goes beside the joints)."""
+        seen = self.sight is not None and self.sight.start is not None
+        return {"events": self.gripper.events_at(self.traj.t, self.tcp),
+                "gripper_estimate": {"source": self.gripper.source, "method": grip.METHODS[self.gripper.source],
+                                     "note": self.gripper.note},
+                "object": {**self.gripper.object_points(self.tcp), "seen": seen,
+                           "seen_at": self.sight.to_dict() if seen else None, "refined": self.refined,
+                           "note": self.object_note,
+                           "how": "pick / place: the TCP at the grasp and the release events"
+                                  + ("; the path shifted onto the block seen in the video" if self.refined else "")}}
+
+
+def demonstrate(res: RouteOutput, traj: Trajectory, frames: Callable[[], Iterable[np.ndarray]], stage: RobotStage,
+                camera, fps: float, repost: Callable[[np.ndarray], Trajectory],
+                settings: DemoSettings | None = None) -> Demonstration:
+    """The demonstration of a post-processed trajectory `traj` of the route output `res` (module docstring).
+    `frames()` decodes the input again (only when the object is looked for); `camera`: a
+    datasets.camera_file.Calibration or None; `repost(radians)` post-processes refined joints as `traj` was."""
+    settings = settings or DemoSettings()
+    base, offset = stage.base_pose(), stage.tcp_offset
+    tcp = tcp_position(traj.q, base, offset)
+    track = res.extras.get("gripper") or grip.from_motion(tcp)
+    sight, refined, note = None, False, ""
+    kinds = {e["kind"]: e["frame"] for e in track.events}
+    if settings.object == "off":
+        note = "not looked for (demo.object=off)"
+    elif camera is None:
+        note = "not looked for: the route has no camera"
+    elif not {"grasp", "release"} <= set(kinds):
+        note = "not looked for: no grasp and release events"
+    else:
+        try:
+            sight = find_block(frames(), camera, stage.cfg.scene, kinds["grasp"], kinds["release"])
+        except CalibrationError as exc:  # a video of another shape than the camera's: not that camera
+            sight, note = None, f"not looked for: {exc}"
+        if sight is None:
+            pass
+        elif sight.start is None:
+            note = "not seen before the grasp"
+        else:
+            miss = float(np.linalg.norm(sight.start[:2] - tcp[kinds["grasp"], :2]))
+            if miss > settings.max_refine:
+                note = (f"seen {miss * 100:.1f} cm from the grasp's TCP, beyond demo.max_refine "
+                        f"({settings.max_refine * 100:.0f} cm): the path is left as the route gave it")
+            else:
+                target = refine_tcp(tcp, track.events, sight)
+                ik = follow_path(target, base, stage.scene.joint_space, offset, stage.scene.in_collision,
+                                 home=traj.q[0])
+                new = repost(ik.joints)
+                for name, flag in traj.flags.items():  # the route's own flags stay (no_person, scene_mismatch)
+                    if name not in new.flags:
+                        new.flags[name] = flag.copy()
+                new.flags["unreachable"] = new.flags.get("unreachable", np.zeros(len(new.q), bool)) | ~ik.reachable
+                traj, refined = new, True
+                tcp = tcp_position(traj.q, base, offset)
+                note = f"seen; the grasp's TCP moved {miss * 100:.1f} cm onto it"
+    return Demonstration(traj, track, tcp, sight, refined, note)
