@@ -55,7 +55,11 @@ SETS = {"test": ("data/demo/human", "test", None),
 ROUTES = {"pose_synthetic": "--route pose --estimator synthetic "
                             "--estimator-checkpoint runs/pose_estimator/estimator.pt",
           "joint": "--checkpoint runs/quick_renderer/checkpoints/final.pt",
-          "pose_mediapipe": "--route pose --estimator mediapipe"}
+          "pose_mediapipe": "--route pose --estimator mediapipe",
+          # the routes' own paths: what seeing the object buys
+          "pose_synthetic, own path": "--route pose --estimator synthetic "
+                                      "--estimator-checkpoint runs/pose_estimator/estimator.pt --demo.see_object=false",
+          "joint, own path": "--checkpoint runs/quick_renderer/checkpoints/final.pt --demo.see_object=false"}
 SHIFTS_CM = (1, 2, 3, 5, 10)
 TOLERANCE = 3  # frames, for the event F1
 
@@ -78,7 +82,7 @@ def demos_of(root: Path, split: str) -> list[dict]:
 
 
 def convert(route: str, args: str, set_name: str, runs: Path) -> Path:
-    out = runs / route / set_name
+    out = runs / route.replace(", ", "_").replace(" ", "_") / set_name
     if not (out / "index.json").is_file():
         root, split = ROOT / SETS[set_name][0], SETS[set_name][1]
         cmd = [PY, "convert.py", *shlex.split(args), "--input", str(root), "--split", split, "--out", str(out),

@@ -7,11 +7,14 @@ release poses put on it. Conversion (conversion/pipeline.py) and the artifact re
 
 1. The gripper: the route's own estimate where it gives one (`RouteOutput.extras["gripper"]`), else the motion rule
    on the trajectory's TCP (conversion/gripper.py).
-2. The object (`DemoSettings.object`): with `auto` and a camera, the scene's block is looked for in the video before
-   the grasp and after the release (conversion/object_sight.py). Where it is seen within `max_refine` of the grasp's
-   TCP, the TCP path is shifted onto it (grasp) and its seen goal (release), the IK solved again along it (tool
-   down, clear of the table, as the pose route retargets), and the joints post-processed again. trajectory.json
-   says whether it was seen, where, and whether the path was refined.
+2. The object (`DemoSettings.see_object`): with a camera, the scene's block is looked for in the video before
+   the grasp and after the release (without events: in the first and last quarter; conversion/object_sight.py).
+   Where the motion rule gave no pick and place, or gave one farther than `max_refine` from where the block is
+   seen, the events are the TCP's arrivals at the seen block and goal instead (gripper source `object`).
+3. Where the block is seen within `max_refine` of the grasp's TCP, the TCP path is moved onto it (the grasp on the
+   block, the release on its seen goal, straight down onto each and straight up from it), the IK solved again
+   along it (tool down, clear of the table, as the pose route retargets), and the joints post-processed again.
+   trajectory.json says whether it was seen, where, and whether the path was refined.
 """
 
 from __future__ import annotations
@@ -19,26 +22,31 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from conversion import gripper as grip
-from conversion.object_sight import BlockSight, find_block, refine_tcp
+from conversion.object_sight import BlockSight, find_block, guided_events, refine_tcp
 from conversion.postprocess import Trajectory
 from conversion.route import RouteOutput
 from datasets.camera_file import CalibrationError
+from pose.mapping import above_table
 from robot.ur_ik import follow_path, tcp_position
 from sim.stage import RobotStage
+
+
+# Seconds of the straight vertical approach onto the seen block and the goal, and of the retreat from them: about
+# the time a hand takes for its last 7 cm (the demonstrator's 10 cm approach takes 0.3-0.4 s).
+APPROACH_S = 0.3
 
 
 @dataclass
 class DemoSettings:
     """convert.py's `--demo.key=value`."""
 
-    # auto: look for the scene's block with the route's camera and put the grasp and release on it where seen;
-    # off: the route's own path, the object's place only from the gripper events.
-    object: Literal["auto", "off"] = "auto"
+    # true: look for the scene's block with the route's camera and put the grasp and release on it where it is
+    # seen; false: the route's own path, the object's place only from the gripper events.
+    see_object: bool = True
     # metres: a block seen farther than this from the grasp's TCP is not trusted to move the path (another red
     # thing, another camera); the joint route misses the hand by about 10 cm, the pose route by about 2.
     max_refine: float = 0.15
@@ -82,28 +90,39 @@ def demonstrate(res: RouteOutput, traj: Trajectory, frames: Callable[[], Iterabl
     track = res.extras.get("gripper") or grip.from_motion(tcp)
     sight, refined, note = None, False, ""
     kinds = {e["kind"]: e["frame"] for e in track.events}
-    if settings.object == "off":
-        note = "not looked for (demo.object=off)"
+    n = len(tcp)
+    if not settings.see_object:
+        note = "not looked for (demo.see_object=false)"
     elif camera is None:
         note = "not looked for: the route has no camera"
-    elif not {"grasp", "release"} <= set(kinds):
-        note = "not looked for: no grasp and release events"
     else:
-        try:
-            sight = find_block(frames(), camera, stage.cfg.scene, kinds["grasp"], kinds["release"])
+        try:  # before the grasp and after the release; without events, the first and last quarter of the video
+            sight = find_block(frames(), camera, stage.cfg.scene, kinds.get("grasp", n // 4),
+                               kinds.get("release", n - 1 - n // 4))
         except CalibrationError as exc:  # a video of another shape than the camera's: not that camera
-            sight, note = None, f"not looked for: {exc}"
-        if sight is None:
-            pass
-        elif sight.start is None:
+            note = f"not looked for: {exc}"
+        if sight is not None and sight.start is None:
             note = "not seen before the grasp"
-        else:
-            miss = float(np.linalg.norm(sight.start[:2] - tcp[kinds["grasp"], :2]))
-            if miss > settings.max_refine:
+        elif sight is not None:
+            far = {"grasp": sight.start, "release": sight.goal}
+            off = [k for k in ("grasp", "release") if k not in kinds or far[k] is not None and np.linalg.norm(
+                far[k][:2] - tcp[kinds[k], :2]) > settings.max_refine]
+            guided = grip.guided_track(tcp, guided_events(tcp, sight)) if off else None
+            if guided is not None and guided.events:
+                track = guided  # the motion rule found no pick and place, or found them away from the object
+                track.note = (f"the motion rule's {' and '.join(off)} "
+                              f"{'was missing' if all(k not in kinds for k in off) else 'lay away from the object'}")
+                kinds = {e["kind"]: e["frame"] for e in track.events}
+            miss = float(np.linalg.norm(sight.start[:2] - tcp[kinds["grasp"], :2])) if "grasp" in kinds else None
+            if miss is None:
+                note = "seen, but no grasp to put on it"
+            elif miss > settings.max_refine:
                 note = (f"seen {miss * 100:.1f} cm from the grasp's TCP, beyond demo.max_refine "
                         f"({settings.max_refine * 100:.0f} cm): the path is left as the route gave it")
             else:
-                target = refine_tcp(tcp, track.events, sight)
+                approach = max(1, round(APPROACH_S * fps / traj.time_scale))
+                target = above_table(refine_tcp(tcp, track.events, sight, approach_frames=approach),
+                                     stage.cfg.scene)
                 ik = follow_path(target, base, stage.scene.joint_space, offset, stage.scene.in_collision,
                                  home=traj.q[0])
                 new = repost(ik.joints)

@@ -38,6 +38,8 @@ PHASES = ("reach", "grasp", "carry", "place", "withdraw")
 METHODS = {
     "motion": "the TCP's own motion: closed from its arrival at the first low pause (the pick) to its arrival at the "
               "last (the place); conversion/gripper.py from_motion",
+    "object": "the object seen in the video: closed from the TCP's closest approach to the block's start to its "
+              "closest approach, after that, to where the block ends; conversion/object_sight.py guided_events",
     "truth": "the demonstrator's phases (ground truth): closed from the grasp phase to the hand's arrival at the goal",
 }
 
@@ -68,6 +70,11 @@ class GripperTrack:
             if out[key] is None or key == "place":
                 out[key] = [round(float(v), 5) for v in tcp[e["frame"]]]
         return out
+
+
+def guided_track(tcp: np.ndarray, events: list[dict]) -> GripperTrack:
+    """A track from events the object gave (conversion/object_sight.py guided_events)."""
+    return GripperTrack(state_from_events(len(tcp), events), events, "object")
 
 
 def state_from_events(n: int, events: list[dict]) -> np.ndarray:

@@ -19,7 +19,9 @@ place estimated a few cm high drops the block, which then tumbles. So the TCP pa
 the grasp's TCP on the seen block's centre and the release's on its seen goal (resting on the table): eased on
 from the demo's start until the hand is `clear` (7 cm) above the grasp, held down to the grasp, blended into the
 release's offset along the carry, held until the hand has risen `clear` above the release, and eased off by the
-end, so the demo starts and ends where the route put it.
+end, so the demo starts and ends where the route put it. While the fingers close (from the grasp until the route's
+own TCP has risen 2 cm) the TCP stays on the block, and while they open on the goal: a route that jitters by a few
+cm from frame to frame (the joint route) would otherwise drag the fingers off it.
 """
 
 from __future__ import annotations
@@ -116,23 +118,53 @@ def find_block(frames, calib, scene, before: int | None, after: int | None) -> B
     return BlockSight(median(starts), median(goals), (len(starts), len(goals)))
 
 
-def refine_tcp(tcp: np.ndarray, events: list[dict], seen: BlockSight, clear: float = 0.07) -> np.ndarray:
+def guided_events(tcp: np.ndarray, seen: BlockSight, arrive_band: float = 0.01) -> list[dict]:
+    """Grasp and release where the TCP [N, 3] comes to the seen block, and after that to its seen goal: the events
+    when the route's own motion gives none, or gives them far from where the object is. Each is the frame the hand
+    arrives: the first of the run of frames, up to the closest approach, within `arrive_band` of it."""
+    def arrival(dist: np.ndarray, start: int) -> int:
+        i = start + int(np.argmin(dist[start:]))
+        while i > start and dist[i - 1] <= dist[i] + arrive_band:
+            i -= 1
+        return i
+
+    if seen.goal is None or len(tcp) < 3:
+        return []
+    to_start, to_goal = (np.linalg.norm(tcp - p, axis=1) for p in (seen.start, seen.goal))
+    g = arrival(to_start, 0)
+    if g >= len(tcp) - 1:
+        return []
+    return [{"kind": "grasp", "frame": g}, {"kind": "release", "frame": arrival(to_goal, g + 1)}]
+
+
+def refine_tcp(tcp: np.ndarray, events: list[dict], seen: BlockSight, clear: float = 0.07,
+               hold_rise: float = 0.02, approach_frames: int = 4) -> np.ndarray:
     """The TCP path [N, 3] moved so that the grasp lands on the seen block and the release on its seen goal (module
     docstring); unchanged where an event or the block was not seen. `clear` (m): how far above the grasp (release)
-    the hand is clear of the block, where the offset is reached (left behind)."""
+    the hand is clear of the block, where the offset is reached (left behind); `hold_rise` (m): the TCP stays on
+    the block from the grasp until the route's own TCP has risen this much (and on the goal after the release);
+    `approach_frames`: the frames of the straight vertical approach onto the block (and the goal) from `clear`
+    above it, and of the retreat straight up from it."""
     tcp = np.array(tcp, float)
     grasp = next((e["frame"] for e in events if e["kind"] == "grasp"), None)
     release = next((e["frame"] for e in events if e["kind"] == "release"), None)
     if grasp is None or release is None or seen.start is None or release <= grasp:
         return tcp
-    d_grasp = seen.start - tcp[grasp]
-    d_release = (seen.goal if seen.goal is not None else tcp[release] + d_grasp) - tcp[release]
+    goal = seen.goal if seen.goal is not None else tcp[release] + seen.start - tcp[grasp]
+    d_grasp, d_release = seen.start - tcp[grasp], goal - tcp[release]
     n = len(tcp)
-    # the last frame before the grasp where the hand is still clear above it, the first after the release
-    above = np.flatnonzero(tcp[:grasp, 2] > tcp[grasp, 2] + clear)
-    a = int(above[-1]) if len(above) else 0
-    rising = np.flatnonzero(tcp[release:, 2] > tcp[release, 2] + clear)
-    b = release + int(rising[0]) if len(rising) else n - 1
+
+    def first_above(start: int, height: float, step: int) -> int:
+        """The first frame from `start` (forwards or backwards) where the route's TCP is above `height`."""
+        i = start
+        while 0 <= i + step < n and tcp[i, 2] <= height:
+            i += step
+        return i
+
+    a = first_above(grasp, tcp[grasp, 2] + clear, -1)  # the hand still clear above the block, before the grasp
+    b = first_above(release, tcp[release, 2] + clear, 1)  # clear above the goal again, after the release
+    lift = min(first_above(grasp, tcp[grasp, 2] + hold_rise, 1), release)  # the route lifts the block
+    leave = min(first_above(release, tcp[release, 2] + hold_rise, 1), b)  # and leaves the goal
     offset = np.zeros((n, 3))
     offset[:a + 1] = np.linspace(0.0, 1.0, a + 1)[:, None] * d_grasp  # from the route's start, eased on
     offset[a:grasp + 1] = d_grasp
@@ -140,4 +172,18 @@ def refine_tcp(tcp: np.ndarray, events: list[dict], seen: BlockSight, clear: flo
     offset[grasp:release + 1] = (1 - w) * d_grasp + w * d_release
     offset[release:b + 1] = d_release
     offset[b:] = np.linspace(1.0, 0.0, n - b)[:, None] * d_release  # eased off back to the route's own end
-    return tcp + offset
+    out = tcp + offset
+    out[grasp:lift] = seen.start  # still on the block while the fingers close (a route's jitter would drag them)
+    out[release:leave] = goal  # and on the goal while they open
+    # Straight down onto the block and the goal, straight up from them: a route that comes in low would sweep the
+    # fingers into the block before they close (the joint route's approach runs along the table top).
+    k = max(1, int(approach_frames))
+    up = np.array([0.0, 0.0, clear])
+    # (where it is at the object, the object, which way in time the hand is above it, the frames it may take)
+    for at, point, sign, lo, hi in ((grasp, seen.start, -1, 0, grasp), (lift - 1, seen.start, 1, lift, release),
+                                    (release, goal, -1, lift, release), (leave - 1, goal, 1, leave, n)):
+        for j in range(1, k + 1):
+            i = at + sign * j
+            if lo <= i < hi:
+                out[i] = point + up * (j / k)
+    return out

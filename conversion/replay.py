@@ -8,7 +8,7 @@ Where the block starts: the source demo's ground truth when the trajectory was c
 holds one (its sequence.json `block_start`, resting on the table), else `--block X,Y`, else the trajectory's own
 pick point (the TCP at its grasp event). Where it should end: the demo's `goal`, else the trajectory's place point
 (the release event's TCP), which tests only that the robot carries what it picked to where it let go. The
-gripper: the trajectory's own (format 2), else estimated from its TCP's motion (conversion/gripper.py).
+gripper and its events: the trajectory's own (format 2), else estimated from its TCP's motion (conversion/gripper.py).
 """
 
 from __future__ import annotations
@@ -81,7 +81,10 @@ def replay_task(traj: dict, stage: RobotStage, block: tuple[float, float] | None
     rest_z = stage.cfg.scene.table_height + stage.cfg.scene.block_size / 2
     meta = traj.get("meta") or {}
     found = demo_ground_truth((meta.get("source") or {}).get("path"))
-    events = meta.get("events") or []
+    events = meta.get("events")
+    if events is None:  # a trajectory that records none (.npy, .csv, format 1): the motion rule on its TCP
+        tcp = tcp_position(traj["q"], stage.base_pose(), stage.tcp_offset)
+        events = [{**e, "tcp": tcp[e["frame"]].tolist()} for e in grip.from_motion(tcp).events]
     picks = [e["tcp"] for e in events if e.get("kind") == "grasp" and e.get("tcp")]
     places = [e["tcp"] for e in events if e.get("kind") == "release" and e.get("tcp")]
     demo = found[0] if found else None

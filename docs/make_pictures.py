@@ -60,8 +60,9 @@ def replays(runs: Path, out: Path) -> None:
     for video in sorted((runs / "report" / "videos").glob(f"*_{first}_replay.mp4")):
         model = video.name[: -len(f"_{first}_replay.mp4")]
         frames = _frames(video, [0.0, 0.2, 0.35, 0.55, 0.75, 1.0])
-        rows.append(np.concatenate([panel(f[-min(f.shape[:2]):, :], 160, model if i == 0 else "")
-                                    for i, f in enumerate(frames)], axis=1))
+        tiles = [cv2.resize(f, (160, 160), interpolation=cv2.INTER_AREA) for f in frames]
+        tiles[0] = panel(tiles[0], 160, model)
+        rows.append(np.concatenate(tiles, axis=1))
     if not rows:
         raise SystemExit(f"{runs / 'report' / 'videos'}: no physics replay videos of {first}; run make demo first")
     write_png_atomic(out, np.concatenate(rows)[:, :, ::-1])

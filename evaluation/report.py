@@ -256,8 +256,8 @@ def replay_video(path: Path, demo, r, height: int = 192) -> bool:
     """The physics replay of a demo (the robot, the gripper and the block), where one was run."""
     if not r.replay_frames:
         return False
-    word = "task done" if r.replay["success"] else f"failed: {r.replay['why']}"
-    write_video(path, (panel(f, height, f"physics replay: {word}") for f in r.replay_frames), demo.fps)
+    word = "task done" if r.replay["success"] else "failed"
+    write_video(path, (panel(f, height, f"replay: {word}") for f in r.replay_frames), demo.fps)
     return True
 
 

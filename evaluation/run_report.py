@@ -172,8 +172,9 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
                 pictures["videos"].append((src, rep.video_caption(e["name"], d.name, r.figures)))
                 replay = f"videos/{stem}_{rep.slug(d.name)}_replay.mp4"
                 if rep.replay_video(tmp / replay, d, r):
+                    outcome = "the task done" if r.replay["success"] else f"failed: {r.replay['why']}"
                     pictures["videos"].append((replay, f"{e['name']} on {d.name}: the physics replay (the UR10 "
-                                               "executing the demonstration, the block free, gravity on)"))
+                                               f"executing the demonstration, the block free, gravity on): {outcome}"))
         info = {"generated": f"h2r artifact report, {datetime.now(UTC).strftime('%Y-%m-%d')}",
                 "demos": str(demos_path), "frames": int(sum(len(d.frames) for d in demos)),
                 "demo_count": len(demos), "size": size,

@@ -63,16 +63,21 @@ def fill_missing(lm: Landmarks, source: str, key: str = "world") -> tuple[np.nda
     return world, ~found
 
 
+def above_table(tcp: np.ndarray, scene) -> np.ndarray:
+    """TCP targets [N, 3] with those over the table raised to at least a block's centre above its top (`scene`:
+    sim.config.SceneConfig): the lowest a grasp goes; lower, the fingers would meet the table."""
+    tcp = np.array(tcp, float)
+    lo = np.subtract(scene.table_center, np.divide(scene.table_size, 2))
+    hi = np.add(scene.table_center, np.divide(scene.table_size, 2))
+    over = np.all((tcp[:, :2] >= lo) & (tcp[:, :2] <= hi), axis=1)
+    tcp[over, 2] = np.maximum(tcp[over, 2], scene.table_height + scene.block_size / 2)
+    return tcp
+
+
 def retarget(world: np.ndarray, stage) -> tuple[np.ndarray, np.ndarray]:
     """Joints [N, dof] (radians) putting the TCP at the right palm of `world` [N, K, 3]; [N] bool unreachable."""
 
-    sc = stage.cfg.scene
-    hand = np.array(world[:, HAND], float)
-    lo, hi = np.subtract(sc.table_center, np.divide(sc.table_size, 2)), np.add(sc.table_center,
-                                                                               np.divide(sc.table_size, 2))
-    over = np.all((hand[:, :2] >= lo) & (hand[:, :2] <= hi), axis=1)
-    floor = sc.table_height + sc.block_size / 2
-    hand[over, 2] = np.maximum(hand[over, 2], floor)
+    hand = above_table(world[:, HAND], stage.cfg.scene)
     robot = stage.scene
     ik = follow_path(hand, robot.base_pose_matrix(), robot.joint_space, robot.spec.gripper_length,
                      robot.in_collision)
