@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -45,31 +46,44 @@ from tqdm import tqdm
 import compute
 import typed_config
 from checkpoints import CheckpointError
-from conversion import lerobot, outputs
+from conversion import lerobot, outputs, routes
 from conversion import replay as physics_replay
-from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence, write_index
-from conversion.pose_route import PoseRoute
 from conversion.postprocess import derivatives
 from conversion.robot import scene_config
-from conversion.route import JointRoute, Route
+from conversion.routes import DEFAULT_ESTIMATOR, RouteError, RouteSpec
 from datasets import camera_file as calibration
 from datasets import format as fmt
-from datasets.format import DatasetFormatError, dataset_scene, write_json_atomic
+from datasets.format import DatasetFormatError, write_json_atomic
 from datasets.output_lock import OutputLocked, output_lock
 from datasets.sequences import open_sequences
-from datasets.transforms import MEDIAN_MIN_FRAMES
 from datasets.video import VideoError, write_video
-from pose.estimators import EstimatorError, SyntheticEstimator
+from pose.estimators import EstimatorError
 from robot.assets import RobotAssetError, robot_spec
 from robot.joint_space import within_limits
 from sim.config import RenderConfig
 from sim.stage import COLLISION_FLAGS, RobotStage
 
-DEFAULT_ESTIMATOR = Path("runs/pose_estimator/estimator.pt")  # what `make demo` trains
+
+@dataclass
+class ConvertCommand:
+    """Everything `convert.py` was asked, parsed once: nothing below the command line sees argparse."""
+
+    route: RouteSpec  # which route, and what it needs (conversion/routes.py)
+    settings: ConvertOptions  # --config and --section.key=value (conversion/pipeline.py)
+    out: Path
+    input: Path | None = None
+    replay: Path | None = None
+    physics: bool = False
+    block: tuple[float, float] | None = None
+    split: str = "test"
+    lerobot: Path | None = None
+    task: str = "pick up the block and place it"
+    lerobot_images: str = "render"
+    quiet: bool = False
 
 
-def parse(argv: list[str]) -> tuple[argparse.Namespace, ConvertOptions]:
+def parse(argv: list[str]) -> ConvertCommand:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", type=Path, help="a train.py checkpoint (joint mode; cyclegan with "
                    "--images_only=true); with --route pose, a CycleAutoencoder checkpoint for --mapping cycleae")
@@ -125,138 +139,57 @@ def parse(argv: list[str]) -> tuple[argparse.Namespace, ConvertOptions]:
         p.error("--physics and --block go with --replay TRAJECTORY")
     if args.block is not None and not args.physics:
         p.error("--block is the block's start for --physics")
+    block = None
     if args.block is not None:
         try:
-            args.block = physics_replay.parse_block(args.block)
+            block = physics_replay.parse_block(args.block)
         except ValueError as exc:
             p.error(str(exc))
-    if args.route is None:
-        args.route = "joint" if args.checkpoint is not None else "pose"
-    if args.route == "joint" and args.input is not None and args.checkpoint is None:
-        p.error("--input needs --checkpoint (or --route pose)")
-    if args.route == "pose":
-        if opts.images_only:
-            p.error("images_only writes G(x) videos of a translation checkpoint; the pose route has none")
-        if args.mapping is None:
-            args.mapping = "cycleae" if args.checkpoint is not None else "retarget"
-        if args.checkpoint is not None and args.mapping != "cycleae":
-            p.error("with --route pose, --checkpoint is a CycleAutoencoder for --mapping cycleae")
-    if args.background is not None and (args.route == "pose" or opts.images_only):
-        p.error("--background is the empty scene a joint-route J_E reads silhouettes against; "
-                + ("the pose route has no J_E" if args.route == "pose" else "images_only does not run J_E"))
-    return args, opts
+    spec = RouteSpec(args.route, args.checkpoint, args.estimator, args.estimator_checkpoint, args.mapping,
+                     args.camera, args.background, args.scene, args.robot, args.device, args.precision)
+    try:
+        spec = spec.resolved(opts.images_only, converting=args.input is not None)
+    except RouteError as exc:
+        p.error(str(exc))
+    return ConvertCommand(spec, opts, args.out, args.input, args.replay, args.physics, block, args.split,
+                          args.lerobot, args.task, args.lerobot_images, args.quiet)
 
 
-def convert(args: argparse.Namespace, opts: ConvertOptions) -> int:
-    bf16 = None if args.precision == "auto" else args.precision == "bf16"
-    # Everything that can be refused is checked before anything is written.
-    if args.route == "pose":
-        seqs = _open_inputs(args)
-        return _convert(args, opts, seqs, *pose_route(args))
-    model = Translator.load(args.checkpoint, args.device, bf16, robot=args.robot, need_joints=not opts.images_only)
-    median = args.background == "median"
-    if median:
-        model.need_silhouettes("--background median")  # refused before any input is read
-    elif args.background is not None:
-        model.use_background(Path(args.background))
-    seqs = _open_inputs(args)
-    if median:
-        short = [s for s in seqs if 0 < len(s) < MEDIAN_MIN_FRAMES]
-        if short:
-            raise ValueError(f"{short[0].source}: --background median estimates the empty scene from each input's "
-                             f"frames and needs at least {MEDIAN_MIN_FRAMES}, found {len(short[0])}; give an image of "
-                             "the empty scene instead (--background FILE)")
-    stage, scene = None, None
-    if not opts.images_only:
-        rcfg, where = scene_config(model.ckpt, args.scene)
-        if rcfg.robot.name != model.robot:
-            raise typed_config.ConfigError(f"{args.scene or where}: the scene's robot is '{rcfg.robot.name}', the "
-                                           f"checkpoint's '{model.robot}'")
-        stage = RobotStage(rcfg)
-        scene = typed_config.to_dict(rcfg)
-    # The object is looked for with the robot renders' camera only where the video is taken to be of their scene.
-    camera = calibration.from_render_config(rcfg, str(args.scene or where)) if stage is not None and \
-        args.background is None else None
-    return _convert(args, opts, seqs, JointRoute(model, opts.batch_size, median, camera), stage, scene)
+def convert(cmd: ConvertCommand) -> int:
+    """Build the route (every refusal before anything is written), then convert each input sequence."""
+    built = routes.build(cmd.route, cmd.input, lambda: _open_inputs(cmd), cmd.settings.batch_size,
+                         cmd.settings.images_only)
+    return _convert(cmd, built)
 
 
-def _open_inputs(args: argparse.Namespace) -> list:
-    seqs = open_sequences(args.input, split=args.split, random_frames=False, decode=False)
+def _open_inputs(cmd: ConvertCommand) -> list:
+    seqs = open_sequences(cmd.input, split=cmd.split, random_frames=False, decode=False)
     names = [s.name for s in seqs]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
-        raise DatasetFormatError(f"{args.input}: two inputs would both write {args.out / dup} (a video and a "
+        raise DatasetFormatError(f"{cmd.input}: two inputs would both write {cmd.out / dup} (a video and a "
                                  "folder of the same name); rename one")
     for s in seqs:  # each output folder lies inside --out, checked before anything is written or replaced
-        fmt.inside(args.out / s.name, args.out, f"{args.input}: the output of input '{s.name}'")
-    if args.out.is_dir():  # what runs killed mid-write left (this run holds the folder's lock)
-        outputs.remove_dead_temporaries(args.out)
+        fmt.inside(cmd.out / s.name, cmd.out, f"{cmd.input}: the output of input '{s.name}'")
+    if cmd.out.is_dir():  # what runs killed mid-write left (this run holds the folder's lock)
+        outputs.remove_dead_temporaries(cmd.out)
     return seqs
 
 
-def pose_route(args: argparse.Namespace) -> tuple[PoseRoute, RobotStage, dict]:
-    """The pose route for this input: camera, scene, estimator and mapping, all checked before any work."""
-
-    is_demos = (args.input / fmt.MANIFEST).is_file()
-    body = args.mapping == "body"
-    if args.camera is not None:
-        calib = calibration.from_file(args.camera)
-    elif is_demos:
-        calib = calibration.from_manifest(args.input)
-    elif body:
-        calib = None  # the body mapping needs no camera: the hand relative to the person's own shoulder
-    else:
-        raise calibration.CalibrationError(
-            f"{args.input}: the pose route maps the person into the robot's world and needs the camera that filmed "
-            "it; give --camera FILE (datasets/camera_file.py: a look-at or calibrated YAML/JSON, an OpenCV or ROS "
-            "calibration; python -m camera calibrate makes one), or map the hand relative to the shoulder with no "
-            "camera: --mapping body")
-    rcfg = typed_config.load(RenderConfig, args.scene) if args.scene is not None else \
-        dataset_scene(args.input if is_demos else None)[0]
-    if args.robot and args.robot != rcfg.robot.name:
-        raise typed_config.ConfigError(f"the pose route maps to the scene's robot '{rcfg.robot.name}', not "
-                                       f"'{args.robot}'")
-    estimator = args.estimator
-    if body and estimator == "synthetic":
-        raise EstimatorError("--mapping body reads MediaPipe's body-centred landmarks: use --estimator mediapipe "
-                             "(or auto)")
-    if estimator == "auto" and body:
-        estimator = "mediapipe"
-    elif estimator == "auto":  # the synthetic estimator where it knows the camera, else MediaPipe
-        estimator = "mediapipe"
-        if args.estimator_checkpoint is not None and args.estimator_checkpoint.is_file():
-            synthetic = SyntheticEstimator(args.estimator_checkpoint)
-            try:
-                synthetic.check_camera(calib, calib.height)
-                estimator = synthetic
-            except EstimatorError:
-                pass
-    stage = RobotStage(rcfg)
-    try:
-        route = PoseRoute.build(estimator, args.estimator_checkpoint, args.mapping, args.checkpoint, calib, stage,
-                                "cpu" if args.device == "auto" else args.device)
-    except BaseException:
-        stage.close()
-        raise
-    print(f"pose route: estimator {route.estimator.name}, mapping {args.mapping}, camera "
-          f"{calib.source if calib is not None else 'none (the body mapping)'}", file=sys.stderr)
-    return route, stage, typed_config.to_dict(rcfg)
-
-
-def _convert(args: argparse.Namespace, opts: ConvertOptions, seqs, route: Route, stage, scene) -> int:
+def _convert(cmd: ConvertCommand, built: routes.BuiltRoute) -> int:
     results = []
+    route = built.route
     try:
-        for seq in tqdm(seqs, desc="sequences", unit="seq", disable=args.quiet or len(seqs) == 1):
-            r = convert_sequence(route, seq, args.out / seq.name, opts, stage, scene)
+        for seq in tqdm(built.sequences, desc="sequences", unit="seq", disable=cmd.quiet or len(built.sequences) == 1):
+            r = convert_sequence(route, seq, cmd.out / seq.name, cmd.settings, built.stage, built.scene)
             results.append(r)
             print(_report(r), file=sys.stderr)
             for warning in diagnose(r, getattr(route, "mapping", None)):
                 print(warning, file=sys.stderr)
     finally:
-        if stage is not None:
-            stage.close()
+        built.close()
         if results:
-            write_index(args.out, results)
+            write_index(cmd.out, results)
     for r in results:
         print(r["folder"])
     return 0
@@ -298,11 +231,12 @@ def diagnose(r: dict, mapping: str | None = None, share: float = 0.5) -> list[st
     return out
 
 
-def replay(args: argparse.Namespace, opts: ConvertOptions) -> int:
-    traj = outputs.read_trajectory(args.replay, opts.fps, dof=len(robot_spec(args.robot or "ur10").joint_names))
-    robot = args.robot or traj["robot"] or "ur10"
-    if traj["robot"] and args.robot and traj["robot"] != args.robot:
-        raise RobotAssetError(f"{args.replay}: the trajectory is for the robot '{traj['robot']}', not '{args.robot}'")
+def replay(cmd: ConvertCommand) -> int:
+    opts, wanted = cmd.settings, cmd.route.robot
+    traj = outputs.read_trajectory(cmd.replay, opts.fps, dof=len(robot_spec(wanted or "ur10").joint_names))
+    robot = wanted or traj["robot"] or "ur10"
+    if traj["robot"] and wanted and traj["robot"] != wanted:
+        raise RobotAssetError(f"{cmd.replay}: the trajectory is for the robot '{traj['robot']}', not '{wanted}'")
     spec = robot_spec(robot)
     q = traj["q"]
     if traj["names"] is not None and traj["names"] != list(spec.joint_names):
@@ -312,38 +246,38 @@ def replay(args: argparse.Namespace, opts: ConvertOptions) -> int:
         raise RobotAssetError(f"{traj['source']}: {q.shape[1]} joint columns, the robot '{robot}' has "
                               f"{len(spec.joint_names)}")
     # The scene the trajectory was converted in (its JSON records it), unless --scene names another.
-    rcfg, _ = scene_config(None, args.scene, recorded=traj["scene"] or None)
-    if args.physics:
-        return _replay_physics(args, opts, traj, rcfg)
+    rcfg, _ = scene_config(None, cmd.route.scene, recorded=traj["scene"] or None)
+    if cmd.physics:
+        return _replay_physics(cmd, traj, rcfg)
     with RobotStage(rcfg) as stage:
         lo, hi = stage.robot_limits
         within = within_limits(q, lo, hi)
         v, a = derivatives(q, 1.0 / traj["fps"])
         flags = stage.collision_flags(q, opts.post.clearance)
         frames = list(tqdm(stage.render(q, traj["gripper"]), total=len(q), desc="render", unit="frame",
-                           disable=args.quiet))
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_video(args.out / "replay.mp4", frames, traj["fps"])
+                           disable=cmd.quiet))
+    cmd.out.mkdir(parents=True, exist_ok=True)
+    write_video(cmd.out / "replay.mp4", frames, traj["fps"])
     report = {"trajectory": traj["source"], "robot": robot, "frames": len(q), "fps": traj["fps"],
               "outside_limits": np.flatnonzero(~within).tolist(),
               "over_velocity": np.flatnonzero(np.any(np.abs(v) > stage.max_velocity, 1)).tolist(),
               "over_acceleration": np.flatnonzero(np.any(np.abs(a) > opts.post.max_acceleration, 1)).tolist(),
               **{name: np.flatnonzero(flags[name]).tolist() for name in COLLISION_FLAGS.values()}}
-    write_json_atomic(args.out / "replay.json", report)
+    write_json_atomic(cmd.out / "replay.json", report)
     counts = ", ".join(f"{k} {len(v)}" for k, v in report.items() if isinstance(v, list) and v) or "no frame flagged"
     print(f"replayed {len(q)} frames: {counts}", file=sys.stderr)
-    print(args.out / "replay.mp4")
+    print(cmd.out / "replay.mp4")
     return 0
 
 
-def _replay_physics(args: argparse.Namespace, opts: ConvertOptions, traj: dict, rcfg: RenderConfig) -> int:
+def _replay_physics(cmd: ConvertCommand, traj: dict, rcfg: RenderConfig) -> int:
     meta = traj.get("meta") or {}
     name = (meta.get("source") or {}).get("name") or Path(traj["source"]).parent.name or "trajectory"
-    out = args.out / fmt.plain_name(name, "the trajectory's source name", Path(traj["source"]))
+    out = cmd.out / fmt.plain_name(name, "the trajectory's source name", Path(traj["source"]))
     with RobotStage(rcfg) as stage:
-        task = physics_replay.replay_task(traj, stage, args.block)
-        report = physics_replay.physics_replay(traj, stage, task, out, videos=opts.videos,
-                                               clearance=opts.post.clearance)
+        task = physics_replay.replay_task(traj, stage, cmd.block)
+        report = physics_replay.physics_replay(traj, stage, task, out, videos=cmd.settings.videos,
+                                               clearance=cmd.settings.post.clearance)
     err = report["placed_error_cm"]
     print(f"{name}: {'success' if report['success'] else 'failure'}"
           + (f", the block {err:.1f} cm from the goal" if err is not None else "")
@@ -354,21 +288,21 @@ def _replay_physics(args: argparse.Namespace, opts: ConvertOptions, traj: dict, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    args, opts = parse(sys.argv[1:] if argv is None else argv)
+    cmd = parse(sys.argv[1:] if argv is None else argv)
     try:
         compute.configure()  # torch's threads: H2R_THREADS, else the cores this process may use
-        if args.lerobot is not None:  # refused before anything is converted
-            lerobot.check_out(args.lerobot)
-        with output_lock(args.out, "convert.py"):
-            fmt.check_writable(args.out)
-            if args.replay is not None:
-                return replay(args, opts)
-            code = convert(args, opts)
-        if code == 0 and args.lerobot is not None:
-            with output_lock(args.lerobot, "convert.py --lerobot"):
-                info = lerobot.export(args.out, args.lerobot, args.task, args.lerobot_images, opts.fps,
-                                      progress=opts.progress)
-            print(f"{args.lerobot}: LeRobot dataset, {info['total_episodes']} episodes, {info['total_frames']} "
+        if cmd.lerobot is not None:  # refused before anything is converted
+            lerobot.check_out(cmd.lerobot)
+        with output_lock(cmd.out, "convert.py"):
+            fmt.check_writable(cmd.out)
+            if cmd.replay is not None:
+                return replay(cmd)
+            code = convert(cmd)
+        if code == 0 and cmd.lerobot is not None:
+            with output_lock(cmd.lerobot, "convert.py --lerobot"):
+                info = lerobot.export(cmd.out, cmd.lerobot, cmd.task, cmd.lerobot_images, cmd.settings.fps,
+                                      progress=cmd.settings.progress)
+            print(f"{cmd.lerobot}: LeRobot dataset, {info['total_episodes']} episodes, {info['total_frames']} "
                   f"frames at {info['fps']:g} fps", file=sys.stderr)
         return code
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
@@ -379,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if not fmt.out_of_space(exc):
             raise
-        print(f"error: {fmt.no_space_message(args.out)}", file=sys.stderr)
+        print(f"error: {fmt.no_space_message(cmd.out)}", file=sys.stderr)
         return 2
 
 

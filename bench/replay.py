@@ -44,7 +44,7 @@ from datasets.format import dataset_scene, write_json_atomic
 from datasets.human_demos import load_truth, read_manifest
 from evaluation.metrics import tcp_error_cm
 from robot.ur_ik import follow_path, tcp_position
-from sim.physics import PhysicsReplay
+from sim.physics import physics_of
 from sim.stage import RobotStage
 
 PY = sys.executable
@@ -98,7 +98,7 @@ class Scorer:
     def __init__(self, root: Path, split: str, videos: Path | None):
         self.root, self.demos, self.videos = root, demos_of(root, split), videos
         self.stage = RobotStage(dataset_scene(root)[0])
-        self.physics = PhysicsReplay(self.stage)
+        self.physics = physics_of(self.stage)
         self.fps = read_manifest(root)["fps"]
         self.truth = {d["name"]: load_truth(root, d["name"]) for d in self.demos}
 

@@ -50,6 +50,9 @@ class DemoSettings:
     # metres: a block seen farther than this from the grasp's TCP is not trusted to move the path (another red
     # thing, another camera); the joint route misses the hand by about 10 cm, the pose route by about 2.
     max_refine: float = 0.15
+    # with videos: execute the demonstration in physics and write replay.json and replay.mp4 beside it (a few
+    # tenths of a second a demo; the block's start from the source demo's truth, the block seen, or the pick point)
+    replay: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_refine) and self.max_refine >= 0):

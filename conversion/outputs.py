@@ -11,7 +11,8 @@ half-written result:
     trajectory.npy    [N, dof + 1] float64: the joints in radians, then the gripper (0 open .. 1 closed)
     trajectory.png    each joint over time: J_E's output (unwrapped) and the final trajectory, flagged frames shaded
     G.mp4, J.mp4      G(x) and J(x) = J_D(J_E(x)) (H.264)
-    render.mp4        the trajectory executed by the robot in PyBullet
+    render.mp4        the trajectory executed by the robot in PyBullet (kinematic, the fingers at the gripper state)
+    replay.mp4/.json  the same executed in physics with a free block (conversion/replay.py; --demo.replay=false: not)
     side_by_side.mp4  input | G(x) | J(x) | re-render, labelled
 """
 

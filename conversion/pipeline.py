@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from conversion.demonstration import DemoSettings, demonstrate
-from conversion.outputs import atomic_folder, plot_trajectory, side_by_side, write_trajectory
+from conversion.outputs import atomic_folder, plot_trajectory, read_trajectory, side_by_side, write_trajectory
+from conversion.replay import physics_replay, replay_task
 from conversion.pose_route import draw_landmarks
 from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
 from conversion.route import Route, RouteOutput
@@ -101,6 +102,8 @@ def convert_sequence(route: Route, seq: Sequence, out: Path, opts: ConvertOption
             write_trajectory(tmp, {**_meta(route, seq, stage, traj, fps, res, opts, scene), **demo.meta()},
                              traj.t, traj.q, traj.frame_flags(), gtrack.state)
             timings["write_trajectory_s"] = time.perf_counter() - t1
+            if opts.videos and opts.demo.replay:  # the demonstration executed in physics, the block carried
+                result["replay"] = _replay(tmp, stage, opts)
             if opts.videos:  # the pictures go with the videos; videos=false is the lean path
                 plot_trajectory(tmp / "trajectory.png", traj.t, traj.raw, traj.q, route.joint_names, traj.flags,
                                 stage.robot_limits if opts.post.limits == "robot" else route.joint_limits, seq.name)
@@ -139,6 +142,20 @@ def _meta(route: Route, seq: Sequence, stage: RobotStage, traj: Trajectory, fps:
         # what the estimator saw, per frame (null where no person was found: write_json_atomic)
         **({"landmarks": res.extras["meta"]["landmarks"]} if "landmarks" in res.extras.get("meta", {}) else {}),
     }
+
+
+def _replay(folder: Path, stage: RobotStage, opts: ConvertOptions) -> dict:
+    """replay.json and replay.mp4 in `folder`: the trajectory just written there, executed in physics with the
+    block where its source demo's truth, the object seen, or its own pick point puts it (conversion/replay.py)."""
+    traj = read_trajectory(folder / "trajectory.json")
+    try:
+        task = replay_task(traj, stage)
+    except ValueError as exc:  # no block start known: nothing to pick
+        return {"success": None, "why": str(exc)}
+    report = physics_replay(traj, stage, task, folder, videos=True, clearance=opts.post.clearance)
+    report["trajectory"] = "trajectory.json"  # beside it; the temporary folder's path would not last
+    fmt.write_json_atomic(folder / "replay.json", report)
+    return {k: report[k] for k in ("success", "why", "placed_error_cm", "block_from", "goal_from")}
 
 
 def _write_videos(folder: Path, seq: Sequence, out: RouteOutput, traj: Trajectory | None,

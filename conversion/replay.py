@@ -4,10 +4,11 @@ judged by whether the block ends where the person put it.
     task = replay_task(traj, stage, block=None)        # where the block starts and should end, and who says so
     report = physics_replay(traj, stage, task, out_dir, videos=True)
 
-Where the block starts: the source demo's ground truth when the trajectory was converted from a demos dataset that
-holds one (its sequence.json `block_start`, resting on the table), else `--block X,Y`, else the trajectory's own
-pick point (the TCP at its grasp event). Where it should end: the demo's `goal`, else the trajectory's place point
-(the release event's TCP), which tests only that the robot carries what it picked to where it let go. The
+Where the block starts: `--block X,Y` where given, else the source demo's ground truth when the trajectory was
+converted from a demos dataset that holds one (its sequence.json `block_start`, resting on the table), else where
+the video showed it (trajectory.json `object.seen_at`), else the trajectory's own pick point (the TCP at its grasp
+event). Where it should end: the demo's `goal`, else where the video showed it put, else the trajectory's place
+point (the release event's TCP), which tests only that the robot carries what it picked to where it let go. The
 gripper and its events: the trajectory's own (format 2), else estimated from its TCP's motion (conversion/gripper.py).
 """
 
@@ -24,7 +25,7 @@ from datasets import format as fmt
 from datasets.human_demos import read_manifest
 from datasets.video import write_video
 from robot.ur_ik import tcp_position
-from sim.physics import PhysicsReplay, PhysicsSettings
+from sim.physics import PhysicsReplay, PhysicsSettings, physics_of
 from sim.stage import RobotStage
 
 
@@ -88,10 +89,13 @@ def replay_task(traj: dict, stage: RobotStage, block: tuple[float, float] | None
     picks = [e["tcp"] for e in events if e.get("kind") == "grasp" and e.get("tcp")]
     places = [e["tcp"] for e in events if e.get("kind") == "release" and e.get("tcp")]
     demo = found[0] if found else None
+    seen = (meta.get("object") or {}).get("seen_at") or {}
     if block is not None:
         start, block_from = [block[0], block[1], rest_z], "--block"
     elif found:
         start, block_from = [*map(float, found[1]["block_start"][:2]), rest_z], f"ground truth ({demo})"
+    elif seen.get("start"):
+        start, block_from = [*map(float, seen["start"][:2]), rest_z], "the block seen in the video"
     elif picks:
         start, block_from = [picks[0][0], picks[0][1], rest_z], "the trajectory's pick point (its grasp event)"
     else:
@@ -99,6 +103,8 @@ def replay_task(traj: dict, stage: RobotStage, block: tuple[float, float] | None
                          "grasp event in the trajectory); give --block X,Y")
     if found:
         goal, goal_from = [float(v) for v in found[1]["goal"][:2]], f"ground truth ({demo})"
+    elif seen.get("goal"):
+        goal, goal_from = [float(v) for v in seen["goal"][:2]], "where the video shows the block put"
     elif places:
         goal, goal_from = [places[-1][0], places[-1][1]], "the trajectory's place point (its release event)"
     else:
@@ -118,7 +124,7 @@ def physics_replay(traj: dict, stage: RobotStage, task: ReplayTask, out: Path | 
                          f"{len(q)} frames")
     tcp = tcp_position(q, stage.base_pose(), stage.tcp_offset)
     gripper, gripper_from = gripper_of(traj, tcp)
-    physics = physics or PhysicsReplay(stage, settings)
+    physics = physics or physics_of(stage, settings)
     frames: list[np.ndarray] = []
     on_frame = (lambda i: frames.append(stage.snapshot()[0])) if videos and out is not None else None
     result = physics.run(q, t, gripper, task.block_start, task.goal, on_frame=on_frame, clearance=clearance)

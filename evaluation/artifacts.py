@@ -52,7 +52,7 @@ from evaluation.judge import Judge
 from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, summarise, tcp_error_cm
 from pose.estimators import keypoint_error_arrays
 from robot.ur_ik import tcp_position
-from sim.physics import PhysicsReplay
+from sim.physics import physics_of
 from sim.stage import RobotStage
 from translation.losses import nearest_in_bank
 
@@ -155,7 +155,6 @@ class Context:
     empty: np.ndarray  # the empty scene at `size`
     real_features: np.ndarray  # judge features of real robot renders
     empty_full: np.ndarray  # the empty scene at the render size (where a workspace-crop model's images go back)
-    physics: PhysicsReplay | None = None  # made on first use, in the stage's client
 
 
 def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | None, demos: list[Demo],
@@ -242,10 +241,8 @@ def _score_demonstration(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: 
     add("event_f1", score["f1"])
     add("_event_timing_frames", score["timing_frames"])
     add("demo_ee_error_cm", _ee_error_cm(shown.traj.q, truth["hand_position"], ctx))
-    if ctx.physics is None:
-        ctx.physics = PhysicsReplay(stage)
     r.replay_frames = []
-    result = ctx.physics.run(shown.traj.q, shown.traj.t, shown.gripper.state, truth["block_position"][0],
+    result = physics_of(stage).run(shown.traj.q, shown.traj.t, shown.gripper.state, truth["block_position"][0],
                              truth["block_position"][-1][:2], on_frame=lambda i: r.replay_frames.append(
                                  stage.snapshot()[0]))
     r.replay = {**result.to_dict(), "object_refined": shown.refined}

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -12,17 +12,14 @@ import numpy as np
 from checkpoints import CheckpointError
 from conversion.inference import Translator, check_robot
 from conversion.outputs import atomic_folder
-from conversion.pose_route import PoseRoute
 from conversion.robot import scene_config
-from datasets import camera_file as calibration
+from conversion.routes import RouteSpec, build, camera_for, parse_report_route
 from datasets import format as fmt
 from datasets.format import dataset_scene
 from datasets.transforms import MEDIAN_MIN_FRAMES
 from evaluation import report as rep
 from evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
 from evaluation.judge import Judge, train_judge
-from pose.estimators import ESTIMATORS
-from pose.mapping import MAPPINGS
 from sim.stage import RobotStage
 from typed_config import ConfigError
 
@@ -63,24 +60,22 @@ def parse_models(specs: list[str]) -> list[tuple[str, Path]]:
     return out
 
 
-def parse_routes(specs: list[str] | tuple[str, ...], taken: set[str]) -> list[tuple[str, str, str]]:
-    """[NAME=]pose:ESTIMATOR:MAPPING -> (name, estimator, mapping); the name defaults to pose_ESTIMATOR_MAPPING."""
-
+def parse_routes(specs: list[str] | tuple[str, ...], taken: set[str], opts: ReportOptions | None = None
+                 ) -> list[tuple[str, RouteSpec]]:
+    """[NAME=]pose:ESTIMATOR:MAPPING -> (name, the route's RouteSpec, as convert.py would build it with the report's
+    estimator checkpoint, CycleAutoencoder and camera); the name defaults to pose_ESTIMATOR_MAPPING."""
+    opts = opts or ReportOptions()
     out = []
-    for spec in specs:
-        name, sep, body = spec.partition("=")
-        if not sep:
-            name, body = "", spec
-        parts = body.split(":")
-        if len(parts) != 3 or parts[0] != "pose" or parts[1] not in ESTIMATORS or parts[2] not in MAPPINGS:
-            raise ConfigError(f"route '{spec}': expected [NAME=]pose:ESTIMATOR:MAPPING with ESTIMATOR one of "
-                              f"{list(ESTIMATORS)} and MAPPING one of {list(MAPPINGS)}")
-        base = name or f"pose_{parts[1]}_{parts[2]}"
+    for text in specs:
+        name, spec = parse_report_route(text)
+        spec = replace(spec, estimator_checkpoint=opts.estimator_checkpoint, camera=opts.camera, device=opts.device,
+                       checkpoint=opts.cycleae_checkpoint if spec.mapping == "cycleae" else None).resolved()
+        base = name or f"pose_{spec.estimator}_{spec.mapping}"
         name, k = base, 2
         while name in taken:
             name, k = f"{base}_{k}", k + 1
         taken.add(name)
-        out.append((name, parts[1], parts[2]))
+        out.append((name, spec))
     return out
 
 
@@ -98,7 +93,7 @@ def check_same_robot(models: list[tuple[str, Translator]]) -> None:
 def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> Path:
     t0 = time.perf_counter()
     named = parse_models(specs)
-    routes = parse_routes(opts.routes, {n for n, _ in named})
+    routes = parse_routes(opts.routes, {n for n, _ in named}, opts)
     if not named and not routes:
         raise ConfigError("give --checkpoints, --routes or both: there is nothing to compare")
     models = [(name, Translator.load(path, opts.device, need_joints=False, check=False)) for name, path in named]
@@ -113,7 +108,8 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
     else:
         rcfg, scene_from = dataset_scene(demos_path)
     robot_dir = (first.cfg.data.robot or None) if first is not None else None
-    calib = _route_camera(opts.camera, demos_path) if routes else None
+    if routes:  # the pose routes' camera, refused before any model is scored
+        camera_for(routes[0][1], demos_path)
     if opts.judge is not None and opts.judge.is_file():
         judge = Judge.load(opts.judge)
     else:
@@ -128,8 +124,7 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
                               f"{first.joint_names}")
     size = max((m.preprocess.crop_size for _, m in models), default=64)
     with RobotStage(rcfg) as stage:
-        built = [(name, PoseRoute.build(est, opts.estimator_checkpoint, mapping, opts.cycleae_checkpoint, calib,
-                                        stage)) for name, est, mapping in routes]
+        built = [(name, build(spec, demos_path, stage=stage, quiet=True).route) for name, spec in routes]
         ctx = make_context(stage, judge, size, robot_dir, demos)
         entries = []
         for name, m in models:
@@ -227,10 +222,4 @@ def _empty_scene(m: Translator, median: bool) -> str | None:
     return "the median of each demo's frames" if median else m.empty_scene
 
 
-def _route_camera(camera: Path | None, demos_path: Path):
-    if camera is not None:
-        return calibration.from_file(camera)
-    if (Path(demos_path) / fmt.MANIFEST).is_file():
-        return calibration.from_manifest(demos_path)
-    raise calibration.CalibrationError(f"{demos_path}: the pose routes need the camera of these videos; give "
-                                       "--camera FILE (datasets/camera_file.py)")
+

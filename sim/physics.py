@@ -71,8 +71,16 @@ def interpolate(t: np.ndarray, q: np.ndarray, now: float) -> np.ndarray:
     return q[i - 1] + w * (q[i] - q[i - 1])
 
 
+def physics_of(stage: RobotStage, settings: PhysicsSettings | None = None) -> PhysicsReplay:
+    """The stage's physics replay, made on first use (one free block per client, however many replays)."""
+    if stage.physics is None or (settings is not None and stage.physics.s != settings):
+        stage.physics = PhysicsReplay(stage, settings)
+    return stage.physics
+
+
 class PhysicsReplay:
-    """Executes trajectories in the stage's client (which it takes over: gravity on, a free block)."""
+    """Executes trajectories in the stage's client (which it takes over: gravity on, a free block). Get it with
+    `physics_of(stage)`, so that a stage holds one."""
 
     def __init__(self, stage: RobotStage, settings: PhysicsSettings | None = None):
         self.stage, self.s = stage, settings or PhysicsSettings()

@@ -33,6 +33,7 @@ class RobotStage:
         self.camera = Camera.from_config(cfg.camera, cfg.size)
         self.light = Light.from_config(cfg.light)
         self._view, self._proj = self.camera.view_matrix(), self.camera.projection_matrix()
+        self.physics = None  # the physics replay that puts its free block into this client (sim/physics.py), once
 
     @property
     def names(self) -> list[str]:
