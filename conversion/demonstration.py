@@ -34,7 +34,6 @@ from pose.mapping import above_table
 from robot.ur_ik import follow_path, tcp_position
 from sim.stage import RobotStage
 
-
 # Seconds of the straight vertical approach onto the seen block and the goal, and of the retreat from them: about
 # the time a hand takes for its last 7 cm (the demonstrator's 10 cm approach takes 0.3-0.4 s).
 APPROACH_S = 0.3

@@ -20,9 +20,9 @@ import numpy as np
 
 from conversion.demonstration import DemoSettings, demonstrate
 from conversion.outputs import atomic_folder, plot_trajectory, read_trajectory, side_by_side, write_trajectory
-from conversion.replay import physics_replay, replay_task
 from conversion.pose_route import draw_landmarks
 from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
+from conversion.replay import physics_replay, replay_task
 from conversion.route import Route, RouteOutput
 from datasets import format as fmt
 from datasets.images import write_png

@@ -8,7 +8,7 @@ from conversion.gripper import from_phases
 from conversion.object_sight import block_in_frame, find_block, guided_events, refine_tcp
 from datasets import camera_file
 from datasets.format import dataset_scene
-from datasets.human_demos import load_truth, read_manifest
+from datasets.human_demos import load_truth
 from datasets.sequences import open_sequences
 
 
