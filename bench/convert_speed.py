@@ -27,15 +27,13 @@ sys.path.insert(0, str(ROOT))
 import typed_config
 from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence
-from conversion.robot import scene_config
-from conversion.route import JointRoute
+from conversion.routes import BuiltRoute, RouteSpec, build
 from datasets.sequences import open_sequences
 from datasets.video import write_video
 from robot.assets import robot_spec
 from sim.config import RenderConfig
-from sim.stage import RobotStage
 from translation import checkpoint as ckpt_io
-from translation.models import build_decoder, build_encoder, build_generator
+from translation.model_base import build_decoder, build_encoder, build_generator
 from translation.train_config import TrainConfig
 
 
@@ -80,9 +78,9 @@ def time_encoder(model: Translator, video: Path, batch: int, repeats: int) -> di
     return {"fps_median": float(np.median(rates)), "fps_all": rates}
 
 
-def time_convert(model: Translator, video: Path, out: Path, videos: bool, stage: RobotStage, scene: dict) -> dict:
-    seq = open_sequences(video, decode=False)[0]
-    r = convert_sequence(JointRoute(model), seq, out, ConvertOptions(videos=videos, progress=False), stage, scene)
+def time_convert(built: BuiltRoute, out: Path, videos: bool) -> dict:
+    r = convert_sequence(built.route, built.sequences[0], out, ConvertOptions(videos=videos, progress=False),
+                         built.stage, built.scene)
     return {"frames": r["frames"], "fps": r["frames"] / r["timings"]["total_s"], **r["timings"]}
 
 
@@ -107,13 +105,16 @@ def main() -> None:
             models[f"{args.checkpoint} (trained)"] = args.checkpoint
         for label, path in models.items():
             for precision in ("bf16", "fp32"):
-                model = Translator.load(path, "cpu", bf16=precision == "bf16")
-                rcfg, _ = scene_config(model.ckpt)
-                with RobotStage(rcfg) as stage:
-                    scene = typed_config.to_dict(rcfg)
+                # the route as convert.py builds it (conversion/routes.py)
+                spec = RouteSpec(checkpoint=path, device="cpu", precision=precision).resolved()
+                built = build(spec, video, lambda: open_sequences(video, decode=False), quiet=True)
+                model = built.route.model
+                try:
                     enc = time_encoder(model, video, 16, args.repeats)
-                    plain = time_convert(model, video, tmp / "plain", False, stage, scene)
-                    full = time_convert(model, video, tmp / "full", True, stage, scene)
+                    plain = time_convert(built, tmp / "plain", False)
+                    full = time_convert(built, tmp / "full", True)
+                finally:
+                    built.close()
                 rows.append({"model": label, "size": model.preprocess.crop_size, "precision": precision,
                              "encoder_fps": enc, "end_to_end": plain, "with_videos": full})
                 print(f"{label} {precision}: J_E {enc['fps_median']:.0f} frames/s; end to end "

@@ -52,7 +52,7 @@ from evaluation.metrics import ray_split_cm
 from robot.ur_ik import tcp_position
 from sim.stage import RobotStage
 from translation import checkpoint as ckpt_io
-from translation.models import build_encoder
+from translation.model_base import build_encoder
 from translation.train_config import TrainConfig
 from translation.train_data import TrainingData
 from translation.trainer import Trainer

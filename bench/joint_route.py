@@ -53,7 +53,7 @@ from evaluation.metrics import tcp_error_cm
 from robot.joint_space import JointSpace
 from robot.ur_ik import tcp_position
 from sim.stage import RobotStage
-from translation.models import build_generator
+from translation.model_base import build_generator
 
 PY = sys.executable
 SETS = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all"),

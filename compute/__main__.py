@@ -18,7 +18,7 @@ from pathlib import Path
 import compute
 import typed_config
 from compute import precision
-from translation.models import build_generator
+from translation.model_base import build_generator
 from translation.train_config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]  # the configs are read from the checkout, wherever this runs from

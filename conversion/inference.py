@@ -30,7 +30,7 @@ from datasets.images import read_image
 from datasets.transforms import Preprocess, Silhouette, to_uint8
 from robot.assets import robot_spec
 from translation import checkpoint as ckpt_io
-from translation.models import build_decoder, build_encoder, build_generator
+from translation.model_base import build_decoder, build_encoder, build_generator
 from translation.train_config import TrainConfig
 
 # A silhouette J_E's frame is flagged `scene_mismatch` when more than this share of what J_E reads stands out of the

@@ -33,7 +33,8 @@ from datasets import format as fmt
 from translation import checkpoint as ckpt_io
 from translation import distributed
 from translation.curves import plot_metrics
-from translation.models import TranslationModel, model_class
+from translation.model_base import TranslationModel
+from translation.models import model_class
 from translation.train_config import TrainConfig
 from translation.train_data import TrainingData
 
