@@ -29,9 +29,11 @@ from conversion.inference import Translator
 from conversion.pipeline import ConvertOptions, convert_sequence
 from conversion.routes import BuiltRoute, RouteSpec, build
 from datasets.sequences import open_sequences
+from datasets.transforms import Silhouette
 from datasets.video import write_video
 from robot.assets import robot_spec
 from sim.config import RenderConfig
+from sim.stage import RobotStage
 from translation import checkpoint as ckpt_io
 from translation.model_base import build_decoder, build_encoder, build_generator
 from translation.train_config import TrainConfig
@@ -39,19 +41,26 @@ from translation.train_config import TrainConfig
 
 def fresh_checkpoint(size: int, folder: Path) -> Path:
     """A joint checkpoint of the quick config at `size` px with freshly initialised weights."""
+    # G without its levers: the sketch and the composite need a trained run's geometry and empty scene
     cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml",
-                            [f"--data.load_size={size}", f"--data.crop_size={size}"])
+                            [f"--data.load_size={size}", f"--data.crop_size={size}",
+                             "--model.generator_condition=none", "--model.generator_composite=false"])
     spec = robot_spec("ur10")
     rc = RenderConfig()
     lower, upper = zip(*rc.robot.joint_limits, strict=True)
     torch.manual_seed(0)
-    nets = {"G": build_generator(cfg), "J_E": build_encoder(cfg, 6), "J_D": build_decoder(cfg, 6)}
+    nets = {"G": build_generator(cfg, robot_side=True), "J_E": build_encoder(cfg, 6), "J_D": build_decoder(cfg, 6)}
+    with RobotStage(rc) as stage:  # the empty scene a silhouette J_E reads against, as a trained one stores it
+        empty = stage.render_empty()
+    silhouettes = {"kind": "silhouette", "threshold": Silhouette.threshold, "background": torch.from_numpy(empty)} \
+        if cfg.model.encoder_input == "silhouette" else None
     return ckpt_io.save(folder / f"fresh_{size}.pt", {
         "mode": "joint", "step": 0, "config": typed_config.to_dict(cfg), "robot": "ur10",
         "joints": {"names": list(spec.joint_names), "lower": list(lower), "upper": list(upper)},
         "preprocess": {"load_size": size, "crop_size": size, "square": "center_crop", "interpolation": "area",
                        "range": [-1, 1]},
-        "render_config": typed_config.to_dict(rc), "networks": {k: v.state_dict() for k, v in nets.items()}})
+        "render_config": typed_config.to_dict(rc), "networks": {k: v.state_dict() for k, v in nets.items()},
+        **({"encoder_input": silhouettes} if silhouettes else {})})
 
 
 def input_video(folder: Path, frames: int, demos: Path) -> Path:
@@ -100,7 +109,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         video = input_video(tmp, args.frames, args.demos)
-        models = {"quick config at 128 px (fresh weights)": fresh_checkpoint(128, tmp)}
+        models = {"quick config at 128 px, G without its levers (fresh weights)": fresh_checkpoint(128, tmp)}
         if args.checkpoint.is_file():
             models[f"{args.checkpoint} (trained)"] = args.checkpoint
         for label, path in models.items():

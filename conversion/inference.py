@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+import checkpoints as envelope
 import typed_config
 from compute import precision
 from compute.precision import Precision
@@ -110,7 +111,7 @@ class Translator:
                 net.load_state_dict(ckpt.network(name))
             except (KeyError, RuntimeError) as exc:
                 raise ckpt_io.CheckpointError(f"{path}: network {name} does not match its config: "
-                                              f"{ckpt_io.reason(exc)}") from exc
+                                              f"{envelope.reason(exc)}") from exc
             nets[name] = net.to(dev).eval()
         # bf16=None is `auto`: native bf16 where this device has it, whatever the checkpoint was trained with.
         prec = precision.resolve("auto" if bf16 is None else bf16, dev, "--precision")

@@ -299,3 +299,19 @@ def test_out_of_space_is_one_clear_message_and_no_temporary_stays(tmp_path, tiny
     left = [p for p in out.rglob("*") if ".tmp-" in p.name] if out.exists() else []
     assert left == []
     assert not (out / "judge.pt").exists() and not (out / fmt.MANIFEST).exists()
+
+
+def test_a_checkpoint_whose_network_does_not_match_its_config_names_the_network(tiny_joint, tmp_path):
+    """A G saved from another generator than its config builds: a CheckpointError naming the network and why (it
+    raised AttributeError from the message's own helper before)."""
+    import torch
+
+    from checkpoints import CheckpointError
+    from conversion.inference import Translator
+    from translation import checkpoint as ckpt_io
+
+    payload = torch.load(tiny_joint, weights_only=True)
+    payload["networks"]["G"] = {"model.1.weight": torch.zeros(1)}
+    bad = ckpt_io.save(tmp_path / "bad.pt", {k: v for k, v in payload.items() if k not in ("kind", "format_version")})
+    with pytest.raises(CheckpointError, match="network G does not match its config"):
+        Translator.load(bad, "cpu")
