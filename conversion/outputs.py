@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 
 from datasets import format as fmt
+from datasets.video import check_fps
 
 KIND = "h2r_trajectory"
 # 2: the gripper (trajectory.json `gripper`, `events`, `object`; a csv column; the .npy's last column). Version 1
@@ -157,9 +158,9 @@ def read_trajectory(path: Path, fps: float | None = None, dof: int | None = None
                                   f"convert.py trajectory; missing {missing or ['joints.names']}")
         try:
             q = np.asarray(d["joints_rad"], float)
-            file_fps = float(d["fps"])
+            file_fps = check_fps(d["fps"], f"{path}: fps")
         except (TypeError, ValueError) as exc:
-            raise TrajectoryError(f"{path}: joints_rad must be [frames, joints] numbers and fps a number ({exc})"
+            raise TrajectoryError(f"{path}: joints_rad must be [frames, joints] numbers and fps a frame rate ({exc})"
                                   ) from exc
         out = {"q": q, "fps": fps or file_fps, "names": list(names), "robot": d.get("robot"), "source": str(path),
                "scene": d.get("scene"), "meta": d,
@@ -182,7 +183,11 @@ def read_trajectory(path: Path, fps: float | None = None, dof: int | None = None
         dts = np.diff(times)
         if fps is None and (len(times) < 2 or np.any(dts <= 0)):
             raise TrajectoryError(f"{path}: time_s must increase from row to row (or give --fps=N)")
-        out = {"q": table, "fps": fps or float(1.0 / np.median(dts)), "names": names, "robot": None,
+        try:
+            rate = fps or check_fps(1.0 / np.median(dts), f"{path}: the rate its time_s column gives")
+        except ValueError as exc:
+            raise TrajectoryError(str(exc)) from exc
+        out = {"q": table, "fps": rate, "names": names, "robot": None,
                "source": str(path), "scene": None, "gripper": _gripper_column(grip, len(table), path)}
     elif suffix == ".npy":
         if fps is None:

@@ -10,7 +10,6 @@ the re-render, so a long video is never held in memory at its own resolution.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
@@ -27,7 +26,7 @@ from conversion.route import Route, RouteOutput
 from datasets import format as fmt
 from datasets.images import write_png
 from datasets.sequences import Sequence
-from datasets.video import write_video
+from datasets.video import check_fps, write_video
 from sim.stage import RobotStage
 
 DEFAULT_FPS = 15.0  # a folder of frames has no frame rate of its own; the renderer's
@@ -48,8 +47,8 @@ class ConvertOptions:
     progress: bool = True  # progress bars (convert.py --quiet: false)
 
     def __post_init__(self) -> None:
-        if self.fps is not None and not (math.isfinite(self.fps) and self.fps > 0):
-            raise ValueError(f"fps must be a positive number of frames per second, found {self.fps:g}")
+        if self.fps is not None:
+            check_fps(self.fps, "--fps")
         if self.batch_size < 1 or self.video_height < 16:
             raise ValueError(f"batch_size must be at least 1 and video_height at least 16, found {self.batch_size} "
                              f"and {self.video_height}")
@@ -66,6 +65,9 @@ def convert_sequence(route: Route, seq: Sequence, out: Path, opts: ConvertOption
     """Write `out` (one folder, atomically) for `seq`; returns what was written and how long each part took.
     `opts.images_only` (a JointRoute): G(x) and J(x) videos, no trajectory."""
     timings: dict[str, float] = {}
+    # the clock first: a header's impossible rate is refused before any frame is decoded
+    fps = float(opts.fps) if opts.fps else check_fps(seq.fps or DEFAULT_FPS, f"{seq.source} (its header; give "
+                                                                            "--fps=N for its real rate)")
     t0 = time.perf_counter()
     want_joints = not opts.images_only
     if want_joints:
@@ -75,7 +77,6 @@ def convert_sequence(route: Route, seq: Sequence, out: Path, opts: ConvertOption
     timings.update(res.extras.get("timings", {}))
     timings["decode_infer_s"] = time.perf_counter() - t0 - timings.get("empty_scene_s", 0.0)
     n = len(res)
-    fps = float(opts.fps or seq.fps or DEFAULT_FPS)
     result = {"name": seq.name, "source": str(seq.source), "frames": n, "fps": fps, "folder": str(out)}
     with atomic_folder(out) as tmp:
         traj, gtrack = None, None

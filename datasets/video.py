@@ -22,6 +22,24 @@ class VideoError(ValueError):
     """A video that cannot be read or written: names the file (and the frame where it failed)."""
 
 
+# Frame rates a video or trajectory may have: below a tenth of a frame a second the encoder keeps no rate (PyAV
+# falls back to 24; a trajectory slowed 100x from 15 fps is at 0.15), above 1,000 a header that lies (a 90,000 fps
+# AVI would resample a short demo into hundreds of thousands of frames).
+FPS_RANGE = (0.1, 1000.0)
+
+
+def check_fps(fps: float, where: str) -> float:
+    """`fps` as a float within FPS_RANGE, else a ValueError naming `where` and the range."""
+    try:
+        value = float(fps)
+    except (TypeError, ValueError):
+        value = float("nan")
+    lo, hi = FPS_RANGE
+    if not (lo <= value <= hi):  # also NaN
+        raise ValueError(f"{where}: expected a frame rate from {lo:g} to {hi:g} frames/s, found {fps!r}")
+    return value
+
+
 def write_video(path: Path, frames: Iterable[np.ndarray], fps: float, crf: int = 18) -> int:
     """Write RGB uint8 frames [H, W, 3] as H.264 MP4; returns the number of frames. Odd sizes are padded."""
 

@@ -150,20 +150,22 @@ class Context:
     """What every model is evaluated against, computed once."""
 
     stage: RobotStage
-    judge: Judge
+    judge: Judge | None  # None: a report of pose routes alone, which draw no robot image for it
     size: int  # evaluation image size
     empty: np.ndarray  # the empty scene at `size`
     real_features: np.ndarray  # judge features of real robot renders
     empty_full: np.ndarray  # the empty scene at the render size (where a workspace-crop model's images go back)
 
 
-def make_context(stage: RobotStage, judge: Judge, size: int, robot_dir: Path | None, demos: list[Demo],
+def make_context(stage: RobotStage, judge: Judge | None, size: int, robot_dir: Path | None, demos: list[Demo],
                  real_frames: int = 600, seed: int = 0) -> Context:
     """The real set for KID is the demos' reference renders where they have them: real robot images of the same
     poses, so that KID measures the images and not the difference between demo poses and random motion. Without
     them it is the robot dataset's frames (or, lacking that, renders of random poses)."""
     empty_full = stage.render_empty()
     empty = im.resize(empty_full[None], size)[0]
+    if judge is None:  # pose routes alone: no image of theirs for the judge's features
+        return Context(stage, None, size, empty, np.zeros((0, 0)), empty_full)
     rng = np.random.default_rng(seed)
     if all(d.reference is not None for d in demos):
         real = np.concatenate([d.reference for d in demos])
@@ -445,6 +447,8 @@ def reference_floor(demos: list[Demo], ctx: Context) -> tuple[dict, dict]:
         mask = im.resize(d.reference_mask, ctx.size, nearest=True)
         acc.setdefault("iou_G", []).append(im.iou(silhouette(ref, ctx.empty), mask))
         acc.setdefault("flicker_G", []).append(im.warping_error(ref))
+        if ctx.judge is None:
+            continue
         q, _ = ctx.judge.read(d.reference)
         if d.truth is not None:
             acc.setdefault("judge_ee_error_cm", []).append(_ee_error_cm(q, d.truth["hand_position"], ctx))

@@ -42,6 +42,14 @@ class ReportOptions:
     # demo's own, `datasets.transforms.median_background`, as `convert.py --background median`) or an image file.
     background: str | None = None
 
+    def __post_init__(self) -> None:
+        if self.max_frames is not None and self.max_frames < 1:
+            raise ConfigError(f"--max-frames: expected a number of frames of at least 1 (leave it out for all of "
+                              f"them), found {self.max_frames}")
+        for key, least in (("videos", 0), ("grid_frames", 1), ("judge_steps", 1)):
+            if getattr(self, key) < least:
+                raise ConfigError(f"--{key.replace('_', '-')}: expected a whole number of at least {least}, found "
+                                  f"{getattr(self, key)}")
 
 def parse_models(specs: list[str]) -> list[tuple[str, Path]]:
     """NAME=PATH or PATH (named after its run folder: runs/NAME/checkpoints/final.pt -> NAME)."""
@@ -112,6 +120,9 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         camera_for(routes[0][1], demos_path)
     if opts.judge is not None and opts.judge.is_file():
         judge = Judge.load(opts.judge)
+    elif not models:  # the pose routes draw no robot image: nothing for a judge to read
+        judge = None
+        notes["judge"] = "no judge: the pose routes draw no robot image G(x) for it to read"
     else:
         if not robot_dir or not (Path(robot_dir) / fmt.MANIFEST).is_file():
             raise fmt.DatasetFormatError(f"training the judge needs the robot dataset the models were trained on "
@@ -119,7 +130,7 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         judge = train_judge(Path(robot_dir), steps=opts.judge_steps, progress=opts.progress)
         if opts.judge is not None:
             judge.save(opts.judge)
-    if first is not None and "joints" in first.ckpt and judge.names != first.joint_names:
+    if judge is not None and first is not None and "joints" in first.ckpt and judge.names != first.joint_names:
         raise CheckpointError(f"{opts.judge}: the judge reads joints {judge.names}, the models have "
                               f"{first.joint_names}")
     size = max((m.preprocess.crop_size for _, m in models), default=64)
@@ -155,17 +166,18 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         n0 = len(demos[0].frames)
         frames = sorted({int(round(v)) for v in np.linspace(0, n0 - 1, min(opts.grid_frames, n0))})
         (tmp / "videos").mkdir()
+        demo_stems = rep.unique_slugs([d.name for d in demos])  # "a b" and "a_b" get files of their own
         for e, stem in zip(entries, rep.unique_slugs([e["name"] for e in entries]), strict=True):
             src = f"grid_{stem}.png"
             rep.image_grid(tmp / src, demos[0], e["results"][0], frames)
             pictures["grids"].append((src, f"{e['name']} on {demos[0].name}, frames {frames}: input (with the "
                                       "pose route's landmarks) | G(x) | J(x) | re-render | reference (as "
                                       "available)."))
-            for d, r in list(zip(demos, e["results"], strict=True))[:opts.videos]:
-                src = f"videos/{stem}_{rep.slug(d.name)}.mp4"
+            for d, r, d_stem in list(zip(demos, e["results"], demo_stems, strict=True))[:opts.videos]:
+                src = f"videos/{stem}_{d_stem}.mp4"
                 rep.demo_video(tmp / src, d, r)
                 pictures["videos"].append((src, rep.video_caption(e["name"], d.name, r.figures)))
-                replay = f"videos/{stem}_{rep.slug(d.name)}_replay.mp4"
+                replay = f"videos/{stem}_{d_stem}_replay.mp4"
                 if rep.replay_video(tmp / replay, d, r):
                     outcome = "the task done" if r.replay["success"] else f"failed: {r.replay['why']}"
                     pictures["videos"].append((replay, f"{e['name']} on {d.name}: the physics replay (the UR10 "
@@ -173,8 +185,9 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
         info = {"generated": f"h2r artifact report, {datetime.now(UTC).strftime('%Y-%m-%d')}",
                 "demos": str(demos_path), "frames": int(sum(len(d.frames) for d in demos)),
                 "demo_count": len(demos), "size": size,
-                "judge": f"held-out joint RMSE {judge.info.get('held_out_joint_rmse_rad_mean', float('nan')):.3f} "
-                         f"rad on robot renders ({judge.info.get('robot_dataset', '?')})",
+                "judge": (f"held-out joint RMSE {judge.info.get('held_out_joint_rmse_rad_mean', float('nan')):.3f} "
+                          f"rad on robot renders ({judge.info.get('robot_dataset', '?')})") if judge is not None
+                else "none (the pose routes draw no robot image)",
                 "notes": list(dict.fromkeys(notes.values())) + [f"scene for the re-renders: {scene_from}"]}
         rep.write_html(tmp / "index.html", "Artifact evaluation", entries, reference, info, pictures)
         rep.write_csv(tmp / "metrics.csv", entries, reference)
@@ -184,7 +197,8 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
                                                        "ground_truth": d.truth is not None,
                                                        "reference_renders": d.reference is not None}
                                                       for d in demos],
-            "judge": judge.info, "notes": notes, "image_size": size, "seconds": time.perf_counter() - t0,
+            "judge": judge.info if judge is not None else None, "notes": notes, "image_size": size,
+            "seconds": time.perf_counter() - t0,
             "metric_labels": {k: label for k, label, *_ in rep.METRICS}})
     return out / "index.html"
 

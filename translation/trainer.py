@@ -164,6 +164,10 @@ class Trainer:
         if resumed is not None:
             _load_or_explain(lambda: self.model.load_state_dict(resumed), resume, "the run")
             self.step = resumed.step
+            if self.step > cfg.optim.steps:  # nothing left to train, and a final.pt at optim.steps never written
+                raise envelope.CheckpointError(
+                    f"{resume}: the run is at step {self.step}, past optim.steps={cfg.optim.steps}: a run cannot "
+                    f"train backwards; give --optim.steps of at least {self.step}, or start a new run (--overwrite)")
             torch.set_rng_state(resumed["rng"]["torch"])
             if torch.cuda.is_available() and resumed["rng"].get("cuda"):
                 torch.cuda.set_rng_state_all(resumed["rng"]["cuda"])

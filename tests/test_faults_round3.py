@@ -1,0 +1,135 @@
+"""Fault injection, third round (issue 47): the items fixed so far, each made for real and failing on main 365a255.
+
+Fixed here: 1 (the speed check on the moves the robot executes), 4 (frame rates and counts unchecked, a resume past
+the run's end), 7 (report names that collide), 11 (a report of pose routes alone needs no judge). The speed check's
+own tests (a period-2 oscillation, a single spike) are in tests/conversion/test_postprocess.py.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+import convert
+import evaluate
+import typed_config
+from conversion.outputs import read_trajectory, write_trajectory
+from datasets.sequences import open_sequences
+from datasets.video import write_video
+from robot.assets import ROBOTS
+from tests.conftest import tiny_train_config
+
+ROOT = Path(__file__).resolve().parents[1]
+JOINTS = list(ROBOTS["ur10"].joint_names)
+
+
+def _trajectory(folder: Path, q: np.ndarray, fps: float = 15.0) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    meta = {"robot": "ur10", "joints": {"names": JOINTS}, "fps": fps}
+    write_trajectory(folder, meta, np.arange(len(q)) / 15.0, q, [[] for _ in q], np.zeros(len(q)))
+    return folder / "trajectory.json"
+
+
+def test_1_a_pan_alternating_every_frame_is_flagged_on_every_move(tmp_path):
+    q = np.tile([0.0, -1.2, 1.4, -1.7, -1.57, 0.0], (54, 1))
+    q[:, 0] = 0.5 * (-1.0) ** np.arange(54)  # 15 rad/s each move; the UR10's limit is 2.16
+    path = _trajectory(tmp_path / "t", q)
+    assert convert.main(["--replay", str(path), "--out", str(tmp_path / "r"), "--videos=false"]) == 0
+    report = json.loads((tmp_path / "r" / "replay.json").read_text())
+    assert report["over_velocity"] == list(range(53))  # every move (the last frame makes none), not frames 0 and 53
+
+
+@pytest.mark.parametrize("fps", [0, -15, 90000])
+def test_4_a_trajectory_with_an_impossible_frame_rate_names_the_file(tmp_path, capsys, fps):
+    path = _trajectory(tmp_path / "t", np.zeros((5, 6)))
+    body = json.loads(path.read_text())
+    body["fps"] = fps
+    path.write_text(json.dumps(body))
+    assert convert.main(["--replay", str(path), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "frame rate from 0.1 to 1000" in err and repr(fps) in err
+    assert not (tmp_path / "r" / "replay.mp4").exists()
+
+
+def test_4_fps_given_or_in_a_header_out_of_range_is_refused(tiny_joint, tiny_demos, tmp_path, capsys):
+    frames = list(open_sequences(tiny_demos, split="test", random_frames=False)[0].frames())[:5]
+    demo_video = tmp_path / "pick.mp4"
+    write_video(demo_video, frames, fps=15)
+    with pytest.raises(SystemExit) as exit_:
+        convert.main(["--checkpoint", str(tiny_joint), "--input", str(demo_video), "--out", str(tmp_path / "o"),
+                      "--fps=0.0001"])
+    assert exit_.value.code == 2 and "--fps: expected a frame rate from 0.1 to 1000" in capsys.readouterr().err
+    fast = tmp_path / "fast.avi"  # an AVI whose header claims 90,000 frames/s (its stream's rate / scale)
+    writer = cv2.VideoWriter(str(fast), cv2.VideoWriter_fourcc(*"MJPG"), 30, frames[0].shape[1::-1])
+    for f in frames:
+        writer.write(f[:, :, ::-1])
+    writer.release()
+    data = bytearray(fast.read_bytes())
+    at = data.find(b"strh") + 8 + 20  # fccType, fccHandler, flags, priority, language, initialFrames: then scale, rate
+    data[at:at + 8] = struct.pack("<II", 1, 90000)
+    fast.write_bytes(bytes(data))
+    assert convert.main(["--checkpoint", str(tiny_joint), "--input", str(fast), "--out", str(tmp_path / "o2"),
+                         "--videos=false"]) == 2
+    err = capsys.readouterr().err
+    assert str(fast) in err and "give --fps=N" in err and not (tmp_path / "o2" / "fast").exists()
+
+
+@pytest.mark.parametrize("flag,value", [("--max-frames", "0"), ("--videos", "-1")])
+def test_4_report_counts_below_their_least_are_refused(tiny_demos, tmp_path, capsys, flag, value):
+    code = evaluate.main(["report", "--routes", "pose:mediapipe:retarget", "--demos", str(tiny_demos), "--out",
+                          str(tmp_path / "r"), flag, value, "--quiet"])
+    assert code == 2 and f"{flag}: expected" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_4_resuming_a_run_past_its_end_says_so(tmp_path, tiny_dataset):
+    cfg = tmp_path / "jd.yaml"
+    cfg.write_text(yaml.safe_dump(typed_config.to_dict(tiny_train_config(tiny_dataset, mode="joint_decoder"))))
+
+    def train(*args):
+        return subprocess.run([sys.executable, str(ROOT / "train.py"), *map(str, args)], cwd=ROOT,
+                              capture_output=True, text=True, timeout=600)
+    assert train("--config", cfg, "--out", tmp_path / "run", "--optim.steps=6", "--optim.decay_steps=2",
+                 "--quiet").returncode == 0
+    r = train("--resume", "auto", "--out", tmp_path / "run", "--optim.steps=3", "--quiet")
+    assert r.returncode == 2 and "the run is at step 6, past optim.steps=3" in r.stderr
+
+
+def test_7_demos_whose_names_slug_alike_get_videos_of_their_own(tiny_demos, tiny_estimator, tmp_path):
+    seq = open_sequences(tiny_demos, split="test", random_frames=False)[0]
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    for name in ("a b", "a_b"):
+        write_video(videos / f"{name}.mp4", list(seq.frames()), fps=15)
+    cam = tmp_path / "camera.yaml"
+    cam.write_text("width: 64\nheight: 64\neye: [2.1, -1.8, 1.9]\ntarget: [0.4, 0.0, 1.0]\nfov_deg: 55\n")
+    out = tmp_path / "r"
+    assert evaluate.main(["report", "--routes", "pose:synthetic:retarget", "--estimator-checkpoint",
+                          str(tiny_estimator), "--camera", str(cam), "--demos", str(videos), "--out", str(out),
+                          "--quiet"]) == 0
+    made = sorted(p.name for p in (out / "videos").glob("*.mp4"))
+    assert len(made) == 2 and len(set(made)) == 2, made
+
+
+def test_11_a_report_of_pose_routes_alone_runs_without_a_judge(tiny_demos, tiny_estimator, tmp_path):
+    out = tmp_path / "r"
+    assert evaluate.main(["report", "--routes", "pose:synthetic:retarget", "--estimator-checkpoint",
+                          str(tiny_estimator), "--demos", str(tiny_demos), "--out", str(out), "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["judge"] is None and "no judge" in json.dumps(metrics["notes"])
+    (route,) = metrics["models"]
+    assert route["metrics"]["ee_error_cm_median"] is not None and "replay_success" in route["metrics"]
+
+
+def test_read_trajectory_takes_a_slowed_trajectorys_own_rate(tmp_path):
+    """A trajectory conversion slowed 100x from 15 fps (0.15 frames/s) is still a trajectory."""
+    path = _trajectory(tmp_path / "t", np.zeros((3, 6)), fps=0.15)
+    assert read_trajectory(path)["fps"] == pytest.approx(0.15)
