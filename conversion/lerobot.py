@@ -43,6 +43,7 @@ from tqdm import tqdm
 
 from conversion import outputs
 from datasets import format as fmt
+from datasets.output_lock import output_lock
 from datasets.video import read_video, write_video
 
 CODEBASE_VERSION = "v3.0"
@@ -97,7 +98,8 @@ def read_episode(folder: Path) -> Episode:
 
 
 def converted_folders(converted: Path) -> list[Path]:
-    """The demo folders of a convert.py output, in its index.json's order (else every folder with a trajectory)."""
+    """The demo folders of a convert.py output, in its index.json's order (else every folder with a trajectory);
+    each one inside `converted` (a symlink out of it is refused, as convert.py refuses one on output)."""
     index = converted / "index.json"
     if index.is_file():
         entries = fmt.read_json(index, "index").get("sequences", [])
@@ -107,6 +109,8 @@ def converted_folders(converted: Path) -> list[Path]:
     if not folders:
         raise ExportError(f"{converted}: expected convert.py's output (an index.json, or folders holding "
                           "trajectory.json), found none")
+    for f in folders:
+        fmt.inside(f, converted, f"{converted}: the converted demo '{f.name}'")
     return folders
 
 
@@ -187,7 +191,9 @@ def export(converted: Path, out: Path, task: str = "pick up the block and place 
     if fps is not None and not (np.isfinite(fps) and fps > 0):
         raise ExportError(f"--fps must be a positive frame rate, found {fps}")
     check_out(out)
-    episodes = [read_episode(f) for f in converted_folders(converted)]
+    # A convert.py still writing `converted` holds its lock: read only what is whole (refused while it runs).
+    with output_lock(converted, "a LeRobot export reading it"):
+        episodes = [read_episode(f) for f in converted_folders(converted)]
     names = [*episodes[0].names, outputs.GRIPPER]
     for ep in episodes[1:]:
         if [*ep.names, outputs.GRIPPER] != names:

@@ -193,6 +193,17 @@ def _write_videos(folder: Path, seq: Sequence, out: RouteOutput, traj: Trajector
 
 
 def write_index(out: Path, results: list[dict]) -> Path:
+    """OUT/index.json: this run's sequences, after the earlier runs' whose folders are still there (two runs into
+    one --out list both; a sequence converted again is listed once, as this run wrote it)."""
     path = Path(out) / "index.json"
-    fmt.write_json_atomic(path, {"sequences": results})
+    mine = {r["name"] for r in results}
+    kept = []
+    if path.is_file():
+        try:
+            earlier = fmt.read_json(path, "index").get("sequences") or []
+        except fmt.DatasetFormatError:
+            earlier = []  # an unreadable index is rebuilt from this run
+        kept = [e for e in earlier if isinstance(e, dict) and isinstance(e.get("name"), str)
+                and e["name"] not in mine and (Path(out) / e["name"] / "trajectory.json").is_file()]
+    fmt.write_json_atomic(path, {"sequences": kept + results})
     return path

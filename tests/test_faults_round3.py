@@ -1,7 +1,9 @@
 """Fault injection, third round (issue 47): the items fixed so far, each made for real and failing on main 365a255.
 
-Fixed here: 1 (the speed check on the moves the robot executes), 4 (frame rates and counts unchecked, a resume past
-the run's end), 7 (report names that collide), 11 (a report of pose routes alone needs no judge). The speed check's
+Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json
+keeps earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 4
+(frame rates and counts unchecked, a resume past the run's end), 7 (report names that collide), 11 (a report of pose
+routes alone needs no judge). The speed check's
 own tests (a period-2 oscillation, a single spike) are in tests/conversion/test_postprocess.py.
 """
 
@@ -133,3 +135,40 @@ def test_read_trajectory_takes_a_slowed_trajectorys_own_rate(tmp_path):
     """A trajectory conversion slowed 100x from 15 fps (0.15 frames/s) is still a trajectory."""
     path = _trajectory(tmp_path / "t", np.zeros((3, 6)), fps=0.15)
     assert read_trajectory(path)["fps"] == pytest.approx(0.15)
+
+
+def _convert_demos(tiny_joint, tiny_demos, out, split):
+    assert convert.main(["--checkpoint", str(tiny_joint), "--input", str(tiny_demos), "--split", split, "--out",
+                         str(out), "--quiet"]) == 0
+
+
+def test_2_two_conversions_into_one_out_are_both_listed_and_exported(tiny_joint, tiny_demos, tmp_path):
+    from conversion.__main__ import main as conversion_main
+
+    out = tmp_path / "out"
+    _convert_demos(tiny_joint, tiny_demos, out, "train")
+    _convert_demos(tiny_joint, tiny_demos, out, "test")
+    listed = [s["name"] for s in json.loads((out / "index.json").read_text())["sequences"]]
+    assert sorted(listed) == sorted(d.name for d in out.iterdir() if d.is_dir()) and len(listed) == 2
+    _convert_demos(tiny_joint, tiny_demos, out, "test")  # again: listed once
+    assert len(json.loads((out / "index.json").read_text())["sequences"]) == 2
+    assert conversion_main(["lerobot", str(out), "--out", str(tmp_path / "ds"), "--quiet"]) == 0
+    assert json.loads((tmp_path / "ds/meta/info.json").read_text())["total_episodes"] == 2
+
+
+def test_2_an_export_waits_for_no_conversion_and_reads_nothing_outside(tiny_joint, tiny_demos, tmp_path, capsys):
+    import shutil
+
+    from conversion.__main__ import main as conversion_main
+    from datasets.output_lock import output_lock
+
+    out = tmp_path / "out"
+    _convert_demos(tiny_joint, tiny_demos, out, "test")
+    with output_lock(out, "convert.py"):  # a conversion still writing it
+        assert conversion_main(["lerobot", str(out), "--out", str(tmp_path / "ds"), "--quiet"]) == 2
+    assert "convert.py" in capsys.readouterr().err and not (tmp_path / "ds").exists()
+    name = json.loads((out / "index.json").read_text())["sequences"][0]["name"]
+    shutil.move(out / name, tmp_path / "elsewhere")
+    (out / name).symlink_to(tmp_path / "elsewhere")  # a demo folder that is a symlink out of the output
+    assert conversion_main(["lerobot", str(out), "--out", str(tmp_path / "ds"), "--quiet"]) == 2
+    assert "outside" in capsys.readouterr().err and not (tmp_path / "ds").exists()
