@@ -87,9 +87,14 @@ def read_episode(folder: Path) -> Episode:
     traj = outputs.read_trajectory(path)  # checks the kind, the format version and that every angle is finite
     meta = traj["meta"]
     t = np.asarray(meta.get("time_s") or [], float)
-    if len(t) != len(traj["q"]) or np.any(np.diff(t) <= 0):
-        raise ExportError(f"{path}: expected one increasing time stamp per frame (time_s), found {len(t)} for "
+    if len(t) != len(traj["q"]):
+        raise ExportError(f"{path}: expected one time stamp per frame (time_s), found {len(t)} for "
                           f"{len(traj['q'])} frames")
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if len(back):
+        i = int(back[0]) + 1
+        raise ExportError(f"{path}: expected time stamps (time_s) that increase from frame to frame, found "
+                          f"{t[i]:g} s at frame {i} after {t[i - 1]:g} s at frame {i - 1}")
     if traj["gripper"] is None:
         raise ExportError(f"{path}: no gripper state (a trajectory of format version {meta.get('format_version')}, "
                           "written before conversion gave one); convert the demo again")

@@ -213,10 +213,20 @@ def _matrix(data: dict, key: str, shape: tuple[int, int], path: Path) -> np.ndar
     except (TypeError, ValueError) as exc:
         raise CalibrationError(f"{path}: '{key}' must be a {shape[0]}x{shape[1]} matrix of numbers, found "
                                f"{data[key]!r}") from exc
-    if m.shape != shape or not np.isfinite(m).all():
+    if m.shape != shape:
         raise CalibrationError(f"{path}: '{key}' must be a finite {shape[0]}x{shape[1]} matrix, found shape "
                                f"{list(m.shape)}")
+    _finite(m, key, path)
     return m
+
+
+def _finite(values: np.ndarray, key: str, path: Path) -> None:
+    """A CalibrationError naming the first value of `values` that is NaN or infinite, where one is."""
+    bad = np.argwhere(~np.isfinite(values))
+    if len(bad):
+        at = tuple(int(i) for i in bad[0])
+        raise CalibrationError(f"{path}: '{key}' must hold finite numbers, found {values[at]} at "
+                               f"{list(at) if len(at) > 1 else at[0]} ({len(bad)} such value(s) in all)")
 
 
 def _vector(data: dict, key: str, n: int, path: Path) -> np.ndarray:
@@ -245,7 +255,18 @@ class _PlainLoader(yaml.SafeLoader):
 
 
 def _opencv_file(path: Path) -> dict:
-    """An OpenCV `cv2.FileStorage` calibration (`%YAML:1.0`, `!!opencv-matrix`) as this module's keys."""
+    """An OpenCV `cv2.FileStorage` calibration (`%YAML:1.0`, `!!opencv-matrix`) as this module's keys; what OpenCV
+    cannot parse (a file cut short, a matrix whose data does not fill its rows and cols) is a CalibrationError."""
+    try:
+        return _read_opencv(path)
+    except cv2.error as exc:
+        said = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        raise CalibrationError(f"{path}: OpenCV cannot read this calibration file ({said}); expected a whole "
+                               "cv2.FileStorage YAML with camera_matrix as an !!opencv-matrix of rows x cols numbers"
+                               ) from exc
+
+
+def _read_opencv(path: Path) -> dict:
     fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     try:
         if not fs.isOpened():
@@ -262,7 +283,11 @@ def _opencv_file(path: Path) -> dict:
         for key, names in (("width", ("image_width", "width")), ("height", ("image_height", "height"))):
             n = node(*names)
             if n is not None:
-                out[key] = int(n.real())
+                value = n.real()
+                if not (n.isInt() or n.isReal()) or not float(value).is_integer():
+                    shown = n.string() if n.isString() else value
+                    raise CalibrationError(f"{path}: '{names[0]}' must be a whole number of pixels, found {shown!r}")
+                out[key] = int(value)
         for key, names in (("K", ("camera_matrix", "K", "M1")), ("distortion", ("distortion_coefficients", "D1")),
                            ("camera_T_world", ("camera_T_world",)), ("world_T_camera", ("world_T_camera",))):
             n = node(*names)
@@ -400,8 +425,10 @@ def from_file(path: str | Path) -> Calibration:
                                    f"{d!r}") from exc
         if len(d) == 0 or not any(d):
             d = np.zeros(0)
-        elif d.size not in DISTORTION_SIZES or not np.isfinite(d).all():
+        elif d.size not in DISTORTION_SIZES:
             raise CalibrationError(f"{path}: 'distortion' must be {DISTORTION_SIZES[0]}, 5, 8, 12 or 14 finite "
                                    f"numbers (k1, k2, p1, p2, k3, ...), found {d.size}")
+        else:
+            _finite(d, "distortion", path)
         dist = tuple(float(v) for v in d)
     return Calibration(K, T, width, height, stand, str(path), dist)

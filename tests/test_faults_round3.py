@@ -2,14 +2,16 @@
 
 Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json
 keeps earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 4
-(frame rates and counts unchecked, a resume past the run's end), 7 (report names that collide), 11 (a report of pose
-routes alone needs no judge). The speed check's
+(frame rates and counts unchecked, a resume past the run's end), 5 (OpenCV camera files that crashed), 7 (report
+names that collide), 8 (in part: NaN in K or the distortion, time stamps going back), 11 (a report of pose routes
+alone needs no judge). The speed check's
 own tests (a period-2 oscillation, a single spike) are in tests/conversion/test_postprocess.py.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import struct
 import subprocess
 import sys
@@ -172,3 +174,61 @@ def test_2_an_export_waits_for_no_conversion_and_reads_nothing_outside(tiny_join
     (out / name).symlink_to(tmp_path / "elsewhere")  # a demo folder that is a symlink out of the output
     assert conversion_main(["lerobot", str(out), "--out", str(tmp_path / "ds"), "--quiet"]) == 2
     assert "outside" in capsys.readouterr().err and not (tmp_path / "ds").exists()
+
+
+OPENCV_CAMERA = """%YAML:1.0
+---
+image_width: 640
+image_height: 480
+camera_matrix: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]
+distortion_coefficients: !!opencv-matrix
+   rows: 1
+   cols: 5
+   dt: d
+   data: [ 0.1, 0., 0., 0., 0. ]
+camera_T_world: !!opencv-matrix
+   rows: 4
+   cols: 4
+   dt: d
+   data: [ 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 2., 0., 0., 0., 1. ]
+"""
+
+
+@pytest.mark.parametrize("edit,said", [
+    (lambda t: t.replace("data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]", "data: [ 1., 2. ]"),
+     "OpenCV cannot read this calibration file"),
+    (lambda t: t[:120], "OpenCV cannot read this calibration file"),
+    (lambda t: t.replace("image_width: 640", "image_width: abc"), "'image_width' must be a whole number of pixels, "
+     "found 'abc'"),
+    (lambda t: t.replace("image_width: 640", "image_width: 127.9"), "found 127.9"),
+    (lambda t: t.replace("500., 0., 320.", ".nan, 0., 320."), "'K' must hold finite numbers, found nan at [0, 0]"),
+    (lambda t: t.replace("0.1, 0., 0.", ".nan, 0., 0."), "'distortion' must hold finite numbers, found nan at 0")])
+def test_5_8_opencv_camera_files_that_crashed_or_misled(tmp_path, edit, said):
+    from datasets import camera_file
+
+    assert camera_file.from_file(_write(tmp_path / "ok.yml", OPENCV_CAMERA)).width == 640
+    with pytest.raises(camera_file.CalibrationError, match=re.escape(said)) as err:
+        camera_file.from_file(_write(tmp_path / "cam.yml", edit(OPENCV_CAMERA)))
+    assert str(tmp_path / "cam.yml") in str(err.value)
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def test_8_time_stamps_going_back_are_named_in_the_export(tiny_joint, tiny_demos, tmp_path, capsys):
+    from conversion.__main__ import main as conversion_main
+
+    out = tmp_path / "out"
+    _convert_demos(tiny_joint, tiny_demos, out, "test")
+    path = next(out.glob("*/trajectory.json"))
+    body = json.loads(path.read_text())
+    body["time_s"][5] = body["time_s"][4]
+    path.write_text(json.dumps(body))
+    assert conversion_main(["lerobot", str(out), "--out", str(tmp_path / "ds"), "--quiet"]) == 2
+    assert "that increase from frame to frame" in capsys.readouterr().err
