@@ -176,9 +176,16 @@ def _open_inputs(cmd: ConvertCommand) -> list:
     return seqs
 
 
+# What the body mapping gives, said with every conversion that uses it (and in the report).
+BODY_MAPPING_SAYS = ("body mapping: the motion's shape in the robot's workspace (the hand relative to the person's "
+                     "shoulder, fitted into the table's workspace), not the hand's place in the room")
+
+
 def _convert(cmd: ConvertCommand, built: routes.BuiltRoute) -> int:
     results = []
     route = built.route
+    if getattr(route, "mapping", None) == "body":
+        print(BODY_MAPPING_SAYS, file=sys.stderr)
     try:
         for seq in tqdm(built.sequences, desc="sequences", unit="seq", disable=cmd.quiet or len(built.sequences) == 1):
             r = convert_sequence(route, seq, cmd.out / seq.name, cmd.settings, built.stage, built.scene)
@@ -211,9 +218,8 @@ DIAGNOSES = {
                    "(python -m camera calibrate --images ... --board-image ... --board-origin X,Y,Z) and set "
                    "stand_position to where the person stands, or map the hand relative to the person's shoulder "
                    "with no camera: --mapping body",
-    "unreachable/body": "the hand, scaled to the robot's reach from the person's shoulder, is outside the UR10's "
-                        "reach in most frames: an arm held out to the side, raised or behind the body has no "
-                        "tabletop pose; the body mapping suits a person reaching forward and down, as at a table",
+    "unreachable/body": "the hand's motion, fitted into the robot's workspace, is still outside the UR10's reach in "
+                        "most frames even moved towards the workspace's centre: check the robot's scene (--scene)",
     "no_person": "no person was found in most frames: the person may be too small or cut off in the frame, or the "
                  "estimator is the synthetic one on a real video (use --estimator mediapipe)",
 }

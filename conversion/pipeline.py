@@ -90,7 +90,7 @@ def convert_sequence(route: Route, seq: Sequence, out: Path, opts: ConvertOption
                                    route.joint_names, opts.post)
 
             traj = repost(res.radians)
-            traj.flags.update(res.flags)
+            traj.add_flags(res.flags)
             timings["postprocess_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()
             demo = demonstrate(res, traj, seq.frames, stage, getattr(route, "camera", None), fps, repost, opts.demo)

@@ -19,7 +19,15 @@ import numpy as np
 
 from conversion.route import RouteOutput
 from pose.estimators import Landmarks, load_estimator
-from pose.mapping import CycleAEMapping, body_targets, builtin_cycleae, fill_missing, retarget
+from pose.mapping import (
+    CycleAEMapping,
+    body_targets,
+    builtin_cycleae,
+    fill_missing,
+    reach_into,
+    retarget,
+    task_workspace,
+)
 from sim.skeleton import KEYPOINTS
 
 # Skeleton edges drawn on the input frames (KEYPOINTS names).
@@ -60,10 +68,6 @@ class PoseRoute:
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         return self.stage.task_limits
 
-    @property
-    def camera(self):
-        """The camera the object is looked for with (conversion/demonstration.py): the route's calibration."""
-        return self.calib
 
     @property
     def name(self) -> str:
@@ -80,16 +84,41 @@ class PoseRoute:
 
     # -- inference -------------------------------------------------------------------------------------------
     def landmarks(self, seq) -> Landmarks:
+        if self.mapping == "body" and self.estimator.name == "mediapipe":
+            # body-centred keypoints need no camera pose; a lens's distortion is taken out first
+            return self.estimator.estimate(self._undistorted(seq.frames()), None)
         return self.estimator.estimate(seq.frames(), self.calib)
+
+    def _undistorted(self, frames):
+        """The frames as an ideal pinhole camera would film them, where the camera file gives a distortion."""
+        if self.calib is None or not any(self.calib.distortion):
+            yield from frames
+            return
+        for frame in frames:
+            c = self.calib.for_image(frame.shape[1], frame.shape[0])
+            yield cv2.undistort(frame, c.K, np.asarray(c.distortion, float))
+
+    @property
+    def camera(self):
+        """The camera the object is looked for with (conversion/demonstration.py): the route's calibration where it
+        places the camera in the robot's frame; none for the body mapping, which gives the motion's shape in the
+        robot's workspace, not the hand's place in the room."""
+        if self.mapping == "body" or self.calib is None or not self.calib.posed:
+            return None
+        return self.calib
 
     def joints_from(self, lm: Landmarks, source: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """(joints [N, dof] radians, flags) from landmarks."""
-        world, no_person = fill_missing(lm, source, "body" if self.mapping == "body" else "world")
-        if self.mapping == "body":  # the hand as targets in the robot's world, through the same IK
-            targets = body_targets(world, self.stage.base_pose()[:3, 3])
-            world = np.zeros_like(world)
-            world[:, KEYPOINTS.index("right_hand")] = targets
-            q, unreachable = retarget(world, self.stage)
+        # The body mapping reads any rigid, metric keypoints: MediaPipe's body-centred ones, else the world's (the
+        # synthetic estimator's, whose camera puts them in the room)
+        key = "body" if self.mapping == "body" and lm.body is not None else "world"
+        world, no_person = fill_missing(lm, source, key)
+        if self.mapping == "body":  # the hand's motion fitted into the robot's workspace, through the same IK
+            cfg = self.stage.cfg
+            targets, clamped = body_targets(world, cfg.scene, cfg.motion)
+            lo, hi = task_workspace(cfg.scene, cfg.motion)
+            q, moved, unreachable = reach_into(targets, self.stage, (lo + hi) / 2)
+            return q, {"no_person": no_person, "unreachable": unreachable, "clamped": clamped | moved}
         elif self.mapping == "retarget":
             q, unreachable = retarget(world, self.stage)
         else:

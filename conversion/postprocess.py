@@ -92,6 +92,13 @@ class Trajectory:
     max_acceleration: np.ndarray | None = None
     raw: np.ndarray | None = None  # [N, dof] radians before smoothing and clamping (after unwrapping)
 
+    def add_flags(self, flags: dict[str, np.ndarray]) -> None:
+        """A route's per-frame flags, or-ed into those post-processing raised (a route's `clamped`, the body
+        mapping's target moved into the workspace, joins post-processing's joint-limit one)."""
+        for name, value in flags.items():
+            value = np.asarray(value, bool)
+            self.flags[name] = self.flags[name] | value if name in self.flags else value.copy()
+
     def frame_flags(self) -> list[list[str]]:
         return [[f for f in FLAGS if f in self.flags and self.flags[f][i]] for i in range(len(self.q))]
 

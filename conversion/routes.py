@@ -111,8 +111,8 @@ def camera_for(spec: RouteSpec, inputs: Path | None) -> calibration.Calibration 
     """The pose route's camera: the camera file, else the demos dataset's manifest; none for the body mapping,
     which needs none; else a CalibrationError saying what to give."""
     is_demos = inputs is not None and (Path(inputs) / fmt.MANIFEST).is_file()
-    if spec.camera is not None:
-        return calibration.from_file(spec.camera)
+    if spec.camera is not None:  # the body mapping needs no pose: intrinsics alone undistort its frames
+        return calibration.from_file(spec.camera, need_pose=spec.mapping != "body")
     if is_demos:
         return calibration.from_manifest(inputs)
     if spec.mapping == "body":
@@ -169,9 +169,6 @@ def _pose(spec: RouteSpec, inputs: Path | None, open_inputs, stage: RobotStage |
                                        f"'{spec.robot}'")
     estimator = spec.estimator
     body = spec.mapping == "body"
-    if body and estimator == "synthetic":
-        raise EstimatorError("--mapping body reads MediaPipe's body-centred landmarks: use --estimator mediapipe "
-                             "(or auto)")
     if estimator == "auto" and body:
         estimator = "mediapipe"
     elif estimator == "auto":  # the synthetic estimator where it knows the camera, else MediaPipe

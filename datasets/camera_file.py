@@ -73,6 +73,7 @@ class Calibration:
     stand_position: tuple[float, float] = (0.0, 0.0)
     source: str = ""
     distortion: tuple[float, ...] = ()  # OpenCV's (k1, k2, p1, p2[, k3, ...]); () for none
+    posed: bool = True  # False: intrinsics only (`from_file(..., need_pose=False)`); camera_T_world is a placeholder
 
     def for_image(self, width: int, height: int) -> Calibration:
         """The same camera for frames resized to `width` x `height` (the aspect ratio must be the file's)."""
@@ -85,7 +86,7 @@ class Calibration:
         s = np.diag([width / self.width, height / self.height, 1.0])
         # distortion acts on normalised coordinates, which resizing the image does not change
         return Calibration(s @ self.K, self.camera_T_world, width, height, self.stand_position, self.source,
-                           self.distortion)
+                           self.distortion, self.posed)
 
     @property
     def eye(self) -> np.ndarray:
@@ -331,8 +332,10 @@ def _ros_camera_info(data: dict, path: Path) -> dict:
     return out
 
 
-def from_file(path: str | Path) -> Calibration:
-    """A camera file in any of the forms of the module docstring."""
+def from_file(path: str | Path, need_pose: bool = True) -> Calibration:
+    """A camera file in any of the forms of the module docstring. `need_pose` False: a file of intrinsics only
+    (an OpenCV or ROS calibration) is taken too, for what needs no camera pose (the body mapping's undistortion);
+    its Calibration says `posed=False`."""
     path = Path(path)
     if not path.is_file():
         raise CalibrationError(f"{path}: expected a camera file (YAML or JSON), found nothing")
@@ -377,6 +380,7 @@ def from_file(path: str | Path) -> Calibration:
     width, height = data["width"], data["height"]
     stand = tuple(_vector(data, "stand_position", 2, path)) if "stand_position" in data else (0.0, 0.0)
     has_look, has_mat = bool(_LOOK_AT & set(data)), bool(_MATRIX & set(data))
+    placeholder = False
     if has_look == has_mat:
         raise CalibrationError(f"{path}: give the camera either as eye/target/fov_deg or as K with camera_T_world "
                                f"(or world_T_camera), found {'both' if has_look else 'neither'}")
@@ -394,7 +398,11 @@ def from_file(path: str | Path) -> Calibration:
             raise CalibrationError(f"{path}: 'eye' and 'target' must differ and the view must not be along 'up'")
         K, T = look_at(eye, target, up, float(fov), width, height)
     else:
-        if "K" in data and not ({"camera_T_world", "world_T_camera"} & set(data)):
+        posed = bool({"camera_T_world", "world_T_camera"} & set(data))
+        if "K" in data and not posed and not need_pose:
+            data = {**data, "camera_T_world": np.eye(4).tolist()}  # a placeholder: `posed` says so
+            placeholder = True
+        elif "K" in data and not posed:
             raise CalibrationError(f"{path}: holds the camera's intrinsics (K) but not where it is in the robot's "
                                    "frame: add exactly one of camera_T_world and world_T_camera (and stand_position), "
                                    "or make the file with `python -m camera calibrate ... --board-image PHOTO "
@@ -431,4 +439,4 @@ def from_file(path: str | Path) -> Calibration:
         else:
             _finite(d, "distortion", path)
         dist = tuple(float(v) for v in d)
-    return Calibration(K, T, width, height, stand, str(path), dist)
+    return Calibration(K, T, width, height, stand, str(path), dist, not placeholder)

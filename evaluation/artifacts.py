@@ -195,7 +195,7 @@ def _score_trajectory(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: Con
     stage, size = ctx.stage, ctx.size
     traj = postprocess(out.radians, demo.fps, route.joint_limits, stage.robot_limits, stage.max_velocity,
                        route.joint_names, PostprocessConfig(timing="flag"))
-    traj.flags.update(out.flags)
+    traj.add_flags(out.flags)
     traj.flags.update(stage.collision_flags(traj.q, 0.0))
     r.q = traj.q
     rendered, masks = zip(*stage.render_with_masks(traj.q), strict=True)
@@ -236,7 +236,7 @@ def _score_demonstration(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: 
                            route.joint_names, PostprocessConfig())
 
     traj = repost(out.radians)
-    traj.flags.update(out.flags)
+    traj.add_flags(out.flags)
     shown = demonstrate(out, traj, lambda: iter(demo.frames), stage, getattr(route, "camera", None), demo.fps, repost)
     truth = demo.truth
     score = grip.event_f1(shown.gripper.events, grip.from_phases(truth["phase"], truth["hand_position"]).events)

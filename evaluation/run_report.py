@@ -136,6 +136,11 @@ def run(specs: list[str], demos_path: Path, out: Path, opts: ReportOptions) -> P
     size = max((m.preprocess.crop_size for _, m in models), default=64)
     with RobotStage(rcfg) as stage:
         built = [(name, build(spec, demos_path, stage=stage, quiet=True).route) for name, spec in routes]
+        for name, spec in routes:
+            if spec.mapping == "body":  # its centimetres to the hand measure a shape fitted elsewhere
+                notes[f"body {name}"] = (f"{name}: the body mapping gives the motion's shape in the robot's workspace, "
+                                         "not the hand's place in the room; its TCP-to-hand error is not a miss of "
+                                         "the hand's place")
         ctx = make_context(stage, judge, size, robot_dir, demos)
         entries = []
         for name, m in models:

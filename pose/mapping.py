@@ -6,6 +6,10 @@
   target below the block's centre over the table is raised to it (the palm is never lower when it holds the block;
   lower would drive the gripper into the table). A frame whose target has no collision-free solution holds the
   last one and is flagged `unreachable`.
+- `body` (no camera): the right hand relative to the right shoulder in the person's own frame, its motion fitted
+  into the robot's task workspace (`body_targets`: shape kept, lowest reach on the table, scaled down only to fit);
+  a target the arm cannot reach is moved towards the workspace's centre until it can (`reach_into`). Frames moved
+  are flagged `clamped`: the mapping gives the motion's shape in the robot's workspace, not the hand's place.
 - `cycleae` (the CycleAutoencoder paper): the keypoints become the paper's human representation (unit vectors
   from the torso to both arms' shoulders, elbows and hands, pose_mapping/pairs.py) and a CycleAutoencoder
   trained on paired poses maps them to joint quaternions. The model is trained on the built-in pose pairs in
@@ -34,12 +38,10 @@ from robot.ur_ik import follow_path
 from sim.skeleton import KEYPOINTS
 
 MAPPINGS = ("retarget", "cycleae", "body")
-# --mapping body: the person's right hand relative to the right shoulder, in the person's own frame (forward, left,
-# up), scaled so that a whole arm measures BODY_REACH metres, from an anchor BODY_ANCHOR above the robot's base:
-# a person reaching forward and down to a table reaches the robot's tabletop workspace (x 0.4-1.2 m), within the
-# UR10's 1.3 m, with no camera file.
-BODY_REACH = 1.0
-BODY_ANCHOR = 0.55
+# --mapping body (`body_targets`): the person's right hand relative to their right shoulder, in their own frame
+# (forward, left, up) and in metres (MediaPipe's world landmarks are metric), fitted into the robot's task workspace.
+# BODY_PERCENTILES: the range of the video's hand motion, robust to a few wild frames.
+BODY_PERCENTILES = (2.0, 98.0)
 HAND = KEYPOINTS.index("right_hand")
 CAE_MODE = "cycleae"
 
@@ -84,28 +86,87 @@ def retarget(world: np.ndarray, stage) -> tuple[np.ndarray, np.ndarray]:
     return ik.joints, ~ik.reachable
 
 
-def body_targets(body: np.ndarray, base: np.ndarray) -> np.ndarray:
-    """World TCP targets [N, 3] from keypoints in any metric, rigid frame [N, K, 3] (`--mapping body`): the right
-    hand relative to the right shoulder in the person's frame (left: shoulder to shoulder; up: chest to the
-    shoulders' middle; forward: left x up), scaled from the person's arm (its median length over the video) to
-    BODY_REACH, added to BODY_ANCHOR metres above the robot's base position `base` [3], the person's forward along
-    the robot's +x (the table), left along +y, up along +z."""
-    k = {n: body[:, KEYPOINTS.index(n)] for n in ("left_shoulder", "right_shoulder", "torso", "right_elbow",
+def body_frame(body: np.ndarray) -> np.ndarray:
+    """The right hand [N, 3] in the person's own frame (forward, left, up; metres) from keypoints in any metric,
+    rigid frame [N, K, 3]: left is shoulder to shoulder, up chest to head, forward left x up (their medians over the
+    first fifth of the video, where a demonstration starts at rest), and the origin their right shoulder's median.
+    One frame for the whole video, not one per frame: a
+    person leaning and turning into a reach moves the hand through the room, and a frame that turned with the trunk
+    would take that motion out (a per-frame frame put the synthetic estimator's hands 20 cm from their path's shape,
+    the video's own 2-3; bench/body_mapping.py). A right arm shorter than 0.2 m is refused (no person's)."""
+    k = {n: body[:, KEYPOINTS.index(n)] for n in ("head", "left_shoulder", "right_shoulder", "torso", "right_elbow",
                                                    "right_hand")}
     left = k["left_shoulder"] - k["right_shoulder"]
-    up = 0.5 * (k["left_shoulder"] + k["right_shoulder"]) - k["torso"]
+    # up: chest to head (the chest sits level with the shoulders in the renderer's skeleton, a quarter of the way
+    # down to the hips in MediaPipe's: shoulders minus chest points up in one and nowhere in the other)
+    up = k["head"] - k["torso"]
     up /= np.linalg.norm(up, axis=1, keepdims=True)
     left -= np.sum(left * up, axis=1, keepdims=True) * up
     left /= np.linalg.norm(left, axis=1, keepdims=True)
-    fwd = np.cross(left, up)
-    rel = k["right_hand"] - k["right_shoulder"]
-    local = np.stack([np.sum(rel * a, axis=1) for a in (fwd, left, up)], axis=1)
     arm = np.median(np.linalg.norm(k["right_elbow"] - k["right_shoulder"], axis=1)
                     + np.linalg.norm(k["right_hand"] - k["right_elbow"], axis=1))
     if not np.isfinite(arm) or arm < 0.2:
         raise EstimatorError(f"the person's right arm measures {arm:.2f} m (shoulder to elbow to palm); expected a "
                              "person's (0.5-0.8 m)")
-    return np.asarray(base, float) + [0.0, 0.0, BODY_ANCHOR] + local * (BODY_REACH / arm)
+    # The frame of the video's start, where a demonstration stands at rest: a person leaning into a reach tilts
+    # the chest-to-head line by up to 45 degrees, and a median over the whole video tilts the frame with it.
+    rest = slice(0, max(1, len(up) // 5))
+    up_m = np.median(up[rest], axis=0)
+    up_m /= np.linalg.norm(up_m)
+    left_m = np.median(left[rest], axis=0)
+    left_m -= left_m.dot(up_m) * up_m
+    left_m /= np.linalg.norm(left_m)
+    axes = np.stack([np.cross(left_m, up_m), left_m, up_m], axis=1)  # columns: forward, left, up
+    return (k["right_hand"] - np.median(k["right_shoulder"], axis=0)) @ axes
+
+
+def task_workspace(scene, motion) -> tuple[np.ndarray, np.ndarray]:
+    """(lower [3], upper [3]) of the robot's task workspace: the box its workspace renders draw the TCP in
+    (`motion.workspace_box`, sim/config.py), from a grasp's height over the table top (`above_table`'s floor) up."""
+    box = np.asarray(motion.workspace_box, float)
+    lo, hi = box[:, 0].copy(), box[:, 1].copy()
+    lo[2] = scene.table_height + scene.block_size / 2
+    return lo, np.maximum(hi, lo + 0.05)
+
+
+def body_targets(body: np.ndarray, scene, motion) -> tuple[np.ndarray, np.ndarray]:
+    """(World TCP targets [N, 3], [N] bool clamped) from keypoints [N, K, 3] (`--mapping body`; `scene`, `motion`:
+    the render config's). The hand's motion relative to the shoulder (`body_frame`), in metres, is fitted into the
+    task workspace (`task_workspace`) without changing its shape: its range over the video (`BODY_PERCENTILES`) is
+    centred on the workspace across the table, its lowest reach put on the grasp height over the table top, and the
+    whole scaled down (never up) by the one factor that makes the range fit. The person's forward is the robot's +x
+    (the table), their left +y, up +z. A frame outside the workspace (beyond the range) is moved onto its border
+    and flagged `clamped`."""
+    local = body_frame(body)
+    lo, hi = task_workspace(scene, motion)
+    a, b = np.percentile(local, BODY_PERCENTILES, axis=0)
+    extent = np.maximum(b - a, 1e-3)
+    s = float(min(1.0, *((hi - lo) / extent)))  # metres to metres: the motion's own size where it fits
+    anchor = np.array([(lo[0] + hi[0]) / 2 - s * (a[0] + b[0]) / 2, (lo[1] + hi[1]) / 2 - s * (a[1] + b[1]) / 2,
+                       lo[2] - s * a[2]])
+    targets = anchor + s * local
+    inside = np.clip(targets, lo, hi)
+    return inside, np.any(np.abs(inside - targets) > 1e-3, axis=1)
+
+
+def reach_into(targets: np.ndarray, stage, toward: np.ndarray, tries: int = 8) -> tuple[np.ndarray, np.ndarray,
+                                                                                         np.ndarray]:
+    """Joints [N, dof] for TCP targets [N, 3] through the IK (tool down, clear of the table); a target the arm
+    cannot reach is moved towards `toward` (the workspace's centre) by eighths until it can. Returns (joints, [N]
+    moved, [N] still unreachable after `tries`)."""
+    robot = stage.scene
+    targets = above_table(targets, stage.cfg.scene)
+    start = targets.copy()
+    moved = np.zeros(len(targets), bool)
+    for k in range(tries + 1):
+        ik = follow_path(targets, robot.base_pose_matrix(), robot.joint_space, robot.spec.gripper_length,
+                         robot.in_collision)
+        bad = ~ik.reachable
+        if not bad.any() or k == tries:
+            return ik.joints, moved, bad
+        targets[bad] = start[bad] + (k + 1) / tries * (np.asarray(toward, float) - start[bad])
+        moved |= bad
+    return ik.joints, moved, bad
 
 
 class CycleAEMapping:

@@ -135,3 +135,25 @@ def test_the_route_gives_radians_and_its_flags(tiny_estimator, tiny_demos, stage
     lo, hi = route.joint_limits
     np.testing.assert_allclose(lo + res.normalised(route.joint_limits) * (hi - lo), res.radians)
     assert route.identity()["mapping"] == "retarget"
+
+
+def test_the_body_mapping_keeps_the_motions_shape_inside_the_workspace(tiny_demos):
+    """The demonstrator's own keypoints through the body mapping: the hand's path, offset but not turned or
+    scaled (it fits), inside the task workspace, its lowest reach on the grasp height over the table."""
+    from datasets.format import dataset_scene
+    from datasets.human_demos import load_truth, read_manifest
+    from pose.mapping import body_targets, task_workspace
+
+    cfg = dataset_scene(tiny_demos)[0]
+    lo, hi = task_workspace(cfg.scene, cfg.motion)
+    for entry in read_manifest(tiny_demos)["demos"]:
+        truth = load_truth(tiny_demos, entry["name"])
+        targets, clamped = body_targets(truth["keypoints_3d"], cfg.scene, cfg.motion)
+        hand = truth["hand_position"]
+        shape = np.linalg.norm((targets - targets.mean(0)) - (hand - hand.mean(0)), axis=1)
+        # the person leans and turns into reaches and stands a little turned at rest: 5-9 cm here and on the
+        # bench's sets; a frame turned with the trunk, or the chest-to-shoulders up, gave 20 cm and more
+        assert np.median(shape) < 0.10, np.median(shape)
+        assert np.all(targets >= lo - 1e-9) and np.all(targets <= hi + 1e-9)
+        assert abs(np.percentile(targets[:, 2], 2) - lo[2]) < 0.01  # the lowest reaches at the grasp height
+        assert clamped.mean() < 0.1

@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import cv2
-import pytest
 
 import convert
 
@@ -37,18 +36,47 @@ def test_the_body_mapping_needs_no_camera_and_reaches_for_a_person_reaching_forw
     assert "--mapping body" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("mapping", ["retarget", "body"])
-def test_mostly_unreachable_frames_get_a_reason_and_what_to_try(tmp_path, capsys, mapping):
+def test_mostly_unreachable_frames_get_a_reason_and_what_to_try(tmp_path, capsys):
     """The README's look-at camera does not see this footballer from the robot's table: every frame is unreachable,
-    and the warning says why; the body mapping maps an arm raised and held out out of reach, and says that."""
+    and the warning says why and names the body mapping."""
     src = clip(tmp_path, ["messi5.jpg"])
     (tmp_path / "cam.yaml").write_text(README_CAMERA)
-    argv = ["--route", "pose", "--estimator", "mediapipe", "--mapping", mapping, "--input", str(src), "--out",
-            str(tmp_path / "out"), "--videos=false", "--quiet"]
-    assert convert.main(argv + (["--camera", str(tmp_path / "cam.yaml")] if mapping == "retarget" else [])) == 0
+    assert convert.main(["--route", "pose", "--estimator", "mediapipe", "--mapping", "retarget", "--input", str(src),
+                         "--out", str(tmp_path / "out"), "--videos=false", "--quiet", "--camera",
+                         str(tmp_path / "cam.yaml")]) == 0
     err = capsys.readouterr().err
     assert "warning: clip: 4 of 4 frames unreachable" in err
-    if mapping == "retarget":
-        assert "python -m camera calibrate" in err and "--mapping body" in err
-    else:
-        assert "suits a person reaching forward" in err
+    assert "python -m camera calibrate" in err and "--mapping body" in err
+
+
+def test_the_body_mapping_fits_an_arm_held_out_into_the_workspace(tmp_path, capsys):
+    """The footballer's arm, raised and held out, has no tabletop pose of its own: the body mapping fits the motion
+    into the robot's workspace, so every frame is reachable and clear of the table, and says what it gives."""
+    src = clip(tmp_path, ["messi5.jpg"])
+    assert convert.main(["--route", "pose", "--estimator", "mediapipe", "--mapping", "body", "--input", str(src),
+                         "--out", str(tmp_path / "out"), "--videos=false", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "unreachable" not in err and "the motion's shape in the robot's workspace" in err
+    meta = json.loads((tmp_path / "out" / "clip" / "trajectory.json").read_text())
+    assert meta["flag_counts"]["unreachable"] == 0 and meta["flag_counts"]["table_collision"] == 0
+    assert meta["flag_counts"]["self_collision"] == 0
+
+
+def test_an_intrinsics_only_calibration_serves_the_body_mapping_and_is_refused_for_retargeting(tmp_path, capsys):
+    """OpenCV's own calibration of its camera (intrinsics and distortion, no pose): the body mapping takes it and
+    undistorts the frames with it; metric retargeting, which needs the camera's place, still refuses it."""
+    intrinsics = Path(__file__).resolve().parents[1] / "data" / "opencv_left" / "left_intrinsics.yml"
+    folder = tmp_path / "clips" / "clip"
+    folder.mkdir(parents=True)
+    for i, name in enumerate(["basketball1.png", "basketball2.png"] * 3):  # at the calibration's 640 x 480
+        cv2.imwrite(str(folder / f"{i:06d}.png"), cv2.resize(cv2.imread(str(PEOPLE / name)), (640, 480)))
+    out = tmp_path / "out"
+    assert convert.main(["--route", "pose", "--estimator", "mediapipe", "--mapping", "body", "--camera",
+                         str(intrinsics), "--input", str(folder), "--out", str(out), "--videos=false",
+                         "--quiet"]) == 0
+    meta = json.loads((out / "clip" / "trajectory.json").read_text())
+    assert meta["pose_route"]["camera"]["source"] == str(intrinsics)
+    assert meta["flag_counts"]["unreachable"] == 0 and meta["flag_counts"]["no_person"] < 6
+    assert convert.main(["--route", "pose", "--estimator", "mediapipe", "--mapping", "retarget", "--camera",
+                         str(intrinsics), "--input", str(folder), "--out", str(tmp_path / "o2"), "--quiet"]) == 2
+    assert "holds the camera's intrinsics (K) but not where it is" in capsys.readouterr().err
