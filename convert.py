@@ -54,6 +54,7 @@ from conversion.robot import scene_config
 from conversion.routes import DEFAULT_ESTIMATOR, RouteError, RouteSpec
 from datasets import camera_file as calibration
 from datasets import format as fmt
+from datasets.depth import DepthError
 from datasets.format import DatasetFormatError, write_json_atomic
 from datasets.output_lock import OutputLocked, output_lock
 from datasets.sequences import open_sequences
@@ -81,6 +82,8 @@ class ConvertCommand:
     task: str = "pick up the block and place it"
     lerobot_images: str = "render"
     quiet: bool = False
+    depth: str | None = None  # a depth folder or array for the one input, "none" to ignore a demo's depth/
+    depth_scale: float = 0.001
 
 
 def parse(argv: list[str]) -> ConvertCommand:
@@ -108,6 +111,11 @@ def parse(argv: list[str]) -> ConvertCommand:
                    "the table, no collision) and replay.mp4")
     p.add_argument("--block", help="with --replay --physics: the block's start X,Y (metres, robot frame) where the "
                    "trajectory's source demo has no ground truth (default: the trajectory's pick point)")
+    p.add_argument("--depth", help="pose route: depth frames aligned to the input video (a folder of 16-bit PNGs, "
+                   "or an .npy/.npz in metres; datasets/depth.py), lifting each keypoint with the depth at its "
+                   "pixel; a demos dataset's own depth/ is read by itself; 'none' ignores it")
+    p.add_argument("--depth-scale", type=float, default=0.001,
+                   help="metres per unit of the depth PNGs (0.001: millimetres, as RealSense and Azure Kinect save)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--robot", help="the robot the trajectory is for (default: the checkpoint's)")
     p.add_argument("--background", help="joint route, a J_E that reads silhouettes: an image of your camera's empty "
@@ -151,8 +159,12 @@ def parse(argv: list[str]) -> ConvertCommand:
         spec = spec.resolved(opts.images_only, converting=args.input is not None)
     except RouteError as exc:
         p.error(str(exc))
+    if args.depth is not None and (spec.route != "pose" or args.input is None):
+        p.error("--depth lifts the pose route's keypoints: it goes with --route pose --input")
+    if not (np.isfinite(args.depth_scale) and args.depth_scale > 0):
+        p.error(f"--depth-scale: expected metres per depth unit (above 0), found {args.depth_scale}")
     return ConvertCommand(spec, opts, args.out, args.input, args.replay, args.physics, block, args.split,
-                          args.lerobot, args.task, args.lerobot_images, args.quiet)
+                          args.lerobot, args.task, args.lerobot_images, args.quiet, args.depth, args.depth_scale)
 
 
 def convert(cmd: ConvertCommand) -> int:
@@ -171,6 +183,14 @@ def _open_inputs(cmd: ConvertCommand) -> list:
                                  "folder of the same name); rename one")
     for s in seqs:  # each output folder lies inside --out, checked before anything is written or replaced
         fmt.inside(cmd.out / s.name, cmd.out, f"{cmd.input}: the output of input '{s.name}'")
+    if cmd.depth is not None:
+        if cmd.depth != "none" and len(seqs) != 1:
+            raise DatasetFormatError(f"{cmd.input}: --depth gives the depth of one video, and this input holds "
+                                     f"{len(seqs)}; convert them one by one (a demos dataset's depth/ is read by "
+                                     "itself)")
+        for s in seqs:
+            s.depth_source = None if cmd.depth == "none" else Path(cmd.depth)
+            s.depth_scale = cmd.depth_scale
     if cmd.out.is_dir():  # what runs killed mid-write left (this run holds the folder's lock)
         outputs.remove_dead_temporaries(cmd.out)
     return seqs
@@ -312,6 +332,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"frames at {info['fps']:g} fps", file=sys.stderr)
         return code
     except (CheckpointError, VideoError, DatasetFormatError, outputs.TrajectoryError, typed_config.ConfigError,
+            DepthError,
             RobotAssetError, calibration.CalibrationError, EstimatorError, ValueError, OutputLocked,
             PermissionError) as exc:
         print(f"error: {exc}", file=sys.stderr)

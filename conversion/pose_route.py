@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from conversion.route import RouteOutput
+from datasets.depth import depth_at, read_depth
 from pose.estimators import Landmarks, load_estimator
 from pose.mapping import (
     CycleAEMapping,
@@ -29,6 +30,15 @@ from pose.mapping import (
     task_workspace,
 )
 from sim.skeleton import KEYPOINTS
+
+# metres: a keypoint whose depth frame disagrees with the estimator's own depth by more is hidden behind something
+# (or before it): its depth is not its own. The synthetic estimator's own depth is a few cm off; MediaPipe's,
+# guessed from where the person stands, tens of cm: half a metre passes both and stops a background.
+DEPTH_AGREE = 0.5
+# metres: a depth camera sees a limb's near surface; the keypoints are its middle (the palm's, the elbow's),
+# about this much farther along the ray (on the synthetic estimator's demos: 1, 2, 3 cm put the hand 2.1, 1.4, 1.0
+# cm from its truth, median; 2 is a real hand's half thickness, 3 fits this renderer's hand: docs/results.md)
+DEPTH_SURFACE = 0.02
 
 # Skeleton edges drawn on the input frames (KEYPOINTS names).
 EDGES = [("head", "torso"), ("torso", "left_shoulder"), ("torso", "right_shoulder"),
@@ -125,11 +135,39 @@ class PoseRoute:
             q, unreachable = self.cae.map(world), np.zeros(len(world), bool)
         return q, {"no_person": no_person, "unreachable": unreachable}
 
+    def lift(self, lm: Landmarks, seq) -> tuple[Landmarks, dict]:
+        """The landmarks' world points from the depth frames aligned to `seq` (a keypoint's pixel and the depth
+        there, `datasets.depth.depth_at`, back through the camera), where the sequence has depth and the camera is
+        placed in the robot's frame. A keypoint with no depth there (a hole), or whose depth lies more than
+        `DEPTH_AGREE` from the estimator's own (the keypoint is hidden: the depth is of what is in front of it, or
+        behind), keeps the estimator's point. Returns the landmarks and what was done (trajectory.json `depth`)."""
+        if seq.depth_source is None or self.mapping == "body" or self.calib is None or not self.calib.posed:
+            return lm, {"used": False, "why": "no depth frames" if seq.depth_source is None else
+                        "the body mapping places no point in the room" if self.mapping == "body" else
+                        "the camera file does not place the camera"}
+        n = len(lm)
+        first = next(iter(seq.frames()))
+        depth = read_depth(seq.depth_source, n, (first.shape[1], first.shape[0]), seq.depth_scale)
+        calib = self.calib.for_image(first.shape[1], first.shape[0])
+        world = np.array(lm.world, float)
+        used = np.zeros(world.shape[:2], bool)
+        for i in np.flatnonzero(lm.found):
+            z = depth_at(depth[i], lm.uv[i])
+            own = calib.depth(world[i])
+            ok = np.isfinite(z) & (~np.isfinite(own) | (np.abs(z - own) < DEPTH_AGREE))
+            if ok.any():
+                world[i, ok] = calib.backproject(lm.uv[i, ok], z[ok] + DEPTH_SURFACE)
+                used[i] = ok
+        lifted = Landmarks(lm.uv, world, lm.score, lm.found, lm.estimator, lm.body)
+        hand = used[:, KEYPOINTS.index("right_hand")][lm.found]
+        return lifted, {"used": True, "source": str(seq.depth_source),
+                        "right_hand_frames_from_depth": float(hand.mean()) if hand.size else 0.0}
+
     def joints(self, seq, images: bool = False, progress: bool = False) -> RouteOutput:
         """The route on `seq` (the pose route draws no robot images: `images` asks for nothing more)."""
-        lm = self.landmarks(seq)
+        lm, depth_note = self.lift(self.landmarks(seq), seq)
         q, flags = self.joints_from(lm, str(seq.source))
-        meta = {"landmarks": {"keypoints": list(KEYPOINTS), "estimator": lm.estimator,
+        meta = {"depth": depth_note, "landmarks": {"keypoints": list(KEYPOINTS), "estimator": lm.estimator,
                               "found": lm.found.tolist(), "score": np.round(lm.score, 4).tolist(),
                               "uv": np.round(lm.uv, 2).tolist(), "world": np.round(lm.world, 4).tolist()}}
         return RouteOutput(q, flags, {"landmarks": lm, "meta": meta})

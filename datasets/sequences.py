@@ -20,6 +20,7 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from datasets import format as fmt
+from datasets.depth import DEPTH_DIR, PNG_SCALE
 from datasets.human_demos import read_manifest, sequence_dir
 from datasets.images import read_image
 from datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
@@ -39,6 +40,10 @@ class Sequence:
     def __init__(self, name: str, source: Path, files: list[Path] | None = None, decode: bool = True,
                  fps: float | None = None):
         self.name, self.source = name, Path(source)
+        # Depth frames aligned to these (datasets/depth.py: a folder of 16-bit PNGs or an array), where there are:
+        # a demo folder's depth/, or `convert.py --depth`
+        self.depth_source: Path | None = None
+        self.depth_scale: float = PNG_SCALE
         self._files = files
         self._frames: list[np.ndarray] | None = None
         self.fps = fps
@@ -135,7 +140,10 @@ def _demo_sequences(root: Path, split: str, random_frames: bool) -> list[Sequenc
         d = sequence_dir(root, name) / fmt.RGB_DIR
         if not d.is_dir():
             raise fmt.DatasetFormatError(f"{d}: listed in {root / fmt.MANIFEST} but missing")
-        out.append(Sequence(name, d, image_files(d), fps=fps))
+        seq = Sequence(name, d, image_files(d), fps=fps)
+        if (sequence_dir(root, name) / DEPTH_DIR).is_dir():
+            seq.depth_source = sequence_dir(root, name) / DEPTH_DIR
+        out.append(seq)
     return out
 
 

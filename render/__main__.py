@@ -111,6 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     human.add_argument("--reference", type=typed_config.parse_bool, default=True, metavar="true|false",
                        help="render the reference UR10 at the person's poses (false: the reference joints are still "
                             "computed, not drawn)")
+    human.add_argument("--depth", type=typed_config.parse_bool, default=False, metavar="true|false",
+                       help="write each sequence's depth frames too (depth/, 16-bit PNG millimetres, aligned to rgb/: "
+                            "what an RGB-D camera gives)")
     human.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
     human.add_argument("--camera", type=Path, help="film from this camera file (as render robot's)")
     human.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -141,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "human-demos":
 
             manifest = render_human_demos(cfg, args.out, args.demos, args.random_frames, args.seed, args.workers,
-                                          progress=not args.quiet, reference=args.reference)
+                                          progress=not args.quiet, reference=args.reference, depth=args.depth)
             print(_human_summary(manifest, args.out))
             return 0
 

@@ -37,6 +37,7 @@ import pybullet as p
 from tqdm import tqdm
 
 from datasets import format as fmt
+from datasets.depth import DEPTH_DIR, PNG_SCALE, write_depth_png
 from datasets.images import write_png, write_png_atomic
 from datasets.output_lock import output_lock
 from datasets.video import write_video
@@ -253,8 +254,9 @@ def _body_truth(body: HumanBody, camera: Camera, hand_path: np.ndarray):
 
 def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, index: int, out_dir: Path,
                     config_hash: str, split: str | None = None, reference: bool = True,
-                    length: int | None = None) -> dict:
-    """Render demo `index` (kind "demo") or random-motion sequence `index` (kind "random") into its folder."""
+                    length: int | None = None, depth: bool = False) -> dict:
+    """Render demo `index` (kind "demo") or random-motion sequence `index` (kind "random") into its folder; with
+    `depth`, its depth frames too (`depth/`, 16-bit PNG millimetres: datasets/depth.py)."""
     h = cfg.human
     rng = _sequence_rng(seed, 0 if kind == "demo" else 1, index)
     settings = episode_settings(cfg, rng, index)
@@ -282,6 +284,8 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
     final, tmp = parent / name, parent / f".{name}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / fmt.RGB_DIR).mkdir(parents=True)
+    if depth:
+        (tmp / DEPTH_DIR).mkdir()
 
     camera, light = settings["camera"], settings["light"]
     view, proj = camera.view_matrix(), camera.projection_matrix()
@@ -318,7 +322,9 @@ def render_sequence(scene: DemoScene, cfg: RenderConfig, seed: int, kind: str, i
     for i in range(n):
         body.set_pose(joints[i])
         p.resetBasePositionAndOrientation(sc.block, block[i], [0, 0, 0, 1], physicsClientId=scene.client)
-        rgb, seg = render_image(scene.client, camera, light, view, proj)
+        rgb, seg, *z = render_image(scene.client, camera, light, view, proj, depth=depth)
+        if depth:
+            write_depth_png(tmp / DEPTH_DIR / fmt.frame_name(i), z[0])
         masks[i] = seg == body.body
         grown = cv2.dilate(masks[i].astype(np.uint8), kernel).astype(bool)
         uv = np.floor(kp2[i]).astype(int)
@@ -404,17 +410,18 @@ def _existing(out_dir: Path, kind: str, index: int, chash: str, length: int | No
 
 
 def render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_frames: int, seed: int,
-                       workers: int = 1, progress: bool = True, reference: bool = True) -> dict:
+                       workers: int = 1, progress: bool = True, reference: bool = True, depth: bool = False) -> dict:
     """Render (or resume) the demonstrations and random human frames. Returns the manifest plus a run summary.
     One run per folder at a time (datasets/output_lock.py)."""
 
     check_workers(workers)
     with output_lock(Path(out_dir), "render human-demos"), fmt.temporaries_removed_when_full(Path(out_dir)):
-        return _render_human_demos(cfg, Path(out_dir), demos, random_frames, seed, workers, progress, reference)
+        return _render_human_demos(cfg, Path(out_dir), demos, random_frames, seed, workers, progress, reference,
+                                   depth)
 
 
 def _render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_frames: int, seed: int,
-                        workers: int, progress: bool, reference: bool) -> dict:
+                        workers: int, progress: bool, reference: bool, depth: bool = False) -> dict:
 
     if demos < 1:
         raise ValueError(f"--demos must be at least 1, found {demos}")
@@ -423,13 +430,13 @@ def _render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fra
     out_dir = Path(out_dir)
     ep = cfg.human.random_episode_frames
     n_random = -(-random_frames // ep) if random_frames else 0
-    chash = config_hash(cfg, seed) + ("" if reference else "-noref")
+    chash = config_hash(cfg, seed) + ("" if reference else "-noref") + ("-depth" if depth else "")
 
     def job_args(kind: str, i: int) -> tuple:
-        """(split, reference, length): the last random sequence is cut to give exactly random_frames."""
+        """(split, reference, length, depth): the last random sequence is cut to give exactly random_frames."""
         if kind == "demo":
-            return split_of(i, cfg), reference, None
-        return None, reference, min(ep, random_frames - i * ep)
+            return split_of(i, cfg), reference, None, depth
+        return None, reference, min(ep, random_frames - i * ep), depth
 
     scene = DemoScene(cfg)
     try:
@@ -482,6 +489,9 @@ def _render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fra
         "max_human_reach_error_m": float(max(m["max_human_reach_error_m"] for m in demo_metas + random_metas)),
         "env_settings": [list(loc) for loc in cfg.scene.block_locations],
         "reference_renders": reference,
+        # depth frames beside the colour ones (`--depth=true`): folder, units, what the values are
+        "depth": {"folder": DEPTH_DIR, "format": "16-bit PNG", "scale_m": PNG_SCALE,
+                  "values": "z along the camera's optical axis (PyBullet's z-buffer, linearised)"} if depth else None,
         "config_hash": chash,
         "config": to_dict(cfg),
     }

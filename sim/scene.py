@@ -85,10 +85,19 @@ class TableScene:
         p.changeVisualShape(self.floor, -1, rgbaColor=[*floor, 1], physicsClientId=self.client)
 
 
+def linear_depth(buffer: np.ndarray, near: float, far: float) -> np.ndarray:
+    """PyBullet's z-buffer (OpenGL's [0, 1] non-linear depth) -> metres along the camera's optical axis (what a
+    depth camera such as a RealSense reports as z), `far` where nothing was drawn."""
+    d = np.asarray(buffer, np.float64)
+    return far * near / (far - (far - near) * d)
+
+
 def render_image(client: int, camera: Camera, light: Light,
-                 view: list[float] | None = None, proj: list[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """RGB [H, W, 3] uint8 and the segmentation [H, W] int32 (body unique id per pixel, -1 for none)."""
-    _, _, rgba, _, seg = p.getCameraImage(
+                 view: list[float] | None = None, proj: list[float] | None = None, depth: bool = False
+                 ) -> tuple[np.ndarray, ...]:
+    """RGB [H, W, 3] uint8 and the segmentation [H, W] int32 (body unique id per pixel, -1 for none); with `depth`,
+    also the depth [H, W] float32 in metres along the optical axis (`linear_depth`)."""
+    _, _, rgba, zbuf, seg = p.getCameraImage(
         camera.width, camera.height,
         viewMatrix=view if view is not None else camera.view_matrix(),
         projectionMatrix=proj if proj is not None else camera.projection_matrix(),
@@ -98,4 +107,8 @@ def render_image(client: int, camera: Camera, light: Light,
         physicsClientId=client,
     )
     rgb = np.asarray(rgba, dtype=np.uint8).reshape(camera.height, camera.width, 4)[:, :, :3]
-    return rgb, np.asarray(seg, dtype=np.int32).reshape(camera.height, camera.width)
+    seg = np.asarray(seg, dtype=np.int32).reshape(camera.height, camera.width)
+    if not depth:
+        return rgb, seg
+    z = linear_depth(np.asarray(zbuf).reshape(camera.height, camera.width), camera.near, camera.far)
+    return rgb, seg, z.astype(np.float32)

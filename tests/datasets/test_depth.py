@@ -1,0 +1,105 @@
+"""Depth beside a video (datasets/depth.py): the forms RGB-D tools save, read into metres; the refusals; the renderer's
+depth frames; the pose route lifting its keypoints with them."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+import convert
+from datasets.depth import DepthError, depth_at, read_depth, write_depth_png
+from tests.conftest import tiny_human_config
+
+
+def _pngs(folder, frames):
+    folder.mkdir(parents=True, exist_ok=True)
+    for i, z in enumerate(frames):
+        write_depth_png(folder / f"{i:06d}.png", z)
+    return folder
+
+
+def test_png_millimetres_npy_and_npz_metres_read_alike_with_holes_as_nan(tmp_path):
+    z = np.full((3, 4, 5), 1.234, np.float32)
+    z[1, 2, 3] = 0.0  # a hole
+    got = read_depth(_pngs(tmp_path / "png", z), 3, (5, 4))
+    assert got.shape == (3, 4, 5) and np.isnan(got[1, 2, 3]) and np.nanmax(np.abs(got - 1.234)) < 6e-4
+    np.save(tmp_path / "d.npy", z)
+    np.savez(tmp_path / "d.npz", depth=z)
+    for path in (tmp_path / "d.npy", tmp_path / "d.npz"):
+        a = read_depth(path, 3, (5, 4))
+        assert np.isnan(a[1, 2, 3]) and np.allclose(a[0], 1.234)
+    assert cv2.imread(str(tmp_path / "png" / "000000.png"), cv2.IMREAD_UNCHANGED).dtype == np.uint16
+    assert np.isclose(read_depth(tmp_path / "png", 3, (5, 4), scale=0.002)[0, 0, 0], 2.468, atol=1e-3)
+
+
+def test_bad_depth_is_refused_with_the_file_named(tmp_path):
+    z = np.full((3, 4, 5), 1.0, np.float32)
+    np.save(tmp_path / "ok.npy", z)
+    cases = {"other size": (tmp_path / "ok.npy", 3, (6, 4), "depth frames of 5x4, the video's are 6x4"),
+             "other count": (tmp_path / "ok.npy", 4, (5, 4), "3 depth frames for a video of 4")}
+    zero = tmp_path / "zero.npy"
+    np.save(zero, np.zeros_like(z))
+    cases["all holes"] = (zero, 3, (5, 4), "every depth value is 0")
+    nan = tmp_path / "nan.npy"
+    bad = z.copy()
+    bad[2, 0, 0] = np.nan
+    np.save(nan, bad)
+    cases["NaN"] = (nan, 3, (5, 4), "frame 2 holds NaN")
+    eight = tmp_path / "eight"
+    eight.mkdir()
+    cv2.imwrite(str(eight / "000000.png"), np.zeros((4, 5), np.uint8))
+    cases["8-bit"] = (eight, 1, (5, 4), "expected a single-channel 16-bit PNG")
+    for name, (path, n, size, said) in cases.items():
+        with pytest.raises(DepthError, match=said) as err:
+            read_depth(path, n, size)
+        assert str(path) in str(err.value), name
+
+
+def test_depth_at_takes_the_near_half_of_its_window():
+    depth = np.full((9, 9), 3.0)
+    depth[:, :5] = 1.0  # a limb in front of a wall, its edge at column 5
+    depth[4, 4] = np.nan
+    assert depth_at(depth, np.array([[4.0, 4.0], [5.0, 4.0], [np.nan, 1.0]]))[:2].tolist() == [1.0, 1.0]
+
+
+@pytest.fixture(scope="module")
+def depth_demos(tmp_path_factory):
+    from render.human_demos import render_human_demos
+
+    out = tmp_path_factory.mktemp("depth") / "demos"
+    render_human_demos(tiny_human_config(), out, demos=2, random_frames=0, seed=5, workers=1, progress=False,
+                       depth=True)
+    return out
+
+
+def test_the_renderer_writes_depth_where_the_hand_is(depth_demos):
+    from datasets import camera_file
+    from datasets.human_demos import load_truth, read_manifest, sequence_dir
+    from sim.skeleton import KEYPOINTS
+
+    manifest = read_manifest(depth_demos)
+    assert manifest["depth"]["folder"] == "depth" and manifest["depth"]["scale_m"] == 0.001
+    calib = camera_file.from_manifest(depth_demos)
+    name = manifest["demos"][0]["name"]
+    truth = load_truth(depth_demos, name)
+    depth = read_depth(sequence_dir(depth_demos, name) / "depth", len(truth["phase"]), (64, 64))
+    hand = KEYPOINTS.index("right_hand")
+    seen = truth["keypoints_visible"][:, hand]
+    got = np.array([depth_at(depth[i], truth["keypoints_2d"][i, hand:hand + 1])[0] for i in np.flatnonzero(seen)])
+    want = calib.depth(truth["keypoints_3d"][seen, hand])
+    assert np.nanmedian(np.abs(got - want)) < 0.05  # the palm's surface, a few cm before its middle
+
+
+def test_the_pose_route_lifts_its_keypoints_with_a_demos_depth(depth_demos, tiny_estimator, tmp_path):
+    def run(*extra):
+        out = tmp_path / f"out{len(extra)}"
+        assert convert.main(["--route", "pose", "--estimator", "synthetic", "--estimator-checkpoint",
+                             str(tiny_estimator), "--input", str(depth_demos), "--out", str(out), "--videos=false",
+                             "--quiet", *extra]) == 0
+        return json.loads(next(out.glob("*/trajectory.json")).read_text())["depth"]
+    used = run()
+    assert used["used"] and used["source"].endswith("depth") and used["right_hand_frames_from_depth"] > 0.5
+    assert run("--depth", "none") == {"used": False, "why": "no depth frames"}
