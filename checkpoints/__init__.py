@@ -83,7 +83,15 @@ def load(path: str | Path, kind: str, map_location: str | torch.device = "cpu") 
         raise CheckpointError(f"{path}: the file is empty (0 bytes); expected a checkpoint written by {writer}")
     try:
         ckpt = torch.load(path, map_location=map_location, weights_only=True)
-    except (RuntimeError, pickle.UnpicklingError, zipfile.BadZipFile, EOFError, OSError, ValueError,
+    except pickle.UnpicklingError as exc:
+        if "weights only" not in str(exc).lower():  # not a pickle at all
+            raise CheckpointError(f"{path}: not a readable checkpoint (corrupt, truncated, or not written by "
+                                  f"{writer}): {reason(exc)}") from exc
+        # torch's safe load refused it: said whole, without torch's advice to load it unsafely
+        raise CheckpointError(f"{path}: not a readable checkpoint: it holds Python objects that a safe load refuses "
+                              f"(torch.load with weights_only=True), so it was not written by {writer}, and it is "
+                              "not loaded") from exc
+    except (RuntimeError, zipfile.BadZipFile, EOFError, OSError, ValueError,
             struct.error, IndexError, KeyError, TypeError, AttributeError) as exc:
         raise CheckpointError(f"{path}: not a readable checkpoint (corrupt, truncated, or not written by {writer}): "
                               f"{reason(exc)}") from exc

@@ -208,7 +208,7 @@ def test_bad_values_on_the_command_line(tmp_path, tiny_dataset, capsys):
     for fps in ("0", "-5"):
         with pytest.raises(SystemExit):
             convert.main(["--replay", str(tmp_path / "t.npy"), "--out", str(tmp_path / "o"), f"--fps={fps}"])
-        assert "fps must be a positive number" in capsys.readouterr().err
+        assert "--fps: expected a frame rate from 0.1 to 1000 frames/s" in capsys.readouterr().err
 
 
 def test_trajectory_files_that_cannot_be_replayed(tmp_path, capsys):

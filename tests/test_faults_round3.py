@@ -3,8 +3,8 @@
 Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json
 keeps earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 4
 (frame rates and counts unchecked, a resume past the run's end), 5 (OpenCV camera files that crashed), 7 (report
-names that collide), 8 (in part: NaN in K or the distortion, time stamps going back), 11 (a report of pose routes
-alone needs no judge). The speed check's
+names that collide), 8 (in part: NaN in K or the distortion, time stamps going back, a pickled object refused without
+torch's advice to load it unsafely), 11 (a report of pose routes alone needs no judge). The speed check's
 own tests (a period-2 oscillation, a single spike) are in tests/conversion/test_postprocess.py.
 """
 
@@ -232,3 +232,22 @@ def test_8_time_stamps_going_back_are_named_in_the_export(tiny_joint, tiny_demos
     path.write_text(json.dumps(body))
     assert conversion_main(["lerobot", str(out), "--out", str(tmp_path / "ds"), "--quiet"]) == 2
     assert "that increase from frame to frame" in capsys.readouterr().err
+
+
+class _Payload:
+    """Not a tensor, a number or a string: what a safe load refuses."""
+
+
+def test_8_a_pickled_object_is_refused_without_torchs_advice_to_load_it_unsafely(tmp_path):
+    import torch
+
+    from checkpoints import CheckpointError
+    from conversion.inference import Translator
+
+    path = tmp_path / "evil.pt"
+    torch.save({"kind": "h2r_translation", "payload": _Payload()}, path)
+    with pytest.raises(CheckpointError) as err:
+        Translator.load(path, "cpu")
+    said = str(err.value)
+    assert str(path) in said and "a safe load refuses" in said and said.endswith("it is not loaded")
+    assert "weights_only=False" not in said
