@@ -36,7 +36,10 @@ from robot.ur_ik import tcp_position
 from sim.stage import COLLISION_FLAGS, RobotStage
 
 PY = sys.executable
-SYNTHETIC = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all")}
+SYNTHETIC = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all"),
+             # the built-in test demos again, rendered at 384 px (`render human-demos --size 384 --seed 0`): what
+             # MediaPipe reads of the person at the resolution of a real camera's crop
+             "test, 384 px": ("data/bench/hires_seed0", "test")}
 VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 PHOTOS = {"basketball (2 photos, 12 frames)": ["basketball1.png", "basketball2.png"],
           "messi5 (1 photo, 12 frames)": ["messi5.jpg"]}
@@ -104,6 +107,10 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "bench/results/body_mapping.json")
     ap.add_argument("--runs", type=Path, default=ROOT / "runs/bench/body")
     args = ap.parse_args()
+    if not (ROOT / "data/bench/hires_seed0/dataset.json").is_file():
+        subprocess.run([PY, "-m", "render", "human-demos", "--out", "data/bench/hires_seed0", "--demos", "10",
+                        "--random-frames", "0", "--size", "384", "--workers", "2", "--quiet", "--reference=false",
+                        "--seed", "0"], check=True, cwd=ROOT)
     for folder, _ in SYNTHETIC.values():
         if not (ROOT / folder / "dataset.json").is_file():
             raise SystemExit(f"{ROOT / folder}: missing; run make demo (and bench/replay.py for the seed-1 set)")
