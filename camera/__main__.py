@@ -65,8 +65,18 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if not (np.isfinite(args.square) and args.square > 0):
         p.error(f"--square must be the square's side in metres (above 0), found {args.square}")
+    if args.board_square is not None and not (np.isfinite(args.board_square) and args.board_square > 0):
+        p.error(f"--board-square must be the table board's square side in metres (above 0; leave it out for "
+                f"--square's), found {args.board_square}")
+    if not np.isfinite(args.board_yaw):
+        p.error(f"--board-yaw must be an angle in degrees, found {args.board_yaw}")
     if (args.board_image is None) != (args.board_origin is None):
         p.error("--board-image and --board-origin go together (the photo, and where the board lies in it)")
+    # Where the file goes, checked before any photo is read: a folder that exists, a path that is not one.
+    if args.out.is_dir():
+        p.error(f"--out {args.out}: is a folder; expected the camera file to write (e.g. {args.out / 'camera.yaml'})")
+    if not args.out.parent.is_dir():
+        p.error(f"--out {args.out}: its folder {args.out.parent} does not exist; create it first")
     try:
         fmt.check_writable(args.out.parent)
         intr = cal.intrinsics(args.images, args.board, args.square, args.fix_aspect)
@@ -81,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.board_image is not None:
             shown = args.out.with_name(args.out.stem + ".board.png")
             T, err = cal.extrinsics(args.board_image, intr.K, intr.distortion, args.board,
-                                    args.board_square or args.square,
+                                    args.square if args.board_square is None else args.board_square,
                                     args.board_origin, args.board_yaw, annotated=shown)
             calib = cal.calibration(intr, T, args.stand_position, str(args.out))
             print(f"pose from {args.board_image}: camera at {np.round(calib.eye, 3).tolist()} m in the robot's frame; "

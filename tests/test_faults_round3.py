@@ -1,8 +1,9 @@
 """Fault injection, third round (issue 47): the items fixed so far, each made for real and failing on main 365a255.
 
 Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json
-keeps earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 4
-(frame rates and counts unchecked, a resume past the run's end), 5 (OpenCV camera files that crashed), 7 (report
+keeps earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 3 (in
+part: `camera calibrate --out` a missing folder or an existing folder, refused before any photo is read), 4
+(frame rates and counts unchecked, a resume past the run's end, calibrate's --board-square and --board-yaw), 5 (OpenCV camera files that crashed), 7 (report
 names that collide), 8 (in part: NaN in K or the distortion, time stamps going back, a pickled object refused without
 torch's advice to load it unsafely), 11 (a report of pose routes alone needs no judge). The speed check's
 own tests (a period-2 oscillation, a single spike) are in tests/conversion/test_postprocess.py.
@@ -251,3 +252,25 @@ def test_8_a_pickled_object_is_refused_without_torchs_advice_to_load_it_unsafely
     said = str(err.value)
     assert str(path) in said and "a safe load refuses" in said and said.endswith("it is not loaded")
     assert "weights_only=False" not in said
+
+
+@pytest.mark.parametrize("args,said", [
+    (["--board-square", "-0.025"], "--board-square must be the table board's square side in metres"),
+    (["--board-square", "0"], "--board-square must be"),
+    (["--board-yaw", "nan"], "--board-yaw must be an angle in degrees"),
+    (["--out", "MISSING/cam.yaml"], "does not exist; create it first"),
+    (["--out", "FOLDER"], "is a folder; expected the camera file to write")])
+def test_3_4_calibrate_refuses_bad_values_and_outputs_before_reading_a_photo(tmp_path, capsys, args, said):
+    from camera.__main__ import main as camera_main
+
+    (tmp_path / "FOLDER").mkdir()
+    args = [a.replace("MISSING", str(tmp_path / "missing")).replace("FOLDER", str(tmp_path / "FOLDER"))
+            for a in args]
+    base = ["calibrate", "--images", str(ROOT / "tests/data/opencv_left/left0*.jpg"), "--board", "9x6",
+            "--square", "0.025"]
+    if "--out" not in args:
+        base += ["--out", str(tmp_path / "cam.yaml")]
+    with pytest.raises(SystemExit) as exit_:
+        camera_main(base + args)
+    assert exit_.value.code == 2 and said in capsys.readouterr().err
+    assert not (tmp_path / "cam.yaml").exists() and not (tmp_path / "missing").exists()
