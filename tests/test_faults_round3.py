@@ -2,7 +2,8 @@
 
 Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json
 keeps earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 3 (in
-part: `camera calibrate --out` a missing folder or an existing folder, refused before any photo is read), 4
+part: `camera calibrate --out` a missing folder or an existing folder, refused before any photo is read; `render
+merge` out of space), 4
 (frame rates and counts unchecked, a resume past the run's end, calibrate's --board-square and --board-yaw), 5 (OpenCV camera files that crashed), 7 (report
 names that collide), 8 (in part: NaN in K or the distortion, time stamps going back, a pickled object refused without
 torch's advice to load it unsafely), 11 (a report of pose routes alone needs no judge). The speed check's
@@ -274,3 +275,22 @@ def test_3_4_calibrate_refuses_bad_values_and_outputs_before_reading_a_photo(tmp
         camera_main(base + args)
     assert exit_.value.code == 2 and said in capsys.readouterr().err
     assert not (tmp_path / "cam.yaml").exists() and not (tmp_path / "missing").exists()
+
+
+def test_3_render_merge_on_a_full_disk_says_so(tiny_dataset, tmp_path, monkeypatch, capsys):
+    """`render merge` has no --out: its out-of-space message names the folder it merges (an AttributeError
+    before)."""
+    import errno
+    import shutil
+
+    import render.__main__ as render_cli
+
+    folder = tmp_path / "ds"
+    shutil.copytree(tiny_dataset, folder)
+
+    def full(*_args, **_kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(render_cli, "merge_parts", full)
+    assert render_cli.main(["merge", str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and str(folder) in err and "Traceback" not in err
