@@ -1,13 +1,13 @@
 """Fault injection, third round (issue 47): the items fixed so far, each made for real and failing on main 365a255.
 
-Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json
-keeps earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 3 (in
-part: `camera calibrate --out` a missing folder or an existing folder, refused before any photo is read; `render
-merge` out of space), 4
-(frame rates and counts unchecked, a resume past the run's end, calibrate's --board-square and --board-yaw), 5 (OpenCV camera files that crashed), 7 (report
-names that collide), 8 (in part: NaN in K or the distortion, time stamps going back, a pickled object refused without
-torch's advice to load it unsafely), 11 (a report of pose routes alone needs no judge). The speed check's
-own tests (a period-2 oscillation, a single spike) are in tests/conversion/test_postprocess.py.
+Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json keeps
+earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 3 (in part:
+`camera calibrate --out` a missing folder or an existing folder, refused before any photo is read; `render merge`
+out of space), 4 (frame rates and counts unchecked, a resume past the run's end, calibrate's --board-square and
+--board-yaw), 5 (OpenCV camera files that crashed), 7 (report names that collide), 8 (in part: NaN in K or the
+distortion, time stamps going back, a pickled object refused without torch's advice to load it unsafely), 11 (a
+report of pose routes alone needs no judge). The speed check's own tests (a period-2 oscillation, a single spike)
+are in tests/conversion/test_postprocess.py.
 """
 
 from __future__ import annotations
