@@ -83,7 +83,7 @@ class ConvertCommand:
     lerobot_images: str = "render"
     quiet: bool = False
     depth: str | None = None  # a depth folder or array for the one input, "none" to ignore a demo's depth/
-    depth_scale: float = 0.001
+    depth_scale: float | None = None  # None: the camera file's depth_scale, else millimetres
 
 
 def parse(argv: list[str]) -> ConvertCommand:
@@ -114,8 +114,9 @@ def parse(argv: list[str]) -> ConvertCommand:
     p.add_argument("--depth", help="pose route: depth frames aligned to the input video (a folder of 16-bit PNGs, "
                    "or an .npy/.npz in metres; datasets/depth.py), lifting each keypoint with the depth at its "
                    "pixel; a demos dataset's own depth/ is read by itself; 'none' ignores it")
-    p.add_argument("--depth-scale", type=float, default=0.001,
-                   help="metres per unit of the depth PNGs (0.001: millimetres, as RealSense and Azure Kinect save)")
+    p.add_argument("--depth-scale", type=float, default=None,
+                   help="metres per unit of the depth PNGs (default: the camera file's depth_scale, else 0.001: "
+                   "millimetres, as RealSense and Azure Kinect save them)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--robot", help="the robot the trajectory is for (default: the checkpoint's)")
     p.add_argument("--background", help="joint route, a J_E that reads silhouettes: an image of your camera's empty "
@@ -161,7 +162,7 @@ def parse(argv: list[str]) -> ConvertCommand:
         p.error(str(exc))
     if args.depth is not None and (spec.route != "pose" or args.input is None):
         p.error("--depth lifts the pose route's keypoints: it goes with --route pose --input")
-    if not (np.isfinite(args.depth_scale) and args.depth_scale > 0):
+    if args.depth_scale is not None and not (np.isfinite(args.depth_scale) and args.depth_scale > 0):
         p.error(f"--depth-scale: expected metres per depth unit (above 0), found {args.depth_scale}")
     return ConvertCommand(spec, opts, args.out, args.input, args.replay, args.physics, block, args.split,
                           args.lerobot, args.task, args.lerobot_images, args.quiet, args.depth, args.depth_scale)

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from conversion.route import RouteOutput
-from datasets.depth import depth_at, read_depth
+from datasets.depth import PNG_SCALE, depth_at, read_depth
 from pose.estimators import Landmarks, load_estimator
 from pose.mapping import (
     CycleAEMapping,
@@ -147,7 +147,8 @@ class PoseRoute:
                         "the camera file does not place the camera"}
         n = len(lm)
         first = next(iter(seq.frames()))
-        depth = read_depth(seq.depth_source, n, (first.shape[1], first.shape[0]), seq.depth_scale)
+        scale = seq.depth_scale or self.calib.depth_scale or PNG_SCALE  # --depth-scale, the camera file's, mm
+        depth = read_depth(seq.depth_source, n, (first.shape[1], first.shape[0]), scale)
         calib = self.calib.for_image(first.shape[1], first.shape[0])
         world = np.array(lm.world, float)
         used = np.zeros(world.shape[:2], bool)

@@ -54,7 +54,7 @@ from sim.config import RenderConfig
 
 _LOOK_AT = {"eye", "target", "up", "fov_deg"}
 _MATRIX = {"K", "camera_T_world", "world_T_camera", "distortion"}
-_COMMON = {"width", "height", "stand_position"}
+_COMMON = {"width", "height", "stand_position", "depth_scale"}
 _OURS = {"kind", "format_version", "reprojection_error_px", "board"}  # what `python -m camera calibrate` adds
 KIND, FORMAT_VERSION = "h2r_camera", 1
 DISTORTION_SIZES = (4, 5, 8, 12, 14)  # the lengths OpenCV accepts
@@ -74,6 +74,8 @@ class Calibration:
     source: str = ""
     distortion: tuple[float, ...] = ()  # OpenCV's (k1, k2, p1, p2[, k3, ...]); () for none
     posed: bool = True  # False: intrinsics only (`from_file(..., need_pose=False)`); camera_T_world is a placeholder
+    # metres per unit of this camera's depth frames (datasets/depth.py), aligned to its colour frames; None: not said
+    depth_scale: float | None = None
 
     def for_image(self, width: int, height: int) -> Calibration:
         """The same camera for frames resized to `width` x `height` (the aspect ratio must be the file's)."""
@@ -86,7 +88,7 @@ class Calibration:
         s = np.diag([width / self.width, height / self.height, 1.0])
         # distortion acts on normalised coordinates, which resizing the image does not change
         return Calibration(s @ self.K, self.camera_T_world, width, height, self.stand_position, self.source,
-                           self.distortion, self.posed)
+                           self.distortion, self.posed, self.depth_scale)
 
     @property
     def eye(self) -> np.ndarray:
@@ -300,6 +302,9 @@ def _read_opencv(path: Path) -> dict:
         n = node("stand_position")
         if n is not None:
             out["stand_position"] = [n.at(i).real() for i in range(n.size())]
+        n = node("depth_scale")
+        if n is not None:
+            out["depth_scale"] = n.real() if (n.isReal() or n.isInt()) else n.string()
         if "K" not in out:
             raise CalibrationError(f"{path}: an OpenCV calibration file without 'camera_matrix'")
         return out
@@ -326,7 +331,7 @@ def _ros_camera_info(data: dict, path: Path) -> dict:
            .tolist()}
     if "distortion_coefficients" in data:
         out["distortion"] = matrix("distortion_coefficients").reshape(-1).tolist()
-    for key in ("camera_T_world", "world_T_camera", "stand_position"):
+    for key in ("camera_T_world", "world_T_camera", "stand_position", "depth_scale"):
         if key in data:
             out[key] = data[key]
     return out
@@ -360,7 +365,7 @@ def from_file(path: str | Path, need_pose: bool = True) -> Calibration:
         if "camera_matrix" in data and "image_width" in data:  # ROS camera_info
             ros = {"camera_name", "image_width", "image_height", "camera_matrix", "distortion_model",
                    "distortion_coefficients", "rectification_matrix", "projection_matrix"}
-            extra = sorted(set(data) - ros - {"camera_T_world", "world_T_camera", "stand_position"})
+            extra = sorted(set(data) - ros - {"camera_T_world", "world_T_camera", "stand_position", "depth_scale"})
             if extra:
                 raise CalibrationError(f"{path}: unknown keys {extra} in a ROS camera_info file")
             data = _ros_camera_info(data, path)
@@ -439,4 +444,10 @@ def from_file(path: str | Path, need_pose: bool = True) -> Calibration:
         else:
             _finite(d, "distortion", path)
         dist = tuple(float(v) for v in d)
-    return Calibration(K, T, width, height, stand, str(path), dist, not placeholder)
+    depth_scale = data.get("depth_scale")
+    if depth_scale is not None and (isinstance(depth_scale, bool) or not isinstance(depth_scale, int | float)
+                                    or not np.isfinite(depth_scale) or depth_scale <= 0):
+        raise CalibrationError(f"{path}: 'depth_scale' must be the metres per unit of the depth frames (above 0; "
+                               f"0.001 for millimetres), found {depth_scale!r}")
+    return Calibration(K, T, width, height, stand, str(path), dist, not placeholder,
+                       None if depth_scale is None else float(depth_scale))

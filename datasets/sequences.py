@@ -20,7 +20,7 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from datasets import format as fmt
-from datasets.depth import DEPTH_DIR, PNG_SCALE
+from datasets.depth import DEPTH_DIR
 from datasets.human_demos import read_manifest, sequence_dir
 from datasets.images import read_image
 from datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
@@ -43,7 +43,7 @@ class Sequence:
         # Depth frames aligned to these (datasets/depth.py: a folder of 16-bit PNGs or an array), where there are:
         # a demo folder's depth/, or `convert.py --depth`
         self.depth_source: Path | None = None
-        self.depth_scale: float = PNG_SCALE
+        self.depth_scale: float | None = None  # metres per PNG unit; None: the camera file's, else PNG_SCALE
         self._files = files
         self._frames: list[np.ndarray] | None = None
         self.fps = fps

@@ -103,3 +103,21 @@ def test_the_pose_route_lifts_its_keypoints_with_a_demos_depth(depth_demos, tiny
     used = run()
     assert used["used"] and used["source"].endswith("depth") and used["right_hand_frames_from_depth"] > 0.5
     assert run("--depth", "none") == {"used": False, "why": "no depth frames"}
+
+
+def test_a_camera_file_says_its_depth_scale(tmp_path):
+    from datasets import camera_file
+
+    base = "width: 64\nheight: 64\neye: [2.1, -1.8, 1.9]\ntarget: [0.4, 0.0, 1.0]\nfov_deg: 55\n"
+    (tmp_path / "cam.yaml").write_text(base + "depth_scale: 0.0001\n")
+    calib = camera_file.from_file(tmp_path / "cam.yaml")
+    assert calib.depth_scale == 0.0001 and calib.for_image(32, 32).depth_scale == 0.0001
+    assert camera_file.from_file(_write(tmp_path / "plain.yaml", base)).depth_scale is None
+    for bad in ("0", "-1", "abc", "true"):
+        with pytest.raises(camera_file.CalibrationError, match="'depth_scale' must be the metres per unit"):
+            camera_file.from_file(_write(tmp_path / "bad.yaml", base + f"depth_scale: {bad}\n"))
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
