@@ -224,7 +224,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         # One writer per output, and a folder that cannot be written is refused before any work.
         out = args.out
-        fmt.check_writable(out.parent if args.command == "judge" else out)
+        if args.command == "judge":  # a file: refused before training when a folder is in its place
+            fmt.check_output_file(out, "--out")
+        else:
+            fmt.check_writable(out)
+        if args.command == "cycleae" and args.save_model is not None:
+            fmt.check_output_file(args.save_model, "--save-model")
         with output_lock(out, f"evaluate.py {args.command}"):
             if args.command == "report":
                 return cmd_report(args)

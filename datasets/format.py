@@ -239,6 +239,16 @@ def temporaries_removed_when_full(folder: Path):
         raise
 
 
+def check_output_file(path: Path, flag: str) -> None:
+    """Before any work: `path` can be written as a file: not an existing folder, its folder creatable and writable.
+    A DatasetFormatError (a folder in the way) or PermissionError naming `flag` and the path otherwise."""
+    path = Path(path)
+    if path.is_dir():
+        raise DatasetFormatError(f"{flag} {path}: is a folder; expected the path of the file to write (e.g. "
+                                 f"{path / 'model.pt'})")
+    check_writable(path.parent)
+
+
 def check_writable(folder: Path) -> None:
     """Before any work is done: `folder` (which need not exist yet) can be created and written, as far as the
     nearest existing folder above it says (permissions, a file in the way). A PermissionError naming it otherwise.

@@ -71,6 +71,7 @@ def train(args: argparse.Namespace, overrides: list[str]) -> int:
 def estimate(args: argparse.Namespace, overrides: list[str]) -> int:
     if overrides:
         raise typed_config.ConfigError(f"unrecognised arguments {overrides}")
+    fmt.check_writable(args.out)  # a file where the output folder goes is refused before any frame is read
     is_demos = (args.input / fmt.MANIFEST).is_file()
     calib = calibration.from_file(args.camera) if args.camera else (
         calibration.from_manifest(args.input) if is_demos else None)

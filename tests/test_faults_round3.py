@@ -3,11 +3,12 @@
 Fixed here: 1 (the speed check on the moves the robot executes), 2 (exports that miss or mix runs: index.json keeps
 earlier runs, an export takes the converted folder's lock, a demo folder linked out of it is refused), 3 (in part:
 `camera calibrate --out` a missing folder or an existing folder, refused before any photo is read; `render merge`
-out of space), 4 (frame rates and counts unchecked, a resume past the run's end, calibrate's --board-square and
---board-yaw), 5 (OpenCV camera files that crashed), 7 (report names that collide), 8 (in part: NaN in K or the
-distortion, time stamps going back, a pickled object refused without torch's advice to load it unsafely), 11 (a
-report of pose routes alone needs no judge). The speed check's own tests (a period-2 oscillation, a single spike)
-are in tests/conversion/test_postprocess.py.
+out of space; outputs in the way of `pose estimate`, `cycleae --save-model`, `judge --out`), 4 (frame rates and
+counts unchecked, a resume past the run's end, calibrate's --board-square and --board-yaw), 5 (OpenCV camera files
+that crashed), 7 (report names that collide), 8 (in part: NaN in K or the distortion, time stamps going back, a
+pickled object refused without torch's advice to load it unsafely), 11 (a report of pose routes alone needs no
+judge). The speed check's own tests (a period-2 oscillation, a single spike) are in
+tests/conversion/test_postprocess.py.
 """
 
 from __future__ import annotations
@@ -294,3 +295,22 @@ def test_3_render_merge_on_a_full_disk_says_so(tiny_dataset, tmp_path, monkeypat
     assert render_cli.main(["merge", str(folder)]) == 2
     err = capsys.readouterr().err
     assert "error:" in err and str(folder) in err and "Traceback" not in err
+
+
+def test_3_outputs_in_the_way_are_refused_before_the_work(tiny_demos, tiny_dataset, tmp_path, capsys):
+    """A file where `pose estimate` writes its folder, a folder where `cycleae --save-model` and `judge --out` write
+    a file: refused up front, with the flag and the path (tracebacks before, the last two after training)."""
+    from pose.__main__ import main as pose_main
+
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    a_folder = tmp_path / "a_folder"
+    a_folder.mkdir()
+    assert pose_main(["estimate", "--input", str(tiny_demos), "--out", str(a_file), "--estimator", "mediapipe"]) == 2
+    assert str(a_file) in capsys.readouterr().err
+    assert evaluate.main(["cycleae", "--out", str(tmp_path / "c"), "--repeats", "1", "--epochs", "1",
+                          "--save-model", str(a_folder), "--quiet"]) == 2
+    assert "--save-model" in capsys.readouterr().err and not (tmp_path / "c" / "tables.md").exists()
+    assert evaluate.main(["judge", "--robot", str(tiny_dataset), "--out", str(a_folder), "--steps", "2",
+                          "--quiet"]) == 2
+    assert f"--out {a_folder}: is a folder" in capsys.readouterr().err
