@@ -39,9 +39,9 @@ sys.path.insert(0, str(ROOT))
 from bench.machine import cpu_name
 from conversion import gripper as grip
 from conversion.outputs import read_trajectory
-from conversion.replay import ReplayTask, physics_replay
-from datasets.format import dataset_scene, write_json_atomic
-from datasets.human_demos import load_truth, read_manifest
+from conversion.replay import physics_replay, replay_task
+from datasets.format import RGB_DIR, dataset_scene, write_json_atomic
+from datasets.human_demos import load_truth, read_manifest, sequence_dir
 from evaluation.metrics import tcp_error_cm
 from robot.ur_ik import follow_path, tcp_position
 from sim.physics import physics_of
@@ -102,11 +102,6 @@ class Scorer:
         self.fps = read_manifest(root)["fps"]
         self.truth = {d["name"]: load_truth(root, d["name"]) for d in self.demos}
 
-    def task(self, demo: dict) -> ReplayTask:
-        rest = self.stage.cfg.scene.table_height + self.stage.cfg.scene.block_size / 2
-        return ReplayTask([*map(float, demo["block_start"][:2]), rest], [*map(float, demo["goal"][:2])],
-                          "ground truth", "ground truth", demo["name"])
-
     def row(self, name: str, trajectories: dict[str, dict], video_dir: str | None = None) -> dict:
         """Replay each demo's trajectory ({"q", "fps", "gripper", "events", "meta"}) and score it."""
         per = []
@@ -114,7 +109,9 @@ class Scorer:
             traj, truth = trajectories[d["name"]], self.truth[d["name"]]
             true_events = grip.from_phases(truth["phase"], truth["hand_position"]).events
             out = self.videos / video_dir / d["name"] if self.videos is not None and video_dir else None
-            rep = physics_replay(traj, self.stage, self.task(d), out, videos=out is not None, physics=self.physics)
+            task = replay_task({**traj, "meta": {**traj["meta"], "source": {"path": str(self.rgb(d))}}}, self.stage)
+            assert task.block_from.startswith("ground truth"), task  # every row replays from the demo's own truth
+            rep = physics_replay(traj, self.stage, task, out, videos=out is not None, physics=self.physics)
             events = [{"kind": e["kind"], "frame": e["frame"]} for e in traj["events"]]
             f1 = grip.event_f1(events, true_events, TOLERANCE)
             cm = tcp_error_cm(traj["q"], truth["hand_position"], self.stage.base_pose(), self.stage.tcp_offset)
@@ -132,6 +129,10 @@ class Scorer:
                 "placed_error_cm_median": float(np.median(placed)),
                 "ee_error_cm_median": float(np.median([p["ee_error_cm_median"] for p in per])),
                 "failures": dict(Counter(_why(p["why"]) for p in per if not p["success"])), "per_demo": per}
+
+    def rgb(self, demo: dict) -> Path:
+        """The demo's frames, as a converted trajectory's source names them."""
+        return sequence_dir(self.root, demo["name"]) / RGB_DIR
 
     def reference(self, events: str, shift_cm: float = 0.0) -> dict[str, dict]:
         out = {}

@@ -2,11 +2,10 @@
 release poses put on it. Conversion (conversion/pipeline.py) and the artifact report (evaluation/artifacts.py) call
 `demonstrate` alike, after post-processing a route's joints.
 
-    demo = demonstrate(res, traj, frames, stage, camera, fps, repost, DemoSettings())
+    demo = demonstrate(traj, frames, stage, camera, fps, repost, DemoSettings())
     demo.traj, demo.gripper, demo.meta()      # the (maybe refined) trajectory, its gripper, trajectory.json's keys
 
-1. The gripper: the route's own estimate where it gives one (`RouteOutput.extras["gripper"]`), else the motion rule
-   on the trajectory's TCP (conversion/gripper.py).
+1. The gripper: the motion rule on the trajectory's TCP (conversion/gripper.py), the one estimate every route has.
 2. The object (`DemoSettings.see_object`): with a camera, the scene's block is looked for in the video before
    the grasp and after the release (without events: in the first and last quarter; conversion/object_sight.py).
    Where the motion rule gave no pick and place, or gave one farther than `max_refine` from where the block is
@@ -28,7 +27,6 @@ import numpy as np
 from conversion import gripper as grip
 from conversion.object_sight import BlockSight, find_block, guided_events, refine_tcp
 from conversion.postprocess import Trajectory
-from conversion.route import RouteOutput
 from datasets.camera_file import CalibrationError
 from pose.mapping import above_table
 from robot.ur_ik import follow_path, tcp_position
@@ -80,16 +78,16 @@ class Demonstration:
                                   + ("; the path shifted onto the block seen in the video" if self.refined else "")}}
 
 
-def demonstrate(res: RouteOutput, traj: Trajectory, frames: Callable[[], Iterable[np.ndarray]], stage: RobotStage,
+def demonstrate(traj: Trajectory, frames: Callable[[], Iterable[np.ndarray]], stage: RobotStage,
                 camera, fps: float, repost: Callable[[np.ndarray], Trajectory],
                 settings: DemoSettings | None = None) -> Demonstration:
-    """The demonstration of a post-processed trajectory `traj` of the route output `res` (module docstring).
+    """The demonstration of a route's post-processed trajectory `traj`, its flags included (module docstring).
     `frames()` decodes the input again (only when the object is looked for); `camera`: a
     datasets.camera_file.Calibration or None; `repost(radians)` post-processes refined joints as `traj` was."""
     settings = settings or DemoSettings()
     base, offset = stage.base_pose(), stage.tcp_offset
     tcp = tcp_position(traj.q, base, offset)
-    track = res.extras.get("gripper") or grip.from_motion(tcp)
+    track = grip.from_motion(tcp)
     sight, refined, note = None, False, ""
     kinds = {e["kind"]: e["frame"] for e in track.events}
     n = len(tcp)
@@ -128,10 +126,9 @@ def demonstrate(res: RouteOutput, traj: Trajectory, frames: Callable[[], Iterabl
                 ik = follow_path(target, base, stage.scene.joint_space, offset, stage.scene.in_collision,
                                  home=traj.q[0])
                 new = repost(ik.joints)
-                for name, flag in traj.flags.items():  # the route's own flags stay (no_person, scene_mismatch)
-                    if name not in new.flags:
-                        new.flags[name] = flag.copy()
-                new.flags["unreachable"] = new.flags.get("unreachable", np.zeros(len(new.q), bool)) | ~ik.reachable
+                # the route's own flags stay (no_person, scene_mismatch, unreachable), with the new IK's misses
+                new.add_flags({k: v for k, v in traj.flags.items() if k not in new.flags})
+                new.add_flags({"unreachable": ~ik.reachable})
                 traj, refined = new, True
                 tcp = tcp_position(traj.q, base, offset)
                 note = f"seen; the grasp's TCP moved {miss * 100:.1f} cm onto it"

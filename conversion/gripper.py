@@ -30,14 +30,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# render/human_demos.py PHASES: the demonstrator's phases, truth.npz's `phase` indexes them.
-PHASES = ("reach", "grasp", "carry", "place", "withdraw")
-
+from datasets.format import PHASES  # the demonstrator's phases, as truth.npz indexes them
 
 # How each source estimates the gripper (recorded in trajectory.json's `gripper_estimate`).
 METHODS = {
-    "motion": "the TCP's own motion: closed from its arrival at the first low pause (the pick) to its arrival at the "
-              "last (the place); conversion/gripper.py from_motion",
+    "motion": "the TCP's own motion: closed from its arrival at the first of its two deepest height valleys (the pick) "
+              "to its arrival at the second (the place); conversion/gripper.py from_motion",
     "object": "the object seen in the video: closed from the TCP's closest approach to the block's start to its "
               "closest approach, after that, to where the block ends; conversion/object_sight.py guided_events",
     "truth": "the demonstrator's phases (ground truth): closed from the grasp phase to the hand's arrival at the goal",

@@ -93,7 +93,7 @@ def convert_sequence(route: Route, seq: Sequence, out: Path, opts: ConvertOption
             traj.add_flags(res.flags)
             timings["postprocess_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()
-            demo = demonstrate(res, traj, seq.frames, stage, getattr(route, "camera", None), fps, repost, opts.demo)
+            demo = demonstrate(traj, seq.frames, stage, getattr(route, "camera", None), fps, repost, opts.demo)
             traj, gtrack = demo.traj, demo.gripper
             timings["gripper_object_s"] = time.perf_counter() - t1
             t1 = time.perf_counter()

@@ -79,7 +79,7 @@ def parse_block(text: str) -> tuple[float, float]:
 
 def replay_task(traj: dict, stage: RobotStage, block: tuple[float, float] | None = None) -> ReplayTask:
     """Where the block starts and should end for this trajectory (module docstring)."""
-    rest_z = stage.cfg.scene.table_height + stage.cfg.scene.block_size / 2
+    rest_z = stage.cfg.scene.block_rest_height
     meta = traj.get("meta") or {}
     found = demo_ground_truth((meta.get("source") or {}).get("path"))
     events = meta.get("events")

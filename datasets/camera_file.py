@@ -73,7 +73,7 @@ class Calibration:
     stand_position: tuple[float, float] = (0.0, 0.0)
     source: str = ""
     distortion: tuple[float, ...] = ()  # OpenCV's (k1, k2, p1, p2[, k3, ...]); () for none
-    posed: bool = True  # False: intrinsics only (`from_file(..., need_pose=False)`); camera_T_world is a placeholder
+    posed: bool = True  # False: intrinsics only (`from_file(..., need_pose=False)`); camera_T_world is then identity
     # metres per unit of this camera's depth frames (datasets/depth.py), aligned to its colour frames; None: not said
     depth_scale: float | None = None
 
@@ -385,7 +385,7 @@ def from_file(path: str | Path, need_pose: bool = True) -> Calibration:
     width, height = data["width"], data["height"]
     stand = tuple(_vector(data, "stand_position", 2, path)) if "stand_position" in data else (0.0, 0.0)
     has_look, has_mat = bool(_LOOK_AT & set(data)), bool(_MATRIX & set(data))
-    placeholder = False
+    intrinsics_only = False
     if has_look == has_mat:
         raise CalibrationError(f"{path}: give the camera either as eye/target/fov_deg or as K with camera_T_world "
                                f"(or world_T_camera), found {'both' if has_look else 'neither'}")
@@ -405,8 +405,8 @@ def from_file(path: str | Path, need_pose: bool = True) -> Calibration:
     else:
         posed = bool({"camera_T_world", "world_T_camera"} & set(data))
         if "K" in data and not posed and not need_pose:
-            data = {**data, "camera_T_world": np.eye(4).tolist()}  # a placeholder: `posed` says so
-            placeholder = True
+            data = {**data, "camera_T_world": np.eye(4).tolist()}  # no pose: identity, and `posed` says so
+            intrinsics_only = True
         elif "K" in data and not posed:
             raise CalibrationError(f"{path}: holds the camera's intrinsics (K) but not where it is in the robot's "
                                    "frame: add exactly one of camera_T_world and world_T_camera (and stand_position), "
@@ -449,5 +449,5 @@ def from_file(path: str | Path, need_pose: bool = True) -> Calibration:
                                     or not np.isfinite(depth_scale) or depth_scale <= 0):
         raise CalibrationError(f"{path}: 'depth_scale' must be the metres per unit of the depth frames (above 0; "
                                f"0.001 for millimetres), found {depth_scale!r}")
-    return Calibration(K, T, width, height, stand, str(path), dist, not placeholder,
+    return Calibration(K, T, width, height, stand, str(path), dist, not intrinsics_only,
                        None if depth_scale is None else float(depth_scale))

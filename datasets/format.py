@@ -33,6 +33,8 @@ PREVIEW = "preview.png"
 
 KIND_ROBOT_FRAMES = "robot_frames"
 KIND_HUMAN_DEMOS = "human_demos"
+# The synthetic demonstrator's phases, in order: a demo's truth.npz `phase` indexes them (the manifest lists them too).
+PHASES = ("reach", "grasp", "carry", "place", "withdraw")
 
 # Human demonstrations: one folder per sequence (demo or random-motion sequence).
 DEMOS_DIR = "demos"

@@ -237,7 +237,7 @@ def _score_demonstration(add, r: DemoResult, out: RouteOutput, demo: Demo, ctx: 
 
     traj = repost(out.radians)
     traj.add_flags(out.flags)
-    shown = demonstrate(out, traj, lambda: iter(demo.frames), stage, getattr(route, "camera", None), demo.fps, repost)
+    shown = demonstrate(traj, lambda: iter(demo.frames), stage, getattr(route, "camera", None), demo.fps, repost)
     truth = demo.truth
     score = grip.event_f1(shown.gripper.events, grip.from_phases(truth["phase"], truth["hand_position"]).events)
     add("event_f1", score["f1"])

@@ -72,7 +72,7 @@ def above_table(tcp: np.ndarray, scene) -> np.ndarray:
     lo = np.subtract(scene.table_center, np.divide(scene.table_size, 2))
     hi = np.add(scene.table_center, np.divide(scene.table_size, 2))
     over = np.all((tcp[:, :2] >= lo) & (tcp[:, :2] <= hi), axis=1)
-    tcp[over, 2] = np.maximum(tcp[over, 2], scene.table_height + scene.block_size / 2)
+    tcp[over, 2] = np.maximum(tcp[over, 2], scene.block_rest_height)
     return tcp
 
 
@@ -125,7 +125,7 @@ def task_workspace(scene, motion) -> tuple[np.ndarray, np.ndarray]:
     (`motion.workspace_box`, sim/config.py), from a grasp's height over the table top (`above_table`'s floor) up."""
     box = np.asarray(motion.workspace_box, float)
     lo, hi = box[:, 0].copy(), box[:, 1].copy()
-    lo[2] = scene.table_height + scene.block_size / 2
+    lo[2] = scene.block_rest_height
     return lo, np.maximum(hi, lo + 0.05)
 
 

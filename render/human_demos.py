@@ -52,7 +52,7 @@ from sim.scene import render_image
 from sim.skeleton import KEYPOINTS
 from typed_config import to_dict
 
-PHASES = ("reach", "grasp", "carry", "place", "withdraw")
+PHASES = fmt.PHASES
 
 
 class DemoConfigError(ValueError):
@@ -94,7 +94,7 @@ def sample_path(segments: list[Segment], fps: float) -> tuple[np.ndarray, np.nda
 
 
 def block_height(cfg: RenderConfig) -> float:
-    return cfg.scene.table_height + cfg.scene.block_size / 2
+    return cfg.scene.block_rest_height
 
 
 def pick_place_segments(cfg: RenderConfig, start_xy, goal_xy, rng: np.random.Generator | None = None

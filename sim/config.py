@@ -46,6 +46,12 @@ class SceneConfig:
     background_color: RGB = (0.82, 0.84, 0.88)
     pedestal_color: RGB = (0.3, 0.3, 0.32)
 
+    @property
+    def block_rest_height(self) -> float:
+        """The block's centre resting on the table top: where it is picked and put, and the lowest a grasp's TCP
+        goes."""
+        return self.table_height + self.block_size / 2
+
 
 @dataclass
 class CameraConfig:

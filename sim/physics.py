@@ -87,7 +87,7 @@ class PhysicsReplay:
         scene = stage.scene
         self.client, self.robot = scene.client, scene.robot
         cfg = stage.cfg.scene
-        self.block_size, self.table_top = cfg.block_size, cfg.table_height
+        self.rest_z = cfg.block_rest_height
         half = cfg.block_size / 2
         c = self.client
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[half] * 3, physicsClientId=c)
@@ -142,7 +142,7 @@ class PhysicsReplay:
         if not (len(q) == len(t) == len(gripper)) or len(q) == 0:
             raise ValueError(f"physics replay: expected as many joint vectors, times and gripper states, found "
                              f"{len(q)}, {len(t)} and {len(gripper)}")
-        rest_z = self.table_top + self.block_size / 2
+        rest_z = self.rest_z
         start = [float(block_start[0]), float(block_start[1]),
                  float(block_start[2]) if len(block_start) > 2 and block_start[2] is not None else rest_z]
         flags = self.stage.collision_flags(q, clearance)  # kinematic, before the physics (it moves the joints)

@@ -73,7 +73,7 @@ class TableScene:
 
     def place_block(self, env_setting: int) -> tuple[float, float, float]:
         x, y = self.cfg.block_locations[env_setting]
-        pos = (x, y, self.cfg.table_height + self.cfg.block_size / 2)
+        pos = (x, y, self.cfg.block_rest_height)
         p.resetBasePositionAndOrientation(self.block, pos, [0, 0, 0, 1], physicsClientId=self.client)
         return pos
 
