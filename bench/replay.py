@@ -14,6 +14,8 @@ them):
   what the events alone cost.
 - `reference shifted N cm`: the true TCP path moved N cm along x, through the IK again, true events: how far off a
   trajectory may be and still do the task. 10 cm must fail.
+- `constant (train mean hand)`: one pose held, the built-in train demos' mean hand through the IK: the baseline a
+  route must beat (its TCP-hand figure; it never picks anything).
 - each `--route`: convert.py on the set (--videos=false; kept under runs/bench/replay/ROUTE/SET, delete it to convert
   again), its own gripper events, replayed with the block at the demo's true start.
 Figures: replay success (the block at rest within 3 cm of the goal, no collision flag), event F1 within 3 frames
@@ -148,6 +150,23 @@ class Scorer:
                               "source": f"{d['name']} reference", "meta": {"time_s": truth["time_s"].tolist()}}
         return out
 
+    def constant(self, train: Path) -> dict[str, dict]:
+        """The constant baseline: one pose, the built-in train demos' mean hand through the IK, held all along (its
+        gripper from the motion rule: it never goes down, so never closes)."""
+        m = read_manifest(train)
+        mean = np.concatenate([load_truth(train, n)["hand_position"] for n in m["splits"]["train"]]).mean(0)
+        r = self.stage.scene
+        q0 = follow_path(mean[None], r.base_pose_matrix(), r.joint_space, r.spec.gripper_length,
+                         r.in_collision).joints
+        out = {}
+        for d in self.demos:
+            truth = self.truth[d["name"]]
+            q = np.repeat(q0, len(truth["time_s"]), 0)
+            track = grip.from_motion(tcp_position(q, self.stage.base_pose(), self.stage.tcp_offset))
+            out[d["name"]] = {"q": q, "fps": self.fps, "gripper": track.state, "events": track.events,
+                              "source": f"{d['name']} constant", "meta": {"time_s": truth["time_s"].tolist()}}
+        return out
+
     def converted(self, folder: Path) -> dict[str, dict]:
         out = {}
         for d in self.demos:
@@ -183,6 +202,7 @@ def main() -> None:
             rows = [scorer.row("reference", scorer.reference("truth"), "reference"),
                     scorer.row("reference, motion events", scorer.reference("motion"))]
             rows += [scorer.row(f"reference shifted {s} cm", scorer.reference("truth", s)) for s in SHIFTS_CM]
+            rows.append(scorer.row("constant (train mean hand)", scorer.constant(ROOT / SETS["test"][0])))
             for name, route_args in routes.items():
                 missing = [a for a in shlex.split(route_args) if a.endswith(".pt") and not (ROOT / a).is_file()]
                 if missing:
