@@ -31,10 +31,12 @@ install: $(STAMP)
 # pairs (the renderer stage); the conversion of the held-out test demos into robot trajectories, and the artifact
 # report on them. A finished training run is kept (its final.pt is the target); delete runs/ to train again.
 #
-# It runs in two lanes at once, one core each (H2R_THREADS=1, one render worker): the joint route (robot frames,
-# demos, J_D, the joint run, the renderer stage, its conversion) beside the pose route and the judge (their frames, the estimator, its
-# conversion, the judge), then the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of
-# one two-thread training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto).
+# After the robot frames and the demos (both cores), it runs in two lanes at once, one core each (H2R_THREADS=1, one
+# render worker): J_D, the joint run and the judge (its frames, its training) beside the pose route (its frames, the
+# estimator, its conversion) and the renderer stage's G; then G joined into the joint run, the joint route's
+# conversion and the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of one two-thread
+# training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto). `python plan.py` says
+# what is left and about how long it takes here; each stage's time goes to $(RUNS)/stage_times.jsonl.
 RUNS ?= runs
 RENDER_WORKERS ?= 2
 JUDGE_STEPS ?= 3000
@@ -43,74 +45,86 @@ JUDGE_STEPS ?= 3000
 POSE_STEPS ?= 1500
 LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR)
 demo: $(STAMP)
-	@$(PY) -m compute plan --runs $(RUNS) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS)
+	@$(PY) plan.py --runs $(RUNS) --demos $(DEMO_DIR) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS) \
+		--json $(RUNS)/plan.json
 	$(MAKE) --no-print-directory -j2 RENDER_WORKERS=1 DEMO_DIR=$(DEMO_DIR) $(DEMO_DIR)/robot/dataset.json \
 		$(DEMO_DIR)/human/dataset.json
 	$(LANE) demo-lane-joint & j=$$!; trap 'kill $$j 2>/dev/null' INT TERM; \
 		$(LANE) demo-lane-pose; pose=$$?; wait $$j; joint=$$?; test $$pose -eq 0 -a $$joint -eq 0
-	$(MAKE) --no-print-directory RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) $(RUNS)/report/index.html
+	$(MAKE) --no-print-directory RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) $(RUNS)/converted/index.json \
+		$(RUNS)/report/index.html
 	@echo "checkpoint: $(RUNS)/quick_renderer/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
 	@echo "converted test demos (trajectories and videos), joint route: $(RUNS)/converted/"
 	@echo "converted test demos, pose route (synthetic estimator, retargeting): $(RUNS)/converted_pose/"
 	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
 
-# make demo's two lanes, each in order (no -j inside a lane).
-demo-lane-joint: $(RUNS)/converted/index.json
-demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
+# make demo's two lanes, each in order (no -j inside a lane), balanced on both bf16 and fp32 CPUs (docs/results.md).
+demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
+demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/quick_renderer_alone/checkpoints/final.pt
+
+# Each stage's wall time, appended to $(RUNS)/stage_times.jsonl (compute/clock.py; plan.py shows them).
+CLOCK = $(PY) -m compute.clock --log $(RUNS)/stage_times.jsonl --stage $(1) --
 
 # The robot domain: random motion within the task workspace (the paper's "designated workspace": the TCP over the
 # table, the gripper pointing down with a random tilt), in 60 episodes of 20 frames.
 $(DEMO_DIR)/robot/dataset.json: | $(STAMP)
-	$(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers $(RENDER_WORKERS) --seed 0 \
+	$(call CLOCK,robot_frames) $(PY) -m render robot --out $(DEMO_DIR)/robot --frames 1200 --size 128 --workers $(RENDER_WORKERS) --seed 0 \
 		--motion.space=workspace --motion.episode_frames=20
 
 $(DEMO_DIR)/human/dataset.json: | $(STAMP)
-	$(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers $(RENDER_WORKERS) --seed 0
+	$(call CLOCK,human_frames) $(PY) -m render human-demos --out $(DEMO_DIR)/human --demos 20 --random-frames 500 --size 128 --workers $(RENDER_WORKERS) --seed 0
 
 $(RUNS)/quick_joint_decoder/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.json
-	$(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder --resume auto
+	$(call CLOCK,joint_decoder) $(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder --resume auto
 
 $(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoints/final.pt $(DEMO_DIR)/human/dataset.json
-	$(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint --resume auto \
+	$(call CLOCK,joint_run) $(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint --resume auto \
 		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt
 
-# The renderer stage: the joint run's G trained again on the robot frames as pairs, so that G(x) shows the robot where
-# the trajectory puts it; J_E, and so the trajectory, stay the joint run's. Its checkpoint is the route's model.
-$(RUNS)/quick_renderer/checkpoints/final.pt: $(RUNS)/quick_joint/checkpoints/final.pt
-	$(PY) train.py --config configs/quick_renderer.yaml --out $(RUNS)/quick_renderer --resume auto \
-		--model.renderer_of=$<
+# The renderer stage: G trained again on the robot frames as pairs, so that G(x) shows the robot where the trajectory
+# puts it. Its G reads nothing of the joint run, so it trains alone in the other lane; `python -m translation join`
+# then puts it into the finished joint run (J_E, and so the trajectory, stay the joint run's): the route's model.
+$(RUNS)/quick_renderer_alone/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.json $(DEMO_DIR)/human/dataset.json
+	$(call CLOCK,renderer) $(PY) train.py --config configs/quick_renderer.yaml --out $(RUNS)/quick_renderer_alone \
+		--resume auto
+
+$(RUNS)/quick_renderer/checkpoints/final.pt: $(RUNS)/quick_joint/checkpoints/final.pt \
+		$(RUNS)/quick_renderer_alone/checkpoints/final.pt
+	$(call CLOCK,join) $(PY) -m translation join --renderer $(RUNS)/quick_renderer_alone/checkpoints/final.pt \
+		--joint-run $< --out $@
 
 # The held-out test demos of the built-in data, converted into UR10 trajectories and robot videos.
 $(RUNS)/converted/index.json: $(RUNS)/quick_renderer/checkpoints/final.pt
-	$(PY) convert.py --checkpoint $< --input $(DEMO_DIR)/human --out $(RUNS)/converted --quiet
+	$(call CLOCK,joint_convert) $(PY) convert.py --checkpoint $< --input $(DEMO_DIR)/human --out $(RUNS)/converted \
+		--quiet
 
 # The pose route: the synthetic keypoint estimator, trained on the renderer's ground truth of random human motion
 # and pick-and-place demos (seed 2, never the evaluation demos), then the test demos through it and the IK.
 $(DEMO_DIR)/pose_train/dataset.json: | $(STAMP)
-	$(PY) -m render human-demos --out $(DEMO_DIR)/pose_train --demos 150 --random-frames 8000 --reference=false \
+	$(call CLOCK,pose_frames) $(PY) -m render human-demos --out $(DEMO_DIR)/pose_train --demos 150 --random-frames 8000 --reference=false \
 		--size 128 --workers $(RENDER_WORKERS) --seed 2 --config configs/render/pose_train.yaml
 
 $(RUNS)/pose_estimator/estimator.pt: $(DEMO_DIR)/pose_train/dataset.json
-	$(PY) -m pose train --data $(DEMO_DIR)/pose_train --out $@ --steps=$(POSE_STEPS)
+	$(call CLOCK,pose_estimator) $(PY) -m pose train --data $(DEMO_DIR)/pose_train --out $@ --steps=$(POSE_STEPS)
 
 $(RUNS)/converted_pose/index.json: $(RUNS)/pose_estimator/estimator.pt $(DEMO_DIR)/human/dataset.json
-	$(PY) convert.py --route pose --estimator synthetic --estimator-checkpoint $< --input $(DEMO_DIR)/human \
+	$(call CLOCK,pose_convert) $(PY) convert.py --route pose --estimator synthetic --estimator-checkpoint $< --input $(DEMO_DIR)/human \
 		--out $(RUNS)/converted_pose --quiet
 
 # The judge of the artifact report: a joint regressor trained on 4,000 robot poses within the workspace (500
 # episodes of 8 frames, seed 1) for 3,000 steps, reading the workspace crop, scored on the models' robot dataset.
 # Then the report on the held-out test demos.
 $(DEMO_DIR)/judge/dataset.json: | $(STAMP)
-	$(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers $(RENDER_WORKERS) --seed 1 \
+	$(call CLOCK,judge_frames) $(PY) -m render robot --out $(DEMO_DIR)/judge --frames 4000 --size 128 --workers $(RENDER_WORKERS) --seed 1 \
 		--motion.space=workspace --motion.episode_frames=8
 
 $(RUNS)/judge/judge.pt: $(DEMO_DIR)/judge/dataset.json $(DEMO_DIR)/robot/dataset.json
-	$(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --steps $(JUDGE_STEPS) \
+	$(call CLOCK,judge) $(PY) evaluate.py judge --robot $(DEMO_DIR)/judge --held-out $(DEMO_DIR)/robot --workspace-crop --steps $(JUDGE_STEPS) \
 		--out $@
 
 $(RUNS)/report/index.html: $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/judge/judge.pt \
 		$(RUNS)/pose_estimator/estimator.pt
-	$(PY) evaluate.py report --checkpoints $< --demos $(DEMO_DIR)/human --judge $(RUNS)/judge/judge.pt \
+	$(call CLOCK,report) $(PY) evaluate.py report --checkpoints $< --demos $(DEMO_DIR)/human --judge $(RUNS)/judge/judge.pt \
 		--routes pose:synthetic:retarget pose:synthetic:cycleae pose:mediapipe:retarget \
 		--estimator-checkpoint $(RUNS)/pose_estimator/estimator.pt --out $(RUNS)/report --quiet
 

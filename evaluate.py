@@ -243,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if not fmt.out_of_space(exc):
             raise
-        print(f"error: {fmt.no_space_message(args.out)}", file=sys.stderr)
+        print(f"error: {fmt.no_space_message(args.out, exc=exc)}", file=sys.stderr)
         return 2
 
 

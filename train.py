@@ -97,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if not fmt.out_of_space(exc):
             raise
-        print(f"error: {fmt.no_space_message(args.out or Path('runs') / (args.config.stem if args.config else 'run'))}",
-              file=sys.stderr)
+        where = args.out or Path("runs") / (args.config.stem if args.config else "run")
+        print(f"error: {fmt.no_space_message(where, exc=exc)}", file=sys.stderr)
         return 2
     finally:
         distributed.shutdown()

@@ -17,6 +17,7 @@ before the kinds had their own tags carry `h2r_translation_checkpoint` with thei
 from __future__ import annotations
 
 import errno
+import resource
 import os
 import pickle
 import struct
@@ -55,7 +56,13 @@ def save(path: Path, payload: dict, kind: str) -> Path:
         tmp.unlink(missing_ok=True)
         # torch's zip writer reports a short write (a full disk) only as "enforce fail ... unexpected pos"
         if "unexpected pos" in str(exc) or "file write failed" in str(exc):
-            raise OSError(errno.ENOSPC, f"{path}: the checkpoint could not be written whole (no space left)") from exc
+            # torch says neither which: a file-size limit set on this process (`ulimit -f`) is taken to be the cause
+            limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+            if limit != resource.RLIM_INFINITY:
+                raise OSError(errno.EFBIG, f"the checkpoint could not be written whole (this process may write files "
+                                           f"of at most {limit:,} bytes)", str(path)) from exc
+            raise OSError(errno.ENOSPC, "the checkpoint could not be written whole (no space left)", str(path)) \
+                from exc
         raise
     except BaseException:
         tmp.unlink(missing_ok=True)

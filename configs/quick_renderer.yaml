@@ -4,15 +4,21 @@
 # robot's pose) and learns to draw that frame: |G(x, sketch(y)) - y|, the arm's pixels weighted 11 times
 # (loss.diff_arm_weight); no GAN, cycle or L_diff. J_E, J_D, F and the discriminators stay the joint run's, so the
 # trajectory is the joint run's. Its checkpoint is the route's model (convert.py, the report, the LeRobot export).
-# model.renderer_of names the joint run (make demo passes it); docs/method.md says why, docs/results.md what it buys.
+# Its G reads nothing of the joint run (drawn fresh, from the arm sketch of each robot frame's own joints), so
+# `make demo` trains it alone, in the other lane beside the joint run, and `python -m translation join` then puts G
+# into the finished joint run: the same checkpoint as starting from the joint run (--model.renderer_of=JOINT_RUN),
+# network for network. docs/method.md says why, docs/results.md what it buys.
 base: quick_joint.yaml
 model:
-  renderer_of: runs/quick_joint/checkpoints/final.pt
+  renderer: true
+  renderer_of: ""  # trained alone; give a joint run's final.pt to start from it instead (renderer_init: joint_run)
   renderer_init: fresh  # G drawn anew: level with starting from the joint run's G (docs/results.md)
 loss:
   robot_pair_batch: 8  # robot frames a step, each beside the step's human frame
 optim:
-  steps: 2000
+  # 1,500 steps: G(x)'s IoU 0.572 / 0.565 and the judge on G(x) 4.0 / 4.1 cm on the test / seed-1 demos, against
+  # 0.572 / 0.569 and 4.1 / 4.1 at 2,000 (1,000: 4.9 cm on the test demos); docs/results.md.
+  steps: 1500
   decay_steps: 0  # Adam at the GAN's learning rate throughout
 log:
   every: 25

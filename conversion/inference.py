@@ -90,6 +90,11 @@ class Translator:
                 "images G(x) but cannot give a joint trajectory. Run again with --images_only=true to write the G(x) "
                 "videos, or convert with a 'joint' checkpoint (configs/quick_joint.yaml)")
         cfg = typed_config.from_dict(TrainConfig, ckpt.config, f"{path} (its config)")
+        if cfg.model.renderer_alone:
+            raise ckpt_io.CheckpointError(
+                f"{path}: a renderer stage trained alone (model.renderer without model.renderer_of) holds G but an "
+                "untrained J_E; put its G into the finished joint run first: python -m translation join --renderer "
+                f"{path} --joint-run JOINT_RUN/checkpoints/final.pt --out MODEL.pt")
         if check:
             check_robot(ckpt, path, robot)
         pre = ckpt.preprocess

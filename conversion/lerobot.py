@@ -221,7 +221,7 @@ def export(converted: Path, out: Path, task: str = "pick up the block and place 
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         if fmt.out_of_space(exc):
-            raise ExportError(fmt.no_space_message(out)) from exc
+            raise ExportError(fmt.no_space_message(out, exc=exc)) from exc
         raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

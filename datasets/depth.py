@@ -24,6 +24,13 @@ DEPTH_DIR = "depth"  # a demo folder's depth frames (rendered with --depth=true)
 PNG_SCALE = 0.001  # metres per unit of our 16-bit PNGs (millimetres)
 
 
+def manifest_entry() -> dict:
+    """What a rendered dataset's manifest records of its depth frames (`--depth=true`): folder, format, units, what
+    the values are."""
+    return {"folder": DEPTH_DIR, "format": "16-bit PNG", "scale_m": PNG_SCALE,
+            "values": "z along the camera's optical axis (PyBullet's z-buffer, linearised)"}
+
+
 class DepthError(ValueError):
     """Depth frames that cannot be used: names the file, what was expected and what was found."""
 
@@ -36,6 +43,24 @@ def write_depth_png(path: Path, z: np.ndarray, scale: float = PNG_SCALE) -> None
         raise OSError(f"{path}: could not write the depth frame")
 
 
+def depth_png_units(path: Path) -> np.ndarray:
+    """One 16-bit PNG depth frame's raw units, float32 [H, W] (0 a hole); a DepthError naming the file otherwise."""
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None or img.ndim != 2 or img.dtype != np.uint16:
+        shape = None if img is None else f"{img.dtype} {list(img.shape)}"
+        raise DepthError(f"{path}: expected a single-channel 16-bit PNG depth frame, found {shape}")
+    return img.astype(np.float32)
+
+
+def read_depth_frame(path: Path, size: tuple[int, int] | None = None, scale: float = PNG_SCALE) -> np.ndarray:
+    """One depth frame of ours (a 16-bit PNG in units of `scale`) as float32 [H, W] metres, holes NaN; checked
+    against `size` (width, height) where given."""
+    units = depth_png_units(path)
+    if size is not None and units.shape != (size[1], size[0]):
+        raise DepthError(f"{path}: a depth frame of {units.shape[1]}x{units.shape[0]}, expected {size[0]}x{size[1]}")
+    return np.where(units > 0, units * np.float32(scale), np.nan).astype(np.float32)
+
+
 def read_depth(source: Path, frames: int | None, size: tuple[int, int] | None, scale: float = PNG_SCALE
                ) -> np.ndarray:
     """Depth [N, H, W] float32 metres (holes NaN) from `source` (a folder of 16-bit PNGs in units of `scale`, or an
@@ -46,14 +71,7 @@ def read_depth(source: Path, frames: int | None, size: tuple[int, int] | None, s
         files = sorted(f for f in source.iterdir() if f.suffix.lower() == ".png")
         if not files:
             raise DepthError(f"{source}: expected 16-bit PNG depth frames, found none")
-        out = []
-        for f in files:
-            img = cv2.imread(str(f), cv2.IMREAD_UNCHANGED)
-            if img is None or img.ndim != 2 or img.dtype != np.uint16:
-                shape = None if img is None else f"{img.dtype} {list(img.shape)}"
-                raise DepthError(f"{f}: expected a single-channel 16-bit PNG depth frame, found {shape}")
-            out.append(img.astype(np.float32) * np.float32(scale))
-        depth = _stack(out, files[0].parent)
+        depth = _stack([depth_png_units(f) * np.float32(scale) for f in files], files[0].parent)
     elif source.suffix.lower() in (".npy", ".npz"):
         try:
             if source.suffix.lower() == ".npy":

@@ -210,17 +210,55 @@ def out_of_space(exc: BaseException | None) -> bool:
     return False
 
 
-def no_space_message(folder: Path, what: str = "--out") -> str:
-    """The one message of every command that ran out of room writing `folder`."""
-    probe = Path(folder)
+def _refused_write(exc: BaseException | None) -> OSError | None:
+    """The OSError in `exc`'s chain that refused a write for want of room (out_of_space's), or None."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, OSError) and exc.errno in NO_SPACE_ERRNOS:
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _free_mb(path: Path) -> str:
+    probe = Path(path)
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
     try:
-        free = f"{shutil.disk_usage(probe).free / 2**20:.1f} MB free there now"
+        return f"{shutil.disk_usage(probe).free / 2**20:.1f} MB"
     except OSError:
-        free = "its free space unknown"
-    return (f"{folder}: out of disk space writing it ({free}); free some space or give {what} on another disk. "
-            "What was being written was under a temporary name and is removed; what was finished before is kept")
+        return "an unknown amount"
+
+
+def no_space_message(folder: Path, what: str = "--out", exc: BaseException | None = None) -> str:
+    """The one message of every command whose write was refused for want of room while it wrote `folder` (its
+    `what`). With the error `exc` it names the file refused: when that lies outside `folder` (a --lerobot export,
+    --save-model, the cache), that file's folder is the one that filled, not `what`'s; a file-size limit (EFBIG,
+    `ulimit -f`) and a quota (EDQUOT) are said to be those, not a full disk. The free space is read when the
+    message is made: after the command's own temporaries are removed."""
+    refused = _refused_write(exc)
+    where = Path(folder)
+    filename = getattr(refused, "filename", None)
+    if filename:
+        path = Path(filename).absolute()
+        try:
+            path.relative_to(Path(folder).absolute())
+            inside = True
+        except ValueError:
+            inside = False
+        if not inside:
+            where, what = path.parent, f"a place on another disk for {path.parent}"
+    kept = ("What was being written was under a temporary name and is removed; what was finished before is kept")
+    if refused is not None and refused.errno == errno.EFBIG:
+        return (f"{filename or where}: the file grew past this process's file-size limit (`ulimit -f`: EFBIG), "
+                f"not a full disk ({_free_mb(where)} free there now); raise the limit (`ulimit -f unlimited`) and "
+                f"run again. {kept}")
+    if refused is not None and refused.errno == errno.EDQUOT:
+        return (f"{where}: your disk quota is used up writing it (EDQUOT; {_free_mb(where)} free on the disk now); "
+                f"free some of your files or give {what}. {kept}")
+    return (f"{where}: out of disk space writing it ({_free_mb(where)} free there now, after removing what was "
+            f"half-written); free some space or give {what} on another disk. {kept}")
 
 
 @contextlib.contextmanager

@@ -17,6 +17,7 @@ import torch
 from torch.utils.data import Dataset
 
 from datasets import format as fmt
+from datasets.depth import DEPTH_DIR, read_depth_frame
 from datasets.images import read_image
 from robot.joint_space import JointSpace
 
@@ -117,6 +118,20 @@ class RobotFrames(Dataset):
     def rgb(self, i: int) -> np.ndarray:
         """Frame i as uint8 RGB [H, W, 3]."""
         return read_image(self._files[i], self.size)
+
+    @property
+    def has_depth(self) -> bool:
+        """Whether the frames were rendered with their depth (`render robot --depth=true`)."""
+        return bool(self.manifest.get("depth"))
+
+    def depth(self, i: int) -> np.ndarray:
+        """Frame i's depth, float32 [H, W] metres along the camera's axis (NaN where none), for a dataset rendered
+        with `--depth=true`."""
+        if not self.has_depth:
+            raise fmt.DatasetFormatError(f"{self.root}: the frames were rendered without depth (render robot "
+                                         "--depth=true writes it)")
+        path = self._files[i].parent.parent / DEPTH_DIR / self._files[i].name
+        return read_depth_frame(path, self.size[::-1])  # (width, height)
 
     def mask(self, i: int) -> np.ndarray:
         """Frame i's robot mask, bool [H, W] (the dataset opened with load_masks)."""

@@ -99,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     robot.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="render config YAML")
     robot.add_argument("--camera", type=Path, help="film from this camera file (datasets/camera_file.py: a "
                        "calibration, OpenCV or ROS file with its pose, or a look-at file)")
+    robot.add_argument("--depth", type=typed_config.parse_bool, default=False, metavar="true|false",
+                       help="write each frame's depth too (a shard's depth/ beside its rgb/, 16-bit PNG millimetres)")
     robot.add_argument("--quiet", action="store_true", help="no progress bar")
     human = sub.add_parser("human-demos", help="render pick-and-place demos by a synthetic person, with ground truth")
     human.add_argument("--out", required=True, type=Path, help="dataset folder (created; resumable)")
@@ -149,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
 
         manifest = render_dataset(cfg, args.out, args.frames, args.seed, args.workers, args.shard,
-                                  progress=not args.quiet)
+                                  progress=not args.quiet, depth=args.depth)
         print(_summary(manifest, args.out))
         return 0
     except (ConfigError, RobotAssetError, UnsatisfiableMotionError, DatasetFormatError, PermissionError,
@@ -159,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if not fmt.out_of_space(exc):
             raise
-        print(f"error: {fmt.no_space_message(args.out if hasattr(args, 'out') else args.dir)}", file=sys.stderr)
+        where = args.out if hasattr(args, 'out') else args.dir
+        print(f"error: {fmt.no_space_message(where, exc=exc)}", file=sys.stderr)
         return 2
 
 

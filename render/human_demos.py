@@ -37,7 +37,8 @@ import pybullet as p
 from tqdm import tqdm
 
 from datasets import format as fmt
-from datasets.depth import DEPTH_DIR, PNG_SCALE, write_depth_png
+from datasets.depth import DEPTH_DIR, write_depth_png
+from datasets.depth import manifest_entry as depth_manifest
 from datasets.images import write_png, write_png_atomic
 from datasets.output_lock import output_lock
 from datasets.video import write_video
@@ -490,8 +491,7 @@ def _render_human_demos(cfg: RenderConfig, out_dir: Path, demos: int, random_fra
         "env_settings": [list(loc) for loc in cfg.scene.block_locations],
         "reference_renders": reference,
         # depth frames beside the colour ones (`--depth=true`): folder, units, what the values are
-        "depth": {"folder": DEPTH_DIR, "format": "16-bit PNG", "scale_m": PNG_SCALE,
-                  "values": "z along the camera's optical axis (PyBullet's z-buffer, linearised)"} if depth else None,
+        "depth": depth_manifest() if depth else None,
         "config_hash": chash,
         "config": to_dict(cfg),
     }

@@ -25,6 +25,8 @@ import numpy as np
 from tqdm import tqdm
 
 from datasets import format as fmt
+from datasets.depth import DEPTH_DIR, write_depth_png
+from datasets.depth import manifest_entry as depth_manifest
 from datasets.images import write_png, write_png_atomic
 from datasets.output_lock import output_lock
 from render.motion import random_trajectory
@@ -41,6 +43,7 @@ class Plan:
     frames: int
     seed: int
     cfg: RenderConfig
+    depth: bool = False  # depth frames beside the colour ones (depth/, datasets/depth.py)
 
     @property
     def episode_frames(self) -> int:
@@ -56,8 +59,8 @@ class Plan:
 
     def config_hash(self) -> str:
         cfg = {k: v for k, v in to_dict(self.cfg).items() if k != "human"}  # robot frames do not use it
-        blob = json.dumps({"cfg": cfg, "seed": self.seed, "frames": self.frames,
-                           "format_version": fmt.FORMAT_VERSION}, sort_keys=True)
+        blob = json.dumps({"cfg": cfg, "seed": self.seed, "frames": self.frames, "format_version": fmt.FORMAT_VERSION,
+                           **({"depth": True} if self.depth else {})}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -92,6 +95,8 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
     tmp = out_dir / fmt.SHARDS_DIR / f".{fmt.shard_name(shard)}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / fmt.RGB_DIR).mkdir(parents=True)
+    if plan.depth:
+        (tmp / DEPTH_DIR).mkdir()
 
     indices = plan.shard_range(shard)
     n = len(indices)
@@ -133,9 +138,11 @@ def render_shard(scene: RobotScene, plan: Plan, shard: int, out_dir: Path) -> di
             if index not in indices:
                 continue
             scene.set_joints(q)
-            rgb, mask = scene.render(camera, light, view, proj)
+            rgb, mask, *z = scene.render(camera, light, view, proj, depth=plan.depth)
             name = fmt.frame_name(index)
             write_png(tmp / fmt.RGB_DIR / name, rgb[:, :, ::-1])
+            if plan.depth:
+                write_depth_png(tmp / DEPTH_DIR / name, z[0])
             masks[i] = mask
             pos, quat = scene.link_pose(scene.flange)
             labels["frame_index"][i], labels["episode"][i], labels["frame_in_episode"][i] = index, episode, k
@@ -206,6 +213,7 @@ def write_manifest(out_dir: Path, plan: Plan, joint_space_dict: dict) -> dict:
         "shards": [fmt.shard_name(s) for s in sorted(done)],
         "complete": len(done) == plan.num_shards,
         "env_settings": [list(loc) for loc in plan.cfg.scene.block_locations],
+        "depth": depth_manifest() if plan.depth else None,  # each shard's depth/ beside its rgb/ (`--depth=true`)
         "config_hash": plan.config_hash(),
         "config": to_dict(plan.cfg),
     }
@@ -214,12 +222,13 @@ def write_manifest(out_dir: Path, plan: Plan, joint_space_dict: dict) -> dict:
 
 
 def render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, workers: int = 1,
-                   shard_part: tuple[int, int] = (0, 1), progress: bool = True) -> dict:
-    """Render (or resume) a robot dataset. Returns the manifest plus a `run` summary. One run per folder at a
-    time (datasets/output_lock.py): a second is refused while the first is alive."""
+                   shard_part: tuple[int, int] = (0, 1), progress: bool = True, depth: bool = False) -> dict:
+    """Render (or resume) a robot dataset; with `depth`, each frame's depth too (depth/, 16-bit PNG millimetres).
+    Returns the manifest plus a `run` summary. One run per folder at a time (datasets/output_lock.py): a second is
+    refused while the first is alive."""
     check_workers(workers)
     with output_lock(Path(out_dir), "render robot"), fmt.temporaries_removed_when_full(Path(out_dir)):
-        return _render_dataset(cfg, Path(out_dir), frames, seed, workers, shard_part, progress)
+        return _render_dataset(cfg, Path(out_dir), frames, seed, workers, shard_part, progress, depth)
 
 
 def check_workers(workers: int) -> None:
@@ -228,7 +237,7 @@ def check_workers(workers: int) -> None:
 
 
 def _render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, workers: int,
-                    shard_part: tuple[int, int], progress: bool) -> dict:
+                    shard_part: tuple[int, int], progress: bool, depth: bool = False) -> dict:
 
     if frames < 1:
         raise ValueError(f"--frames must be at least 1, found {frames}")
@@ -236,7 +245,7 @@ def _render_dataset(cfg: RenderConfig, out_dir: Path, frames: int, seed: int, wo
     if not 0 <= part < parts:
         raise ValueError(f"--shard {part}/{parts}: expected I/N with 0 <= I < N")
     out_dir = Path(out_dir)
-    plan = Plan(frames, seed, cfg)
+    plan = Plan(frames, seed, cfg, depth)
     # The scene is built before anything is written, so a bad robot, URDF or joint limit fails first; a
     # single-worker run then renders with it, and a multi-worker run closes it before starting the pool.
     with RobotScene(cfg) as scene:
@@ -299,7 +308,7 @@ def merge(out_dir: Path) -> dict:
     manifest = fmt.read_json(manifest_path, "manifest")
     fmt.check_version(manifest, manifest_path)
     cfg = from_dict(RenderConfig, manifest["config"], str(manifest_path))
-    plan = Plan(manifest["frames"], manifest["seed"], cfg)
+    plan = Plan(manifest["frames"], manifest["seed"], cfg, bool(manifest.get("depth")))
     result = write_manifest(out_dir, plan, manifest["joints"])
     if result["complete"]:
         _write_preview(out_dir, result)

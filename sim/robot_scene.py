@@ -150,11 +150,13 @@ class RobotScene:
         return found
 
     # -- rendering -------------------------------------------------------------------------------------------
-    def render(self, camera: Camera, light: Light, view=None, proj=None) -> tuple[np.ndarray, np.ndarray]:
-        """RGB [H, W, 3] uint8 and the robot mask [H, W] bool."""
-        rgb, seg = render_image(self.client, camera, light, view, proj)
+    def render(self, camera: Camera, light: Light, view=None, proj=None, depth: bool = False
+               ) -> tuple[np.ndarray, ...]:
+        """RGB [H, W, 3] uint8 and the robot mask [H, W] bool; with `depth`, also the depth [H, W] float32 in metres
+        along the optical axis (sim.scene.render_image)."""
+        rgb, seg, *z = render_image(self.client, camera, light, view, proj, depth=depth)
         # With the default flags seg holds the body unique id (no link bits), so equality is the robot mask.
-        return rgb, seg == self.robot
+        return (rgb, seg == self.robot, *z)
 
     def close(self) -> None:
         if self.client is not None and p.isConnected(self.client):

@@ -294,8 +294,9 @@ def test_out_of_space_is_one_clear_message_and_no_temporary_stays(tmp_path, tiny
     r = subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=300,
                        preexec_fn=_with_file_size_limit(20_000))
     assert r.returncode == 2, r.stderr[-2000:]
-    assert "out of disk space writing it" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
-    assert str(out) in r.stderr
+    # the limit stands in for a full disk, and the message says which of the two it is (faults round 3, item 3)
+    assert "file-size limit (`ulimit -f`: EFBIG), not a full disk" in r.stderr, r.stderr[-2000:]
+    assert "Traceback" not in r.stderr and str(out) in r.stderr
     left = [p for p in out.rglob("*") if ".tmp-" in p.name] if out.exists() else []
     assert left == []
     assert not (out / "judge.pt").exists() and not (out / fmt.MANIFEST).exists()

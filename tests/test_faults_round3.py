@@ -14,6 +14,7 @@ tests/conversion/test_postprocess.py.
 from __future__ import annotations
 
 import json
+import os
 import re
 import struct
 import subprocess
@@ -314,3 +315,33 @@ def test_3_outputs_in_the_way_are_refused_before_the_work(tiny_demos, tiny_datas
     assert evaluate.main(["judge", "--robot", str(tiny_dataset), "--out", str(a_folder), "--steps", "2",
                           "--quiet"]) == 2
     assert f"--out {a_folder}: is a folder" in capsys.readouterr().err
+
+
+def test_3_the_out_of_space_message_names_the_folder_that_filled_and_tells_a_limit_from_a_full_disk(tmp_path):
+    """A write refused outside --out (an export, a model, the cache) names that folder, not --out; EFBIG (`ulimit
+    -f`) and EDQUOT are said to be a file-size limit and a quota, not a full disk; the free space is read when the
+    message is made."""
+    import errno
+
+    from datasets import format as fmt
+
+    out, other = tmp_path / "out", tmp_path / "lerobot" / "data.parquet"
+
+    def refused(code, name):
+        try:
+            raise OSError(code, os.strerror(code), str(name))
+        except OSError as inner:
+            try:
+                raise RuntimeError("while exporting") from inner
+            except RuntimeError as outer:
+                return outer
+
+    said = fmt.no_space_message(out, exc=refused(errno.ENOSPC, other))
+    assert said.startswith(f"{other.parent.absolute()}: out of disk space") and "--out" not in said
+    said = fmt.no_space_message(out, exc=refused(errno.ENOSPC, out / "demo" / "video.mp4"))
+    assert said.startswith(f"{out}: out of disk space") and "give --out on another disk" in said
+    said = fmt.no_space_message(out, exc=refused(errno.EFBIG, out / "a.npz"))
+    assert "file-size limit" in said and "not a full disk" in said and "out of disk space" not in said
+    said = fmt.no_space_message(out, exc=refused(errno.EDQUOT, out / "a.npz"))
+    assert "quota" in said and "out of disk space" not in said
+    assert "MB free there now" in fmt.no_space_message(out)

@@ -40,4 +40,4 @@ MODELS: dict[str, type[TranslationModel]] = {
 
 def model_class(cfg: TrainConfig) -> type[TranslationModel]:
     """The class that trains `cfg`: its mode's (`MODELS`), or the renderer stage's for a joint run's `renderer_of`."""
-    return RendererStage if cfg.model.mode == "joint" and cfg.model.renderer_of else MODELS[cfg.model.mode]
+    return RendererStage if cfg.model.mode == "joint" and cfg.model.renderer else MODELS[cfg.model.mode]

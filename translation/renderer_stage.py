@@ -1,10 +1,39 @@
-"""The renderer stage (`model.renderer_of`): a finished joint run's G trained again on robot pairs."""
+"""The renderer stage (`model.renderer`): a joint run's G trained again on robot pairs, from the finished joint run
+(`model.renderer_of`) or alone beside it and joined to it afterwards (`join`, `python -m translation join`)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import checkpoints as envelope
+import typed_config
+from translation import checkpoint as ckpt_io
 from translation import losses as L
 from translation.joint_model import JointCycleGAN
 from translation.model_base import floats, set_requires_grad, trainable_params
+from translation.train_config import TrainConfig
+
+# What a renderer stage may change of its joint run's config: the stage's own keys. All else of `model` and `data`
+# (the networks, J_E's input, the robot data and its crop) must be the joint run's, for its J_E to read as it learnt.
+RENDERER_KEYS = ("joint_decoder", "renderer", "renderer_of", "renderer_init")
+
+
+def check_renderer_of(cfg: TrainConfig, joint_run: ckpt_io.Checkpoint, path: str | Path | None = None) -> None:
+    """model.renderer_of (or `path`, a joint run a renderer stage is joined to) must be a finished joint run of this
+    config's model and data."""
+    path = path or cfg.model.renderer_of
+    theirs_model = joint_run.config["model"]
+    if joint_run.mode != "joint" or theirs_model.get("renderer_of") or theirs_model.get("renderer"):
+        kind = "renderer stage" if joint_run.mode == "joint" else f"'{joint_run.mode}'"
+        raise envelope.CheckpointError(f"{path}: model.renderer_of must be a joint run's checkpoint, found a {kind} "
+                                      f"one")
+    ours = typed_config.to_dict(cfg)
+    differ = [f"{section}.{k} (this run {ours[section][k]!r}, the joint run {theirs.get(k)!r})"
+              for section in ("model", "data") for theirs in [joint_run.config[section]]
+              for k in ours[section] if k not in RENDERER_KEYS and theirs.get(k, ours[section][k]) != ours[section][k]]
+    if differ:
+        raise envelope.CheckpointError(f"{path}: the renderer stage must use its joint run's model and data, but "
+                                      f"{'; '.join(differ)}")
 
 
 class RendererStage(JointCycleGAN):
@@ -36,6 +65,19 @@ class RendererStage(JointCycleGAN):
             logged["D_Y"] = float(d.detach())
         return logged
 
+    def monitor_data(self, data) -> dict | None:
+        """Trained alone, J_E is untrained until the join: nothing of it to monitor."""
+        return None if self.cfg.model.renderer_alone else super().monitor_data(data)
+
+    def visuals(self, batch: dict) -> dict:
+        """Trained alone, J_E's sketch of a human frame says nothing yet: the robot pairs G draws, beside their
+        frames."""
+        if not self.cfg.model.renderer_alone:
+            return super().visuals(batch)
+        with self.autocast():
+            drawn, target = self.robot_pairs(batch, self.prepare_images(batch["human"]))
+        return {"G(x, sketch(y))": drawn.float(), "y": target.float()}
+
     def _stepped(self) -> list[str]:
         return ["G", "D"] if self.cfg.loss.renderer_gan > 0 else ["G"]
 
@@ -45,3 +87,30 @@ class RendererStage(JointCycleGAN):
 
     def learning_rates(self) -> dict[str, float]:
         return {k: self.optimizers[k].param_groups[0]["lr"] for k in self._stepped()}
+
+
+def join(renderer: str | Path, joint_run: str | Path, out: str | Path) -> Path:
+    """The route's model from a renderer stage trained alone (`renderer`, its finished checkpoint) and the finished
+    joint run it belongs to: the stage's checkpoint with every network but G the joint run's, and model.renderer_of
+    naming the joint run. It is the checkpoint the stage would have written had it started from the joint run (G's
+    training reads nothing of it). Refused, naming the file: a checkpoint that is not a renderer stage trained alone,
+    one not finished, a joint run of another model, data or robot."""
+    r = ckpt_io.Checkpoint.read(renderer)
+    cfg = typed_config.from_dict(TrainConfig, r.config, f"{renderer} (its config)")
+    if r.mode != "joint" or not cfg.model.renderer_alone:
+        what = "a renderer stage started from its joint run" if cfg.model.renderer else f"a '{r.mode}' run"
+        raise ckpt_io.CheckpointError(f"{renderer}: join takes a renderer stage trained alone (model.renderer: true, "
+                                      f"no model.renderer_of), found {what}")
+    if r.step < cfg.optim.steps:
+        raise ckpt_io.CheckpointError(f"{renderer}: the renderer stage is at step {r.step} of {cfg.optim.steps}; "
+                                      "finish it first (train.py --resume auto --out ITS_RUN)")
+    j = ckpt_io.Checkpoint.read(joint_run)
+    check_renderer_of(cfg, j, joint_run)
+    ckpt_io.check_joints(j, r.joint_names, joint_run, f"the renderer stage {renderer}")
+    if j.step < int(j.config["optim"]["steps"]):
+        raise ckpt_io.CheckpointError(f"{joint_run}: the joint run is at step {j.step} of "
+                                      f"{j.config['optim']['steps']}; join takes a finished one")
+    payload = dict(r)
+    payload["networks"] = {name: r.network("G") if name == "G" else j.network(name) for name in r["networks"]}
+    payload["config"] = {**r["config"], "model": {**r["config"]["model"], "renderer_of": str(joint_run)}}
+    return ckpt_io.save(Path(out), payload)

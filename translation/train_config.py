@@ -70,8 +70,18 @@ class ModelConfig:
     # arm is by loss.diff_arm_weight; no GAN, cycle or L_diff); J_E, J_D, F and the discriminators stay the joint
     # run's. Its checkpoint is that joint run with a G that draws the robot where the trajectory puts it: the route's
     # model. renderer_init: G starts from the joint run's G, or fresh.
+    # `renderer: true` with renderer_of empty is the renderer stage trained alone, without its joint run: with a fresh
+    # G that draws from the arm sketch (no D_Y), G's training reads nothing of the joint run, so it can run beside it;
+    # its checkpoints hold an untrained J_E until `python -m translation join` puts its G into the finished joint run
+    # (the same checkpoint the stage started from the joint run writes). renderer_of implies renderer.
+    renderer: bool = False
     renderer_of: str = ""
     renderer_init: Literal["joint_run", "fresh"] = "joint_run"
+
+    @property
+    def renderer_alone(self) -> bool:
+        """The renderer stage trained without its joint run (model.renderer, no renderer_of): G alone."""
+        return self.renderer and not self.renderer_of
 
 
 @dataclass
@@ -200,7 +210,9 @@ class TrainConfig:
         if self.optim.decay_steps > self.optim.steps:
             raise ValueError(f"optim.decay_steps ({self.optim.decay_steps}) must not exceed optim.steps "
                              f"({self.optim.steps})")
-        if self.model.mode == "joint" and not (self.model.joint_decoder or self.model.renderer_of):
+        if self.model.renderer_of:
+            self.model.renderer = True
+        if self.model.mode == "joint" and not (self.model.joint_decoder or self.model.renderer):
             raise ValueError("model.joint_decoder: joint mode needs the checkpoint of a joint_decoder run "
                              "(train one with configs/quick_joint_decoder.yaml)")
         if self.data.flip_robot and self.model.mode != "cyclegan":
@@ -217,15 +229,21 @@ class TrainConfig:
         if self.loss.lambda_robot_pair and m.generator_condition == "none":
             raise ValueError("loss.lambda_robot_pair draws robot frames from their own condition: it needs "
                              "model.generator_condition (joints or sketch), found none")
-        if m.renderer_of and (m.mode != "joint" or m.generator_condition == "none"
-                              or self.loss.robot_pair_batch < 1):
+        if m.renderer and (m.mode != "joint" or m.generator_condition == "none"
+                           or self.loss.robot_pair_batch < 1):
             raise ValueError(f"model.renderer_of trains a joint model's G on robot pairs: it needs model.mode: joint, "
                              f"model.generator_condition (joints or sketch) and loss.robot_pair_batch of 1 or more, "
                              f"found {m.mode}, {m.generator_condition} and {self.loss.robot_pair_batch}")
         if self.loss.robot_pair_batch < 0:
             raise ValueError(f"loss.robot_pair_batch must be 0 or more, found {self.loss.robot_pair_batch}")
         if self.loss.renderer_gan and not m.renderer_of:
-            raise ValueError("loss.renderer_gan weighs the renderer stage's GAN term: it needs model.renderer_of")
+            raise ValueError("loss.renderer_gan weighs the renderer stage's GAN term against the joint run's D_Y: it "
+                             "needs model.renderer_of")
+        if m.renderer_alone and (m.renderer_init != "fresh" or m.generator_condition != "sketch"):
+            raise ValueError(f"model.renderer without model.renderer_of trains G alone, before its joint run exists: "
+                             f"it needs model.renderer_init: fresh and model.generator_condition: sketch (nothing of "
+                             f"the joint run), found {m.renderer_init} and {m.generator_condition}; or give "
+                             f"model.renderer_of")
         for key in ("diff_arm_weight", "decoder_arm_weight", "lambda_robot_pair", "renderer_gan"):
             if not math.isfinite(getattr(self.loss, key)) or getattr(self.loss, key) < 0:
                 raise ValueError(f"loss.{key} must be a finite number, 0 or more, found {getattr(self.loss, key)}")

@@ -238,7 +238,7 @@ class TrainingData:
             rng.bit_generator.state = state
             t_next = min(t + 1, len(seq) - 1)
             self._views(seq.frame(t_next), rng, flip, f"{seq.name} frame {t_next}", out, "human_next")
-        renderer = bool(self.cfg.model.renderer_of)  # the renderer stage trains G alone: no labels for J_E
+        renderer = self.cfg.model.renderer  # the renderer stage trains G alone: no labels for J_E
         if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_label > 0 and not renderer:
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_label_batch):
                 out["label_robot"].append(self.label_frame(int(i), rng))

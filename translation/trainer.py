@@ -35,6 +35,7 @@ from translation import distributed
 from translation.curves import plot_metrics
 from translation.model_base import TranslationModel
 from translation.models import model_class
+from translation.renderer_stage import check_renderer_of
 from translation.train_config import TrainConfig
 from translation.train_data import TrainingData
 
@@ -71,27 +72,6 @@ def clear_run(out: Path) -> None:
             path.unlink()
 
 
-# What a renderer stage may change of its joint run's config: the stage's own keys. All else of `model` and `data`
-# (the networks, J_E's input, the robot data and its crop) must be the joint run's, for its J_E to read as it learnt.
-RENDERER_KEYS = ("joint_decoder", "renderer_of", "renderer_init")
-
-
-def check_renderer_of(cfg: TrainConfig, joint_run: ckpt_io.Checkpoint) -> None:
-    """model.renderer_of must be a finished joint run of this config's model and data."""
-    path = cfg.model.renderer_of
-    if joint_run.mode != "joint" or joint_run.config["model"].get("renderer_of"):
-        kind = "renderer stage" if joint_run.mode == "joint" else f"'{joint_run.mode}'"
-        raise envelope.CheckpointError(f"{path}: model.renderer_of must be a joint run's checkpoint, found a {kind} "
-                                      f"one")
-    ours = typed_config.to_dict(cfg)
-    differ = [f"{section}.{k} (this run {ours[section][k]!r}, the joint run {theirs.get(k)!r})"
-              for section in ("model", "data") for theirs in [joint_run.config[section]]
-              for k in ours[section] if k not in RENDERER_KEYS and theirs.get(k, ours[section][k]) != ours[section][k]]
-    if differ:
-        raise envelope.CheckpointError(f"{path}: the renderer stage must use its joint run's model and data, but "
-                                      f"{'; '.join(differ)}")
-
-
 def _load_or_explain(load, path, what: str) -> None:
     """Load a state dict; networks of other sizes are a CheckpointError naming the file, not a traceback."""
     try:
@@ -116,8 +96,10 @@ class Trainer:
         joint_run = ckpt_io.Checkpoint.read(cfg.model.renderer_of) if cfg.model.renderer_of else None
         if joint_run is not None:
             check_renderer_of(cfg, joint_run)
+        # The renderer stage trained alone (model.renderer without renderer_of) reads no J_D: its G draws from the
+        # arm sketch, and its J_E and J_D are the joint run's once `python -m translation join` has put G there.
         decoder = ckpt_io.Checkpoint.read(cfg.model.joint_decoder) \
-            if mode == "joint" and joint_run is None else None
+            if mode == "joint" and not cfg.model.renderer else None
         if decoder is not None and decoder.mode != "joint_decoder":
             raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: model.joint_decoder must be a joint_decoder "
                                           f"checkpoint, found a '{decoder.mode}' one")
@@ -278,7 +260,7 @@ class Trainer:
         show = (log.progress if progress is None else progress) and self.ctx.main
         bar = None
         if show:
-            desc = "renderer" if cfg.model.renderer_of else cfg.model.mode
+            desc = "renderer" if cfg.model.renderer else cfg.model.mode
             bar = tqdm(total=until, initial=self.step, desc=desc, unit="step", dynamic_ncols=True, file=sys.stderr)
         window = self._window  # restored on resume: the first line after it averages the same steps as unbroken
         last, saved_at = None, -1

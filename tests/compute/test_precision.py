@@ -133,18 +133,3 @@ def test_a_training_run_records_what_it_computed_with(tmp_path, tiny_dataset):
     assert lines and all(ln["runtime/bf16"] == float(want.bf16) for ln in lines)
     assert (tmp_path / "run" / "config.yaml").read_text().startswith(f"# computed in {want.describe()}")
     assert ckpt_io.load(path)["runtime"]["precision"] == want.name
-
-
-def test_make_demos_plan_names_the_cpu_the_precision_and_an_estimate(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "compute", "plan", "--runs", str(tmp_path)], cwd=ROOT,
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert compute.cpu_name() in r.stderr and precision.resolve("auto", "cpu").describe() in r.stderr
-    assert "lane 1" in r.stderr and "lane 2" in r.stderr
-    minutes = float(r.stderr.split("about ")[1].split(" min")[0])
-    assert 0 < minutes < 600
-    (tmp_path / "report").mkdir()
-    (tmp_path / "report" / "index.html").write_text("")
-    r = subprocess.run([sys.executable, "-m", "compute", "plan", "--runs", str(tmp_path)], cwd=ROOT,
-                       capture_output=True, text=True, timeout=120)
-    assert "already finished, kept" in r.stderr and "report" in r.stderr

@@ -121,3 +121,36 @@ def test_a_camera_file_says_its_depth_scale(tmp_path):
 def _write(path, text):
     path.write_text(text)
     return path
+
+
+def test_robot_frames_rendered_with_depth_hold_the_wrists_depth_and_keep_their_colours(tmp_path):
+    """render robot --depth=true: each shard's depth/ beside rgb/, in the manifest; the depth at the flange's pixel
+    is the wrist's surface just in front of it along the camera's axis; the colour frames are those rendered without
+    depth, and a dataset without depth says so when asked for it."""
+    from datasets.format import DatasetFormatError
+    from datasets.robot_frames import RobotFrames
+    from render.robot_dataset import render_dataset
+    from tests.conftest import tiny_config
+
+    made = {}
+    for depth in (True, False):
+        made[depth] = render_dataset(tiny_config(size=128), tmp_path / str(depth), frames=12, seed=3, workers=1,
+                                     progress=False, depth=depth)
+    assert made[True]["depth"]["folder"] == "depth" and made[True]["depth"]["scale_m"] == 0.001
+    assert made[False]["depth"] is None and made[True]["config_hash"] != made[False]["config_hash"]
+    ours, plain = RobotFrames(tmp_path / "True"), RobotFrames(tmp_path / "False")
+    assert ours.has_depth and not plain.has_depth
+    shards = [np.load(f) for f in sorted((tmp_path / "True" / "shards").glob("shard_*/labels.npz"))]
+    lab = {k: np.concatenate([z[k] for z in shards]) for k in ("camera_intrinsics", "camera_extrinsics",
+                                                                  "ee_position")}
+    for i in range(len(ours)):
+        assert np.array_equal(ours.rgb(i), plain.rgb(i))
+        z = ours.depth(i)
+        assert z.shape == ours.size and np.isfinite(z).mean() > 0.9  # the scene fills the view
+        K, E = lab["camera_intrinsics"][i], lab["camera_extrinsics"][i]
+        cam = E[:3, :3] @ lab["ee_position"][i] + E[:3, 3]
+        u, v = (K @ cam)[:2] / cam[2]
+        surface = depth_at(z, np.array([[u, v]]))[0]
+        assert 0 < cam[2] - surface < 0.1, (i, cam[2], surface)  # the wrist is about 5 cm thick to its axis
+    with pytest.raises(DatasetFormatError, match="rendered without depth"):
+        plain.depth(0)

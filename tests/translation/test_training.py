@@ -431,6 +431,67 @@ def test_the_renderer_stage_trains_g_alone_from_a_joint_run_and_keeps_its_trajec
         tiny_train_config(tiny_dataset, tiny_demos, "joint", **{**stage, "loss": losses})
 
 
+def test_the_renderer_stage_trained_alone_then_joined_is_the_stage_started_from_the_joint_run(
+        tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+    """model.renderer without renderer_of: G trained alone (nothing of the joint run read, so it can run beside it),
+    then `python -m translation join` puts it into the finished joint run: network for network the checkpoint the
+    stage writes when it starts from the joint run. The stage alone is refused by conversion and by join unfinished;
+    join refuses a joint run of another model, and a stage that is not alone."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from conversion.inference import Translator
+    from translation.renderer_stage import join
+
+    model = {"joint_decoder": str(tiny_decoder), "generator_condition": "sketch", "generator_composite": True}
+    losses = {"lambda_real": 0.0, "lambda_seq": 0.0, "diff_arm_weight": 4.0, "robot_pair_batch": 3}
+    optim = {"steps": 2, "decay_steps": 0}
+    joint = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model=model, loss=losses, optim=optim),
+                    tmp_path / "joint").run()
+    stage = {**model, "renderer_init": "fresh"}
+    started = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model={**stage, "renderer_of": str(joint)},
+                                        loss=losses, optim=optim), tmp_path / "started").run()
+    alone_t = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model={
+        **stage, "renderer": True, "joint_decoder": str(tmp_path / "never_read.pt")}, loss=losses, optim=optim),
+        tmp_path / "alone")
+    assert alone_t._monitored is None and set(alone_t.model.visuals(alone_t._preview)) == {"G(x, sketch(y))", "y"}
+    alone = alone_t.run()
+    with pytest.raises(envelope.CheckpointError, match="python -m translation join"):
+        Translator.load(alone, device="cpu")
+    joined = join(alone, joint, tmp_path / "model.pt")
+    a, b = ckpt_io.load(started), ckpt_io.load(joined)
+    assert b["config"]["model"]["renderer_of"] == str(joint)
+    assert {**a["config"]["model"], "joint_decoder": ""} == {**b["config"]["model"], "joint_decoder": ""}
+    for name, net in a["networks"].items():
+        assert all(torch.equal(v, b["networks"][name][k]) for k, v in net.items()), name
+    frames = [alone_t.data.human[0].frame(i) for i in range(2)]
+    ours = Translator.load(joined, device="cpu").infer(frames)
+    assert np.array_equal(ours["joints"], Translator.load(joint, device="cpu").infer(frames)["joints"])
+    # refusals, each naming its file
+    unfinished = ckpt_io.load(alone)
+    unfinished["step"] = 1  # as a step checkpoint of the stage records itself
+    ckpt_io.save(tmp_path / "half.pt", unfinished)
+    with pytest.raises(envelope.CheckpointError, match="at step 1 of 2"):
+        join(tmp_path / "half.pt", joint, tmp_path / "x.pt")
+    with pytest.raises(envelope.CheckpointError, match="started from its joint run"):
+        join(started, joint, tmp_path / "x.pt")
+    other = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint", model={**model, "ngf": 8}, loss=losses,
+                                      optim=optim), tmp_path / "other").run()
+    with pytest.raises(envelope.CheckpointError, match=r"model.ngf \(this run 4, the joint run 8\)"):
+        join(alone, other, tmp_path / "x.pt")
+    assert not (tmp_path / "x.pt").exists()
+    r = subprocess.run([sys.executable, "-m", "translation", "join", "--renderer", str(joint), "--joint-run",
+                        str(joint), "--out", str(tmp_path / "y.pt")], capture_output=True, text=True,
+                       cwd=Path(__file__).resolve().parents[2])
+    assert r.returncode == 2 and f"{joint}: join takes a renderer stage trained alone" in r.stderr
+    # G alone must read nothing of the joint run: a fresh G drawing from the arm sketch
+    for bad in ({"renderer_init": "joint_run"}, {"generator_condition": "joints"}):
+        with pytest.raises(ValueError, match="trains G alone, before its joint run exists"):
+            tiny_train_config(tiny_dataset, tiny_demos, "joint", model={**stage, "renderer": True, **bad},
+                              loss=losses, optim=optim)
+
+
 def test_grounded_generator_options_are_joint_mode_only(tiny_dataset):
     with pytest.raises(ValueError, match="levers of joint mode"):
         tiny_train_config(tiny_dataset, mode="cyclegan", model={"generator_composite": True})

@@ -1,0 +1,236 @@
+"""What `make demo` will do on this machine, and about how long it will take; what is left when some is done.
+
+    python plan.py [--runs runs] [--demos data/demo] [--judge-steps 3000] [--pose-steps 1500]
+
+`make demo` prints this first. Each stage's time is what it took in `make demo` on a reference machine of the same
+precision (bf16 or fp32: their networks' speeds differ by more than a scale), times this CPU's speed against that
+one's: a fixed training workload (one forward and backward pass of the joint run's generator G, one thread, in the
+precision `auto` picks) for the training stages, a fixed scalar workload (plain Python arithmetic, as PyBullet's
+TinyRenderer is scalar code) for the render stages. The lanes run at once (one core each), so the whole is the
+start, the longer lane and the end. Finished stages (their outputs exist) count nothing. It is an estimate: a
+machine's speed drifts by up to 2x over hours. `make demo` records what each stage took in RUNS/stage_times.jsonl
+(compute/clock.py); this prints them beside the estimate when they are there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import compute
+import typed_config
+from compute import precision
+from datasets.format import write_text_atomic
+from translation.model_base import build_generator
+from translation.train_config import TrainConfig
+
+ROOT = Path(__file__).resolve().parent  # the configs and .venv are the checkout's, wherever this runs from
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str  # as make demo's clock records it
+    lane: str  # start (both cores), joint or pose (one core each, at once), end
+    scale: str  # what its time scales with: "net" (the training workload) or "scalar" (the render workload)
+    done: str  # the output that says it is finished: {runs}/... or {demos}/...
+    what: str
+    steps: str = ""  # for a training stage: where its steps come from (a config, or --judge-steps / --pose-steps)
+
+
+STAGES = (
+    Stage("robot_frames", "start", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
+    Stage("human_frames", "start", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
+    Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
+          "configs/quick_joint_decoder.yaml"),
+    Stage("joint_run", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt", "the joint run",
+          "configs/quick_joint.yaml"),
+    Stage("judge_frames", "joint", "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
+    Stage("judge", "joint", "net", "{runs}/judge/judge.pt", "the judge", "judge"),
+    Stage("pose_frames", "pose", "scalar", "{demos}/pose_train/dataset.json", "the pose estimator's frames (17,435)"),
+    Stage("pose_estimator", "pose", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator", "pose"),
+    Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"),
+    Stage("renderer", "pose", "net", "{runs}/quick_renderer_alone/checkpoints/final.pt",
+          "the renderer stage (G alone)", "configs/quick_renderer.yaml"),
+    Stage("join", "end", "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
+    Stage("joint_convert", "end", "net", "{runs}/converted/index.json", "the test demos, joint route"),
+    Stage("report", "end", "net", "{runs}/report/index.html", "the report (every route, MediaPipe too)"),
+)
+
+# What each stage took in make demo on a reference machine, in seconds (compute/clock.py's records), at the steps
+# given, with the calibrations measured there the same hour (ms): per precision, as `auto` picks it.
+REFERENCE = {
+    "bf16": {
+        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 24.6, "scalar_ms": 30.0,
+        "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
+                  "configs/quick_renderer.yaml": 2000, "judge": 3000, "pose": 1500},
+        "seconds": {"robot_frames": 12, "human_frames": 45, "joint_decoder": 107, "joint_run": 557, "judge_frames": 33,
+                    "judge": 113,
+                    "pose_frames": 260, "pose_estimator": 255, "pose_convert": 15, "renderer": 297, "join": 3,
+                    "joint_convert": 30, "report": 36},
+    },
+    "fp32": {
+        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 52.0,
+        "scalar_ms": 30.0,
+        "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
+                  "configs/quick_renderer.yaml": 2000, "judge": 3000, "pose": 1500},
+        "seconds": {"robot_frames": 12, "human_frames": 45, "joint_decoder": 199, "joint_run": 1343, "judge_frames": 33,
+                    "judge": 283,
+                    "pose_frames": 260, "pose_estimator": 765, "pose_convert": 20, "renderer": 986, "join": 3,
+                    "joint_convert": 45, "report": 60},
+    },
+}
+
+
+def calibrate_net(repeats: int = 7) -> tuple[float, str, bool]:
+    """The median time (ms) of one forward and backward pass of the joint run's generator G (configs/quick_joint.yaml:
+    a ResNet generator at 64 px, batch 1) on one thread, in the precision `auto` picks here; that precision's
+    description, and whether it is bf16."""
+    import torch  # imported when the plan is made: `--help` needs none of it
+
+    cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml", [])
+    prec = precision.resolve(cfg.runtime.bf16, "cpu")
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        torch.manual_seed(0)
+        fmt = torch.channels_last if cfg.runtime.channels_last else torch.contiguous_format
+        net = build_generator(cfg).to(memory_format=fmt)
+        x = torch.randn(1, 3, cfg.data.crop_size, cfg.data.crop_size).contiguous(memory_format=fmt)
+        times = []
+        for i in range(repeats + 2):
+            t0 = time.perf_counter()
+            with precision.autocast(prec):
+                y = net(x)
+            y.float().square().mean().backward()
+            if i >= 2:  # the first two build oneDNN's kernels
+                times.append(time.perf_counter() - t0)
+    finally:
+        torch.set_num_threads(before)
+    return 1000 * sorted(times)[len(times) // 2], prec.describe(), prec.bf16
+
+
+def calibrate_scalar(repeats: int = 5) -> float:
+    """The median time (ms) of a fixed plain-Python arithmetic loop: the speed of scalar code, as the renderer's."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        acc = 0.0
+        for i in range(300_000):
+            acc += (i * 1.000001) % 7.0
+        times.append(time.perf_counter() - t0)
+    return 1000 * sorted(times)[len(times) // 2]
+
+
+def _steps(source: str, judge_steps: int, pose_steps: int) -> int | None:
+    if not source:
+        return None
+    if source == "judge":
+        return judge_steps
+    if source == "pose":
+        return pose_steps
+    return typed_config.load(TrainConfig, ROOT / source, []).optim.steps
+
+
+def setup_seconds(now: float | None = None) -> float | None:
+    """How long the set-up took when it has just been done (the .venv stamp written in the last 15 minutes): from the
+    venv's creation to the stamp. None when it was done earlier (make demo then spends nothing on it)."""
+    stamp, venv = ROOT / ".venv/.installed", ROOT / ".venv/pyvenv.cfg"
+    if not (stamp.is_file() and venv.is_file()):
+        return None
+    now = time.time() if now is None else now
+    if now - stamp.stat().st_mtime > 900:
+        return None
+    return max(0.0, stamp.stat().st_mtime - venv.stat().st_mtime)
+
+
+def estimate(net_ms: float, scalar_ms: float, bf16: bool, runs: Path, demos: Path, judge_steps: int,
+             pose_steps: int) -> dict:
+    """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (start + the longer lane
+    + end), from the reference of this precision."""
+    ref = REFERENCE["bf16" if bf16 else "fp32"]
+    stages = []
+    for s in STAGES:
+        done = Path(s.done.format(runs=runs, demos=demos)).exists()
+        speed = net_ms / ref["net_ms"] if s.scale == "net" else scalar_ms / ref["scalar_ms"]
+        seconds = ref["seconds"][s.name] * speed
+        steps = _steps(s.steps, judge_steps, pose_steps)
+        if steps is not None:
+            seconds *= steps / ref["steps"][s.steps]
+        stages.append({"stage": s.name, "lane": s.lane, "what": s.what, "steps": steps, "done": done,
+                       "seconds": 0.0 if done else seconds})
+    lanes = {lane: sum(x["seconds"] for x in stages if x["lane"] == lane) for lane in ("joint", "pose", "end")}
+    lanes["start"] = max(x["seconds"] for x in stages if x["lane"] == "start")  # at once, one core each
+    return {"reference": ref["cpu"], "stages": stages, "lanes": lanes,
+            "seconds": lanes["start"] + max(lanes["joint"], lanes["pose"]) + lanes["end"]}
+
+
+def measured(runs: Path) -> dict[str, float]:
+    """The last time each stage took here (RUNS/stage_times.jsonl, make demo's clock), successful runs only."""
+    path = runs / "stage_times.jsonl"
+    out: dict[str, float] = {}
+    if path.is_file():
+        for ln in path.read_text().splitlines():
+            try:
+                rec = json.loads(ln)
+                if rec.get("exit") == 0:
+                    out[str(rec["stage"])] = float(rec["seconds"])
+            except (ValueError, KeyError, TypeError):
+                continue
+    return out
+
+
+def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int) -> dict:
+    net_ms, prec, bf16 = calibrate_net()
+    scalar_ms = calibrate_scalar()
+    est = estimate(net_ms, scalar_ms, bf16, runs, demos, judge_steps, pose_steps)
+    before = measured(runs)
+    err = sys.stderr
+    print(f"make demo on {compute.cpu_name()}, {compute.available_cores()} cores; {prec}", file=err)
+    titles = {"start": "first, one core each", "joint": "lane 1 (one core)", "pose": "lane 2 (one core, beside it)",
+              "end": "then"}
+    for lane in ("start", "joint", "pose", "end"):
+        print(f"  {titles[lane]}: about {est['lanes'][lane] / 60:.1f} min", file=err)
+        for s in (x for x in est["stages"] if x["lane"] == lane):
+            steps = f" ({s['steps']:,} steps)" if s["steps"] else ""
+            mark = "finished, kept" if s["done"] else f"{s['seconds'] / 60:5.1f} min"
+            last = f"   (last time here: {before[s['stage']] / 60:.1f} min)" if s["stage"] in before else ""
+            print(f"    {s['what']}{steps}: {mark}{last}", file=err)
+    setup = setup_seconds()
+    whole = est["seconds"] + (setup or 0.0)
+    done = [s["stage"] for s in est["stages"] if s["done"]]
+    left = "left" if done else "from nothing"
+    print(f"  about {est['seconds'] / 60:.0f} min {left} on this CPU (the calibrations: {net_ms:.1f} ms training, "
+          f"{scalar_ms:.0f} ms scalar, against {est['reference']}'s make demo)"
+          + (f"; with the set-up just done ({setup / 60:.1f} min), about {whole / 60:.0f} min in all" if setup
+             else ""), file=err)
+    if done:
+        print(f"  already finished, kept (delete {runs}/ to train again): {', '.join(done)}", file=err)
+    return {**est, "net_ms": net_ms, "scalar_ms": scalar_ms, "precision": prec, "setup_seconds": setup,
+            "whole_seconds": whole}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python plan.py", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--runs", type=Path, default=Path("runs"), help="make demo's RUNS folder")
+    p.add_argument("--demos", type=Path, default=Path("data/demo"), help="make demo's DEMO_DIR")
+    p.add_argument("--judge-steps", type=int, default=3000, help="make demo's JUDGE_STEPS")
+    p.add_argument("--pose-steps", type=int, default=1500, help="make demo's POSE_STEPS")
+    p.add_argument("--json", type=Path, help="also write the estimate here")
+    args = p.parse_args(argv)
+    for flag in ("judge_steps", "pose_steps"):
+        if getattr(args, flag) < 1:
+            p.error(f"--{flag.replace('_', '-')} must be 1 or more, found {getattr(args, flag)}")
+    out = plan(args.runs, args.demos, args.judge_steps, args.pose_steps)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(args.json, json.dumps({**out, "at": time.time()}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""plan.py, make demo's plan and estimate, and compute/clock.py, its stage clock."""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import compute
+import plan
+from compute import precision
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def finish(stage: plan.Stage, runs: Path, demos: Path) -> None:
+    path = Path(stage.done.format(runs=runs, demos=demos))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("")
+
+
+@pytest.mark.parametrize("bf16", [True, False])
+def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(tmp_path, bf16):
+    ref = plan.REFERENCE["bf16" if bf16 else "fp32"]
+    runs, demos = tmp_path / "runs", tmp_path / "demos"
+    steps = ref["steps"]
+    same = plan.estimate(ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, steps["judge"], steps["pose"])
+    secs = ref["seconds"]
+    lane = {k: sum(secs[s.name] * plan._steps(s.steps, steps["judge"], steps["pose"]) / steps[s.steps]
+                   if s.steps else secs[s.name] for s in plan.STAGES if s.lane == k) for k in ("joint", "pose", "end")}
+    want = max(secs["robot_frames"], secs["human_frames"]) + max(lane["joint"], lane["pose"]) + lane["end"]
+    assert same["seconds"] == pytest.approx(want)
+    # a CPU twice as slow at the networks: the training stages take twice as long, the renders as long
+    slow = plan.estimate(2 * ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, steps["judge"], steps["pose"])
+    by = {s["stage"]: s["seconds"] for s in slow["stages"]}
+    base = {s["stage"]: s["seconds"] for s in same["stages"]}
+    assert by["joint_run"] == pytest.approx(2 * base["joint_run"]) and by["pose_frames"] == base["pose_frames"]
+    # twice the judge's steps: twice its time
+    more = plan.estimate(ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, 2 * steps["judge"], steps["pose"])
+    assert {s["stage"]: s["seconds"] for s in more["stages"]}["judge"] == pytest.approx(2 * base["judge"])
+    # what is left: finished stages count nothing, and the whole shrinks with them
+    left = same["seconds"]
+    for stage in plan.STAGES:
+        finish(stage, runs, demos)
+        now = plan.estimate(ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, steps["judge"], steps["pose"])
+        assert {s["stage"]: s for s in now["stages"]}[stage.name]["done"] and now["seconds"] <= left
+        left = now["seconds"]
+    assert left == 0
+
+
+def test_make_demos_plan_names_the_cpu_the_precision_the_lanes_and_what_is_left(tmp_path):
+    cmd = [sys.executable, "plan.py", "--runs", str(tmp_path / "runs"), "--demos", str(tmp_path / "demos"),
+           "--json", str(tmp_path / "plan.json")]
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert compute.cpu_name() in r.stderr and precision.resolve("auto", "cpu").describe() in r.stderr
+    assert "lane 1" in r.stderr and "lane 2" in r.stderr and "from nothing" in r.stderr
+    out = json.loads((tmp_path / "plan.json").read_text())
+    assert 0 < out["seconds"] < 6 * 3600 and out["net_ms"] > 0 and out["scalar_ms"] > 0
+    assert out["seconds"] == pytest.approx(out["lanes"]["start"] + max(out["lanes"]["joint"], out["lanes"]["pose"])
+                                           + out["lanes"]["end"])
+    report = next(s for s in plan.STAGES if s.name == "report")
+    finish(report, tmp_path / "runs", tmp_path / "demos")
+    (tmp_path / "runs" / "stage_times.jsonl").write_text(json.dumps({"stage": "joint_run", "seconds": 600.0,
+                                                                      "exit": 0}) + "\n")
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert "already finished, kept" in r.stderr and "report" in r.stderr and " left on this CPU" in r.stderr
+    assert "last time here: 10.0 min" in r.stderr
+    again = {s["stage"]: s for s in json.loads((tmp_path / "plan.json").read_text())["stages"]}
+    assert again["report"]["done"] and again["report"]["seconds"] == 0 and not again["joint_run"]["done"]
+    bad = subprocess.run([*cmd, "--judge-steps", "0"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--judge-steps must be 1 or more, found 0" in bad.stderr
+
+
+def test_the_clock_records_each_stage_and_keeps_its_exit_status(tmp_path):
+    log = tmp_path / "runs" / "stage_times.jsonl"
+    for stage, code in (("ok", 0), ("broken", 3)):
+        r = subprocess.run([sys.executable, "-m", "compute.clock", "--log", str(log), "--stage", stage, "--",
+                            sys.executable, "-c", f"import sys; sys.exit({code})"], cwd=ROOT, timeout=60)
+        assert r.returncode == code
+    lines = [json.loads(ln) for ln in log.read_text().splitlines()]
+    assert [(ln["stage"], ln["exit"]) for ln in lines] == [("ok", 0), ("broken", 3)]
+    assert all(ln["seconds"] >= 0 and ln["cpu"] == compute.cpu_name() for ln in lines)
+    assert plan.measured(tmp_path / "runs") == {"ok": lines[0]["seconds"]}  # a failed stage is no timing
+
+
+def test_compute_imports_nothing_above_it():
+    """compute/ is the bottom layer: every command asks it about the machine; none of its files (its command line
+    included) imports the project's networks, data or routes."""
+    above = {"translation", "pose", "conversion", "evaluation", "render", "datasets", "sim", "robot", "camera"}
+    for f in (ROOT / "compute").glob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            assert not {n.split(".")[0] for n in names} & above, f"{f.name} imports {names}"
