@@ -63,24 +63,27 @@ STAGES = (
 # What each stage took in make demo on a reference machine, in seconds (compute/clock.py's records), at the steps
 # given, with the calibrations measured there the same hour (ms): per precision, as `auto` picks it.
 REFERENCE = {
+    # make demo from a fresh clone of ed2c920 (docs/results.md), its stage times read from its log; the scalar
+    # calibration measured on the same kind of machine later.
     "bf16": {
-        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 24.6, "scalar_ms": 30.0,
+        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 24.6, "scalar_ms": 17.8,
         "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
                   "configs/quick_renderer.yaml": 2000, "judge": 3000, "pose": 1500},
         "seconds": {"robot_frames": 12, "human_frames": 45, "joint_decoder": 107, "joint_run": 557, "judge_frames": 33,
-                    "judge": 113,
-                    "pose_frames": 260, "pose_estimator": 255, "pose_convert": 15, "renderer": 297, "join": 3,
-                    "joint_convert": 30, "report": 36},
+                    "judge": 113, "pose_frames": 260, "pose_estimator": 255, "pose_convert": 15, "renderer": 297,
+                    "join": 3, "joint_convert": 30, "report": 36},
     },
+    # the CPU issue's make demo under the restriction (365a255; J_D, the joint run and the renderer stage at the
+    # rates it gives, its calibration the one its plan implies); the pose estimator and the judge timed alone on the
+    # same kind of machine, times 1.35 for their lane.
     "fp32": {
-        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 52.0,
-        "scalar_ms": 30.0,
+        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 56.9,
+        "scalar_ms": 17.8,
         "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
                   "configs/quick_renderer.yaml": 2000, "judge": 3000, "pose": 1500},
         "seconds": {"robot_frames": 12, "human_frames": 45, "joint_decoder": 199, "joint_run": 1343, "judge_frames": 33,
-                    "judge": 283,
-                    "pose_frames": 260, "pose_estimator": 765, "pose_convert": 20, "renderer": 986, "join": 3,
-                    "joint_convert": 45, "report": 60},
+                    "judge": 366, "pose_frames": 260, "pose_estimator": 989, "pose_convert": 26, "renderer": 986,
+                    "join": 4, "joint_convert": 58, "report": 78},
     },
 }
 
@@ -204,7 +207,7 @@ def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int) -> dict:
     done = [s["stage"] for s in est["stages"] if s["done"]]
     left = "left" if done else "from nothing"
     print(f"  about {est['seconds'] / 60:.0f} min {left} on this CPU (the calibrations: {net_ms:.1f} ms training, "
-          f"{scalar_ms:.0f} ms scalar, against {est['reference']}'s make demo)"
+          f"{scalar_ms:.0f} ms scalar, against make demo on {est['reference']})"
           + (f"; with the set-up just done ({setup / 60:.1f} min), about {whole / 60:.0f} min in all" if setup
              else ""), file=err)
     if done:
