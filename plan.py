@@ -63,27 +63,26 @@ STAGES = (
 # What each stage took in make demo on a reference machine, in seconds (compute/clock.py's records), at the steps
 # given, with the calibrations measured there the same hour (ms): per precision, as `auto` picks it.
 REFERENCE = {
-    # make demo from a fresh clone of ed2c920 (docs/results.md), its stage times read from its log; the scalar
-    # calibration measured on the same kind of machine later.
+    # make demo from a fresh clone of 358ad51 (docs/results.md), its clock's stage times and its plan's calibrations
+    # (the same run).
     "bf16": {
-        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 24.6, "scalar_ms": 17.8,
+        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 20.5, "scalar_ms": 16.1,
         "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
-                  "configs/quick_renderer.yaml": 2000, "judge": 3000, "pose": 1500},
-        "seconds": {"robot_frames": 12, "human_frames": 45, "joint_decoder": 107, "joint_run": 557, "judge_frames": 33,
-                    "judge": 113, "pose_frames": 260, "pose_estimator": 255, "pose_convert": 15, "renderer": 297,
-                    "join": 3, "joint_convert": 30, "report": 36},
+                  "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
+        "seconds": {"robot_frames": 11.2, "human_frames": 38.5, "joint_decoder": 92.9, "joint_run": 484.3,
+                    "judge_frames": 29.7, "judge": 103.2, "pose_frames": 234.6, "pose_estimator": 218.0,
+                    "pose_convert": 10.2, "renderer": 222.3, "join": 2.3, "joint_convert": 10.5, "report": 34.6},
     },
-    # the CPU issue's make demo under the restriction (365a255; J_D, the joint run and the renderer stage at the
-    # rates it gives, its calibration the one its plan implies); the pose estimator and the judge timed alone on the
-    # same kind of machine, times 1.35 for their lane.
+    # make demo from a fresh clone of 358ad51 under the restriction (docs/results.md), its clock's stage times and
+    # its plan's calibrations (the same run).
     "fp32": {
-        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 56.9,
-        "scalar_ms": 17.8,
+        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 42.3,
+        "scalar_ms": 15.6,
         "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
-                  "configs/quick_renderer.yaml": 2000, "judge": 3000, "pose": 1500},
-        "seconds": {"robot_frames": 12, "human_frames": 45, "joint_decoder": 199, "joint_run": 1343, "judge_frames": 33,
-                    "judge": 366, "pose_frames": 260, "pose_estimator": 989, "pose_convert": 26, "renderer": 986,
-                    "join": 4, "joint_convert": 58, "report": 78},
+                  "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
+        "seconds": {"robot_frames": 11.4, "human_frames": 39.6, "joint_decoder": 141.3, "joint_run": 924.8,
+                    "judge_frames": 30.9, "judge": 210.6, "pose_frames": 245.9, "pose_estimator": 581.2,
+                    "pose_convert": 10.3, "renderer": 501.4, "join": 2.6, "joint_convert": 12.5, "report": 37.4},
     },
 }
 

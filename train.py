@@ -69,6 +69,12 @@ def main(argv: list[str] | None = None) -> int:
         resume = args.resume
         if resume == "auto":
             resume = envelope.latest(out / "checkpoints")
+            found = sorted((out / "checkpoints").glob("*.pt")) if (out / "checkpoints").is_dir() else []
+            if resume is None and found and not args.overwrite:
+                raise envelope.CheckpointError(
+                    f"{out}: --resume auto found {len(found)} checkpoint(s) and none loads (each is named above); "
+                    "restore a good copy, or train the run anew with --overwrite (its checkpoints and logs are "
+                    "removed)")
         if args.config is None and resume is None:
             raise typed_config.ConfigError("give --config FILE (or --resume CHECKPOINT)")
         if args.config is not None:

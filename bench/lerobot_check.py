@@ -4,7 +4,7 @@ converted demos, offline; every frame it gives is compared with ours: states, ac
 exactly, images against our own decoding of the same video. Prints a table and writes JSON.
 
     .venv/bin/python bench/lerobot_check.py [--converted runs/converted] [--images both]
-        [--venv .venv-lerobot] [--out bench/results/lerobot_check.json]
+        [--venv .venv-lerobot] [--out bench/results/lerobot_check.json] [--data-file-mb MB --video-file-mb MB]
 
 The environment is made on first use: `pip install torch==2.14.1 torchvision==0.29.1 lerobot-dataset==0.4.4
 torchcodec==0.17.0` (LeRobot decodes videos with torchcodec: torchvision 0.29 has no video reader left for its
@@ -57,12 +57,12 @@ def ensure_env(venv: Path) -> Path:
     return py
 
 
-def main(converted: Path, images: str, venv: Path, out: Path) -> dict:
+def main(converted: Path, images: str, venv: Path, out: Path, data_mb: float = 100.0, video_mb: float = 200.0) -> dict:
     py = ensure_env(venv)
     with tempfile.TemporaryDirectory() as tmp:
         ds = Path(tmp) / "dataset"
         t0 = time.perf_counter()
-        info = export(converted, ds, images=images, progress=False)
+        info = export(converted, ds, images=images, progress=False, data_mb=data_mb, video_mb=video_mb)
         export_s = time.perf_counter() - t0
         dump = Path(tmp) / "read.npz"
         env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
@@ -72,10 +72,14 @@ def main(converted: Path, images: str, venv: Path, out: Path) -> dict:
                        cwd=tmp)
         read_s = time.perf_counter() - t0
         got = dict(np.load(dump))
-        data = pq.read_table(ds / "data/chunk-000/file-000.parquet").to_pydict()
+        # every data file in (chunk, file) order: the episodes in order, however the export split them
+        files = sorted((ds / "data").glob("chunk-*/file-*.parquet"))
+        parts = [pq.read_table(f).to_pydict() for f in files]
+        data = {k: [v for part in parts for v in part[k]] for k in parts[0]}
         rows = {"codebase_version": str(got["codebase_version"]), "video_backend": str(got["video_backend"]),
                 "frames": int(info["total_frames"]), "episodes": int(info["total_episodes"]),
-                "frames_read": int(len(got["index"])), "fps": float(got["fps"]), "export_s": export_s,
+                "frames_read": int(len(got["index"])), "fps": float(got["fps"]), "data_files": len(files),
+                "export_s": export_s,
                 "read_s": read_s}
         for key in ("observation.state", "action"):
             rows[f"{key}_max_abs_diff"] = float(np.abs(got[key.replace(".", "__")] - np.array(data[key])).max())
@@ -85,13 +89,16 @@ def main(converted: Path, images: str, venv: Path, out: Path) -> dict:
         for key, feat in info["features"].items():
             if feat["dtype"] != "video":
                 continue
-            ours = np.stack(list(read_video(ds / f"videos/{key}/chunk-000/file-000.mp4")))
+            videos = sorted((ds / "videos" / key).glob("chunk-*/file-*.mp4"))
+            ours = np.stack([f for v in videos for f in read_video(v)])
+            rows[f"{key}_video_files"] = len(videos)
             theirs = got[key.replace(".", "__")]
             d = np.abs(theirs.astype(int) - ours[: len(theirs)].astype(int))
             rows[f"{key}_frames_in_video"] = int(len(ours))
             rows[f"{key}_mean_abs_diff_255"] = float(d.mean())
             rows[f"{key}_max_abs_diff_255"] = int(d.max())
-    result = {"machine": cpu_name(), "converted": str(converted), "images": images, "packages": PACKAGES, **rows}
+    result = {"machine": cpu_name(), "converted": str(converted), "images": images, "packages": PACKAGES,
+              "data_files_size_in_mb": data_mb, "video_files_size_in_mb": video_mb, **rows}
     write_json_atomic(out, result)
     print("| check | value |\n|---|---|")
     for k, v in rows.items():
@@ -106,5 +113,7 @@ if __name__ == "__main__":
     p.add_argument("--images", default="both", choices=["render", "translated", "both"])
     p.add_argument("--venv", type=Path, default=ROOT / ".venv-lerobot")
     p.add_argument("--out", type=Path, default=ROOT / "bench/results/lerobot_check.json")
+    p.add_argument("--data-file-mb", type=float, default=100.0, help="the export's data file limit (small: split)")
+    p.add_argument("--video-file-mb", type=float, default=200.0, help="the export's video file limit")
     a = p.parse_args()
-    main(a.converted, a.images, a.venv, a.out)
+    main(a.converted, a.images, a.venv, a.out, a.data_file_mb, a.video_file_mb)

@@ -107,6 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     except (CalibrationError, PermissionError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        if not fmt.out_of_space(exc):
+            raise
+        print(f"error: {fmt.no_space_message(args.out.parent, exc=exc)}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

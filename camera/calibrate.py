@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from datasets.camera_file import Calibration, CalibrationError
+from datasets.images import write_png_atomic
 
 CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
 
@@ -122,7 +123,7 @@ def extrinsics(image_path: str | Path, K: np.ndarray, distortion: np.ndarray, bo
         a, b = (tuple(int(round(v)) for v in corners[k, 0]) for k in (0, 1))
         cv2.circle(shown, a, 12, (0, 0, 255), 3)
         cv2.arrowedLine(shown, a, tuple(int(round(2 * bb - aa)) for aa, bb in zip(a, b, strict=True)), (0, 0, 255), 3)
-        cv2.imwrite(str(annotated), shown)
+        write_png_atomic(Path(annotated), shown)  # encoded in memory, written whole or not at all (OSError)
     cam_T_board = np.eye(4)
     cam_T_board[:3, :3], cam_T_board[:3, 3] = cv2.Rodrigues(r)[0], t.reshape(3)
     return cam_T_board @ np.linalg.inv(world_T_board(origin, yaw_deg)), err

@@ -17,9 +17,9 @@ before the kinds had their own tags carry `h2r_translation_checkpoint` with thei
 from __future__ import annotations
 
 import errno
-import resource
 import os
 import pickle
+import resource
 import struct
 import sys
 import zipfile

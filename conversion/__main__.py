@@ -32,11 +32,16 @@ def main(argv: list[str] | None = None) -> int:
     le.add_argument("--images", default="render", choices=list(IMAGES),
                     help="render: the robot executing the trajectory; translated: G(x); both")
     le.add_argument("--fps", type=float, help="the dataset's frame rate (default: the demos' own)")
+    le.add_argument("--data-file-mb", type=float, default=100.0,
+                    help="a data file takes no further episode once this large (LeRobot's default: 100)")
+    le.add_argument("--video-file-mb", type=float, default=200.0,
+                    help="a video file takes no further episode once this large (LeRobot's default: 200)")
     le.add_argument("--quiet", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     try:
         with output_lock(args.out, "python -m conversion lerobot"):
-            info = export(args.converted, args.out, args.task, args.images, args.fps, progress=not args.quiet)
+            info = export(args.converted, args.out, args.task, args.images, args.fps, progress=not args.quiet,
+                          data_mb=args.data_file_mb, video_mb=args.video_file_mb)
     except (ExportError, outputs.TrajectoryError, DatasetFormatError, VideoError, OutputLocked, PermissionError,
             OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -11,7 +11,11 @@ Every converted demo (a folder `convert.py` wrote: trajectory.json and its video
   trajectory is a path of positions; a velocity or delta action is one subtraction away and depends on the
   controller.
 - `observation.images.render` (the robot re-rendered executing the trajectory, render.mp4) and/or
-  `observation.images.translated` (the joint route's G(x), G.mp4): H.264 MP4, all episodes of a camera in one file.
+  `observation.images.translated` (the joint route's G(x), G.mp4): H.264 MP4.
+Episodes go into one data file and one video file per camera until a file reaches LeRobot's limits (100 and 200 MB,
+`--data-file-mb`, `--video-file-mb`, recorded in meta/info.json); the next episode starts the next file (1,000 files
+to a chunk), as LeRobot's own writer splits. The export streams: it holds one decoded frame per camera, not the
+videos.
 - `timestamp`, `frame_index`, `episode_index`, `index`, `task_index`.
 A trajectory written before the gripper (format version 1) is refused: an export mixes no episodes without one.
 `meta/episodes/` also records each episode's grasp and release events (`h2r/events`).
@@ -44,7 +48,7 @@ from tqdm import tqdm
 from conversion import outputs
 from datasets import format as fmt
 from datasets.output_lock import output_lock
-from datasets.video import read_video, write_video
+from datasets.video import VideoWriter, read_video
 
 CODEBASE_VERSION = "v3.0"
 CHUNKS_SIZE = 1000
@@ -53,6 +57,8 @@ CAMERAS = {"render": ("observation.images.render", "render.mp4"),
            "translated": ("observation.images.translated", "G.mp4")}
 IMAGES = {"render": ("render",), "translated": ("translated",), "both": ("render", "translated")}
 QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
+DATA_FILE_MB = 100  # LeRobot's default limits (meta/info.json's data_files_size_in_mb, video_files_size_in_mb):
+VIDEO_FILE_MB = 200  # a file that has reached one takes no further episode; the next goes to the next file
 IMAGE_STATS_FRAMES = 2000  # frames per camera the image statistics are computed from (evenly spaced)
 
 
@@ -139,15 +145,34 @@ def _jsonable(stats: dict) -> dict:
     return {k: {s: np.asarray(v).tolist() for s, v in d.items()} for k, d in stats.items()}
 
 
-def _frames(ep: Episode, camera: str, n_frames: int) -> tuple[Path, list[np.ndarray]]:
+def _shown_frames(ep: Episode, camera: str, shown: np.ndarray):
+    """The frames of the episode's `camera` video at the source indices `shown` (non-decreasing), streamed: one
+    decoded frame held at a time. The video must hold a frame for every trajectory frame."""
     path = ep.folder / CAMERAS[camera][1]
     if not path.is_file():
         raise ExportError(f"{ep.folder}: --images {camera} needs {path.name}, found none (convert with videos)")
-    frames = list(read_video(path))
-    if len(frames) < n_frames:
-        raise ExportError(f"{path}: {len(frames)} frames, fewer than the trajectory's {n_frames} (frame "
-                          f"{len(frames)} is missing): expected one video frame per trajectory frame")
-    return path, frames
+    frames, current, frame = read_video(path), -1, None
+
+    def advance():
+        nonlocal current, frame
+        try:
+            frame = next(frames)
+        except StopIteration:
+            raise ExportError(f"{path}: {current + 1} frames, fewer than the trajectory's {len(ep.q)} (frame "
+                              f"{current + 1} is missing): expected one video frame per trajectory frame") from None
+        current += 1
+
+    for i in shown:
+        while current < i:
+            advance()
+        yield path, frame
+    while current < len(ep.q) - 1:
+        advance()
+
+
+def _next_file(chunk: int, file: int) -> tuple[int, int]:
+    """The (chunk, file) index after (chunk, file): CHUNKS_SIZE files to a chunk, as LeRobot's writer counts."""
+    return (chunk + 1, 0) if file + 1 >= CHUNKS_SIZE else (chunk, file + 1)
 
 
 def _write_table(path: Path, table: pa.Table) -> None:
@@ -187,10 +212,30 @@ def check_out(out: Path) -> None:
                           "written over another)")
 
 
+def _remove_dead_temporaries(out: Path) -> None:
+    """The `.{out}.tmp-PID` folders of exports that were killed (their process is gone): removed."""
+    for stale in out.parent.glob(f".{out.name}.tmp-*"):
+        pid = stale.name.rsplit("-", 1)[-1]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+            continue  # that export is still running
+        except ProcessLookupError:
+            shutil.rmtree(stale, ignore_errors=True)
+        except PermissionError:
+            continue  # another user's live process
+
+
 def export(converted: Path, out: Path, task: str = "pick up the block and place it", images: str = "render",
-           fps: float | None = None, progress: bool = True) -> dict:
-    """Write the LeRobot dataset of every demo under `converted` to `out` (atomically); returns its info.json."""
+           fps: float | None = None, progress: bool = True, data_mb: float = DATA_FILE_MB,
+           video_mb: float = VIDEO_FILE_MB) -> dict:
+    """Write the LeRobot dataset of every demo under `converted` to `out` (atomically); returns its info.json.
+    Data and video files are split at `data_mb` and `video_mb` (LeRobot's defaults, recorded in info.json)."""
     converted, out = Path(converted), Path(out)
+    for name, value in (("--data-file-mb", data_mb), ("--video-file-mb", video_mb)):
+        if not (np.isfinite(value) and value > 0):
+            raise ExportError(f"{name} must be a positive size in MB, found {value}")
     if images not in IMAGES:
         raise ExportError(f"--images must be one of {list(IMAGES)}, found {images!r}")
     if fps is not None and not (np.isfinite(fps) and fps > 0):
@@ -211,10 +256,11 @@ def export(converted: Path, out: Path, task: str = "pick up the block and place 
                               "clock: give --fps N")
         fps = rates[0]
     cams = IMAGES[images]
+    _remove_dead_temporaries(out)
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        info = _write(episodes, tmp, task, cams, float(fps), names, progress)
+        info = _write(episodes, tmp, task, cams, float(fps), names, progress, data_mb, video_mb)
         if out.exists():
             out.rmdir()  # empty (check_out)
         os.replace(tmp, out)
@@ -229,58 +275,139 @@ def export(converted: Path, out: Path, task: str = "pick up the block and place 
     return info
 
 
+
+
+class _Videos:
+    """One camera's video files: episodes streamed into the current file, the next file begun once it holds
+    `limit` bytes (LeRobot's rule: an episode is never split across files)."""
+
+    def __init__(self, root: Path, key: str, fps: float, limit: int):
+        self.root, self.key, self.fps, self.limit = root, key, fps, limit
+        self.chunk, self.file, self.writer = 0, 0, None
+
+    def begin_episode(self) -> None:
+        if self.writer is not None and self.writer.bytes >= self.limit:
+            self.writer.close()
+            self.writer = None
+            self.chunk, self.file = _next_file(self.chunk, self.file)
+        if self.writer is None:
+            path = self.root / f"videos/{self.key}/chunk-{self.chunk:03d}/file-{self.file:03d}.mp4"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self.writer = VideoWriter(path, self.fps)
+
+    @property
+    def start(self) -> float:
+        """Where the next frame lies in the current file, in seconds."""
+        return self.writer.frames / self.fps
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+    def abort(self) -> None:
+        if self.writer is not None:
+            self.writer.abort()
+
+
+class _Data:
+    """The data files: each episode's rows appended to the current Parquet file, the next file begun once it holds
+    `limit` bytes on disk."""
+
+    def __init__(self, root: Path, dof: int, limit: int):
+        self.root, self.dof, self.limit = root, dof, limit
+        self.chunk, self.file, self.writer, self.path = 0, 0, None, None
+
+    def append(self, table: pa.Table) -> tuple[int, int]:
+        """Write one episode's rows; returns the (chunk, file) they went to."""
+        if self.writer is not None and self.path.stat().st_size >= self.limit:
+            self.writer.close()
+            self.writer = None
+            self.chunk, self.file = _next_file(self.chunk, self.file)
+        if self.writer is None:
+            self.path = self.root / f"data/chunk-{self.chunk:03d}/file-{self.file:03d}.parquet"
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            schema = table.schema.with_metadata({b"huggingface": _hf_features(self.dof)})
+            self.writer = pq.ParquetWriter(self.path, schema)
+        self.writer.write_table(table.replace_schema_metadata(self.writer.schema.metadata))
+        return self.chunk, self.file
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
 def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...], fps: float, names: list[str],
-           progress: bool) -> dict:
+           progress: bool, data_mb: float = DATA_FILE_MB, video_mb: float = VIDEO_FILE_MB) -> dict:
+    """The dataset, episode by episode: memory holds one decoded frame per camera and the frames the image
+    statistics sample, not the videos."""
     dof = len(names)
+    plans = [ep.resample(fps) for ep in episodes]
+    total = sum(len(q) for q, _ in plans)
+    # the image statistics' frames: evenly spaced over each camera's whole stream, as LeRobot samples them
+    pick = set(np.linspace(0, total - 1, min(IMAGE_STATS_FRAMES, total)).round().astype(int).tolist())
+    picked: dict[str, list[np.ndarray]] = {c: [] for c in cams}
+    videos = {c: _Videos(root, CAMERAS[c][0], fps, int(video_mb * 2**20)) for c in cams}
+    data = _Data(root, dof, int(data_mb * 2**20))
     states, actions, ep_rows, index = [], [], [], 0
-    video_frames: dict[str, list[np.ndarray]] = {c: [] for c in cams}
     sizes: dict[str, tuple[int, int]] = {}
-    for e, ep in enumerate(tqdm(episodes, desc="episodes", unit="demo", disable=not progress)):
-        q, shown = ep.resample(fps)
-        n = len(q)
-        row = {"episode_index": e, "tasks": [task], "length": n, "data/chunk_index": 0, "data/file_index": 0,
-               "dataset_from_index": index, "dataset_to_index": index + n}
-        for cam in cams:
-            key = CAMERAS[cam][0]
-            path, frames = _frames(ep, cam, len(ep.q))
-            size = frames[0].shape[:2]
-            if sizes.setdefault(cam, size) != size:
-                raise ExportError(f"{path}: frames of {size[1]}x{size[0]}, the first demo's {CAMERAS[cam][1]} are "
-                                  f"{sizes[cam][1]}x{sizes[cam][0]}: one camera key has one frame size")
-            start = len(video_frames[cam]) / fps
-            video_frames[cam].extend(frames[i] for i in shown)
-            row.update({f"videos/{key}/chunk_index": 0, f"videos/{key}/file_index": 0,
-                        f"videos/{key}/from_timestamp": start, f"videos/{key}/to_timestamp": start + n / fps})
-        action = np.concatenate([q[1:], q[-1:]])
-        states.append(q.astype(np.float32))
-        actions.append(action.astype(np.float32))
-        route = "pose" if "pose_route" in ep.meta else "joint"
-        made_by = ep.meta.get("pose_route") or {k: v for k, v in (ep.meta.get("checkpoint") or {}).items()
-                                               if k in ("path", "sha256", "mode", "step")}
-        ep_stats = {"observation.state": _stats(q), "action": _stats(action),
-                    "timestamp": _stats((np.arange(n) / fps)[:, None])}
-        row.update({f"stats/{k}/{s}": np.asarray(v).tolist() for k, d in ep_stats.items() for s, v in d.items()})
-        row.update({"meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
-                    "h2r/demo": ep.name, "h2r/source": (ep.meta.get("source") or {}).get("path", ""),
-                    "h2r/route": route, "h2r/made_by": json.dumps(made_by, sort_keys=True),
-                    "h2r/time_scale": float(ep.meta.get("time_scale") or 1.0),
-                    "h2r/events": json.dumps(ep.meta.get("events") or [])})
-        ep_rows.append(row)
-        index += n
+    try:
+        for e, (ep, (q, shown)) in enumerate(tqdm(list(zip(episodes, plans, strict=True)), desc="episodes",
+                                                  unit="demo", disable=not progress)):
+            n = len(q)
+            action = np.concatenate([q[1:], q[-1:]])
+            frame_index = np.arange(n)
+            chunk, file = data.append(pa.table({
+                "observation.state": pa.FixedSizeListArray.from_arrays(pa.array(q.astype(np.float32).reshape(-1)),
+                                                                       dof),
+                "action": pa.FixedSizeListArray.from_arrays(pa.array(action.astype(np.float32).reshape(-1)), dof),
+                "timestamp": pa.array((frame_index / fps).astype(np.float32), pa.float32()),
+                "frame_index": pa.array(frame_index, pa.int64()),
+                "episode_index": pa.array(np.full(n, e), pa.int64()),
+                "index": pa.array(index + frame_index, pa.int64()),
+                "task_index": pa.array(np.zeros(n, np.int64), pa.int64())}))
+            row = {"episode_index": e, "tasks": [task], "length": n, "data/chunk_index": chunk,
+                   "data/file_index": file, "dataset_from_index": index, "dataset_to_index": index + n}
+            for cam in cams:
+                key, v = CAMERAS[cam][0], videos[cam]
+                v.begin_episode()
+                start = v.start
+                for k, (path, frame) in enumerate(_shown_frames(ep, cam, shown)):
+                    size = frame.shape[:2]
+                    if sizes.setdefault(cam, size) != size:
+                        raise ExportError(f"{path}: frames of {size[1]}x{size[0]}, the first demo's "
+                                          f"{CAMERAS[cam][1]} are {sizes[cam][1]}x{sizes[cam][0]}: one camera key "
+                                          "has one frame size")
+                    v.writer.write(frame)
+                    if index + k in pick:
+                        picked[cam].append(frame.copy())
+                row.update({f"videos/{key}/chunk_index": v.chunk, f"videos/{key}/file_index": v.file,
+                            f"videos/{key}/from_timestamp": start, f"videos/{key}/to_timestamp": start + n / fps})
+            states.append(q.astype(np.float32))
+            actions.append(action.astype(np.float32))
+            route = "pose" if "pose_route" in ep.meta else "joint"
+            made_by = ep.meta.get("pose_route") or {k: v for k, v in (ep.meta.get("checkpoint") or {}).items()
+                                                   if k in ("path", "sha256", "mode", "step")}
+            ep_stats = {"observation.state": _stats(q), "action": _stats(action),
+                        "timestamp": _stats((np.arange(n) / fps)[:, None])}
+            row.update({f"stats/{k}/{s}": np.asarray(v).tolist() for k, d in ep_stats.items() for s, v in d.items()})
+            row.update({"meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
+                        "h2r/demo": ep.name, "h2r/source": (ep.meta.get("source") or {}).get("path", ""),
+                        "h2r/route": route, "h2r/made_by": json.dumps(made_by, sort_keys=True),
+                        "h2r/time_scale": float(ep.meta.get("time_scale") or 1.0),
+                        "h2r/events": json.dumps(ep.meta.get("events") or [])})
+            ep_rows.append(row)
+            index += n
+        data.close()
+        for v in videos.values():
+            v.close()
+    except BaseException:
+        for v in videos.values():
+            v.abort()
+        raise
     state, action = np.concatenate(states), np.concatenate(actions)
-    total = len(state)
     ep_index = np.concatenate([np.full(len(s), e) for e, s in enumerate(states)])
     frame_index = np.concatenate([np.arange(len(s)) for s in states])
     timestamp = (frame_index / fps).astype(np.float32)
-    data = pa.table({"observation.state": pa.FixedSizeListArray.from_arrays(pa.array(state.reshape(-1)), dof),
-                     "action": pa.FixedSizeListArray.from_arrays(pa.array(action.reshape(-1)), dof),
-                     "timestamp": pa.array(timestamp, pa.float32()),
-                     "frame_index": pa.array(frame_index, pa.int64()),
-                     "episode_index": pa.array(ep_index, pa.int64()),
-                     "index": pa.array(np.arange(total), pa.int64()),
-                     "task_index": pa.array(np.zeros(total, np.int64), pa.int64())})
-    _write_table(root / "data/chunk-000/file-000.parquet", data.replace_schema_metadata({b"huggingface":
-                                                                                         _hf_features(dof)}))
     _write_table(root / "meta/episodes/chunk-000/file-000.parquet", pa.Table.from_pylist(ep_rows))
     _write_table(root / "meta/tasks.parquet", _tasks_table([task]))
     stats = {"observation.state": _stats(state), "action": _stats(action), "timestamp": _stats(timestamp[:, None]),
@@ -290,12 +417,7 @@ def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...]
                 "action": {"dtype": "float32", "shape": [dof], "names": names}}
     for cam in cams:
         key = CAMERAS[cam][0]
-        frames = video_frames[cam]
-        path = root / f"videos/{key}/chunk-000/file-000.mp4"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_video(path, iter(frames), fps)
-        pick = np.linspace(0, len(frames) - 1, min(IMAGE_STATS_FRAMES, len(frames))).round().astype(int)
-        stats[key] = _image_stats(np.stack([frames[i] for i in pick]))
+        stats[key] = _image_stats(np.stack(picked[cam]))
         h, w = sizes[cam]
         features[key] = {"dtype": "video", "shape": [h, w, 3], "names": ["height", "width", "channels"],
                          "info": {"video.height": h, "video.width": w, "video.codec": "h264",
@@ -307,7 +429,7 @@ def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...]
     fmt.write_json_atomic(root / "meta/stats.json", _jsonable(stats))
     info = {"codebase_version": CODEBASE_VERSION, "robot_type": episodes[0].meta.get("robot") or "ur10",
             "total_episodes": len(episodes), "total_frames": total, "total_tasks": 1, "chunks_size": CHUNKS_SIZE,
-            "data_files_size_in_mb": 100, "video_files_size_in_mb": 200, "fps": fps,
+            "data_files_size_in_mb": data_mb, "video_files_size_in_mb": video_mb, "fps": fps,
             "splits": {"train": f"0:{len(episodes)}"},
             "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
             "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4" if cams else None,

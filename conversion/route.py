@@ -117,9 +117,15 @@ class JointRoute:
         """J_E(x) [N, dof] in [0, 1] and/or G(x), J(x) [N, S, S, 3] for every frame of `seq`, in batches."""
         parts: dict[str, list[np.ndarray]] = {}
         with tqdm(total=len(seq) or None, desc=seq.name, unit="frame", disable=not progress, leave=False) as bar:
+            done = 0
             for batch in _batches(seq.frames(), self.batch_size):
-                for k, v in self.model.infer(batch, images=images, joints=joints).items():
+                try:
+                    out = self.model.infer(batch, images=images, joints=joints)
+                except ValueError as exc:  # a frame the model cannot read: say which video, and where in it
+                    raise ValueError(f"{seq.source} (frames from {done}): {exc}") from exc
+                for k, v in out.items():
                     parts.setdefault(k, []).append(v)
+                done += len(batch)
                 bar.update(len(batch))
         return {k: np.concatenate(v) for k, v in parts.items()}
 

@@ -13,6 +13,7 @@ a mistake than something to skip silently.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -53,6 +54,12 @@ class Sequence:
         if files is None:
             info = video_info(self.source)
             self.fps = fps or info["fps"] or None
+            if info["variable_rate"] and not fps:
+                lo, hi = info["variable_rate"]
+                print(f"warning: {self.source}: a variable frame rate (frames {lo:.0f} to {hi:.0f} ms apart); it is "
+                      f"read as {info['fps']:g} fps constant, so times follow frame order, not the video's time "
+                      "stamps (convert it to a constant rate first, e.g. ffmpeg -i IN -vsync cfr OUT, or give --fps)",
+                      file=sys.stderr)
             if decode:
                 self._frames = list(read_video(self.source))
                 self._length = len(self._frames)

@@ -108,7 +108,10 @@ class Silhouette:
             h, w = frame.shape[:2]
             if abs(bg.shape[1] / bg.shape[0] - w / h) > 0.01:
                 raise ValueError(f"{source}: a {w}x{h} frame cannot be compared with the {bg.shape[1]}x{bg.shape[0]} "
-                                 "empty scene the model's J_E reads silhouettes against (another camera?)")
+                                 "empty scene the model's J_E reads silhouettes against: the video is of another "
+                                 "camera than the model's robot frames. Give its own empty scene: --background median "
+                                 "(estimated from this video's frames) or --background FILE (a photo of the empty "
+                                 "scene from this camera, at the video's size)")
             bg = cv2.resize(bg, (w, h), interpolation=cv2.INTER_AREA)
         fg = silhouette(frame[None], bg, self.threshold, channels=np.max)[0]
         return np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)

@@ -345,3 +345,92 @@ def test_3_the_out_of_space_message_names_the_folder_that_filled_and_tells_a_lim
     said = fmt.no_space_message(out, exc=refused(errno.EDQUOT, out / "a.npz"))
     assert "quota" in said and "out of disk space" not in said
     assert "MB free there now" in fmt.no_space_message(out)
+
+
+def test_8_the_joint_route_on_another_cameras_video_names_it_and_says_what_to_give(tmp_path, tiny_dataset,
+                                                                                     tiny_demos, tiny_decoder):
+    """A 4:3 video through a model whose J_E reads silhouettes against its square robot scene: the video is named,
+    and the message says to give --background."""
+    from translation.trainer import Trainer
+
+    cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder),
+                                                                       "encoder_input": "silhouette"},
+                            optim={"steps": 1, "decay_steps": 0})
+    ckpt = Trainer(cfg, tmp_path / "run").run()
+    video = tmp_path / "phone.mp4"
+    write_video(video, [np.full((48, 64, 3), 90 + 10 * i, np.uint8) for i in range(6)], 15)
+    r = subprocess.run([sys.executable, "convert.py", "--checkpoint", str(ckpt), "--input", str(video), "--out",
+                        str(tmp_path / "out"), "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-2000:]
+    assert str(video) in r.stderr and "a 64x48 frame cannot be compared" in r.stderr
+    assert "--background median" in r.stderr and "--background FILE" in r.stderr
+
+
+def test_8_resume_auto_over_checkpoints_none_of_which_loads_does_not_advise_itself(tmp_path):
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "step_0000500.pt").write_bytes(b"not a checkpoint")
+    r = subprocess.run([sys.executable, "train.py", "--config", "configs/quick_joint.yaml", "--resume", "auto",
+                        "--out", str(run)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-2000:]
+    assert "--resume auto found 1 checkpoint(s) and none loads" in r.stderr and "--overwrite" in r.stderr
+    assert "continue it with --resume auto" not in r.stderr
+
+
+def _video_at(path, times_s):
+    from fractions import Fraction
+
+    import av
+
+    with av.open(str(path), mode="w") as out:
+        stream = out.add_stream("libx264", rate=30)
+        stream.width, stream.height, stream.pix_fmt = 32, 32, "yuv420p"
+        stream.time_base = Fraction(1, 1000)
+        for i, t in enumerate(times_s):
+            frame = av.VideoFrame.from_ndarray(np.full((32, 32, 3), (8 * i) % 256, np.uint8), format="rgb24")
+            frame.pts = int(round(t * 1000))
+            frame.time_base = stream.time_base
+            for packet in stream.encode(frame):
+                out.mux(packet)
+        for packet in stream.encode():
+            out.mux(packet)
+    return path
+
+
+def test_a_variable_frame_rate_video_is_read_with_a_warning_and_a_constant_one_without(tmp_path, capsys):
+    from datasets.sequences import Sequence
+    from datasets.video import video_info
+
+    steady = _video_at(tmp_path / "steady.mp4", [i / 30 for i in range(40)])
+    jumpy = _video_at(tmp_path / "jumpy.mp4", sorted([i / 30 for i in range(20)] + [1.0 + i / 10 for i in range(20)]))
+    assert video_info(steady)["variable_rate"] is None
+    lo, hi = video_info(jumpy)["variable_rate"]
+    assert lo == pytest.approx(33.3, abs=1) and hi == pytest.approx(366.7, abs=2)  # the gap from 0.63 to 1 s
+    Sequence("steady", steady, decode=False)
+    assert "variable frame rate" not in capsys.readouterr().err
+    Sequence("jumpy", jumpy, decode=False)
+    err = capsys.readouterr().err
+    assert f"{jumpy}: a variable frame rate (frames 33 to 367 ms apart)" in err and "--fps" in err
+
+
+def test_3_calibrate_that_cannot_write_its_board_picture_says_so_and_leaves_nothing(tmp_path):
+    """The annotated board photo refused for want of room (here the process's file-size limit): exit 2 with the
+    message, no board picture half-written, no camera file, and no word telling the user to check a picture that
+    is not there (a libpng error and exit 0 before)."""
+    import camera.calibrate as cal
+    from tests.camera.test_calibrate import PHOTOS, look_at, synth_board
+    from tests.test_faults_round2 import _with_file_size_limit
+
+    K, T = look_at((1.1, -0.45, 1.35), (0.55, -0.05, 0.72), (0, 0, 1), 55.0, 640, 480)
+    real = cal.intrinsics(str(PHOTOS / "left*.jpg"), (9, 6), 0.025)
+    synth_board(tmp_path / "mine.png", real.K, T, distortion=real.distortion)
+    out = tmp_path / "out" / "camera.yaml"
+    out.parent.mkdir()
+    r = subprocess.run([sys.executable, "-m", "camera", "calibrate", "--images", str(PHOTOS / "left*.jpg"),
+                        "--board", "9x6", "--square", "0.025", "--board-image", str(tmp_path / "mine.png"),
+                        "--board-square", "0.05", "--board-origin", "0.35,-0.2,0.72", "--board-yaw", "15",
+                        "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                       preexec_fn=_with_file_size_limit(4096))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "libpng" not in r.stderr, r.stderr[-2000:]
+    assert "file-size limit" in r.stderr and "Check " not in r.stderr
+    assert list(out.parent.iterdir()) == []

@@ -2,6 +2,7 @@
 shape and values, the metadata, the videos, and the refusals."""
 
 import json
+import os
 import shutil
 
 import numpy as np
@@ -169,3 +170,50 @@ def test_resampling_keeps_a_slowed_trajectorys_timing():
     assert len(q) == 7 and np.allclose(q[:, 0], np.arange(7) / 15 * 10)  # joints interpolated along its time
     assert frame.tolist() == [0, 1, 1, 2, 3, 3, 4]  # the frame nearest in time
     assert q[:, 2].tolist() == [0, 1, 1, 1, 0, 0, 0]  # the gripper: the nearest frame's, never blended
+
+
+def test_files_split_at_the_recorded_limits_as_lerobots_writer_splits(tmp_path, converted):
+    """Issue 47 item 10: a data or video file that has reached its limit takes no further episode; every episode
+    row says which files hold its rows and frames, each video file starts at its first episode, and the split dataset
+    holds the same rows, frames and statistics as the one-file one. A killed export's temporary folder (its process
+    gone) is removed; a live one's is left."""
+    two = tmp_path / "two"  # the converted demos twice over: episodes enough to split
+    shutil.copytree(converted, two)
+    index = json.loads((two / "index.json").read_text())
+    for s in list(index["sequences"]):
+        shutil.copytree(two / s["name"], two / f"{s['name']}_again")
+        index["sequences"].append({**s, "name": f"{s['name']}_again"})
+    (two / "index.json").write_text(json.dumps(index))
+    whole = tmp_path / "whole"
+    assert conversion_main(["lerobot", str(two), "--out", str(whole), "--images", "both", "--quiet"]) == 0
+    out = tmp_path / "split"
+    dead = tmp_path / ".split.tmp-999999999"
+    dead.mkdir()
+    (dead / "part.bin").write_bytes(b"x" * 1000)
+    live = tmp_path / f".split.tmp-{os.getppid()}"
+    live.mkdir()
+    assert conversion_main(["lerobot", str(two), "--out", str(out), "--images", "both", "--quiet",
+                            "--data-file-mb", "0.000001", "--video-file-mb", "0.000001"]) == 0
+    assert not dead.exists() and live.is_dir()
+    info = json.loads((out / "meta/info.json").read_text())
+    assert info["data_files_size_in_mb"] == 0.000001 and info["video_files_size_in_mb"] == 0.000001
+    eps = pq.read_table(out / EPISODES).to_pylist()
+    assert len(eps) >= 2 and [e["data/file_index"] for e in eps] == list(range(len(eps)))
+    rows = []
+    for e in eps:
+        part = pq.read_table(out / f"data/chunk-{e['data/chunk_index']:03d}/file-{e['data/file_index']:03d}.parquet")
+        assert part.num_rows == e["length"] and part.schema.metadata[b"huggingface"]
+        rows.append(part.to_pydict())
+        for key in ("observation.images.render", "observation.images.translated"):
+            path = out / f"videos/{key}/chunk-{e[f'videos/{key}/chunk_index']:03d}/" \
+                         f"file-{e[f'videos/{key}/file_index']:03d}.mp4"
+            assert e[f"videos/{key}/from_timestamp"] == 0 and len(list(read_video(path))) == e["length"]
+    one = pq.read_table(whole / DATA).to_pydict()
+    for col in ("observation.state", "action", "index", "episode_index", "frame_index"):
+        assert [v for r in rows for v in r[col]] == one[col], col
+    ours, theirs = (json.loads((d / "meta/stats.json").read_text()) for d in (out, whole))
+    assert ours["observation.state"] == theirs["observation.state"]
+    np.testing.assert_allclose(ours["observation.images.render"]["mean"], theirs["observation.images.render"]["mean"],
+                               atol=0.02)  # the same frames sampled, each file encoded on its own
+    assert conversion_main(["lerobot", str(converted), "--out", str(tmp_path / "x"), "--quiet",
+                            "--data-file-mb", "0"]) == 2
