@@ -59,7 +59,6 @@ IMAGES = {"render": ("render",), "translated": ("translated",), "both": ("render
 QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
 DATA_FILE_MB = 100  # LeRobot's default limits (meta/info.json's data_files_size_in_mb, video_files_size_in_mb):
 VIDEO_FILE_MB = 200  # a file that has reached one takes no further episode; the next goes to the next file
-IMAGE_STATS_FRAMES = 2000  # frames per camera the image statistics are computed from (evenly spaced)
 
 
 class ExportError(ValueError):
@@ -135,10 +134,38 @@ def _stats(x: np.ndarray, axis=0) -> dict:
     return out
 
 
-def _image_stats(frames: np.ndarray) -> dict:
-    """Per-channel statistics in [0, 1] of uint8 frames [N, H, W, 3], shaped [3, 1, 1] as LeRobot keeps them."""
-    s = _stats(frames.reshape(-1, 3).astype(np.float64) / 255.0)
-    return {k: v.reshape(3, 1, 1) for k, v in s.items() if k != "count"} | {"count": np.array([len(frames)])}
+class _ImageStats:
+    """Per-channel statistics in [0, 1] of uint8 frames, shaped [3, 1, 1] as LeRobot keeps them, from a 256-bin
+    histogram per channel streamed over every frame: the same min, max, mean, std and (linearly interpolated)
+    quantiles as numpy over all the pixels, in constant memory."""
+
+    def __init__(self):
+        self.hist = np.zeros((3, 256), np.int64)
+        self.frames = 0
+
+    def add(self, frame: np.ndarray) -> None:
+        for c in range(3):
+            self.hist[c] += np.bincount(frame[..., c].ravel(), minlength=256)
+        self.frames += 1
+
+    def result(self) -> dict:
+        v = np.arange(256) / 255.0
+        out: dict[str, list] = {}
+        for h in self.hist:
+            n = int(h.sum())
+            mean = float((h * v).sum() / n)
+            cum = np.cumsum(h)
+            row = {"min": float(v[np.flatnonzero(h)[0]]), "max": float(v[np.flatnonzero(h)[-1]]), "mean": mean,
+                   "std": float(np.sqrt((h * (v - mean) ** 2).sum() / n))}
+            for q in QUANTILES:
+                pos = q * (n - 1)
+                lo = int(np.floor(pos))
+                # the lo-th and next smallest pixel values (0-based order statistics)
+                a, b = (float(v[np.searchsorted(cum, k, side="right")]) for k in (lo, min(lo + 1, n - 1)))
+                row[f"q{round(q * 100):02d}"] = a + (pos - lo) * (b - a)
+            for k, x in row.items():
+                out.setdefault(k, []).append(x)
+        return {k: np.array(x).reshape(3, 1, 1) for k, x in out.items()} | {"count": np.array([self.frames])}
 
 
 def _jsonable(stats: dict) -> dict:
@@ -338,14 +365,12 @@ class _Data:
 
 def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...], fps: float, names: list[str],
            progress: bool, data_mb: float = DATA_FILE_MB, video_mb: float = VIDEO_FILE_MB) -> dict:
-    """The dataset, episode by episode: memory holds one decoded frame per camera and the frames the image
-    statistics sample, not the videos."""
+    """The dataset, episode by episode: memory holds one decoded frame per camera and the image statistics'
+    histograms, not the videos."""
     dof = len(names)
     plans = [ep.resample(fps) for ep in episodes]
     total = sum(len(q) for q, _ in plans)
-    # the image statistics' frames: evenly spaced over each camera's whole stream, as LeRobot samples them
-    pick = set(np.linspace(0, total - 1, min(IMAGE_STATS_FRAMES, total)).round().astype(int).tolist())
-    picked: dict[str, list[np.ndarray]] = {c: [] for c in cams}
+    image_stats = {c: _ImageStats() for c in cams}
     videos = {c: _Videos(root, CAMERAS[c][0], fps, int(video_mb * 2**20)) for c in cams}
     data = _Data(root, dof, int(data_mb * 2**20))
     states, actions, ep_rows, index = [], [], [], 0
@@ -371,15 +396,14 @@ def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...]
                 key, v = CAMERAS[cam][0], videos[cam]
                 v.begin_episode()
                 start = v.start
-                for k, (path, frame) in enumerate(_shown_frames(ep, cam, shown)):
+                for path, frame in _shown_frames(ep, cam, shown):
                     size = frame.shape[:2]
                     if sizes.setdefault(cam, size) != size:
                         raise ExportError(f"{path}: frames of {size[1]}x{size[0]}, the first demo's "
                                           f"{CAMERAS[cam][1]} are {sizes[cam][1]}x{sizes[cam][0]}: one camera key "
                                           "has one frame size")
                     v.writer.write(frame)
-                    if index + k in pick:
-                        picked[cam].append(frame.copy())
+                    image_stats[cam].add(frame)
                 row.update({f"videos/{key}/chunk_index": v.chunk, f"videos/{key}/file_index": v.file,
                             f"videos/{key}/from_timestamp": start, f"videos/{key}/to_timestamp": start + n / fps})
             states.append(q.astype(np.float32))
@@ -417,7 +441,7 @@ def _write(episodes: list[Episode], root: Path, task: str, cams: tuple[str, ...]
                 "action": {"dtype": "float32", "shape": [dof], "names": names}}
     for cam in cams:
         key = CAMERAS[cam][0]
-        stats[key] = _image_stats(np.stack(picked[cam]))
+        stats[key] = image_stats[cam].result()
         h, w = sizes[cam]
         features[key] = {"dtype": "video", "shape": [h, w, 3], "names": ["height", "width", "channels"],
                          "info": {"video.height": h, "video.width": w, "video.codec": "h264",

@@ -42,13 +42,14 @@ def check_fps(fps: float, where: str) -> float:
 
 class VideoWriter:
     """An H.264 MP4 written frame by frame (RGB uint8 [H, W, 3]; odd sizes padded), under a temporary name until
-    `close` renames it into place; `abort` (or an error inside `with`) removes it. `bytes` is what the file holds
-    so far, for writers that split at a size."""
+    `close` renames it into place; `abort` (or an error inside `with`) removes it. `bytes` is the size of the
+    video encoded so far, for writers that split at a size."""
 
     def __init__(self, path: Path, fps: float, crf: int = 18):
         self.path, self.fps, self.crf = Path(path), fps, crf
         self.tmp = self.path.with_name(f".{self.path.stem}.tmp-{os.getpid()}{self.path.suffix}")
         self.frames = 0
+        self.bytes = 0  # the encoded video so far (the encoder holds a few frames back until it is closed)
         self._container = av.open(str(self.tmp), mode="w", format="mp4", options={"movflags": "+faststart"})
         self._stream = None
 
@@ -65,12 +66,12 @@ class VideoWriter:
             self._stream.pix_fmt = "yuv420p"
             self._stream.options = {"crf": str(self.crf), "preset": "veryfast"}
         for packet in self._stream.encode(av.VideoFrame.from_ndarray(frame, format="rgb24")):
-            self._container.mux(packet)
+            self._mux(packet)
         self.frames += 1
 
-    @property
-    def bytes(self) -> int:
-        return self.tmp.stat().st_size if self.tmp.exists() else 0
+    def _mux(self, packet) -> None:
+        self.bytes += packet.size
+        self._container.mux(packet)
 
     def close(self) -> int:
         """Finish the file and rename it into place; returns its number of frames."""
@@ -78,7 +79,7 @@ class VideoWriter:
             if self._stream is None:
                 raise VideoError(f"{self.path}: no frames to write")
             for packet in self._stream.encode():
-                self._container.mux(packet)
+                self._mux(packet)
             self._container.close()
             os.replace(self.tmp, self.path)
         except BaseException:

@@ -217,3 +217,19 @@ def test_files_split_at_the_recorded_limits_as_lerobots_writer_splits(tmp_path, 
                                atol=0.02)  # the same frames sampled, each file encoded on its own
     assert conversion_main(["lerobot", str(converted), "--out", str(tmp_path / "x"), "--quiet",
                             "--data-file-mb", "0"]) == 2
+
+
+def test_the_image_statistics_streamed_equal_numpys_over_every_pixel():
+    """Issue 47 item 6: the per-channel statistics come from a histogram streamed frame by frame (constant memory),
+    and equal numpy's over all the pixels stacked in float64: min, max, mean, std and the interpolated quantiles."""
+    rng = np.random.default_rng(0)
+    frames = [(rng.integers(0, 256, (17, 23, 3)) // (i + 1)).astype(np.uint8) for i in range(9)]
+    streamed = lerobot._ImageStats()
+    for f in frames:
+        streamed.add(f)
+    got = streamed.result()
+    want = lerobot._stats(np.stack(frames).reshape(-1, 3).astype(np.float64) / 255.0)
+    assert got["count"].tolist() == [9]
+    for k in ("min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99"):
+        np.testing.assert_allclose(got[k].ravel(), want[k], atol=1e-12, err_msg=k)
+        assert got[k].shape == (3, 1, 1)
