@@ -41,29 +41,28 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from h2r.checkpoints import CheckpointError
+from h2r.conversion import lerobot, outputs, routes
+from h2r.conversion import replay as physics_replay
+from h2r.conversion.pipeline import ConvertOptions, convert_sequence, write_index
+from h2r.conversion.postprocess import derivatives
+from h2r.conversion.robot import scene_config
+from h2r.conversion.routes import DEFAULT_ESTIMATOR, RouteError, RouteSpec
+from h2r.datasets import camera_file as calibration
+from h2r.datasets import format as fmt
+from h2r.datasets.depth import DepthError
+from h2r.datasets.format import DatasetFormatError, write_json_atomic
+from h2r.datasets.output_lock import OutputLocked, output_lock
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.video import VideoError, write_video
+from h2r.pose.estimators import EstimatorError
+from h2r.robot.assets import RobotAssetError, robot_spec
+from h2r.robot.joint_space import within_limits
+from h2r.sim.config import RenderConfig
+from h2r.sim.stage import COLLISION_FLAGS, RobotStage
 from tqdm import tqdm
 
-import compute
-import typed_config
-from checkpoints import CheckpointError
-from conversion import lerobot, outputs, routes
-from conversion import replay as physics_replay
-from conversion.pipeline import ConvertOptions, convert_sequence, write_index
-from conversion.postprocess import derivatives
-from conversion.robot import scene_config
-from conversion.routes import DEFAULT_ESTIMATOR, RouteError, RouteSpec
-from datasets import camera_file as calibration
-from datasets import format as fmt
-from datasets.depth import DepthError
-from datasets.format import DatasetFormatError, write_json_atomic
-from datasets.output_lock import OutputLocked, output_lock
-from datasets.sequences import open_sequences
-from datasets.video import VideoError, write_video
-from pose.estimators import EstimatorError
-from robot.assets import RobotAssetError, robot_spec
-from robot.joint_space import within_limits
-from sim.config import RenderConfig
-from sim.stage import COLLISION_FLAGS, RobotStage
+from h2r import compute, typed_config
 
 
 @dataclass

@@ -33,27 +33,27 @@ import time
 from pathlib import Path
 
 import numpy as np
+from h2r.checkpoints import CheckpointError
+from h2r.datasets import format as fmt
+from h2r.datasets.format import DatasetFormatError, dataset_scene, save_figure_atomic, write_text_atomic
+from h2r.datasets.human_demos import load_truth, read_manifest
+from h2r.datasets.output_lock import OutputLocked, output_lock
+from h2r.datasets.video import VideoError
+from h2r.evaluation.judge import train_judge
+from h2r.evaluation.metrics import trajectory_metrics
+from h2r.evaluation.run_report import ReportOptions, run
+from h2r.pose.mapping import CycleAEMapping
+from h2r.pose_mapping.pairs import load_pairs
+from h2r.pose_mapping.protocol import ProtocolError, TrainSettings, run_protocol
+from h2r.pose_mapping.tables import plot_curves, results_json, tables_markdown
+from h2r.render.pose_pairs import make_paired_dataset
+from h2r.robot.assets import ROBOTS
+from h2r.robot.joint_space import JointSpace
+from h2r.sim.camera import workspace_crop
+from h2r.sim.config import RenderConfig
+from h2r.typed_config import from_dict
 
-import compute
-from checkpoints import CheckpointError
-from datasets import format as fmt
-from datasets.format import DatasetFormatError, dataset_scene, save_figure_atomic, write_text_atomic
-from datasets.human_demos import load_truth, read_manifest
-from datasets.output_lock import OutputLocked, output_lock
-from datasets.video import VideoError
-from evaluation.judge import train_judge
-from evaluation.metrics import trajectory_metrics
-from evaluation.run_report import ReportOptions, run
-from pose.mapping import CycleAEMapping
-from pose_mapping.pairs import load_pairs
-from pose_mapping.protocol import ProtocolError, TrainSettings, run_protocol
-from pose_mapping.tables import plot_curves, results_json, tables_markdown
-from render.pose_pairs import make_paired_dataset
-from robot.assets import ROBOTS
-from robot.joint_space import JointSpace
-from sim.camera import workspace_crop
-from sim.config import RenderConfig
-from typed_config import from_dict
+from h2r import compute
 
 
 def cycleae_on_demos(model, data, demos_dir: Path) -> dict:

@@ -21,12 +21,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import compute
-import typed_config
-from compute import precision
-from datasets.format import write_text_atomic
-from translation.model_base import build_generator
-from translation.train_config import TrainConfig
+from h2r.compute import precision
+from h2r.datasets.format import write_text_atomic
+from h2r.translation.model_base import build_generator
+from h2r.translation.train_config import TrainConfig
+
+from h2r import compute, typed_config
 
 ROOT = Path(__file__).resolve().parent  # the configs and .venv are the checkout's, wherever this runs from
 

@@ -16,17 +16,18 @@ import contextlib
 import sys
 from pathlib import Path
 
-import checkpoints as envelope
-import typed_config
-from datasets import format as fmt
-from datasets.format import DatasetFormatError
-from datasets.output_lock import OutputLocked, output_lock
-from datasets.video import VideoError
-from translation import distributed
-from translation.checkpoint import Checkpoint
-from translation.train_config import TrainConfig
-from translation.train_data import DataError
-from translation.trainer import Trainer, changed_keys, clear_run
+from h2r.datasets import format as fmt
+from h2r.datasets.format import DatasetFormatError
+from h2r.datasets.output_lock import OutputLocked, output_lock
+from h2r.datasets.video import VideoError
+from h2r.translation import distributed
+from h2r.translation.checkpoint import Checkpoint
+from h2r.translation.train_config import TrainConfig
+from h2r.translation.train_data import DataError
+from h2r.translation.trainer import Trainer, changed_keys, clear_run
+
+from h2r import checkpoints as envelope
+from h2r import typed_config
 
 
 def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:

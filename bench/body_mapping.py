@@ -27,13 +27,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from h2r.datasets.format import dataset_scene, write_json_atomic
+from h2r.datasets.human_demos import load_truth
+from h2r.datasets.video import write_video
+from h2r.evaluation.metrics import tcp_error_cm
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.stage import COLLISION_FLAGS, RobotStage
+
 from bench.machine import cpu_name
-from datasets.format import dataset_scene, write_json_atomic
-from datasets.human_demos import load_truth
-from datasets.video import write_video
-from evaluation.metrics import tcp_error_cm
-from robot.ur_ik import tcp_position
-from sim.stage import COLLISION_FLAGS, RobotStage
 
 PY = sys.executable
 SYNTHETIC = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all"),

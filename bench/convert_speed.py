@@ -24,19 +24,20 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import typed_config
-from conversion.inference import Translator
-from conversion.pipeline import ConvertOptions, convert_sequence
-from conversion.routes import BuiltRoute, RouteSpec, build
-from datasets.sequences import open_sequences
-from datasets.transforms import Silhouette
-from datasets.video import write_video
-from robot.assets import robot_spec
-from sim.config import RenderConfig
-from sim.stage import RobotStage
-from translation import checkpoint as ckpt_io
-from translation.model_base import build_decoder, build_encoder, build_generator
-from translation.train_config import TrainConfig
+from h2r.conversion.inference import Translator
+from h2r.conversion.pipeline import ConvertOptions, convert_sequence
+from h2r.conversion.routes import BuiltRoute, RouteSpec, build
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.transforms import Silhouette
+from h2r.datasets.video import write_video
+from h2r.robot.assets import robot_spec
+from h2r.sim.config import RenderConfig
+from h2r.sim.stage import RobotStage
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation.model_base import build_decoder, build_encoder, build_generator
+from h2r.translation.train_config import TrainConfig
+
+from h2r import typed_config
 
 
 def fresh_checkpoint(size: int, folder: Path) -> Path:

@@ -25,14 +25,15 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from h2r.conversion.inference import Translator
+from h2r.datasets.format import dataset_scene, write_json_atomic
+from h2r.datasets.transforms import silhouette, to_uint8
+from h2r.evaluation import images as im
+from h2r.evaluation.artifacts import load_demos
+from h2r.sim.stage import RobotStage
+from h2r.translation.checkpoint import Checkpoint
+
 from bench.machine import cpu_name
-from conversion.inference import Translator
-from datasets.format import dataset_scene, write_json_atomic
-from datasets.transforms import silhouette, to_uint8
-from evaluation import images as im
-from evaluation.artifacts import load_demos
-from sim.stage import RobotStage
-from translation.checkpoint import Checkpoint
 
 
 def render_iou(demos, empty_full: np.ndarray, size: int = 64) -> float:

@@ -19,9 +19,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from render.human_demos import render_human_demos
-from sim.config import RenderConfig
-from typed_config import load
+from h2r.render.human_demos import render_human_demos
+from h2r.sim.config import RenderConfig
+from h2r.typed_config import load
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "render" / "default.yaml"
 

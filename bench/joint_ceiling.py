@@ -35,19 +35,20 @@ from torch import nn
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from h2r.datasets.format import dataset_scene, write_json_atomic
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.transforms import median_background
+from h2r.evaluation.artifacts import load_demos
+from h2r.evaluation.judge import judge_network, train_judge
+from h2r.evaluation.metrics import tcp_error_cm
+from h2r.robot.joint_space import JointSpace
+from h2r.robot.kinematics_torch import TcpKinematics
+from h2r.robot.ur_ik import follow_path, tcp_position
+from h2r.sim.camera import workspace_crop
+from h2r.sim.stage import RobotStage
+
 from bench.machine import cpu_name
-from datasets.format import dataset_scene, write_json_atomic
-from datasets.robot_frames import RobotFrames
-from datasets.sequences import open_sequences
-from datasets.transforms import median_background
-from evaluation.artifacts import load_demos
-from evaluation.judge import judge_network, train_judge
-from evaluation.metrics import tcp_error_cm
-from robot.joint_space import JointSpace
-from robot.kinematics_torch import TcpKinematics
-from robot.ur_ik import follow_path, tcp_position
-from sim.camera import workspace_crop
-from sim.stage import RobotStage
 
 PY = sys.executable
 WORKSPACE = "data/bench/robot_workspace"

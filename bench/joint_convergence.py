@@ -24,18 +24,17 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np
 import torch
-
-from datasets import format as fmt
-from datasets.human_demos import (
+from h2r.datasets import format as fmt
+from h2r.datasets.human_demos import (
     load_truth,
     read_manifest,
 )
-from datasets.sequences import open_sequences
-from datasets.transforms import Preprocess
-from evaluation.metrics import joint_sq_error
-from translation.checkpoint import Checkpoint
-from translation.curves import read_metrics
-from translation.joint_branch import JointEncoder
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.transforms import Preprocess
+from h2r.evaluation.metrics import joint_sq_error
+from h2r.translation.checkpoint import Checkpoint
+from h2r.translation.curves import read_metrics
+from h2r.translation.joint_branch import JointEncoder
 
 PANELS = [("loss/real", "L_real as trained (Eq. 7, weighted)"), ("loss/seq", "L_seq as trained (Eq. 8, weighted)"),
           ("loss/plain_real", "L_real, plain (train)"), ("val/plain_real", "L_real, plain (held-out)"),

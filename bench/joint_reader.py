@@ -41,21 +41,22 @@ import matplotlib.pyplot as plt  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import typed_config
+from h2r.conversion.inference import Translator
+from h2r.datasets.format import dataset_scene, write_json_atomic
+from h2r.evaluation.artifacts import load_demos
+from h2r.evaluation.metrics import ray_split_cm
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.stage import RobotStage
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation.model_base import build_encoder
+from h2r.translation.train_config import TrainConfig
+from h2r.translation.train_data import TrainingData
+from h2r.translation.trainer import Trainer
+
 from bench import score_joint
 from bench.joint_ceiling import SEED1
 from bench.machine import cpu_name
-from conversion.inference import Translator
-from datasets.format import dataset_scene, write_json_atomic
-from evaluation.artifacts import load_demos
-from evaluation.metrics import ray_split_cm
-from robot.ur_ik import tcp_position
-from sim.stage import RobotStage
-from translation import checkpoint as ckpt_io
-from translation.model_base import build_encoder
-from translation.train_config import TrainConfig
-from translation.train_data import TrainingData
-from translation.trainer import Trainer
+from h2r import typed_config
 
 # Beside the built-in test demos, J_E is scored on a second demo set (seed 1) and on a person unlike every
 # demonstrator the models saw; bench/joint_route.py renders both when missing.

@@ -43,17 +43,18 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from h2r.conversion.inference import Translator
+from h2r.datasets.format import dataset_scene, write_json_atomic
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.datasets.transforms import Silhouette, to_uint8
+from h2r.evaluation.metrics import tcp_error_cm
+from h2r.robot.joint_space import JointSpace
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.stage import RobotStage
+from h2r.translation.model_base import build_generator
+
 from bench.joint_ceiling import frames_and_truth, hand_constant
 from bench.machine import cpu_name
-from conversion.inference import Translator
-from datasets.format import dataset_scene, write_json_atomic
-from datasets.robot_frames import RobotFrames
-from datasets.transforms import Silhouette, to_uint8
-from evaluation.metrics import tcp_error_cm
-from robot.joint_space import JointSpace
-from robot.ur_ik import tcp_position
-from sim.stage import RobotStage
-from translation.model_base import build_generator
 
 PY = sys.executable
 SETS = {"test": ("data/demo/human", "test"), "seed 1": ("data/bench/demos_seed1", "all"),

@@ -1,15 +1,17 @@
-"""Our LeRobot datasets, read by LeRobot's own reader: `lerobot-dataset==0.4.4` (LeRobot's dataset code alone) in
-a separate virtual environment, beside torch 2.14.1, opens the dataset `python -m conversion lerobot` writes from
-converted demos, offline; every frame it gives is compared with ours: states, actions, time stamps and indices
-exactly, images against our own decoding of the same video. Prints a table and writes JSON.
+"""Our LeRobot datasets, read by LeRobot's own reader: `lerobot-dataset==0.4.4` (LeRobot's dataset code alone), in
+the project's own environment (`make install` puts it there, beside Hugging Face's `datasets`: ours is
+h2r.datasets), opens the dataset `python -m conversion lerobot` writes from converted demos, offline, from a folder
+outside the checkout; every frame it gives is compared with ours: states, actions, time stamps and indices exactly,
+images against our own decoding of the same video. Prints a table and writes JSON.
 
     .venv/bin/python bench/lerobot_check.py [--converted runs/converted] [--images both]
-        [--venv .venv-lerobot] [--out bench/results/lerobot_check.json] [--data-file-mb MB --video-file-mb MB]
+        [--venv DIR] [--out bench/results/lerobot_check.json] [--data-file-mb MB --video-file-mb MB]
 
-The environment is made on first use: `pip install torch==2.14.1 torchvision==0.29.1 lerobot-dataset==0.4.4
-torchcodec==0.17.0` (LeRobot decodes videos with torchcodec: torchvision 0.29 has no video reader left for its
-`pyav` fallback), and torchcodec needs FFmpeg's shared libraries: Debian's libavcodec59 and its kin, installed with
-apt-get when they are missing. `lerobot` itself is not used: its releases pin torch < 2.11.
+LeRobot decodes videos with torchcodec (torchvision 0.29 has no video reader left for its `pyav` fallback), which
+needs FFmpeg's shared libraries (Debian's libavcodec59 and its kin; make install installs them where missing).
+`--venv DIR` reads in another environment instead, made there on first use (`pip install torch==2.14.1
+torchvision==0.29.1 lerobot-dataset==0.4.4 torchcodec==0.17.0`). `lerobot` itself is not used: its releases pin
+torch < 2.11.
 """
 
 from __future__ import annotations
@@ -29,19 +31,27 @@ import pyarrow.parquet as pq
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from h2r.conversion.lerobot import export
+from h2r.datasets.format import write_json_atomic
+from h2r.datasets.video import read_video
+
 from bench.machine import cpu_name
-from conversion.lerobot import export
-from datasets.format import write_json_atomic
-from datasets.video import read_video
 
 PACKAGES = ["torch==2.14.1", "torchvision==0.29.1", "lerobot-dataset==0.4.4", "torchcodec==0.17.0"]
 FFMPEG = ["libavcodec59", "libavformat59", "libavutil57", "libswscale6", "libswresample4", "libavdevice59",
           "libavfilter8"]
 
 
-def ensure_env(venv: Path) -> Path:
-    py = venv / "bin" / "python"
+def ensure_env(venv: Path | None) -> Path:
+    """The Python that runs LeRobot's reader: this environment's (None), or `venv`'s, made on first use."""
+    py = Path(sys.executable) if venv is None else venv / "bin" / "python"
     probe = [str(py), "-c", "import ledataset.datasets.lerobot_dataset, torchcodec.decoders"]
+    if venv is None:
+        r = subprocess.run(probe, capture_output=True, text=True, cwd=tempfile.gettempdir())
+        if r.returncode != 0:
+            raise SystemExit(f"LeRobot's reader does not import in this environment (run make install):\n"
+                             f"{r.stderr[-2000:]}")
+        return py
     if py.is_file() and subprocess.run(probe, capture_output=True, cwd=tempfile.gettempdir()).returncode == 0:
         return py
     if ctypes.util.find_library("avcodec") is None:
@@ -67,7 +77,7 @@ def main(converted: Path, images: str, venv: Path, out: Path, data_mb: float = 1
         dump = Path(tmp) / "read.npz"
         env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
         t0 = time.perf_counter()
-        # From a folder outside the checkout: the project's `datasets` package would shadow Hugging Face's.
+        # From a folder outside the checkout: there, `datasets` is Hugging Face's (inside it, the folder datasets/).
         subprocess.run([str(py), str(ROOT / "bench/lerobot_reader.py"), str(ds), str(dump)], check=True, env=env,
                        cwd=tmp)
         read_s = time.perf_counter() - t0
@@ -111,7 +121,7 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--converted", type=Path, default=ROOT / "runs/converted", help="a convert.py output folder")
     p.add_argument("--images", default="both", choices=["render", "translated", "both"])
-    p.add_argument("--venv", type=Path, default=ROOT / ".venv-lerobot")
+    p.add_argument("--venv", type=Path, help="another environment to read in (default: this one)")
     p.add_argument("--out", type=Path, default=ROOT / "bench/results/lerobot_check.json")
     p.add_argument("--data-file-mb", type=float, default=100.0, help="the export's data file limit (small: split)")
     p.add_argument("--video-file-mb", type=float, default=200.0, help="the export's video file limit")

@@ -1,7 +1,8 @@
-"""Run inside the LeRobot environment (bench/lerobot_check.py makes it): open a dataset with LeRobot's own reader,
-offline, read every frame, and save what it gives to an .npz (images as uint8). Imports nothing of this project.
+"""Run where LeRobot's reader is installed (this project's environment; bench/lerobot_check.py runs it): open a
+dataset with LeRobot's own reader, offline, read every frame, and save what it gives to an .npz (images as uint8).
+Imports nothing of this project.
 
-    .venv-lerobot/bin/python bench/lerobot_reader.py DATASET_DIR OUT.npz
+    .venv/bin/python bench/lerobot_reader.py DATASET_DIR OUT.npz     # from a folder outside the checkout
 """
 
 import sys

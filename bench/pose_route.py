@@ -29,18 +29,19 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from h2r.conversion.postprocess import PostprocessConfig, postprocess
+from h2r.datasets import camera_file as calibration
+from h2r.datasets import format as fmt
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.human_demos import load_truth
+from h2r.datasets.sequences import open_sequences
+from h2r.evaluation.metrics import tcp_error_cm
+from h2r.pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays
+from h2r.pose.mapping import CycleAEMapping, fill_missing, retarget
+from h2r.robot.ur_ik import follow_path
+from h2r.sim.stage import RobotStage
+
 from bench.machine import cpu_name
-from conversion.postprocess import PostprocessConfig, postprocess
-from datasets import camera_file as calibration
-from datasets import format as fmt
-from datasets.format import dataset_scene
-from datasets.human_demos import load_truth
-from datasets.sequences import open_sequences
-from evaluation.metrics import tcp_error_cm
-from pose.estimators import MediaPipeEstimator, SyntheticEstimator, keypoint_error_arrays
-from pose.mapping import CycleAEMapping, fill_missing, retarget
-from robot.ur_ik import follow_path
-from sim.stage import RobotStage
 
 
 def trajectory(q: np.ndarray, fps: float, stage: RobotStage) -> np.ndarray:

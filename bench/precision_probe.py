@@ -20,10 +20,10 @@ import time
 from pathlib import Path
 
 import torch
+from h2r.compute import precision
+from h2r.datasets.format import write_json_atomic
 
-import compute
-from compute import precision
-from datasets.format import write_json_atomic
+from h2r import compute
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))

@@ -25,12 +25,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from render.robot_dataset import render_dataset
-from sim.camera import Camera
-from sim.config import RenderConfig
-from sim.robot_scene import RobotScene
-from sim.scene import Light, render_image
-from typed_config import load
+from h2r.render.robot_dataset import render_dataset
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
+from h2r.sim.robot_scene import RobotScene
+from h2r.sim.scene import Light, render_image
+from h2r.typed_config import load
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "render" / "default.yaml"
 

@@ -38,16 +38,17 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from h2r.conversion import gripper as grip
+from h2r.conversion.outputs import read_trajectory
+from h2r.conversion.replay import physics_replay, replay_task
+from h2r.datasets.format import RGB_DIR, dataset_scene, write_json_atomic
+from h2r.datasets.human_demos import load_truth, read_manifest, sequence_dir
+from h2r.evaluation.metrics import tcp_error_cm
+from h2r.robot.ur_ik import follow_path, tcp_position
+from h2r.sim.physics import physics_of
+from h2r.sim.stage import RobotStage
+
 from bench.machine import cpu_name
-from conversion import gripper as grip
-from conversion.outputs import read_trajectory
-from conversion.replay import physics_replay, replay_task
-from datasets.format import RGB_DIR, dataset_scene, write_json_atomic
-from datasets.human_demos import load_truth, read_manifest, sequence_dir
-from evaluation.metrics import tcp_error_cm
-from robot.ur_ik import follow_path, tcp_position
-from sim.physics import physics_of
-from sim.stage import RobotStage
 
 PY = sys.executable
 # name -> (folder, split, how it is rendered when missing)

@@ -21,7 +21,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from evaluation.run_report import ReportOptions, run
+from h2r.evaluation.run_report import ReportOptions, run
 
 
 def main() -> None:

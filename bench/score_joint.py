@@ -26,16 +26,17 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from h2r.conversion.inference import Translator
+from h2r.datasets.format import dataset_scene, write_json_atomic
+from h2r.datasets.transforms import median_background
+from h2r.evaluation.artifacts import load_demos
+from h2r.evaluation.metrics import p90, ray_split_cm, tcp_error_cm
+from h2r.robot.joint_space import JointSpace
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.stage import RobotStage
+
 from bench.joint_ceiling import SEED1, hand_constant
 from bench.machine import cpu_name
-from conversion.inference import Translator
-from datasets.format import dataset_scene, write_json_atomic
-from datasets.transforms import median_background
-from evaluation.artifacts import load_demos
-from evaluation.metrics import p90, ray_split_cm, tcp_error_cm
-from robot.joint_space import JointSpace
-from robot.ur_ik import tcp_position
-from sim.stage import RobotStage
 
 
 def main(paths: list[str], background: str | None = None, ensemble: bool = False, reference: bool = False,

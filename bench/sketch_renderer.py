@@ -30,15 +30,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import typed_config
+from h2r.conversion.inference import Translator
+from h2r.datasets.format import dataset_scene, write_json_atomic
+from h2r.evaluation.artifacts import load_demos
+from h2r.sim.stage import RobotStage
+from h2r.translation.train_config import TrainConfig
+from h2r.translation.trainer import Trainer
+
 from bench.decoder_fidelity import decoder_iou, generator_iou, render_iou
 from bench.machine import cpu_name
-from conversion.inference import Translator
-from datasets.format import dataset_scene, write_json_atomic
-from evaluation.artifacts import load_demos
-from sim.stage import RobotStage
-from translation.train_config import TrainConfig
-from translation.trainer import Trainer
+from h2r import typed_config
 
 
 def report(ckpt: Path, demos: Path, judge: Path, out: Path) -> dict:

@@ -41,16 +41,17 @@ import torch
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import typed_config
+from h2r.compute import configure, cpu_kind
+from h2r.datasets.format import write_json_atomic
+from h2r.datasets.transforms import Preprocess
+from h2r.sim.camera import Camera, workspace_crop
+from h2r.sim.config import RenderConfig
+from h2r.translation.losses import l_real
+from h2r.translation.models import MODELS
+from h2r.translation.train_config import TrainConfig
+
 from bench.machine import cpu_name
-from compute import configure, cpu_kind
-from datasets.format import write_json_atomic
-from datasets.transforms import Preprocess
-from sim.camera import Camera, workspace_crop
-from sim.config import RenderConfig
-from translation.losses import l_real
-from translation.models import MODELS
-from translation.train_config import TrainConfig
+from h2r import typed_config
 
 # Every key set explicitly: the quick configs' own runtime section must not leak into the fp32 row.
 PRECISIONS = {"auto": {"bf16": "auto", "channels_last": True, "compile": False},  # the configs' own: the device's

@@ -18,10 +18,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-from camera import calibrate as cal
-from datasets import format as fmt
-from datasets.camera_file import CalibrationError, write_file
+from h2r.camera import calibrate as cal
+from h2r.datasets import format as fmt
+from h2r.datasets.camera_file import CalibrationError, write_file
 
 
 def _numbers(text: str, n: int, what: str) -> tuple[float, ...]:

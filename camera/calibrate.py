@@ -15,9 +15,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from datasets.camera_file import Calibration, CalibrationError
-from datasets.images import write_png_atomic
+from h2r.datasets.camera_file import Calibration, CalibrationError
+from h2r.datasets.images import write_png_atomic
 
 CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
 

@@ -11,7 +11,7 @@ use. Every command that trains or infers asks here (precision.py, threads.py), s
 
 # Nothing here imports torch at import time (render workers import this and need no torch); the precision is
 # `from compute import precision`.
-from compute.cpu import cpu_kind, cpu_name
-from compute.threads import available_cores, configure, worker_init
+from h2r.compute.cpu import cpu_kind, cpu_name
+from h2r.compute.threads import available_cores, configure, worker_init
 
 __all__ = ["available_cores", "configure", "cpu_kind", "cpu_name", "worker_init"]

@@ -11,8 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-import compute
-from compute import precision
+from h2r.compute import precision
+
+from h2r import compute
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-import compute
+from h2r import compute
 
 
 def main(argv: list[str] | None = None) -> int:

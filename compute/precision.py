@@ -15,8 +15,7 @@ import sys
 from dataclasses import dataclass
 
 import torch
-
-from compute.cpu import cpu_name, native_bf16_cpu
+from h2r.compute.cpu import cpu_name, native_bf16_cpu
 
 SETTINGS = ("auto", True, False, "bf16", "fp32")
 _warned: set[str] = set()  # device types already warned about (once per process)

@@ -14,11 +14,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from conversion import outputs
-from conversion.lerobot import IMAGES, ExportError, export
-from datasets.format import DatasetFormatError
-from datasets.output_lock import OutputLocked, output_lock
-from datasets.video import VideoError
+from h2r.conversion import outputs
+from h2r.conversion.lerobot import IMAGES, ExportError, export
+from h2r.datasets.format import DatasetFormatError
+from h2r.datasets.output_lock import OutputLocked, output_lock
+from h2r.datasets.video import VideoError
 
 
 def main(argv: list[str] | None = None) -> int:

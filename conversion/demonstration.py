@@ -23,14 +23,13 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
-
-from conversion import gripper as grip
-from conversion.object_sight import BlockSight, find_block, guided_events, refine_tcp
-from conversion.postprocess import Trajectory
-from datasets.camera_file import CalibrationError
-from pose.mapping import above_table
-from robot.ur_ik import follow_path, tcp_position
-from sim.stage import RobotStage
+from h2r.conversion import gripper as grip
+from h2r.conversion.object_sight import BlockSight, find_block, guided_events, refine_tcp
+from h2r.conversion.postprocess import Trajectory
+from h2r.datasets.camera_file import CalibrationError
+from h2r.pose.mapping import above_table
+from h2r.robot.ur_ik import follow_path, tcp_position
+from h2r.sim.stage import RobotStage
 
 # Seconds of the straight vertical approach onto the seen block and the goal, and of the retreat from them: about
 # the time a hand takes for its last 7 cm (the demonstrator's 10 cm approach takes 0.3-0.4 s).

@@ -29,8 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from datasets.format import PHASES  # the demonstrator's phases, as truth.npz indexes them
+from h2r.datasets.format import PHASES  # the demonstrator's phases, as truth.npz indexes them
 
 # How each source estimates the gripper (recorded in trajectory.json's `gripper_estimate`).
 METHODS = {

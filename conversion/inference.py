@@ -22,17 +22,17 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from h2r.compute import precision
+from h2r.compute.precision import Precision
+from h2r.datasets.images import read_image
+from h2r.datasets.transforms import Preprocess, Silhouette, to_uint8
+from h2r.robot.assets import robot_spec
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation.model_base import build_decoder, build_encoder, build_generator
+from h2r.translation.train_config import TrainConfig
 
-import checkpoints as envelope
-import typed_config
-from compute import precision
-from compute.precision import Precision
-from datasets.images import read_image
-from datasets.transforms import Preprocess, Silhouette, to_uint8
-from robot.assets import robot_spec
-from translation import checkpoint as ckpt_io
-from translation.model_base import build_decoder, build_encoder, build_generator
-from translation.train_config import TrainConfig
+from h2r import checkpoints as envelope
+from h2r import typed_config
 
 # A silhouette J_E's frame is flagged `scene_mismatch` when more than this share of what J_E reads stands out of the
 # empty scene: a person covers a few percent of the workspace crop, a wrong empty scene most of it.

@@ -43,12 +43,11 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from h2r.conversion import outputs
+from h2r.datasets import format as fmt
+from h2r.datasets.output_lock import output_lock
+from h2r.datasets.video import VideoWriter, read_video
 from tqdm import tqdm
-
-from conversion import outputs
-from datasets import format as fmt
-from datasets.output_lock import output_lock
-from datasets.video import VideoWriter, read_video
 
 CODEBASE_VERSION = "v3.0"
 CHUNKS_SIZE = 1000

@@ -30,9 +30,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from datasets import format as fmt
-from datasets.video import check_fps
+from h2r.datasets import format as fmt
+from h2r.datasets.video import check_fps
 
 KIND = "h2r_trajectory"
 # 2: the gripper (trajectory.json `gripper`, `events`, `object`; a csv column; the .npy's last column). Version 1

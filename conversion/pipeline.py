@@ -16,18 +16,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from conversion.demonstration import DemoSettings, demonstrate
-from conversion.outputs import atomic_folder, plot_trajectory, read_trajectory, side_by_side, write_trajectory
-from conversion.pose_route import draw_landmarks
-from conversion.postprocess import PostprocessConfig, Trajectory, postprocess
-from conversion.replay import physics_replay, replay_task
-from conversion.route import Route, RouteOutput
-from datasets import format as fmt
-from datasets.images import write_png
-from datasets.sequences import Sequence
-from datasets.video import check_fps, write_video
-from sim.stage import RobotStage
+from h2r.conversion.demonstration import DemoSettings, demonstrate
+from h2r.conversion.outputs import atomic_folder, plot_trajectory, read_trajectory, side_by_side, write_trajectory
+from h2r.conversion.pose_route import draw_landmarks
+from h2r.conversion.postprocess import PostprocessConfig, Trajectory, postprocess
+from h2r.conversion.replay import physics_replay, replay_task
+from h2r.conversion.route import Route, RouteOutput
+from h2r.datasets import format as fmt
+from h2r.datasets.images import write_png
+from h2r.datasets.sequences import Sequence
+from h2r.datasets.video import check_fps, write_video
+from h2r.sim.stage import RobotStage
 
 DEFAULT_FPS = 15.0  # a folder of frames has no frame rate of its own; the renderer's
 

@@ -16,11 +16,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from conversion.route import RouteOutput
-from datasets.depth import PNG_SCALE, depth_at, read_depth
-from pose.estimators import Landmarks, load_estimator
-from pose.mapping import (
+from h2r.conversion.route import RouteOutput
+from h2r.datasets.depth import PNG_SCALE, depth_at, read_depth
+from h2r.pose.estimators import Landmarks, load_estimator
+from h2r.pose.mapping import (
     CycleAEMapping,
     body_targets,
     builtin_cycleae,
@@ -29,7 +28,7 @@ from pose.mapping import (
     retarget,
     task_workspace,
 )
-from sim.skeleton import KEYPOINTS
+from h2r.sim.skeleton import KEYPOINTS
 
 # metres: a keypoint whose depth frame disagrees with the estimator's own depth by more is hidden behind something
 # (or before it): its depth is not its own. The synthetic estimator's own depth is a few cm off; MediaPipe's,

@@ -26,10 +26,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from h2r.robot.joint_space import within_limits
 from OneEuroFilter import OneEuroFilter
 from scipy.signal import savgol_filter
-
-from robot.joint_space import within_limits
 
 TWO_PI = 2 * np.pi
 

@@ -19,14 +19,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from conversion import gripper as grip
-from datasets import format as fmt
-from datasets.human_demos import read_manifest
-from datasets.video import write_video
-from robot.ur_ik import tcp_position
-from sim.physics import PhysicsReplay, PhysicsSettings, physics_of
-from sim.stage import RobotStage
+from h2r.conversion import gripper as grip
+from h2r.datasets import format as fmt
+from h2r.datasets.human_demos import read_manifest
+from h2r.datasets.video import write_video
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.physics import PhysicsReplay, PhysicsSettings, physics_of
+from h2r.sim.stage import RobotStage
 
 
 @dataclass

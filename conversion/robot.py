@@ -5,10 +5,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import typed_config
-from datasets.format import dataset_scene
-from sim.config import RenderConfig
-from translation.checkpoint import Checkpoint
+from h2r.datasets.format import dataset_scene
+from h2r.sim.config import RenderConfig
+from h2r.translation.checkpoint import Checkpoint
+
+from h2r import typed_config
 
 
 def scene_config(ckpt: Checkpoint | None, override: Path | None = None,

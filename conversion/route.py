@@ -22,11 +22,10 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from h2r.conversion.inference import SCENE_MISMATCH_FOREGROUND, Translator
+from h2r.datasets.sequences import Sequence
+from h2r.datasets.transforms import median_background
 from tqdm import tqdm
-
-from conversion.inference import SCENE_MISMATCH_FOREGROUND, Translator
-from datasets.sequences import Sequence
-from datasets.transforms import median_background
 
 
 @dataclass

@@ -21,19 +21,20 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
-import typed_config
-from conversion.inference import Translator
-from conversion.pose_route import PoseRoute
-from conversion.robot import scene_config
-from conversion.route import JointRoute, Route
-from datasets import camera_file as calibration
-from datasets import format as fmt
-from datasets.format import dataset_scene
-from datasets.transforms import MEDIAN_MIN_FRAMES
-from pose.estimators import ESTIMATORS, EstimatorError, SyntheticEstimator
-from pose.mapping import MAPPINGS
-from sim.config import RenderConfig
-from sim.stage import RobotStage
+from h2r.conversion.inference import Translator
+from h2r.conversion.pose_route import PoseRoute
+from h2r.conversion.robot import scene_config
+from h2r.conversion.route import JointRoute, Route
+from h2r.datasets import camera_file as calibration
+from h2r.datasets import format as fmt
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.transforms import MEDIAN_MIN_FRAMES
+from h2r.pose.estimators import ESTIMATORS, EstimatorError, SyntheticEstimator
+from h2r.pose.mapping import MAPPINGS
+from h2r.sim.config import RenderConfig
+from h2r.sim.stage import RobotStage
+
+from h2r import typed_config
 
 DEFAULT_ESTIMATOR = Path("runs/pose_estimator/estimator.pt")  # what `make demo` trains
 

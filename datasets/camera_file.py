@@ -45,12 +45,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import yaml
+from h2r.datasets import format as fmt
+from h2r.datasets.human_demos import read_manifest
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
 
-import typed_config
-from datasets import format as fmt
-from datasets.human_demos import read_manifest
-from sim.camera import Camera
-from sim.config import RenderConfig
+from h2r import typed_config
 
 _LOOK_AT = {"eye", "target", "up", "fov_deg"}
 _MATRIX = {"K", "camera_T_world", "world_T_camera", "distortion"}

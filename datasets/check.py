@@ -11,13 +11,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from h2r.datasets import format as fmt
+from h2r.datasets.human_demos import load_truth, read_manifest, sequence_dir
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.datasets.sequences import image_files
 from PIL import Image
 from tqdm import tqdm
-
-from datasets import format as fmt
-from datasets.human_demos import load_truth, read_manifest, sequence_dir
-from datasets.robot_frames import RobotFrames
-from datasets.sequences import image_files
 
 
 def _decode(path: Path, size: tuple[int, int]) -> None:

@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from h2r.sim.config import RenderConfig
 
-import typed_config
-from sim.config import RenderConfig
+from h2r import typed_config
 
 FORMAT_VERSION = 1
 

@@ -16,10 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from h2r.datasets import format as fmt
+from h2r.datasets.images import read_image
 from torch.utils.data import Dataset
-
-from datasets import format as fmt
-from datasets.images import read_image
 
 SPLITS = ("train", "test", "all", "random")
 _TRUTH_REQUIRED = ("phase", "hand_position", "keypoints_2d", "keypoints_3d", "block_position")

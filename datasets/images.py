@@ -7,8 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
-from datasets import format as fmt
+from h2r.datasets import format as fmt
 
 
 def read_image(path: Path, size: tuple[int, int] | None = None, grayscale: bool = False) -> np.ndarray:

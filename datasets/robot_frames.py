@@ -14,12 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from h2r.datasets import format as fmt
+from h2r.datasets.depth import DEPTH_DIR, read_depth_frame
+from h2r.datasets.images import read_image
+from h2r.robot.joint_space import JointSpace
 from torch.utils.data import Dataset
-
-from datasets import format as fmt
-from datasets.depth import DEPTH_DIR, read_depth_frame
-from datasets.images import read_image
-from robot.joint_space import JointSpace
 
 _REQUIRED = ("frame_index", "episode", "frame_in_episode", "env_setting", "joints_rad", "joints_norm",
              "ee_position", "ee_quaternion_xyzw")

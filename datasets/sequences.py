@@ -18,13 +18,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+from h2r.datasets import format as fmt
+from h2r.datasets.depth import DEPTH_DIR
+from h2r.datasets.human_demos import read_manifest, sequence_dir
+from h2r.datasets.images import read_image
+from h2r.datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
 from PIL import Image, UnidentifiedImageError
-
-from datasets import format as fmt
-from datasets.depth import DEPTH_DIR
-from datasets.human_demos import read_manifest, sequence_dir
-from datasets.images import read_image
-from datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff")
 _IGNORED = (".ds_store", "thumbs.db")

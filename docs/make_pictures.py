@@ -22,11 +22,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from conversion.outputs import panel  # noqa: E402
-from datasets.human_demos import load_truth, read_manifest, sequence_dir  # noqa: E402
-from datasets.images import read_image, write_png_atomic  # noqa: E402
-from datasets.sequences import image_files  # noqa: E402
-from datasets.video import read_video  # noqa: E402
+from h2r.conversion.outputs import panel  # noqa: E402
+from h2r.datasets.human_demos import load_truth, read_manifest, sequence_dir  # noqa: E402
+from h2r.datasets.images import read_image, write_png_atomic  # noqa: E402
+from h2r.datasets.sequences import image_files  # noqa: E402
+from h2r.datasets.video import read_video  # noqa: E402
 
 PICTURES = {
     "convert_side_by_side.png": "the first converted test demo of the joint route (RUNS/converted): three frames of "

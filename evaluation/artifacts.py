@@ -32,29 +32,28 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from h2r.conversion import gripper as grip
+from h2r.conversion.demonstration import demonstrate
+from h2r.conversion.inference import Translator
+from h2r.conversion.pose_route import PoseRoute
+from h2r.conversion.postprocess import PostprocessConfig, postprocess
+from h2r.conversion.route import JointRoute, Route, RouteOutput
+from h2r.datasets import camera_file as calibration
+from h2r.datasets import format as fmt
+from h2r.datasets.human_demos import load_truth, read_manifest, sequence_dir
+from h2r.datasets.images import read_image
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.datasets.sequences import Sequence, image_files, open_sequences
+from h2r.datasets.transforms import silhouette
+from h2r.evaluation import images as im
+from h2r.evaluation.judge import Judge
+from h2r.evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, summarise, tcp_error_cm
+from h2r.pose.estimators import keypoint_error_arrays
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.physics import physics_of
+from h2r.sim.stage import RobotStage
+from h2r.translation.losses import nearest_in_bank
 from tqdm import tqdm
-
-from conversion import gripper as grip
-from conversion.demonstration import demonstrate
-from conversion.inference import Translator
-from conversion.pose_route import PoseRoute
-from conversion.postprocess import PostprocessConfig, postprocess
-from conversion.route import JointRoute, Route, RouteOutput
-from datasets import camera_file as calibration
-from datasets import format as fmt
-from datasets.human_demos import load_truth, read_manifest, sequence_dir
-from datasets.images import read_image
-from datasets.robot_frames import RobotFrames
-from datasets.sequences import Sequence, image_files, open_sequences
-from datasets.transforms import silhouette
-from evaluation import images as im
-from evaluation.judge import Judge
-from evaluation.metrics import abs_dq, abs_jerk, joint_sq_error, summarise, tcp_error_cm
-from pose.estimators import keypoint_error_arrays
-from robot.ur_ik import tcp_position
-from sim.physics import physics_of
-from sim.stage import RobotStage
-from translation.losses import nearest_in_bank
 
 
 @dataclass

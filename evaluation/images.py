@@ -22,9 +22,8 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from h2r.datasets.transforms import Preprocess, to_uint8
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
-
-from datasets.transforms import Preprocess, to_uint8
 
 
 def resize(images: np.ndarray, size: int, nearest: bool = False) -> np.ndarray:

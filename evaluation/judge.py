@@ -24,15 +24,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
+from h2r.compute import precision
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.datasets.transforms import Preprocess, Silhouette, silhouette_augment
+from h2r.evaluation.metrics import joint_sq_error
+from h2r.translation.joint_branch import JointEncoder
 from torch import nn
 from tqdm import tqdm
 
-import checkpoints as ckpt_io
-from compute import precision
-from datasets.robot_frames import RobotFrames
-from datasets.transforms import Preprocess, Silhouette, silhouette_augment
-from evaluation.metrics import joint_sq_error
-from translation.joint_branch import JointEncoder
+from h2r import checkpoints as ckpt_io
 
 
 def to_input(images: np.ndarray, size: int, box: tuple[float, float, float] | None = None,

@@ -17,9 +17,8 @@ errors (`_joint_sq`) become `joint_rmse_rad`.
 from __future__ import annotations
 
 import numpy as np
-
-from robot.joint_space import JointSpace, angle_diff, within_limits
-from robot.ur_ik import tcp_position
+from h2r.robot.joint_space import JointSpace, angle_diff, within_limits
+from h2r.robot.ur_ik import tcp_position
 
 
 def tcp_error_cm(q: np.ndarray, hand: np.ndarray, base_pose: np.ndarray, tcp_offset: float) -> np.ndarray:

@@ -23,12 +23,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-from conversion.outputs import panel, side_by_side  # noqa: E402
-from conversion.pose_route import draw_landmarks  # noqa: E402
-from datasets import format as fmt  # noqa: E402
-from datasets.images import write_png_atomic  # noqa: E402
-from datasets.video import write_video  # noqa: E402
+from h2r.conversion.outputs import panel, side_by_side  # noqa: E402
+from h2r.conversion.pose_route import draw_landmarks  # noqa: E402
+from h2r.datasets import format as fmt  # noqa: E402
+from h2r.datasets.images import write_png_atomic  # noqa: E402
+from h2r.datasets.video import write_video  # noqa: E402
 
 # (key, label, group, which way is better, digits)
 METRICS = [

@@ -8,20 +8,19 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
-
-from checkpoints import CheckpointError
-from conversion.inference import Translator, check_robot
-from conversion.outputs import atomic_folder
-from conversion.robot import scene_config
-from conversion.routes import RouteSpec, build, camera_for, parse_report_route
-from datasets import format as fmt
-from datasets.format import dataset_scene
-from datasets.transforms import MEDIAN_MIN_FRAMES
-from evaluation import report as rep
-from evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
-from evaluation.judge import Judge, train_judge
-from sim.stage import RobotStage
-from typed_config import ConfigError
+from h2r.checkpoints import CheckpointError
+from h2r.conversion.inference import Translator, check_robot
+from h2r.conversion.outputs import atomic_folder
+from h2r.conversion.robot import scene_config
+from h2r.conversion.routes import RouteSpec, build, camera_for, parse_report_route
+from h2r.datasets import format as fmt
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.transforms import MEDIAN_MIN_FRAMES
+from h2r.evaluation import report as rep
+from h2r.evaluation.artifacts import evaluate_model, evaluate_route, load_demos, make_context, reference_floor
+from h2r.evaluation.judge import Judge, train_judge
+from h2r.sim.stage import RobotStage
+from h2r.typed_config import ConfigError
 
 
 @dataclass

@@ -16,18 +16,17 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from h2r.checkpoints import CheckpointError
+from h2r.datasets import camera_file as calibration
+from h2r.datasets import format as fmt
+from h2r.datasets.human_demos import load_truth
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.video import VideoError
+from h2r.pose.estimators import ESTIMATORS, EstimatorError, keypoint_errors, load_estimator
+from h2r.pose.keypoint_net import KeypointNetConfig
+from h2r.pose.keypoint_net import train as fit
 
-import compute
-import typed_config
-from checkpoints import CheckpointError
-from datasets import camera_file as calibration
-from datasets import format as fmt
-from datasets.human_demos import load_truth
-from datasets.sequences import open_sequences
-from datasets.video import VideoError
-from pose.estimators import ESTIMATORS, EstimatorError, keypoint_errors, load_estimator
-from pose.keypoint_net import KeypointNetConfig
-from pose.keypoint_net import train as fit
+from h2r import compute, typed_config
 
 
 def parse(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:

@@ -28,9 +28,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
-
-from pose import keypoint_net as kn
-from sim.skeleton import KEYPOINTS
+from h2r.pose import keypoint_net as kn
+from h2r.sim.skeleton import KEYPOINTS
 
 ESTIMATORS = ("synthetic", "mediapipe")
 

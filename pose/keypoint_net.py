@@ -30,20 +30,20 @@ from typing import Literal
 import cv2
 import numpy as np
 import torch
+from h2r.compute import precision
+from h2r.datasets import format as fmt
+from h2r.datasets.camera_file import from_manifest
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.human_demos import load_truth, read_manifest, sequence_dir
+from h2r.datasets.images import read_image
+from h2r.datasets.sequences import image_files
+from h2r.sim.skeleton import KEYPOINTS
+from h2r.sim.stage import RobotStage
 from torch import nn
 from tqdm import tqdm
 
-import checkpoints as ckpt_io
-import compute
-from compute import precision
-from datasets import format as fmt
-from datasets.camera_file import from_manifest
-from datasets.format import dataset_scene
-from datasets.human_demos import load_truth, read_manifest, sequence_dir
-from datasets.images import read_image
-from datasets.sequences import image_files
-from sim.skeleton import KEYPOINTS
-from sim.stage import RobotStage
+from h2r import checkpoints as ckpt_io
+from h2r import compute
 
 MODE = "pose_estimator"
 HAND = KEYPOINTS.index("right_hand")

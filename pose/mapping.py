@@ -26,16 +26,16 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from h2r.pose.estimators import EstimatorError, Landmarks
+from h2r.pose_mapping.models import CycleAutoencoder
+from h2r.pose_mapping.pairs import human_features, robot_angles
+from h2r.pose_mapping.protocol import TrainSettings, train_batched
+from h2r.render.pose_pairs import make_paired_dataset
+from h2r.robot.assets import cache_root
+from h2r.robot.ur_ik import follow_path
+from h2r.sim.skeleton import KEYPOINTS
 
-import checkpoints as ckpt_io
-from pose.estimators import EstimatorError, Landmarks
-from pose_mapping.models import CycleAutoencoder
-from pose_mapping.pairs import human_features, robot_angles
-from pose_mapping.protocol import TrainSettings, train_batched
-from render.pose_pairs import make_paired_dataset
-from robot.assets import cache_root
-from robot.ur_ik import follow_path
-from sim.skeleton import KEYPOINTS
+from h2r import checkpoints as ckpt_io
 
 MAPPINGS = ("retarget", "cycleae", "body")
 # --mapping body (`body_targets`): the person's right hand relative to their right shoulder, in their own frame

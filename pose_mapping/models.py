@@ -10,9 +10,8 @@ over the terms) and maps A -> B (and B -> A where it can). All tensors may carry
 from __future__ import annotations
 
 import torch
+from h2r.translation.mlp import StackedMLP, tapered_sizes, with_halfway_layers
 from torch import nn
-
-from translation.mlp import StackedMLP, tapered_sizes, with_halfway_layers
 
 
 def l1(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -21,9 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from datasets.format import DatasetFormatError, read_npz, write_npz_atomic
-from sim.skeleton import ARM_POINTS, KEYPOINTS
+from h2r.datasets.format import DatasetFormatError, read_npz, write_npz_atomic
+from h2r.sim.skeleton import ARM_POINTS, KEYPOINTS
 
 
 @dataclass

@@ -25,11 +25,10 @@ from multiprocessing import get_context
 
 import numpy as np
 import torch
+from h2r.pose_mapping.models import MOTION_MODELS
+from h2r.pose_mapping.pairs import PairedPoses, robot_angles
+from h2r.robot.joint_space import wrap_angle
 from tqdm import tqdm
-
-from pose_mapping.models import MOTION_MODELS
-from pose_mapping.pairs import PairedPoses, robot_angles
-from robot.joint_space import wrap_angle
 
 TEST_FRACTIONS = (0.10, 0.15, 0.20, 0.25, 0.30)
 CRITERIA = ("accuracy", "robustness")

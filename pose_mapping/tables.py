@@ -6,10 +6,9 @@ The numbers come from `pose_mapping/protocol.py` (`run_protocol`); nothing here 
 from __future__ import annotations
 
 import numpy as np
-
-from datasets.format import save_figure_atomic
-from pose_mapping.pairs import PairedPoses
-from pose_mapping.protocol import CRITERIA, METHOD_NAMES, METHODS
+from h2r.datasets.format import save_figure_atomic
+from h2r.pose_mapping.pairs import PairedPoses
+from h2r.pose_mapping.protocol import CRITERIA, METHOD_NAMES, METHODS
 
 
 def _ms(v: np.ndarray) -> str:

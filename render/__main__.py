@@ -15,20 +15,21 @@ import os
 import sys
 from pathlib import Path
 
-import typed_config
-from datasets import camera_file
-from datasets import format as fmt
-from datasets.check import check_dataset
-from datasets.format import DatasetFormatError
-from datasets.output_lock import OutputLocked, output_lock
-from datasets.video import VideoError
-from render.human_demos import DemoConfigError, render_human_demos
-from render.motion import UnsatisfiableMotionError
-from render.robot_dataset import merge as merge_parts
-from render.robot_dataset import render_dataset
-from robot.assets import RobotAssetError
-from sim.config import RenderConfig
-from typed_config import ConfigError, load
+from h2r.datasets import camera_file
+from h2r.datasets import format as fmt
+from h2r.datasets.check import check_dataset
+from h2r.datasets.format import DatasetFormatError
+from h2r.datasets.output_lock import OutputLocked, output_lock
+from h2r.datasets.video import VideoError
+from h2r.render.human_demos import DemoConfigError, render_human_demos
+from h2r.render.motion import UnsatisfiableMotionError
+from h2r.render.robot_dataset import merge as merge_parts
+from h2r.render.robot_dataset import render_dataset
+from h2r.robot.assets import RobotAssetError
+from h2r.sim.config import RenderConfig
+from h2r.typed_config import ConfigError, load
+
+from h2r import typed_config
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "render" / "default.yaml"
 

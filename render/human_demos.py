@@ -34,24 +34,23 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pybullet as p
+from h2r.datasets import format as fmt
+from h2r.datasets.depth import DEPTH_DIR, write_depth_png
+from h2r.datasets.depth import manifest_entry as depth_manifest
+from h2r.datasets.images import write_png, write_png_atomic
+from h2r.datasets.output_lock import output_lock
+from h2r.datasets.video import write_video
+from h2r.render.parallel import in_workers
+from h2r.render.robot_dataset import check_workers, episode_settings, prepare_output
+from h2r.robot.ur_ik import follow_path, tcp_position
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
+from h2r.sim.human import Appearance, HumanBody, random_appearance
+from h2r.sim.robot_scene import RobotScene
+from h2r.sim.scene import render_image
+from h2r.sim.skeleton import KEYPOINTS
+from h2r.typed_config import to_dict
 from tqdm import tqdm
-
-from datasets import format as fmt
-from datasets.depth import DEPTH_DIR, write_depth_png
-from datasets.depth import manifest_entry as depth_manifest
-from datasets.images import write_png, write_png_atomic
-from datasets.output_lock import output_lock
-from datasets.video import write_video
-from render.parallel import in_workers
-from render.robot_dataset import check_workers, episode_settings, prepare_output
-from robot.ur_ik import follow_path, tcp_position
-from sim.camera import Camera
-from sim.config import RenderConfig
-from sim.human import Appearance, HumanBody, random_appearance
-from sim.robot_scene import RobotScene
-from sim.scene import render_image
-from sim.skeleton import KEYPOINTS
-from typed_config import to_dict
 
 PHASES = fmt.PHASES
 

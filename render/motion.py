@@ -11,11 +11,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-
-from robot.joint_space import JointSpace
-from robot.kinematics import BASE_LINK_T_DH_BASE
-from robot.ur_ik import UR_HOME, ik_flange, nearest_in_limits, tool_down_pose
-from sim.config import MotionConfig
+from h2r.robot.joint_space import JointSpace
+from h2r.robot.kinematics import BASE_LINK_T_DH_BASE
+from h2r.robot.ur_ik import UR_HOME, ik_flange, nearest_in_limits, tool_down_pose
+from h2r.sim.config import MotionConfig
 
 
 class UnsatisfiableMotionError(ValueError):

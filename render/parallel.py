@@ -20,7 +20,7 @@ from collections.abc import Callable, Hashable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 
-from compute import worker_init
+from h2r.compute import worker_init
 
 _SCENE = None
 _PARENT = None

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 import pybullet as p
-
-from pose_mapping.pairs import PairedPoses, human_features, robot_features
-from robot.ur_ik import follow_path
-from sim.config import RenderConfig
-from sim.human import HumanBody, random_appearance
-from sim.robot_scene import RobotScene
-from sim.skeleton import KEYPOINTS
+from h2r.pose_mapping.pairs import PairedPoses, human_features, robot_features
+from h2r.robot.ur_ik import follow_path
+from h2r.sim.config import RenderConfig
+from h2r.sim.human import HumanBody, random_appearance
+from h2r.sim.robot_scene import RobotScene
+from h2r.sim.skeleton import KEYPOINTS
 
 
 def predefined_path(n: int) -> np.ndarray:

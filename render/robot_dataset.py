@@ -22,20 +22,19 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from h2r.datasets import format as fmt
+from h2r.datasets.depth import DEPTH_DIR, write_depth_png
+from h2r.datasets.depth import manifest_entry as depth_manifest
+from h2r.datasets.images import write_png, write_png_atomic
+from h2r.datasets.output_lock import output_lock
+from h2r.render.motion import random_trajectory
+from h2r.render.parallel import in_workers
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
+from h2r.sim.robot_scene import RobotScene, rotate_direction
+from h2r.sim.scene import Light
+from h2r.typed_config import from_dict, to_dict
 from tqdm import tqdm
-
-from datasets import format as fmt
-from datasets.depth import DEPTH_DIR, write_depth_png
-from datasets.depth import manifest_entry as depth_manifest
-from datasets.images import write_png, write_png_atomic
-from datasets.output_lock import output_lock
-from render.motion import random_trajectory
-from render.parallel import in_workers
-from sim.camera import Camera
-from sim.config import RenderConfig
-from sim.robot_scene import RobotScene, rotate_direction
-from sim.scene import Light
-from typed_config import from_dict, to_dict
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-
-from robot.joint_space import JointSpace
-from robot.kinematics import BASE_LINK_T_DH_BASE, UR10_DH, DHParams
+from h2r.robot.joint_space import JointSpace
+from h2r.robot.kinematics import BASE_LINK_T_DH_BASE, UR10_DH, DHParams
 
 
 def dh_flange(q: torch.Tensor, dh: DHParams = UR10_DH) -> torch.Tensor:

@@ -17,9 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-
-from robot.joint_space import JointSpace, wrap_angle
-from robot.kinematics import BASE_LINK_T_DH_BASE, UR10_DH, DHParams, dh_chain, forward_kinematics
+from h2r.robot.joint_space import JointSpace, wrap_angle
+from h2r.robot.kinematics import BASE_LINK_T_DH_BASE, UR10_DH, DHParams, dh_chain, forward_kinematics
 
 # Elbow up, tool pointing down, wrist clear of the forearm: the UR's usual "home" for table-top work.
 UR_HOME = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])

@@ -6,8 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from sim.config import CameraConfig
+from h2r.sim.config import CameraConfig
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from robot.joint_space import UR10_TASK_LIMITS
+from h2r.robot.joint_space import UR10_TASK_LIMITS
 
 MAX_SIZE = 4096  # pixels per side: 48 MiB an RGB frame; TinyRenderer takes seconds per frame at this size
 Vec2 = tuple[float, float]

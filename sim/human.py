@@ -20,8 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
-
-from robot.assets import (
+from h2r.robot.assets import (
     RobotAssetError,
     build_cached,
     example_robot_data_share,
@@ -29,7 +28,7 @@ from robot.assets import (
     resolve_mesh_path,
     write_obj,
 )
-from sim.skeleton import KEYPOINTS
+from h2r.sim.skeleton import KEYPOINTS
 
 # Model height from the soles to the top of the head at scale 1 (measured on the unscaled URDF), and the
 # height of the pelvis origin above the soles.

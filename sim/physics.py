@@ -22,9 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
-
-from robot.assets import GRIPPER_TRAVEL
-from sim.stage import RobotStage
+from h2r.robot.assets import GRIPPER_TRAVEL
+from h2r.sim.stage import RobotStage
 
 # The UR10's rated joint torques (N m), base to wrist 3 (Universal Robots' UR10 technical specification).
 UR10_TORQUES = (330.0, 330.0, 150.0, 54.0, 54.0, 54.0)

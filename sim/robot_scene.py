@@ -10,12 +10,11 @@ import math
 
 import numpy as np
 import pybullet as p
-
-from robot.assets import GRIPPER_JOINTS, GRIPPER_TRAVEL, RobotAssetError, prepare_urdf, robot_spec, source_urdf
-from robot.joint_space import JointSpace
-from sim.camera import Camera
-from sim.config import RenderConfig
-from sim.scene import Light, TableScene, render_image
+from h2r.robot.assets import GRIPPER_JOINTS, GRIPPER_TRAVEL, RobotAssetError, prepare_urdf, robot_spec, source_urdf
+from h2r.robot.joint_space import JointSpace
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
+from h2r.sim.scene import Light, TableScene, render_image
 
 
 class RobotScene:

@@ -11,9 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
-
-from sim.camera import Camera
-from sim.config import LightConfig, SceneConfig
+from h2r.sim.camera import Camera
+from h2r.sim.config import LightConfig, SceneConfig
 
 
 @dataclass(frozen=True)

@@ -12,11 +12,10 @@ from collections.abc import Iterator
 
 import numpy as np
 import pybullet as p
-
-from sim.camera import Camera
-from sim.config import RenderConfig
-from sim.robot_scene import RobotScene
-from sim.scene import Light
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
+from h2r.sim.robot_scene import RobotScene
+from h2r.sim.scene import Light
 
 COLLISION_FLAGS = {"table": "table_collision", "floor": "floor_collision", "pedestal": "pedestal_collision",
                    "self": "self_collision"}

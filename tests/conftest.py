@@ -6,9 +6,8 @@ import os
 from pathlib import Path
 
 import pytest
-
-from sim.config import RenderConfig
-from typed_config import from_dict
+from h2r.sim.config import RenderConfig
+from h2r.typed_config import from_dict
 
 TINY = {"size": 32, "shard_frames": 20, "motion": {"episode_frames": 10}}
 
@@ -27,7 +26,7 @@ def _isolated_cache(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory) -> Path:
-    from render.robot_dataset import render_dataset
+    from h2r.render.robot_dataset import render_dataset
 
     out = tmp_path_factory.mktemp("robot") / "ds"
     render_dataset(tiny_config(), out, frames=40, seed=3, workers=1, progress=False)
@@ -44,7 +43,7 @@ def tiny_human_config(**human) -> RenderConfig:
 
 @pytest.fixture(scope="session")
 def tiny_demos(tmp_path_factory) -> Path:
-    from render.human_demos import render_human_demos
+    from h2r.render.human_demos import render_human_demos
 
     out = tmp_path_factory.mktemp("human") / "demos"
     render_human_demos(tiny_human_config(), out, demos=2, random_frames=6, seed=5, workers=1, progress=False)
@@ -53,7 +52,7 @@ def tiny_demos(tmp_path_factory) -> Path:
 
 def tiny_train_config(robot: Path, human: Path | None = None, mode: str = "cyclegan", **sections):
     """A TrainConfig small enough to run a step in well under a second on a CPU (32 px, 8 filters)."""
-    from translation.train_config import TrainConfig
+    from h2r.translation.train_config import TrainConfig
 
     data = {"data": {"robot": str(robot), "human": str(human or ""), "load_size": 32, "crop_size": 32},
             "model": {"mode": mode, "ngf": 4, "n_blocks": 1, "ndf": 4, "n_layers_d": 2, "joint_ngf": 4,
@@ -73,7 +72,7 @@ def tiny_train_config(robot: Path, human: Path | None = None, mode: str = "cycle
 @pytest.fixture(scope="session")
 def tiny_decoder(tmp_path_factory, tiny_dataset) -> Path:
     """A J_D checkpoint (a few joint_decoder steps on the tiny robot dataset)."""
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     out = tmp_path_factory.mktemp("jd")
     trainer = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder"), out)
@@ -83,7 +82,7 @@ def tiny_decoder(tmp_path_factory, tiny_dataset) -> Path:
 @pytest.fixture(scope="session")
 def tiny_joint(tmp_path_factory, tiny_dataset, tiny_demos, tiny_decoder) -> Path:
     """A `joint` checkpoint (a few steps at 32 px on the tiny robot and human datasets)."""
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)})
     return Trainer(cfg, tmp_path_factory.mktemp("joint")).run()
@@ -92,7 +91,7 @@ def tiny_joint(tmp_path_factory, tiny_dataset, tiny_demos, tiny_decoder) -> Path
 @pytest.fixture(scope="session")
 def tiny_silhouette_joint(tmp_path_factory, tiny_dataset, tiny_demos, tiny_decoder) -> Path:
     """A `joint` checkpoint whose J_E reads silhouettes against the empty scene, taught by the robot labels."""
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={
         "joint_decoder": str(tiny_decoder), "encoder_input": "silhouette"},
@@ -102,7 +101,7 @@ def tiny_silhouette_joint(tmp_path_factory, tiny_dataset, tiny_demos, tiny_decod
 
 @pytest.fixture(scope="session")
 def tiny_cyclegan(tmp_path_factory, tiny_dataset, tiny_demos) -> Path:
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     return Trainer(tiny_train_config(tiny_dataset, tiny_demos, "cyclegan"), tmp_path_factory.mktemp("cg")).run()
 
@@ -110,7 +109,7 @@ def tiny_cyclegan(tmp_path_factory, tiny_dataset, tiny_demos) -> Path:
 @pytest.fixture(scope="session")
 def tiny_estimator(tmp_path_factory, tiny_demos) -> Path:
     """A synthetic pose estimator trained for a few steps on the tiny demos (a real checkpoint, not a good one)."""
-    from pose.keypoint_net import KeypointNetConfig, train
+    from h2r.pose.keypoint_net import KeypointNetConfig, train
 
     cfg = KeypointNetConfig(input_size=32, width=8, steps=40, batch=8, negatives=4)
     out = tmp_path_factory.mktemp("pose") / "estimator.pt"

@@ -3,9 +3,9 @@ files written before the kinds had their own tags still load."""
 
 import pytest
 import torch
+from h2r.checkpoints import CheckpointError
 
-import checkpoints as envelope
-from checkpoints import CheckpointError
+from h2r import checkpoints as envelope
 
 
 def payload(mode: str) -> dict:
@@ -37,8 +37,8 @@ def test_files_from_before_the_tags_load_by_their_mode(tmp_path):
 def test_a_checkpoint_with_retired_keys_at_their_defaults_still_converts(tmp_path, tiny_joint):
     """Checkpoints written before the unused options were removed record them at their defaults: they load as they
     did. One that used such an option is refused, naming it."""
-    from conversion.inference import Translator
-    from translation import checkpoint as ckpt_io
+    from h2r.conversion.inference import Translator
+    from h2r.translation import checkpoint as ckpt_io
 
     old = ckpt_io.load(tiny_joint)
     old["config"]["model"]["encoder_members"] = 1

@@ -17,15 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from h2r.datasets import format as fmt
+from h2r.datasets.output_lock import OutputLocked, output_lock
+from h2r.translation import checkpoint as ckpt_io
 
-import checkpoints as envelope
 import convert
 import evaluate
-import typed_config
-from datasets import format as fmt
-from datasets.output_lock import OutputLocked, output_lock
+from h2r import checkpoints as envelope
+from h2r import typed_config
 from tests.conftest import tiny_train_config
-from translation import checkpoint as ckpt_io
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -131,7 +131,7 @@ def test_train_convert_and_report_refuse_a_folder_another_run_holds(tmp_path, ti
 
 # -- 4: report names that slug alike -------------------------------------------------------------------------------
 def test_model_names_that_slug_alike_get_their_own_files():
-    from evaluation.report import unique_slugs
+    from h2r.evaluation.report import unique_slugs
 
     assert unique_slugs(["joint model", "joint_model", "Joint_Model"]) == ["joint_model", "joint_model_2",
                                                                              "Joint_Model_3"]
@@ -184,7 +184,7 @@ def test_checkpoints_that_cannot_be_used_are_named(tmp_path, tiny_dataset, tiny_
     with pytest.raises(ckpt_io.CheckpointError, match="junk.pt: not a readable checkpoint"):
         ckpt_io.load(junk)
     # A J_D of other network sizes: a message, not a size-mismatch traceback.
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder),
                                                                 "joint_ngf": 8})
@@ -193,7 +193,8 @@ def test_checkpoints_that_cannot_be_used_are_named(tmp_path, tiny_dataset, tiny_
 
 
 def test_bad_values_on_the_command_line(tmp_path, tiny_dataset, capsys):
-    from render.__main__ import main as render_main
+    from h2r.render.__main__ import main as render_main
+
     from train import main as train_main
 
     cfg = tmp_path / "c.yaml"
@@ -239,8 +240,8 @@ def test_frames_of_mixed_sizes_are_refused_naming_the_file(tmp_path, tiny_joint,
 def test_nan_labels_and_corrupt_images_are_found(tmp_path, tiny_dataset):
     import shutil
 
-    from datasets.check import check_dataset
-    from datasets.robot_frames import RobotFrames
+    from h2r.datasets.check import check_dataset
+    from h2r.datasets.robot_frames import RobotFrames
 
     ds = tmp_path / "ds"
     shutil.copytree(tiny_dataset, ds)
@@ -267,7 +268,7 @@ def test_resume_after_a_kill_mid_write(tmp_path, tiny_dataset):
     """A partial checkpoint and sample grid are removed, a corrupt newest checkpoint is skipped for the one before,
     a torn metrics line is dropped, and the first line after the resume averages the same steps as an unbroken
     run's."""
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     log = {"every": 2, "checkpoint_every": 3, "image_every": 100}
     cfg = tiny_train_config(tiny_dataset, mode="joint_decoder", log=log)

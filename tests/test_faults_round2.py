@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from h2r.datasets import format as fmt
+from h2r.datasets.output_lock import OutputLocked, output_lock
 
 import convert
-import typed_config
-from datasets import format as fmt
-from datasets.output_lock import OutputLocked, output_lock
+from h2r import typed_config
 from tests.conftest import tiny_train_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,7 +59,7 @@ def test_a_demo_name_that_leaves_the_dataset_is_refused_and_nothing_outside_is_t
 
 
 def test_a_shard_outside_the_robot_dataset_is_refused(tmp_path, tiny_dataset):
-    from datasets.robot_frames import RobotFrames
+    from h2r.datasets.robot_frames import RobotFrames
 
     outside = tmp_path / "outside_shard"
     shutil.copytree(tiny_dataset / fmt.SHARDS_DIR / "shard_00000", outside)
@@ -76,7 +76,7 @@ def test_a_shard_outside_the_robot_dataset_is_refused(tmp_path, tiny_dataset):
 
 
 def test_an_output_folder_that_is_a_symlink_out_of_out_is_refused(tmp_path, tiny_demos, tiny_joint, capsys):
-    from datasets.human_demos import read_manifest
+    from h2r.datasets.human_demos import read_manifest
 
     out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
     out.mkdir()
@@ -173,7 +173,7 @@ def test_render_values_out_of_range_are_refused_before_any_folder_is_made(tmp_pa
 
 
 def test_postprocess_values_are_checked_with_their_range():
-    from conversion.postprocess import PostprocessConfig
+    from h2r.conversion.postprocess import PostprocessConfig
 
     with pytest.raises(ValueError, match="odd number of frames .* found 4"):
         PostprocessConfig(savgol_window=4)
@@ -192,7 +192,7 @@ def test_postprocess_values_are_checked_with_their_range():
      b"camera_T_world: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n", "K must be"),
 ])
 def test_camera_files_that_cannot_be_a_camera_are_named(tmp_path, content, message):
-    from datasets import camera_file as calibration
+    from h2r.datasets import camera_file as calibration
 
     path = tmp_path / "camera.yaml"
     path.write_bytes(content)
@@ -202,7 +202,7 @@ def test_camera_files_that_cannot_be_a_camera_are_named(tmp_path, content, messa
 
 
 def test_a_camera_file_too_large_is_not_read(tmp_path):
-    from datasets import camera_file as calibration
+    from h2r.datasets import camera_file as calibration
 
     path = tmp_path / "camera.yaml"
     path.write_bytes(b"# " + b"x" * (calibration.MAX_FILE_BYTES + 10))
@@ -211,7 +211,7 @@ def test_a_camera_file_too_large_is_not_read(tmp_path):
 
 
 def test_temporaries_of_dead_runs_are_removed_and_live_ones_kept(tmp_path):
-    from conversion import outputs
+    from h2r.conversion import outputs
 
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
                           text=True).stdout.strip()
@@ -227,7 +227,7 @@ def test_temporaries_of_dead_runs_are_removed_and_live_ones_kept(tmp_path):
 
 
 def test_a_cache_that_is_a_file_or_unwritable_is_named(tmp_path, monkeypatch):
-    from robot import assets
+    from h2r.robot import assets
 
     blocker = tmp_path / "a_file"
     blocker.write_text("")
@@ -237,9 +237,10 @@ def test_a_cache_that_is_a_file_or_unwritable_is_named(tmp_path, monkeypatch):
 
 
 def test_checkpoint_messages_name_the_command_that_writes_them_and_what_differs(tmp_path, tiny_dataset):
-    import checkpoints as envelope
-    from evaluation.judge import Judge
-    from translation import checkpoint as ckpt_io
+    from h2r.evaluation.judge import Judge
+    from h2r.translation import checkpoint as ckpt_io
+
+    from h2r import checkpoints as envelope
 
     empty = tmp_path / "judge.pt"
     empty.write_bytes(b"")
@@ -281,7 +282,7 @@ def test_out_of_space_is_one_clear_message_and_no_temporary_stays(tmp_path, tiny
                                                                    command):
     """Disk full (issue 33 #4): render, train-like checkpoint writers (the judge) and conversion exit 2 with one
     message naming the folder and what to do, no traceback; no temporary file or folder is left."""
-    from robot.assets import prepare_urdf, robot_spec
+    from h2r.robot.assets import prepare_urdf, robot_spec
 
     prepare_urdf(robot_spec("ur10"), 0.1)  # the mesh cache is written before the limit applies
     out = tmp_path / "out"
@@ -306,10 +307,9 @@ def test_a_checkpoint_whose_network_does_not_match_its_config_names_the_network(
     """A G saved from another generator than its config builds: a CheckpointError naming the network and why (it
     raised AttributeError from the message's own helper before)."""
     import torch
-
-    from checkpoints import CheckpointError
-    from conversion.inference import Translator
-    from translation import checkpoint as ckpt_io
+    from h2r.checkpoints import CheckpointError
+    from h2r.conversion.inference import Translator
+    from h2r.translation import checkpoint as ckpt_io
 
     payload = torch.load(tiny_joint, weights_only=True)
     payload["networks"]["G"] = {"model.1.weight": torch.zeros(1)}

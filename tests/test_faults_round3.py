@@ -25,14 +25,14 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from h2r.conversion.outputs import read_trajectory, write_trajectory
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.video import write_video
+from h2r.robot.assets import ROBOTS
 
 import convert
 import evaluate
-import typed_config
-from conversion.outputs import read_trajectory, write_trajectory
-from datasets.sequences import open_sequences
-from datasets.video import write_video
-from robot.assets import ROBOTS
+from h2r import typed_config
 from tests.conftest import tiny_train_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -149,7 +149,7 @@ def _convert_demos(tiny_joint, tiny_demos, out, split):
 
 
 def test_2_two_conversions_into_one_out_are_both_listed_and_exported(tiny_joint, tiny_demos, tmp_path):
-    from conversion.__main__ import main as conversion_main
+    from h2r.conversion.__main__ import main as conversion_main
 
     out = tmp_path / "out"
     _convert_demos(tiny_joint, tiny_demos, out, "train")
@@ -165,8 +165,8 @@ def test_2_two_conversions_into_one_out_are_both_listed_and_exported(tiny_joint,
 def test_2_an_export_waits_for_no_conversion_and_reads_nothing_outside(tiny_joint, tiny_demos, tmp_path, capsys):
     import shutil
 
-    from conversion.__main__ import main as conversion_main
-    from datasets.output_lock import output_lock
+    from h2r.conversion.__main__ import main as conversion_main
+    from h2r.datasets.output_lock import output_lock
 
     out = tmp_path / "out"
     _convert_demos(tiny_joint, tiny_demos, out, "test")
@@ -212,7 +212,7 @@ camera_T_world: !!opencv-matrix
     (lambda t: t.replace("500., 0., 320.", ".nan, 0., 320."), "'K' must hold finite numbers, found nan at [0, 0]"),
     (lambda t: t.replace("0.1, 0., 0.", ".nan, 0., 0."), "'distortion' must hold finite numbers, found nan at 0")])
 def test_5_8_opencv_camera_files_that_crashed_or_misled(tmp_path, edit, said):
-    from datasets import camera_file
+    from h2r.datasets import camera_file
 
     assert camera_file.from_file(_write(tmp_path / "ok.yml", OPENCV_CAMERA)).width == 640
     with pytest.raises(camera_file.CalibrationError, match=re.escape(said)) as err:
@@ -226,7 +226,7 @@ def _write(path: Path, text: str) -> Path:
 
 
 def test_8_time_stamps_going_back_are_named_in_the_export(tiny_joint, tiny_demos, tmp_path, capsys):
-    from conversion.__main__ import main as conversion_main
+    from h2r.conversion.__main__ import main as conversion_main
 
     out = tmp_path / "out"
     _convert_demos(tiny_joint, tiny_demos, out, "test")
@@ -244,9 +244,8 @@ class _Payload:
 
 def test_8_a_pickled_object_is_refused_without_torchs_advice_to_load_it_unsafely(tmp_path):
     import torch
-
-    from checkpoints import CheckpointError
-    from conversion.inference import Translator
+    from h2r.checkpoints import CheckpointError
+    from h2r.conversion.inference import Translator
 
     path = tmp_path / "evil.pt"
     torch.save({"kind": "h2r_translation", "payload": _Payload()}, path)
@@ -264,7 +263,7 @@ def test_8_a_pickled_object_is_refused_without_torchs_advice_to_load_it_unsafely
     (["--out", "MISSING/cam.yaml"], "does not exist; create it first"),
     (["--out", "FOLDER"], "is a folder; expected the camera file to write")])
 def test_3_4_calibrate_refuses_bad_values_and_outputs_before_reading_a_photo(tmp_path, capsys, args, said):
-    from camera.__main__ import main as camera_main
+    from h2r.camera.__main__ import main as camera_main
 
     (tmp_path / "FOLDER").mkdir()
     args = [a.replace("MISSING", str(tmp_path / "missing")).replace("FOLDER", str(tmp_path / "FOLDER"))
@@ -285,8 +284,7 @@ def test_3_render_merge_on_a_full_disk_says_so(tiny_dataset, tmp_path, monkeypat
     import errno
     import shutil
 
-    import render.__main__ as render_cli
-
+    import h2r.render.__main__ as render_cli
     folder = tmp_path / "ds"
     shutil.copytree(tiny_dataset, folder)
 
@@ -301,7 +299,7 @@ def test_3_render_merge_on_a_full_disk_says_so(tiny_dataset, tmp_path, monkeypat
 def test_3_outputs_in_the_way_are_refused_before_the_work(tiny_demos, tiny_dataset, tmp_path, capsys):
     """A file where `pose estimate` writes its folder, a folder where `cycleae --save-model` and `judge --out` write
     a file: refused up front, with the flag and the path (tracebacks before, the last two after training)."""
-    from pose.__main__ import main as pose_main
+    from h2r.pose.__main__ import main as pose_main
 
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
@@ -323,7 +321,7 @@ def test_3_the_out_of_space_message_names_the_folder_that_filled_and_tells_a_lim
     message is made."""
     import errno
 
-    from datasets import format as fmt
+    from h2r.datasets import format as fmt
 
     out, other = tmp_path / "out", tmp_path / "lerobot" / "data.parquet"
 
@@ -351,7 +349,7 @@ def test_8_the_joint_route_on_another_cameras_video_names_it_and_says_what_to_gi
                                                                                      tiny_demos, tiny_decoder):
     """A 4:3 video through a model whose J_E reads silhouettes against its square robot scene: the video is named,
     and the message says to give --background."""
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder),
                                                                        "encoder_input": "silhouette"},
@@ -398,8 +396,8 @@ def _video_at(path, times_s):
 
 
 def test_a_variable_frame_rate_video_is_read_with_a_warning_and_a_constant_one_without(tmp_path, capsys):
-    from datasets.sequences import Sequence
-    from datasets.video import video_info
+    from h2r.datasets.sequences import Sequence
+    from h2r.datasets.video import video_info
 
     steady = _video_at(tmp_path / "steady.mp4", [i / 30 for i in range(40)])
     jumpy = _video_at(tmp_path / "jumpy.mp4", sorted([i / 30 for i in range(20)] + [1.0 + i / 10 for i in range(20)]))
@@ -417,7 +415,8 @@ def test_3_calibrate_that_cannot_write_its_board_picture_says_so_and_leaves_noth
     """The annotated board photo refused for want of room (here the process's file-size limit): exit 2 with the
     message, no board picture half-written, no camera file, and no word telling the user to check a picture that
     is not there (a libpng error and exit 0 before)."""
-    import camera.calibrate as cal
+    import h2r.camera.calibrate as cal
+
     from tests.camera.test_calibrate import PHOTOS, look_at, synth_board
     from tests.test_faults_round2 import _with_file_size_limit
 

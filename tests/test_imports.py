@@ -7,7 +7,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = sorted(p.name for p in ROOT.iterdir() if (p / "__init__.py").is_file() and p.name not in ("tests", "bench"))
+PACKAGES = sorted(p.name for p in ROOT.iterdir()
+                  if (p / "__init__.py").is_file() and p.name not in ("tests", "bench", "h2r"))
 MODULES = ["typed_config"]
 PROJECT = set(PACKAGES) | set(MODULES)
 
@@ -20,11 +21,21 @@ def library_files() -> dict[Path, str]:
     return files
 
 
+def _ours(dotted: str) -> str:
+    """The top-level name an import reaches: our packages are `h2r.<package>` (h2r/__init__.py)."""
+    parts = dotted.split(".")
+    return parts[1] if parts[0] == "h2r" and len(parts) > 1 else parts[0]
+
+
 def imported(node: ast.AST, package: str) -> list[str]:
     if isinstance(node, ast.Import):
-        return [a.name.split(".")[0] for a in node.names]
+        return [_ours(a.name) for a in node.names]
     if isinstance(node, ast.ImportFrom):
-        return [package] if node.level else [node.module.split(".")[0]]
+        if node.level:
+            return [package]
+        if node.module == "h2r":  # from h2r import compute, typed_config
+            return [a.name for a in node.names]
+        return [_ours(node.module)]
     return []
 
 
@@ -95,10 +106,38 @@ def test_imports_inside_functions_are_for_heavy_or_optional_dependencies_and_say
     assert not silent, f"function-level imports without a comment saying why: {silent}"
 
 
-def test_every_package_is_installed():
-    """pyproject.toml's package list names every package (an editable install finds no other)."""
-    import fnmatch
+def test_the_project_installs_one_name_and_every_package_is_under_it(tmp_path):
+    """Issue 47 item 9: the editable install puts `h2r` alone on the import path: from any folder, each of our
+    packages is `h2r.<package>` and none of them, nor train/evaluate/convert, is importable by its bare name, so no
+    other library's `datasets`, `robot` or `evaluate` is shadowed."""
+    import subprocess
+    import sys
     import tomllib
 
-    include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
-    assert [p for p in PACKAGES if not any(fnmatch.fnmatch(p, pat) for pat in include)] == []
+    assert tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"] == ["h2r"]
+    names = [*PACKAGES, *MODULES, "train", "evaluate", "convert", "plan"]
+    code = ("import importlib, importlib.util, sys\n"
+            f"names = {names!r}\n"
+            "ours = lambda n: {sys.argv[1] + '/' + n + '/__init__.py', sys.argv[1] + '/' + n + '.py'}\n"
+            "bare = [n for n in names if importlib.util.find_spec(n) is not None and "
+            "importlib.util.find_spec(n).origin in ours(n)]\n"
+            "missing = [n for n in names[:-4] if importlib.util.find_spec('h2r.' + n) is None]\n"
+            "print(bare, missing)")
+    r = subprocess.run([sys.executable, "-c", code, str(ROOT)], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "[] []", r.stdout + r.stderr
+
+
+def test_hugging_faces_datasets_imports_beside_ours(tmp_path):
+    """Hugging Face's `datasets` (LeRobot's reader reads with it) is installed in the project's environment and
+    imported by its own name, from any folder, in one process beside our `h2r.datasets`."""
+    import subprocess
+    import sys
+
+    code = ("from datasets import Dataset\n"
+            "import datasets, h2r.datasets.format as ours\n"
+            "ds = Dataset.from_dict({'joint': [0.1, 0.2]})\n"
+            "print(datasets.__file__.split('site-packages')[0][-12:] != '', len(ds), ours.FORMAT_VERSION)")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.split()[:2] == ["True", "2"]

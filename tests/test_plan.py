@@ -9,10 +9,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from h2r.compute import precision
 
-import compute
 import plan
-from compute import precision
+from h2r import compute
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,7 +1,6 @@
 import pytest
-
-from sim.config import RenderConfig
-from typed_config import ConfigError, load
+from h2r.sim.config import RenderConfig
+from h2r.typed_config import ConfigError, load
 
 
 def test_defaults_and_overrides(tmp_path):
@@ -33,7 +32,7 @@ def test_every_shipped_config_loads():
     """Each config in configs/ is valid for what reads it: a typo in one would only show when a user runs it."""
     from pathlib import Path
 
-    from translation.train_config import TrainConfig
+    from h2r.translation.train_config import TrainConfig
 
     root = Path(__file__).resolve().parents[1] / "configs"
     train, render = sorted(root.glob("*.yaml")), sorted((root / "render").glob("*.yaml"))
@@ -63,7 +62,7 @@ def test_a_config_starts_from_its_base(tmp_path):
 def test_the_commands_take_settings_in_one_dialect(capsys):
     import argparse
 
-    from typed_config import parse_bool, parse_with_settings
+    from h2r.typed_config import parse_bool, parse_with_settings
 
     p = argparse.ArgumentParser(prog="x")
     p.add_argument("--out")

@@ -15,10 +15,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import typed_config
-from checkpoints import CheckpointError
-from datasets.format import DatasetFormatError, check_output_file
-from translation.renderer_stage import join
+from h2r.checkpoints import CheckpointError
+from h2r.datasets.format import DatasetFormatError, check_output_file
+from h2r.translation.renderer_stage import join
+
+from h2r import typed_config
 
 
 def main(argv: list[str] | None = None) -> int:

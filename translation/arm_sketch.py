@@ -17,11 +17,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import torch
+from h2r.datasets.transforms import Preprocess
+from h2r.robot.kinematics import BASE_LINK_T_DH_BASE, dh_chain
+from h2r.sim.camera import Camera
 from torch import nn
-
-from datasets.transforms import Preprocess
-from robot.kinematics import BASE_LINK_T_DH_BASE, dh_chain
-from sim.camera import Camera
 
 # One colour per link (base to shoulder, upper arm, forearm, three wrist links, tool), BGR-free RGB in 0..255.
 LINK_COLOURS = ((255, 255, 255), (255, 64, 64), (64, 255, 64), (64, 64, 255), (255, 255, 64), (255, 64, 255),

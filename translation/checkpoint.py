@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from h2r.checkpoints import CheckpointError
+from h2r.robot.joint_space import JointSpace
+from h2r.translation.train_config import without_retired
 
-import checkpoints as envelope
-from checkpoints import CheckpointError
-from robot.joint_space import JointSpace
-from translation.train_config import without_retired
+from h2r import checkpoints as envelope
 
 
 def save(path: Path, payload: dict) -> Path:

@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from datasets import format as fmt
+from h2r.datasets import format as fmt
 
 # Panels in reading order; anything else logged follows.
 ORDER = ("cycle_human", "cycle_robot", "idt_human", "idt_robot", "G_gan", "F_gan", "D_X", "D_Y", "diff", "real",

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import torch
+from h2r.translation import losses as L
+from h2r.translation.image_pool import ImagePool
+from h2r.translation.model_base import TranslationModel, floats, set_requires_grad, trainable_params
+from h2r.translation.train_config import TrainConfig
 from torch import nn
-
-from translation import losses as L
-from translation.image_pool import ImagePool
-from translation.model_base import TranslationModel, floats, set_requires_grad, trainable_params
-from translation.train_config import TrainConfig
 
 
 class CycleGAN(TranslationModel):

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-
-from translation import losses as L
-from translation.model_base import TranslationModel, floats, set_requires_grad, trainable_params
-from translation.train_config import TrainConfig
+from h2r.translation import losses as L
+from h2r.translation.model_base import TranslationModel, floats, set_requires_grad, trainable_params
+from h2r.translation.train_config import TrainConfig
 
 
 class JointDecoderPretrain(TranslationModel):

@@ -7,9 +7,8 @@ is a map of real/fake scores (logits), one per patch. 2.765 M parameters at the 
 from __future__ import annotations
 
 import torch
+from h2r.translation import conv_blocks as cb
 from torch import nn
-
-from translation import conv_blocks as cb
 
 
 def receptive_field(n_layers: int) -> int:

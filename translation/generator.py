@@ -9,10 +9,9 @@ parameters. `GroundedGenerator` is joint mode's G with its levers (reading J(x),
 from __future__ import annotations
 
 import torch
+from h2r.translation import conv_blocks as cb
+from h2r.translation.arm_sketch import ArmSketch
 from torch import nn
-
-from translation import conv_blocks as cb
-from translation.arm_sketch import ArmSketch
 
 
 class ResnetGenerator(nn.Module):

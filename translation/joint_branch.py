@@ -15,10 +15,9 @@ from __future__ import annotations
 import math
 
 import torch
+from h2r.translation import conv_blocks as cb
+from h2r.translation.mlp import StackedMLP
 from torch import nn
-
-from translation import conv_blocks as cb
-from translation.mlp import StackedMLP
 
 BOTTLENECK = 4  # side of the smallest feature map
 

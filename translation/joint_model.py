@@ -5,12 +5,11 @@ Where each gradient flows is in translation/models.py's docstring."""
 from __future__ import annotations
 
 import torch
+from h2r.translation import losses as L
+from h2r.translation.cyclegan_model import CycleGAN
+from h2r.translation.model_base import build_generator, jitter, label_l1, set_requires_grad, trainable_params
+from h2r.translation.train_config import TrainConfig
 from torch import nn
-
-from translation import losses as L
-from translation.cyclegan_model import CycleGAN
-from translation.model_base import build_generator, jitter, label_l1, set_requires_grad, trainable_params
-from translation.train_config import TrainConfig
 
 
 class JointCycleGAN(CycleGAN):

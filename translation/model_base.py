@@ -12,16 +12,15 @@ import itertools
 from collections.abc import Callable
 
 import torch
+from h2r.compute import precision
+from h2r.translation import compiled
+from h2r.translation.discriminator import PatchDiscriminator
+from h2r.translation.generator import GroundedGenerator, ResnetGenerator
+from h2r.translation.image_pool import ImagePool
+from h2r.translation.joint_branch import JointDecoder, JointEncoder
+from h2r.translation.schedule import linear_decay
+from h2r.translation.train_config import TrainConfig
 from torch import nn
-
-from compute import precision
-from translation import compiled
-from translation.discriminator import PatchDiscriminator
-from translation.generator import GroundedGenerator, ResnetGenerator
-from translation.image_pool import ImagePool
-from translation.joint_branch import JointDecoder, JointEncoder
-from translation.schedule import linear_decay
-from translation.train_config import TrainConfig
 
 GradSync = Callable[[list[nn.Parameter]], None]
 

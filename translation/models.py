@@ -24,12 +24,12 @@ A model's `train_step(batch)` returns its losses as a dict of floats; the traine
 
 from __future__ import annotations
 
-from translation.cyclegan_model import CycleGAN
-from translation.decoder_pretrain import JointDecoderPretrain
-from translation.joint_model import JointCycleGAN
-from translation.model_base import TranslationModel
-from translation.renderer_stage import RendererStage
-from translation.train_config import TrainConfig
+from h2r.translation.cyclegan_model import CycleGAN
+from h2r.translation.decoder_pretrain import JointDecoderPretrain
+from h2r.translation.joint_model import JointCycleGAN
+from h2r.translation.model_base import TranslationModel
+from h2r.translation.renderer_stage import RendererStage
+from h2r.translation.train_config import TrainConfig
 
 MODELS: dict[str, type[TranslationModel]] = {
     "cyclegan": CycleGAN,

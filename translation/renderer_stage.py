@@ -5,13 +5,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import checkpoints as envelope
-import typed_config
-from translation import checkpoint as ckpt_io
-from translation import losses as L
-from translation.joint_model import JointCycleGAN
-from translation.model_base import floats, set_requires_grad, trainable_params
-from translation.train_config import TrainConfig
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation import losses as L
+from h2r.translation.joint_model import JointCycleGAN
+from h2r.translation.model_base import floats, set_requires_grad, trainable_params
+from h2r.translation.train_config import TrainConfig
+
+from h2r import checkpoints as envelope
+from h2r import typed_config
 
 # What a renderer stage may change of its joint run's config: the stage's own keys. All else of `model` and `data`
 # (the networks, J_E's input, the robot data and its crop) must be the joint run's, for its J_E to read as it learnt.

@@ -29,19 +29,18 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from datasets import format as fmt
-from datasets.format import dataset_scene
-from datasets.human_demos import load_truth
-from datasets.robot_frames import RobotFrames
-from datasets.sequences import Sequence, image_files, open_sequences
-from datasets.transforms import Preprocess, Silhouette, silhouette_augment
-from robot.ur_ik import tcp_position
-from sim.camera import Camera, workspace_crop
-from sim.config import RenderConfig
-from sim.stage import RobotStage
-from translation.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
-from translation.train_config import TrainConfig
+from h2r.datasets import format as fmt
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.human_demos import load_truth
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.datasets.sequences import Sequence, image_files, open_sequences
+from h2r.datasets.transforms import Preprocess, Silhouette, silhouette_augment
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.camera import Camera, workspace_crop
+from h2r.sim.config import RenderConfig
+from h2r.sim.stage import RobotStage
+from h2r.translation.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
+from h2r.translation.train_config import TrainConfig
 
 
 @dataclass(frozen=True)

@@ -24,20 +24,19 @@ import numpy as np
 import torch
 import torchvision
 import yaml
+from h2r.datasets import format as fmt
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation import distributed
+from h2r.translation.curves import plot_metrics
+from h2r.translation.model_base import TranslationModel
+from h2r.translation.models import model_class
+from h2r.translation.renderer_stage import check_renderer_of
+from h2r.translation.train_config import TrainConfig
+from h2r.translation.train_data import TrainingData
 from tqdm import tqdm
 
-import checkpoints as envelope
-import compute
-import typed_config
-from datasets import format as fmt
-from translation import checkpoint as ckpt_io
-from translation import distributed
-from translation.curves import plot_metrics
-from translation.model_base import TranslationModel
-from translation.models import model_class
-from translation.renderer_stage import check_renderer_of
-from translation.train_config import TrainConfig
-from translation.train_data import TrainingData
+from h2r import checkpoints as envelope
+from h2r import compute, typed_config
 
 StepCallback = Callable[[int, dict[str, float]], None]
 

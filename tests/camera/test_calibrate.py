@@ -7,11 +7,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
-from camera import calibrate as cal
-from camera.__main__ import main as camera_main
-from datasets import camera_file as calibration
-from datasets.camera_file import CalibrationError, look_at
+from h2r.camera import calibrate as cal
+from h2r.camera.__main__ import main as camera_main
+from h2r.datasets import camera_file as calibration
+from h2r.datasets.camera_file import CalibrationError, look_at
 
 PHOTOS = Path(__file__).resolve().parents[1] / "data" / "opencv_left"
 
@@ -113,7 +112,7 @@ def test_the_renderer_films_from_a_camera_file(tmp_path):
     render; a camera the renderer cannot match (principal point off the centre) is refused naming the file."""
     import json
 
-    from render.__main__ import main as render_main
+    from h2r.render.__main__ import main as render_main
 
     K, T = look_at((2.2, 1.6, 2.1), (0.5, 0.0, 0.9), (0, 0, 1), 50.0, 64, 64)
     cam = tmp_path / "cam.yaml"

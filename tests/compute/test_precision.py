@@ -10,12 +10,11 @@ from pathlib import Path
 
 import pytest
 import torch
+from h2r.compute import precision
+from h2r.compute.cpu import native_bf16_cpu
+from h2r.translation.train_config import TrainConfig
 
-import compute
-import typed_config
-from compute import precision
-from compute.cpu import native_bf16_cpu
-from translation.train_config import TrainConfig
+from h2r import compute, typed_config
 
 ROOT = Path(__file__).resolve().parents[2]
 AVX2 = {"ONEDNN_MAX_CPU_ISA": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
@@ -67,7 +66,7 @@ def test_an_avx2_only_cpu_gets_fp32_and_an_explicit_bf16_warns_once():
 
 def test_an_avx512_core_without_bf16_units_gets_fp32_though_onednn_reports_bf16(monkeypatch):
     """oneDNN reports bf16 on any AVX512 core (Skylake, Cascade Lake), where it emulates it; auto asks the flags."""
-    from compute import cpu
+    from h2r.compute import cpu
 
     monkeypatch.setattr(cpu, "onednn_bf16", lambda: True)
     monkeypatch.setattr(cpu.platform, "machine", lambda: "x86_64")
@@ -119,9 +118,10 @@ def test_threads_come_from_the_affinity_mask_and_h2r_threads(monkeypatch):
 
 
 def test_a_training_run_records_what_it_computed_with(tmp_path, tiny_dataset):
+    from h2r.translation import checkpoint as ckpt_io
+    from h2r.translation.trainer import Trainer
+
     from tests.conftest import tiny_train_config
-    from translation import checkpoint as ckpt_io
-    from translation.trainer import Trainer
 
     cfg = tiny_train_config(tiny_dataset, mode="joint_decoder", runtime={"bf16": "auto"},
                             optim={"steps": 2, "decay_steps": 1})

@@ -8,14 +8,14 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from h2r.conversion.inference import Translator, file_digest
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.video import read_video, write_video
+from h2r.robot.assets import robot_spec
+from h2r.sim.config import RenderConfig
+from h2r.sim.stage import RobotStage
 
 import convert
-from conversion.inference import Translator, file_digest
-from datasets.sequences import open_sequences
-from datasets.video import read_video, write_video
-from robot.assets import robot_spec
-from sim.config import RenderConfig
-from sim.stage import RobotStage
 
 JOINTS = list(robot_spec("ur10").joint_names)
 
@@ -85,7 +85,7 @@ def test_the_rerender_shows_the_trajectory(tiny_joint, demo_video, tmp_path):
     assert run("--checkpoint", tiny_joint, "--input", demo_video, "--out", out) == 0
     q = np.load(out / "pick" / "trajectory.npy")[:, :6]
     ckpt = torch.load(tiny_joint, weights_only=True)
-    from typed_config import from_dict
+    from h2r.typed_config import from_dict
 
     with RobotStage(from_dict(RenderConfig, ckpt["render_config"])) as stage:
         direct = next(stage.render(q[:1]))
@@ -225,7 +225,7 @@ def test_bad_inputs_name_the_file_and_write_nothing(tiny_joint, demo_video, tmp_
 def test_old_and_unknown_preprocessing_records(tiny_joint, tmp_path):
     """A checkpoint from before the workspace box (its preprocess record without `square` or `box`) loads with the
     centre square, as it was trained; a record this version does not apply is refused, naming the file."""
-    from translation import checkpoint as ckpt_io
+    from h2r.translation import checkpoint as ckpt_io
 
     ckpt = ckpt_io.load(tiny_joint)
     old = dict(ckpt, preprocess={"load_size": ckpt["preprocess"]["load_size"],

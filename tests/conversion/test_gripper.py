@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-
-from conversion.gripper import event_f1, from_motion, from_phases, state_from_events
-from datasets.human_demos import load_truth, read_manifest
+from h2r.conversion.gripper import event_f1, from_motion, from_phases, state_from_events
+from h2r.datasets.human_demos import load_truth, read_manifest
 
 
 def test_truth_closes_at_the_grasp_and_opens_on_arrival_at_the_goal(tiny_demos):

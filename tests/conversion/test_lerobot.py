@@ -8,11 +8,11 @@ import shutil
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from h2r.conversion import lerobot
+from h2r.conversion.__main__ import main as conversion_main
+from h2r.datasets.video import read_video, video_info
 
 import convert
-from conversion import lerobot
-from conversion.__main__ import main as conversion_main
-from datasets.video import read_video, video_info
 
 DATA = "data/chunk-000/file-000.parquet"
 EPISODES = "meta/episodes/chunk-000/file-000.parquet"
@@ -136,7 +136,7 @@ def test_bad_input_is_named_and_nothing_is_left_half_written(tmp_path, converted
     shutil.copytree(converted, bad)
     render = bad / name / "render.mp4"
     frames = list(read_video(render))
-    from datasets.video import write_video
+    from h2r.datasets.video import write_video
 
     write_video(render, frames[:5], 15)
     assert conversion_main(["lerobot", str(bad), "--out", str(out), "--quiet"]) == 2
@@ -233,3 +233,25 @@ def test_the_image_statistics_streamed_equal_numpys_over_every_pixel():
     for k in ("min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99"):
         np.testing.assert_allclose(got[k].ravel(), want[k], atol=1e-12, err_msg=k)
         assert got[k].shape == (3, 1, 1)
+
+
+def test_lerobots_own_reader_opens_our_dataset_in_this_environment(tmp_path, dataset):
+    """Issue 47 item 9: LeRobot's reader (lerobot-dataset, with Hugging Face's datasets) is installed in the
+    project's own environment and, from a folder outside the checkout, reads every row of our export as we wrote it."""
+    import ctypes.util
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if ctypes.util.find_library("avcodec") is None:
+        pytest.skip("FFmpeg's libavcodec, which LeRobot's video decoder loads, is not installed (make install does)")
+    reader = Path(__file__).resolve().parents[2] / "bench" / "lerobot_reader.py"
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
+    r = subprocess.run([sys.executable, str(reader), str(dataset), str(tmp_path / "read.npz")], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    got = np.load(tmp_path / "read.npz")
+    rows = pq.read_table(dataset / DATA).to_pydict()
+    np.testing.assert_array_equal(got["observation__state"], np.array(rows["observation.state"], np.float32))
+    np.testing.assert_array_equal(got["index"], rows["index"])
+    assert got["observation__images__render"].shape[0] == len(rows["index"])

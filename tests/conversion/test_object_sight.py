@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-
-from conversion.gripper import from_phases
-from conversion.object_sight import block_in_frame, find_block, guided_events, refine_tcp
-from datasets import camera_file
-from datasets.format import dataset_scene
-from datasets.human_demos import load_truth
-from datasets.sequences import open_sequences
+from h2r.conversion.gripper import from_phases
+from h2r.conversion.object_sight import block_in_frame, find_block, guided_events, refine_tcp
+from h2r.datasets import camera_file
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.human_demos import load_truth
+from h2r.datasets.sequences import open_sequences
 
 
 def test_the_block_is_found_where_it_stands_and_where_it_is_put(tiny_demos):

@@ -6,15 +6,15 @@ from __future__ import annotations
 import json
 
 import numpy as np
+from h2r.conversion.gripper import from_phases
+from h2r.conversion.outputs import write_trajectory
+from h2r.datasets import format as fmt
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.human_demos import load_truth, read_manifest, sequence_dir
+from h2r.robot.assets import ROBOTS
+from h2r.typed_config import to_dict
 
 import convert
-from conversion.gripper import from_phases
-from conversion.outputs import write_trajectory
-from datasets import format as fmt
-from datasets.format import dataset_scene
-from datasets.human_demos import load_truth, read_manifest, sequence_dir
-from robot.assets import ROBOTS
-from typed_config import to_dict
 
 JOINTS = list(ROBOTS["ur10"].joint_names)
 

@@ -2,8 +2,7 @@
 
 import numpy as np
 import pytest
-
-from conversion.postprocess import PostprocessConfig, derivatives, postprocess, unwrap
+from h2r.conversion.postprocess import PostprocessConfig, derivatives, postprocess, unwrap
 
 NAMES = ["pan", "wrist"]
 NORM = (np.array([-1.4, -np.pi]), np.array([1.4, np.pi]))  # pan: task range; wrist: a full turn

@@ -8,9 +8,9 @@ import json
 import cv2
 import numpy as np
 import pytest
+from h2r.datasets.depth import DepthError, depth_at, read_depth, write_depth_png
 
 import convert
-from datasets.depth import DepthError, depth_at, read_depth, write_depth_png
 from tests.conftest import tiny_human_config
 
 
@@ -67,7 +67,7 @@ def test_depth_at_takes_the_near_half_of_its_window():
 
 @pytest.fixture(scope="module")
 def depth_demos(tmp_path_factory):
-    from render.human_demos import render_human_demos
+    from h2r.render.human_demos import render_human_demos
 
     out = tmp_path_factory.mktemp("depth") / "demos"
     render_human_demos(tiny_human_config(), out, demos=2, random_frames=0, seed=5, workers=1, progress=False,
@@ -76,9 +76,9 @@ def depth_demos(tmp_path_factory):
 
 
 def test_the_renderer_writes_depth_where_the_hand_is(depth_demos):
-    from datasets import camera_file
-    from datasets.human_demos import load_truth, read_manifest, sequence_dir
-    from sim.skeleton import KEYPOINTS
+    from h2r.datasets import camera_file
+    from h2r.datasets.human_demos import load_truth, read_manifest, sequence_dir
+    from h2r.sim.skeleton import KEYPOINTS
 
     manifest = read_manifest(depth_demos)
     assert manifest["depth"]["folder"] == "depth" and manifest["depth"]["scale_m"] == 0.001
@@ -106,7 +106,7 @@ def test_the_pose_route_lifts_its_keypoints_with_a_demos_depth(depth_demos, tiny
 
 
 def test_a_camera_file_says_its_depth_scale(tmp_path):
-    from datasets import camera_file
+    from h2r.datasets import camera_file
 
     base = "width: 64\nheight: 64\neye: [2.1, -1.8, 1.9]\ntarget: [0.4, 0.0, 1.0]\nfov_deg: 55\n"
     (tmp_path / "cam.yaml").write_text(base + "depth_scale: 0.0001\n")
@@ -127,9 +127,10 @@ def test_robot_frames_rendered_with_depth_hold_the_wrists_depth_and_keep_their_c
     """render robot --depth=true: each shard's depth/ beside rgb/, in the manifest; the depth at the flange's pixel
     is the wrist's surface just in front of it along the camera's axis; the colour frames are those rendered without
     depth, and a dataset without depth says so when asked for it."""
-    from datasets.format import DatasetFormatError
-    from datasets.robot_frames import RobotFrames
-    from render.robot_dataset import render_dataset
+    from h2r.datasets.format import DatasetFormatError
+    from h2r.datasets.robot_frames import RobotFrames
+    from h2r.render.robot_dataset import render_dataset
+
     from tests.conftest import tiny_config
 
     made = {}

@@ -4,7 +4,7 @@
 def test_atomic_text_files_get_the_usual_permissions(tmp_path):
     import os
 
-    from datasets.format import write_json_atomic
+    from h2r.datasets.format import write_json_atomic
 
     old = os.umask(0o022)
     try:

@@ -3,9 +3,8 @@ import shutil
 import numpy as np
 import pytest
 import torch
-
-from datasets import format as fmt
-from datasets.robot_frames import RobotFrames
+from h2r.datasets import format as fmt
+from h2r.datasets.robot_frames import RobotFrames
 
 
 @pytest.fixture

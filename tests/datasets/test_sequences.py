@@ -5,11 +5,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-
-from datasets.format import DatasetFormatError
-from datasets.sequences import open_sequences
-from datasets.transforms import Preprocess, to_uint8
-from datasets.video import VideoError, write_video
+from h2r.datasets.format import DatasetFormatError
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.transforms import Preprocess, to_uint8
+from h2r.datasets.video import VideoError, write_video
 
 
 def frames(n, h=48, w=64, seed=0):
@@ -46,7 +45,7 @@ def test_bad_human_inputs_name_the_file(tmp_path):
 
 
 def test_demo_dataset_gives_train_split_and_random_frames(tiny_demos):
-    from datasets.human_demos import read_manifest
+    from h2r.datasets.human_demos import read_manifest
 
     m = read_manifest(tiny_demos)
     names = [s.name for s in open_sequences(tiny_demos)]

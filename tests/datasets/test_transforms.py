@@ -2,8 +2,7 @@
 
 import numpy as np
 import pytest
-
-from datasets.transforms import MEDIAN_FRAMES, MEDIAN_MIN_FRAMES, Silhouette, median_background
+from h2r.datasets.transforms import MEDIAN_FRAMES, MEDIAN_MIN_FRAMES, Silhouette, median_background
 
 
 def moving_square(n: int, size: int = 24):

@@ -2,8 +2,7 @@
 
 import numpy as np
 import pytest
-
-from datasets.video import VideoError, read_video, video_info, write_video
+from h2r.datasets.video import VideoError, read_video, video_info, write_video
 
 
 def _frames(n=12, h=48, w=64):

@@ -1,9 +1,8 @@
 """The image metrics of the artifact report, on images whose answer is known."""
 
 import numpy as np
-
-from datasets.transforms import Preprocess, silhouette, to_uint8
-from evaluation import images as im
+from h2r.datasets.transforms import Preprocess, silhouette, to_uint8
+from h2r.evaluation import images as im
 
 
 def _scene(seed=0, n=3):

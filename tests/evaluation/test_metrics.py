@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-
-from evaluation import metrics
-from robot.joint_space import JointSpace, within_limits
-from robot.ur_ik import tcp_position
+from h2r.evaluation import metrics
+from h2r.robot.joint_space import JointSpace, within_limits
+from h2r.robot.ur_ik import tcp_position
 
 BASE = np.eye(4)
 BASE[2, 3] = 0.72
@@ -62,8 +61,8 @@ def test_trajectory_metrics_use_the_reports_names():
 
 
 def test_the_miss_splits_along_and_across_the_cameras_ray_through_the_hand():
-    from sim.camera import Camera
-    from sim.config import RenderConfig
+    from h2r.sim.camera import Camera
+    from h2r.sim.config import RenderConfig
 
     cam = Camera.from_config(RenderConfig().camera, 64)
     hand = np.array([[0.7, 0.0, 0.8], [0.6, 0.2, 0.9]])

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from h2r.datasets.sequences import open_sequences
+from h2r.datasets.video import write_video
+from h2r.evaluation.judge import Judge, train_judge
 
 import evaluate
-from datasets.sequences import open_sequences
-from datasets.video import write_video
-from evaluation.judge import Judge, train_judge
 
 CHROMIUM, DRIVER = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver")
 
@@ -162,9 +162,9 @@ def test_a_silhouette_model_is_reported_against_each_demos_median_scene(
     """--background median: the silhouette J_E reads each demo against the median of its own frames, as
     `convert.py --background median` does; the report says so. A model whose J_E reads frames is scored as it is,
     with a note; with no silhouette model, or demos too short for a median, nothing is written."""
-    from conversion.inference import Translator
-    from datasets.transforms import MEDIAN_MIN_FRAMES, median_background
-    from evaluation.artifacts import load_demos
+    from h2r.conversion.inference import Translator
+    from h2r.datasets.transforms import MEDIAN_MIN_FRAMES, median_background
+    from h2r.evaluation.artifacts import load_demos
 
     demos, _ = load_demos(tiny_demos, "test")
     assert all(len(d.frames) >= MEDIAN_MIN_FRAMES for d in demos)
@@ -233,10 +233,11 @@ def test_judge_round_trip(tiny_dataset, judge_path):
 def test_a_workspace_crop_model_trains_converts_and_is_reported(tmp_path, tiny_dataset, tiny_demos, judge_path):
     """data.workspace_crop: J_D and the joint run cut the same box, the checkpoint records it, conversion cuts it
     again, and the report puts its images back into full frames; a J_D of the other view is refused."""
-    from conversion.inference import Translator
+    from h2r.conversion.inference import Translator
+    from h2r.translation import checkpoint as ckpt_io
+    from h2r.translation.trainer import Trainer
+
     from tests.conftest import tiny_train_config
-    from translation import checkpoint as ckpt_io
-    from translation.trainer import Trainer
 
     crop = {"data": {"robot": str(tiny_dataset), "human": str(tiny_demos), "load_size": 32, "crop_size": 32,
                      "workspace_crop": True}}
@@ -264,13 +265,13 @@ def test_reader_options_train_and_round_trip(tmp_path, tiny_dataset, tiny_demos)
     """The reader R's options (bench/joint_ceiling.py) on tiny data: workspace box, silhouettes against the empty
     scene, shape augmentation, the TCP-space loss and DANN against person frames; the box and background survive a
     save and load, and the loaded judge reads what the trained one reads."""
-    from datasets.format import dataset_scene
-    from datasets.robot_frames import RobotFrames
-    from datasets.transforms import Silhouette
-    from robot.joint_space import JointSpace
-    from robot.kinematics_torch import TcpKinematics
-    from sim.camera import workspace_crop
-    from sim.stage import RobotStage
+    from h2r.datasets.format import dataset_scene
+    from h2r.datasets.robot_frames import RobotFrames
+    from h2r.datasets.transforms import Silhouette
+    from h2r.robot.joint_space import JointSpace
+    from h2r.robot.kinematics_torch import TcpKinematics
+    from h2r.sim.camera import workspace_crop
+    from h2r.sim.stage import RobotStage
 
     scene, _ = dataset_scene(tiny_dataset)
     with RobotStage(scene) as stage:

@@ -4,10 +4,9 @@ import json
 
 import numpy as np
 import pytest
-
-from datasets import camera_file as calibration
-from datasets.camera_file import CalibrationError
-from datasets.human_demos import load_truth, read_manifest
+from h2r.datasets import camera_file as calibration
+from h2r.datasets.camera_file import CalibrationError
+from h2r.datasets.human_demos import load_truth, read_manifest
 
 
 def test_the_manifest_camera_is_the_one_the_frames_were_rendered_with(tiny_demos):

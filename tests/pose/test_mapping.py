@@ -2,17 +2,16 @@
 
 import numpy as np
 import pytest
-
-from conversion.pose_route import PoseRoute
-from datasets import camera_file as calibration
-from datasets.human_demos import load_truth, read_manifest
-from datasets.sequences import open_sequences
-from pose.estimators import EstimatorError, Landmarks, SyntheticEstimator, _depth_above_stand, _mp_keypoints
-from pose.mapping import CycleAEMapping, fill_missing, retarget
-from pose_mapping.pairs import human_features
-from robot.ur_ik import tcp_position
-from sim.skeleton import KEYPOINTS
-from sim.stage import RobotStage
+from h2r.conversion.pose_route import PoseRoute
+from h2r.datasets import camera_file as calibration
+from h2r.datasets.human_demos import load_truth, read_manifest
+from h2r.datasets.sequences import open_sequences
+from h2r.pose.estimators import EstimatorError, Landmarks, SyntheticEstimator, _depth_above_stand, _mp_keypoints
+from h2r.pose.mapping import CycleAEMapping, fill_missing, retarget
+from h2r.pose_mapping.pairs import human_features
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.skeleton import KEYPOINTS
+from h2r.sim.stage import RobotStage
 
 
 @pytest.fixture(scope="module")
@@ -23,9 +22,10 @@ def demo(tiny_demos):
 
 @pytest.fixture(scope="module")
 def stage(tiny_demos):
-    import typed_config
-    from datasets import format as fmt
-    from sim.config import RenderConfig
+    from h2r.datasets import format as fmt
+    from h2r.sim.config import RenderConfig
+
+    from h2r import typed_config
 
     cfg = typed_config.from_dict(RenderConfig, fmt.read_json(tiny_demos / fmt.MANIFEST, "m")["config"])
     with RobotStage(cfg) as s:
@@ -140,9 +140,9 @@ def test_the_route_gives_radians_and_its_flags(tiny_estimator, tiny_demos, stage
 def test_the_body_mapping_keeps_the_motions_shape_inside_the_workspace(tiny_demos):
     """The demonstrator's own keypoints through the body mapping: the hand's path, offset but not turned or
     scaled (it fits), inside the task workspace, its lowest reach on the grasp height over the table."""
-    from datasets.format import dataset_scene
-    from datasets.human_demos import load_truth, read_manifest
-    from pose.mapping import body_targets, task_workspace
+    from h2r.datasets.format import dataset_scene
+    from h2r.datasets.human_demos import load_truth, read_manifest
+    from h2r.pose.mapping import body_targets, task_workspace
 
     cfg = dataset_scene(tiny_demos)[0]
     lo, hi = task_workspace(cfg.scene, cfg.motion)

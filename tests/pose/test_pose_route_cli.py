@@ -4,12 +4,12 @@ import json
 
 import numpy as np
 import pytest
+from h2r.datasets.video import read_video, write_video
+from h2r.robot.assets import robot_spec
+from h2r.sim.config import RenderConfig
+from h2r.sim.stage import RobotStage
 
 import convert
-from datasets.video import read_video, write_video
-from robot.assets import robot_spec
-from sim.config import RenderConfig
-from sim.stage import RobotStage
 
 JOINTS = list(robot_spec("ur10").joint_names)
 
@@ -41,7 +41,7 @@ def test_a_demos_dataset_becomes_trajectories_with_the_synthetic_estimator(tiny_
 
 def test_mediapipe_on_a_demo_video_with_a_camera_file(tiny_demos, tmp_path):
     """The pretrained BlazePose (weights from the mediapipe wheel) on a rendered demo, as a user's video."""
-    from datasets.sequences import open_sequences
+    from h2r.datasets.sequences import open_sequences
 
     seq = open_sequences(tiny_demos, split="test", random_frames=False)[0]
     video = tmp_path / "pick.mp4"

@@ -1,8 +1,7 @@
 import pytest
 import torch
-
-from pose_mapping.models import CycleAutoencoder, Direct, ReDa, l1
-from translation.mlp import StackedMLP, tapered_sizes, with_halfway_layers
+from h2r.pose_mapping.models import CycleAutoencoder, Direct, ReDa, l1
+from h2r.translation.mlp import StackedMLP, tapered_sizes, with_halfway_layers
 
 
 def test_paper_layer_sizes():

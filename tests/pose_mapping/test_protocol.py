@@ -4,12 +4,11 @@ import json
 
 import numpy as np
 import pytest
-
-from datasets.format import DatasetFormatError
-from pose_mapping.pairs import PairedPoses, human_features, load_pairs, robot_angles, robot_features, save_pairs
-from pose_mapping.protocol import ProtocolError, TrainSettings, convergence_epoch, splits, train_batched
-from pose_mapping.tables import tables_markdown
-from render.pose_pairs import make_paired_dataset
+from h2r.datasets.format import DatasetFormatError
+from h2r.pose_mapping.pairs import PairedPoses, human_features, load_pairs, robot_angles, robot_features, save_pairs
+from h2r.pose_mapping.protocol import ProtocolError, TrainSettings, convergence_epoch, splits, train_batched
+from h2r.pose_mapping.tables import tables_markdown
+from h2r.render.pose_pairs import make_paired_dataset
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +63,8 @@ def test_convergence_epoch():
 
 
 def test_tables_have_the_papers_layout(pairs):
-    from pose_mapping.protocol import run_protocol
-    from pose_mapping.tables import results_json
+    from h2r.pose_mapping.protocol import run_protocol
+    from h2r.pose_mapping.tables import results_json
 
     results = run_protocol(pairs, repeats=2, settings=TrainSettings(epochs=2), fractions=(0.1, 0.3),
                            progress=False)
@@ -120,7 +119,7 @@ def test_cli_writes_tables_and_plots(tmp_path, capsys):
 
 
 def test_human_features_from_demo_keypoints(tiny_demos):
-    from datasets.human_demos import load_truth
+    from h2r.datasets.human_demos import load_truth
 
     truth = load_truth(tiny_demos, "demo_00000")
     feats, reach = human_features(truth["keypoints_3d"])
@@ -128,7 +127,7 @@ def test_human_features_from_demo_keypoints(tiny_demos):
 
 
 def test_results_do_not_depend_on_the_number_of_workers(pairs):
-    from pose_mapping.protocol import run_protocol
+    from h2r.pose_mapping.protocol import run_protocol
 
     kw = dict(repeats=2, settings=TrainSettings(epochs=2), fractions=(0.2,), methods=("cycleae", "direct"),
               progress=False)
@@ -142,10 +141,11 @@ def test_results_do_not_depend_on_the_number_of_workers(pairs):
 
 def test_cli_saves_a_model_for_the_pose_route(tmp_path, pairs, capsys):
     """`--save-model` writes the CycleAutoencoder the pose route loads (--mapping cycleae --checkpoint)."""
+    from h2r.pose.mapping import CycleAEMapping
+    from h2r.pose_mapping.pairs import save_pairs
+    from h2r.translation.checkpoint import CheckpointError
+
     from evaluate import main
-    from pose.mapping import CycleAEMapping
-    from pose_mapping.pairs import save_pairs
-    from translation.checkpoint import CheckpointError
 
     save_pairs(tmp_path / "p.npz", pairs)
     assert main(["cycleae", "--out", str(tmp_path / "r"), "--repeats", "1", "--epochs", "2", "--data",

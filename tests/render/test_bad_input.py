@@ -1,12 +1,12 @@
 import json
 
 import pytest
+from h2r.datasets import format as fmt
+from h2r.render.__main__ import main
+from h2r.render.motion import UnsatisfiableMotionError
+from h2r.render.robot_dataset import render_dataset
+from h2r.robot.assets import RobotAssetError
 
-from datasets import format as fmt
-from render.__main__ import main
-from render.motion import UnsatisfiableMotionError
-from render.robot_dataset import render_dataset
-from robot.assets import RobotAssetError
 from tests.conftest import tiny_config
 
 

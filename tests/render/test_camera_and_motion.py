@@ -1,15 +1,15 @@
 from pathlib import Path
 
 import numpy as np
+from h2r.datasets import format as fmt
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.render.robot_dataset import episode_settings
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
+from h2r.sim.robot_scene import RobotScene
+from h2r.typed_config import load
 
-from datasets import format as fmt
-from datasets.robot_frames import RobotFrames
-from render.robot_dataset import episode_settings
-from sim.camera import Camera
-from sim.config import RenderConfig
-from sim.robot_scene import RobotScene
 from tests.conftest import tiny_config
-from typed_config import load
 
 
 def test_recorded_camera_projects_the_flange_onto_the_robot_mask(tiny_dataset):
@@ -60,9 +60,9 @@ def test_randomisation_changes_episodes_only_when_enabled():
 def test_workspace_motion_keeps_the_tcp_over_the_table_pointing_down():
     """motion.space 'workspace': every frame (waypoints and the joint-space segments between them) in limits and
     collision-free, the TCP near the workspace box, the tool axis within the tilt of straight down."""
-    from render.motion import random_trajectory
-    from robot.kinematics import forward_kinematics
-    from robot.ur_ik import tcp_position
+    from h2r.render.motion import random_trajectory
+    from h2r.robot.kinematics import forward_kinematics
+    from h2r.robot.ur_ik import tcp_position
 
     cfg = tiny_config()
     cfg.motion.space = "workspace"

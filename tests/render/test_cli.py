@@ -4,13 +4,14 @@ import subprocess
 import sys
 from pathlib import Path
 
-from datasets.robot_frames import RobotFrames
+from h2r.datasets.robot_frames import RobotFrames
 
 
 def _run(*args):
-    # From another working directory on purpose: the UR10 must be found wherever the package is installed.
-    return subprocess.run([sys.executable, "-m", "render", *args], cwd=Path.home(), capture_output=True, text=True,
-                          timeout=300)
+    # From another working directory on purpose: the UR10 must be found wherever the package is installed (from
+    # outside the checkout the package is h2r.render).
+    return subprocess.run([sys.executable, "-m", "h2r.render", *args], cwd=Path.home(), capture_output=True,
+                          text=True, timeout=300)
 
 
 def test_render_robot_command_writes_a_readable_dataset(tmp_path):

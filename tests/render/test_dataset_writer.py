@@ -4,9 +4,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from h2r.datasets import format as fmt
+from h2r.render.robot_dataset import merge, render_dataset
 
-from datasets import format as fmt
-from render.robot_dataset import merge, render_dataset
 from tests.conftest import tiny_config
 
 

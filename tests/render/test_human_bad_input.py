@@ -1,9 +1,9 @@
 """Settings that cannot give demonstrations fail first, with the reason, and write nothing."""
 
 import pytest
+from h2r.render.__main__ import main
+from h2r.render.human_demos import DemoConfigError, render_human_demos
 
-from render.__main__ import main
-from render.human_demos import DemoConfigError, render_human_demos
 from tests.conftest import tiny_human_config
 
 
@@ -37,8 +37,8 @@ def test_goal_out_of_the_persons_reach(tmp_path):
 def test_goal_out_of_the_robots_reach(tmp_path):
     # A pan range of +-0.3 rad cannot point the arm at the corners of the table.
     limits = [[-0.3, 0.3], [-2.6, 0.0], [-2.6, 2.6], [-3.14159, 3.14159], [-3.14159, 3.14159], [-3.14159, 3.14159]]
-    from sim.config import RenderConfig
-    from typed_config import from_dict
+    from h2r.sim.config import RenderConfig
+    from h2r.typed_config import from_dict
 
     cfg = from_dict(RenderConfig, {"size": 64, "robot": {"joint_limits": limits}})
     with pytest.raises(DemoConfigError, match="out of reach of the ur10: no IK solution within the joint limits"):
@@ -47,8 +47,8 @@ def test_goal_out_of_the_robots_reach(tmp_path):
 
 
 def test_camera_that_misses_the_table(tmp_path):
-    from sim.config import RenderConfig
-    from typed_config import from_dict
+    from h2r.sim.config import RenderConfig
+    from h2r.typed_config import from_dict
 
     cfg = from_dict(RenderConfig, {"size": 64, "camera": {"target": [3.0, -4.0, 1.9]}})
     with pytest.raises(DemoConfigError, match="does not see the table: block location .* outside the image"):

@@ -4,13 +4,13 @@ import filecmp
 
 import numpy as np
 import pytest
+from h2r.datasets import format as fmt
+from h2r.datasets.human_demos import HumanDemos, load_truth, read_manifest, sequence_dir
+from h2r.render.human_demos import PHASES, render_human_demos
+from h2r.robot.ur_ik import tcp_position
+from h2r.sim.robot_scene import RobotScene
+from h2r.sim.skeleton import KEYPOINTS
 
-from datasets import format as fmt
-from datasets.human_demos import HumanDemos, load_truth, read_manifest, sequence_dir
-from render.human_demos import PHASES, render_human_demos
-from robot.ur_ik import tcp_position
-from sim.robot_scene import RobotScene
-from sim.skeleton import KEYPOINTS
 from tests.conftest import tiny_human_config
 
 
@@ -114,8 +114,8 @@ def test_reader_keeps_ground_truth_out_of_training(tiny_demos):
 
 
 def test_split_is_by_demo(tiny_demos):
-    from render.human_demos import split_of
-    from sim.config import RenderConfig
+    from h2r.render.human_demos import split_of
+    from h2r.sim.config import RenderConfig
 
     manifest = read_manifest(tiny_demos)  # the tiny set holds out every second demo
     assert manifest["splits"] == {"train": ["demo_00000"], "test": ["demo_00001"]}

@@ -1,9 +1,9 @@
 import numpy as np
 import pybullet as p
+from h2r.sim.camera import Camera
+from h2r.sim.robot_scene import RobotScene
+from h2r.sim.scene import Light
 
-from sim.camera import Camera
-from sim.robot_scene import RobotScene
-from sim.scene import Light
 from tests.conftest import tiny_config
 
 
@@ -29,7 +29,7 @@ def test_mask_covers_the_robot_and_nothing_else():
 
 
 def test_written_masks_round_trip_and_match_the_robot(tiny_dataset):
-    from datasets import format as fmt
+    from h2r.datasets import format as fmt
 
     with np.load(tiny_dataset / "shards" / "shard_00000" / fmt.MASKS) as z:
         masks = fmt.unpack_masks(z)

@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
-
-from datasets.robot_frames import RobotFrames
-from robot.joint_space import JointSpace
-from sim.config import RenderConfig
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.robot.joint_space import JointSpace
+from h2r.sim.config import RenderConfig
 
 
 def test_round_trip_and_limits_map_to_unit_interval():

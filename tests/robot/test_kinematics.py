@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
+from h2r.datasets.robot_frames import RobotFrames
+from h2r.robot.kinematics import forward_kinematics, pose_matrix
+from h2r.sim.robot_scene import RobotScene
 
-from datasets.robot_frames import RobotFrames
-from robot.kinematics import forward_kinematics, pose_matrix
-from sim.robot_scene import RobotScene
 from tests.conftest import tiny_config
 
 
@@ -29,7 +29,7 @@ def test_pybullet_flange_matches_published_dh_to_1mm(scene):
 
 def test_dh_detects_a_wrong_link_length(scene):
     """The check above can fail: a UR10 with a 1 cm longer upper arm is caught."""
-    from robot.kinematics import UR10_DH, DHParams
+    from h2r.robot.kinematics import UR10_DH, DHParams
 
     longer = DHParams(UR10_DH.d, (0.0, -0.622, -0.5723, 0.0, 0.0, 0.0), UR10_DH.alpha)
     q = np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.1])
@@ -51,11 +51,10 @@ def test_torch_tcp_kinematics_matches_numpy_and_has_gradients():
     """The differentiable FK (robot.kinematics_torch) puts the TCP where robot.ur_ik.tcp_position does, for a
     placed base, and its gradient matches a finite difference."""
     import torch
-
-    from robot.joint_space import JointSpace
-    from robot.kinematics import pose_matrix
-    from robot.kinematics_torch import TcpKinematics
-    from robot.ur_ik import tcp_position
+    from h2r.robot.joint_space import JointSpace
+    from h2r.robot.kinematics import pose_matrix
+    from h2r.robot.kinematics_torch import TcpKinematics
+    from h2r.robot.ur_ik import tcp_position
 
     space = JointSpace.from_limits([f"j{i}" for i in range(6)], [(-2 * np.pi, 2 * np.pi)] * 6)
     base = pose_matrix([0.1, -0.2, 0.7], [0, 0, np.sin(0.3), np.cos(0.3)])

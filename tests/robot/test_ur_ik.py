@@ -1,12 +1,11 @@
 """Closed-form UR10 inverse kinematics against the DH forward kinematics, and continuity along a path."""
 
 import numpy as np
-
-from robot.assets import ROBOTS
-from robot.joint_space import JointSpace
-from robot.kinematics import dh_chain, forward_kinematics
-from robot.ur_ik import UR_HOME, follow_path, ik_flange, tcp_position
-from sim.config import RenderConfig
+from h2r.robot.assets import ROBOTS
+from h2r.robot.joint_space import JointSpace
+from h2r.robot.kinematics import dh_chain, forward_kinematics
+from h2r.robot.ur_ik import UR_HOME, follow_path, ik_flange, tcp_position
+from h2r.sim.config import RenderConfig
 
 
 def test_every_solution_reaches_the_pose_and_the_original_is_among_them():

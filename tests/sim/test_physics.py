@@ -6,13 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 import pytest
-
-from conversion.gripper import from_phases
-from datasets.format import dataset_scene
-from datasets.human_demos import load_truth, read_manifest
-from robot.ur_ik import follow_path, tcp_position
-from sim.physics import PhysicsReplay
-from sim.stage import RobotStage
+from h2r.conversion.gripper import from_phases
+from h2r.datasets.format import dataset_scene
+from h2r.datasets.human_demos import load_truth, read_manifest
+from h2r.robot.ur_ik import follow_path, tcp_position
+from h2r.sim.physics import PhysicsReplay
+from h2r.sim.stage import RobotStage
 
 
 @pytest.fixture(scope="module")

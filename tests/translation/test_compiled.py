@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import pytest
 import torch
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation import compiled
+from h2r.translation.trainer import Trainer
 
 from tests.conftest import tiny_train_config
-from translation import checkpoint as ckpt_io
-from translation import compiled
-from translation.trainer import Trainer
 
 # The device's fast step: bf16 where it is native. Where bf16 is emulated (an AVX2-only CPU, or this machine under
 # ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2) it is the compiled fp32 step: there inductor's bf16 code gave NaN

@@ -21,8 +21,8 @@ def _worker(rank: int, world: int, port: int, robot: str, human: str, decoder: s
     os.environ.update(RANK=str(rank), WORLD_SIZE=str(world), LOCAL_RANK=str(rank), MASTER_ADDR="127.0.0.1",
                       MASTER_PORT=str(port), H2R_CACHE=os.environ.get("H2R_CACHE", ""))
     torch.set_num_threads(1)
-    from translation import distributed
-    from translation.trainer import Trainer
+    from h2r.translation import distributed
+    from h2r.translation.trainer import Trainer
 
     cfg = tiny_train_config(robot, human, "joint", model={"joint_decoder": decoder},
                             optim={"steps": 3, "decay_steps": 1})

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 import torch
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation.trainer import Trainer
 
 from bench.joint_reader import check_reader_only, train_reader
 from tests.conftest import tiny_train_config
-from translation import checkpoint as ckpt_io
-from translation.trainer import Trainer
 
 LABELS_ONLY = {"lambda_real": 0.0, "lambda_seq": 0.0, "lambda_joint_cycle": 0.0, "diff_into": "generator",
                "lambda_robot_label": 1.0, "robot_label_batch": 3}

@@ -2,9 +2,8 @@
 
 import pytest
 import torch
-
-from translation import losses as L
-from translation.image_pool import ImagePool
+from h2r.translation import losses as L
+from h2r.translation.image_pool import ImagePool
 
 
 def test_gan_losses_known_values():
@@ -82,7 +81,7 @@ def test_image_pool_mixes_old_images_and_resumes_exactly():
 def test_diff_arm_weight_counts_the_arm_more():
     """loss.diff_arm_weight: a difference where the arm is (out of the empty scene) costs 1 + weight times one in
     the scene; weight 0 is the plain mean square."""
-    from translation import losses as L
+    from h2r.translation import losses as L
 
     bg = torch.zeros(1, 3, 4, 4)
     a, b = bg.clone(), bg.clone()

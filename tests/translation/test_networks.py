@@ -2,10 +2,9 @@
 
 import pytest
 import torch
-
-from translation.discriminator import PatchDiscriminator, receptive_field
-from translation.generator import ResnetGenerator
-from translation.joint_branch import JointDecoder, JointEncoder, levels
+from h2r.translation.discriminator import PatchDiscriminator, receptive_field
+from h2r.translation.generator import ResnetGenerator
+from h2r.translation.joint_branch import JointDecoder, JointEncoder, levels
 
 
 def count(net):

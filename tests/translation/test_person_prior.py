@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-
-from sim.camera import Camera
-from sim.config import RenderConfig
-from translation.person_prior import PersonPrior, StickPerson, body_height, lean_in, static_body, twist_in
+from h2r.sim.camera import Camera
+from h2r.sim.config import RenderConfig
+from h2r.translation.person_prior import PersonPrior, StickPerson, body_height, lean_in, static_body, twist_in
 
 
 @pytest.fixture(scope="module")
@@ -126,8 +125,7 @@ def test_the_prior_knows_nothing_of_the_demonstrator_it_is_scored_on():
     import ast
     from pathlib import Path
 
-    import translation.person_prior as prior
-
+    import h2r.translation.person_prior as prior
     tree = ast.parse(Path(prior.__file__).read_text())
     names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     names |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from h2r.translation import checkpoint as ckpt_io
 
-import checkpoints as envelope
-import typed_config
+from h2r import checkpoints as envelope
+from h2r import typed_config
 from tests.conftest import tiny_train_config
-from translation import checkpoint as ckpt_io
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -61,14 +61,14 @@ def test_bad_config_is_a_clear_error(tmp_path, tiny_dataset, override, message):
 
 
 def test_missing_human_folder(tmp_path, tiny_dataset):
-    from translation.train_data import DataError, TrainingData
+    from h2r.translation.train_data import DataError, TrainingData
 
     with pytest.raises(DataError, match="data.human: .*nothing"):
         TrainingData(tiny_train_config(tiny_dataset, tmp_path / "missing", "cyclegan"))
 
 
 def test_joint_count_mismatch_and_corrupt_checkpoints(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     ckpt = ckpt_io.load(tiny_decoder)
     ckpt["joints"]["names"] = ckpt["joints"]["names"][:5]
@@ -99,7 +99,7 @@ def test_loading_never_executes_code(tmp_path):
 
 
 def test_a_run_that_dies_keeps_its_last_good_checkpoint(tmp_path, tiny_dataset):
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     t = Trainer(tiny_train_config(tiny_dataset, mode="joint_decoder", log={"checkpoint_every": 2}), tmp_path / "r")
 
@@ -116,8 +116,7 @@ def test_a_run_that_dies_keeps_its_last_good_checkpoint(tmp_path, tiny_dataset):
 
 def test_plain_cyclegan_on_image_folders(tmp_path, tiny_dataset):
     import cv2
-
-    from translation.trainer import Trainer
+    from h2r.translation.trainer import Trainer
 
     rng = np.random.default_rng(0)
     for name in ("trainA", "trainB"):
@@ -131,7 +130,7 @@ def test_plain_cyclegan_on_image_folders(tmp_path, tiny_dataset):
     path = Trainer(cfg, tmp_path / "run").run()
     assert ckpt_io.load(path)["step"] == 2
     (tmp_path / "trainA" / "notes.txt").write_text("x")
-    from translation.train_data import DataError
+    from h2r.translation.train_data import DataError
 
     with pytest.raises((DataError, ValueError), match="notes.txt"):
         Trainer(cfg, tmp_path / "run2")

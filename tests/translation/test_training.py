@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from h2r.translation import checkpoint as ckpt_io
+from h2r.translation.trainer import Trainer
 
-import checkpoints as envelope
+from h2r import checkpoints as envelope
 from tests.conftest import tiny_train_config
-from translation import checkpoint as ckpt_io
-from translation.trainer import Trainer
 
 
 def joint_config(robot, human, decoder, **sections):
@@ -95,7 +95,7 @@ def test_bf16_and_channels_last_train_with_fp32_weights(tmp_path, tiny_dataset, 
 
 
 def test_batches_are_a_function_of_seed_rank_and_step(tiny_dataset, tiny_demos):
-    from translation.train_data import TrainingData
+    from h2r.translation.train_data import TrainingData
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "cyclegan")
     a, b, other_rank = TrainingData(cfg), TrainingData(cfg), TrainingData(cfg, rank=1)
@@ -107,7 +107,7 @@ def test_batches_are_a_function_of_seed_rank_and_step(tiny_dataset, tiny_demos):
 
 
 def test_joint_decoder_holds_out_whole_episodes(tiny_dataset):
-    from translation.train_data import TrainingData
+    from h2r.translation.train_data import TrainingData
 
     data = TrainingData(tiny_train_config(tiny_dataset, mode="joint_decoder"))
     episode = data.robot.labels["episode"]
@@ -117,7 +117,7 @@ def test_joint_decoder_holds_out_whole_episodes(tiny_dataset):
 
 
 def test_robot_frames_load_masks_only_when_asked(tiny_dataset):
-    from datasets.robot_frames import RobotFrames
+    from h2r.datasets.robot_frames import RobotFrames
 
     assert not RobotFrames(tiny_dataset, load_masks=False).load_masks
     with pytest.raises(ValueError, match="masks were not loaded"):
@@ -129,7 +129,7 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
     """loss.robot_label_person: that share of J_E's labelled robot silhouettes shows the person's static body (from
     the unlabelled human videos) with an arm drawn to the robot's TCP; the same step draws the same batch; 0 leaves
     the batch as it was; a share outside [0, 1] or a J_E that reads frames is refused."""
-    from translation.train_data import DataError, TrainingData
+    from h2r.translation.train_data import DataError, TrainingData
 
     def data(**loss) -> TrainingData:
         cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={
@@ -168,7 +168,7 @@ def test_robot_label_person_lays_the_persons_body_and_an_arm_into_the_labelled_f
                        ({"robot_label_person": 0.5, "lambda_robot_label": 0.0}, "need")):
         with pytest.raises(DataError, match=match):
             data(**bad)
-    from typed_config import ConfigError
+    from h2r.typed_config import ConfigError
 
     with pytest.raises(ConfigError, match="robot_label_person_trunk: expected one of \\['upright', 'lean'\\]"):
         data(robot_label_person=0.5, robot_label_person_trunk="bent")
@@ -184,10 +184,9 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     and learns the robot frames' joints (J_E only: G and F take the same step as without the label); the checkpoint
     carries the empty scene, and conversion feeds J_E the silhouettes training fed it."""
     import numpy as np
-
-    from conversion.inference import Translator
-    from datasets.transforms import Silhouette
-    from translation.train_data import TrainingData
+    from h2r.conversion.inference import Translator
+    from h2r.datasets.transforms import Silhouette
+    from h2r.translation.train_data import TrainingData
 
     def one_step(name, **loss):
         cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", loss=loss, model={
@@ -220,7 +219,7 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     with torch.inference_mode():
         direct = model.nets["J_E"](x, fp32_head=True).numpy()
     np.testing.assert_allclose(model.infer(frames, images=False)["joints"], direct, atol=1e-5)
-    from datasets.transforms import to_uint8
+    from h2r.datasets.transforms import to_uint8
 
     assert np.array_equal(model.infer(frames)["J_E_input"], to_uint8(x))  # the silhouettes J_E read, as pictures
     with pytest.raises(ValueError, match="empty scene"):  # a frame of another camera's shape is refused, clearly
@@ -250,8 +249,8 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
         n = len(meta["raw_joints_norm"])
         assert meta["flag_counts"].get("scene_mismatch", 0) == (n if flagged else 0), name
     # --background median: each input's empty scene is the median of its own frames, written beside the trajectory.
-    from datasets.images import read_image
-    from datasets.transforms import MEDIAN_MIN_FRAMES, median_background
+    from h2r.datasets.images import read_image
+    from h2r.datasets.transforms import MEDIAN_MIN_FRAMES, median_background
 
     seq = data.human[0]
     clip = [seq.frame(t % len(seq)) for t in range(MEDIAN_MIN_FRAMES + 5)]
@@ -262,7 +261,7 @@ def test_silhouette_encoder_trains_on_robot_labels_and_converts_the_same(tmp_pat
     argv = ["--checkpoint", path, "--input", folder, "--out", tmp_path / "median", "--quiet", "--background",
             "median", "--precision", "fp32"]  # as `model` computes
     assert convert.main([str(a) for a in argv]) == 0
-    from datasets.video import read_video  # the side-by-side video shows what J_E read: one panel more
+    from h2r.datasets.video import read_video  # the side-by-side video shows what J_E read: one panel more
 
     sbs = next(iter(read_video(tmp_path / "median/clip/side_by_side.mp4")))
     h, w = clip[0].shape[:2]
@@ -305,9 +304,9 @@ def test_diff_into_generator_leaves_j_e_to_its_own_losses(tmp_path, tiny_dataset
 def test_grounded_generator_reads_j_and_draws_over_the_empty_scene(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
     """model.generator_condition: joints and model.generator_composite: G reads J(x) beside x, its output is the
     robot scene wherever it draws no coverage, the scene is kept in G's weights, and conversion loads and runs it."""
-    from conversion.inference import Translator
-    from datasets.transforms import to_uint8
-    from translation.generator import GroundedGenerator
+    from h2r.conversion.inference import Translator
+    from h2r.datasets.transforms import to_uint8
+    from h2r.translation.generator import GroundedGenerator
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint",
                             model={"joint_decoder": str(tiny_decoder), "generator_condition": "joints",
@@ -338,7 +337,7 @@ def test_grounded_generator_reads_j_and_draws_over_the_empty_scene(tmp_path, tin
 def test_robot_pair_draws_a_robot_frame_from_its_own_sketch(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
     """loss.lambda_robot_pair: G reads the batch's human frame with the robot frame's own sketch, and its output is
     scored against that robot frame, weighted where the arm is; it trains G and not J_E."""
-    from translation import losses as L
+    from h2r.translation import losses as L
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint",
                             model={"joint_decoder": str(tiny_decoder), "generator_condition": "sketch",
@@ -381,7 +380,7 @@ def test_the_renderer_stage_trains_g_alone_from_a_joint_run_and_keeps_its_trajec
     """model.renderer_of: a finished joint run's networks, then G alone on robot pairs; J_E, J_D, F and the
     discriminators stay the joint run's, and the checkpoint converts like any joint one. A joint run of another model,
     or a checkpoint of another kind, is refused by name."""
-    from conversion.inference import Translator
+    from h2r.conversion.inference import Translator
 
     model = {"joint_decoder": str(tiny_decoder), "generator_condition": "sketch", "generator_composite": True}
     losses = {"lambda_real": 0.0, "lambda_seq": 0.0, "diff_arm_weight": 4.0}
@@ -441,8 +440,8 @@ def test_the_renderer_stage_trained_alone_then_joined_is_the_stage_started_from_
     import sys
     from pathlib import Path
 
-    from conversion.inference import Translator
-    from translation.renderer_stage import join
+    from h2r.conversion.inference import Translator
+    from h2r.translation.renderer_stage import join
 
     model = {"joint_decoder": str(tiny_decoder), "generator_condition": "sketch", "generator_composite": True}
     losses = {"lambda_real": 0.0, "lambda_seq": 0.0, "diff_arm_weight": 4.0, "robot_pair_batch": 3}
@@ -516,10 +515,9 @@ def test_arm_sketch_lies_on_the_robot_and_conditions_g(tmp_path, tiny_dataset, t
     """model.generator_condition: sketch: the kinematic skeleton drawn at a robot frame's own joints lies on that
     frame's robot (its render mask), G reads it, and a converted checkpoint draws the same sketch."""
     import numpy as np
-
-    from conversion.inference import Translator
-    from datasets.robot_frames import RobotFrames
-    from datasets.transforms import to_uint8
+    from h2r.conversion.inference import Translator
+    from h2r.datasets.robot_frames import RobotFrames
+    from h2r.datasets.transforms import to_uint8
 
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint",
                             model={"joint_decoder": str(tiny_decoder), "generator_condition": "sketch"},
