@@ -201,17 +201,12 @@ NO_SPACE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
 
 def out_of_space(exc: BaseException | None) -> bool:
     """Whether `exc` (or an exception it was raised from) is a write refused for want of room."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        seen.add(id(exc))
-        if isinstance(exc, OSError) and exc.errno in NO_SPACE_ERRNOS:
-            return True
-        exc = exc.__cause__ or exc.__context__
-    return False
+    return _refused_write(exc) is not None
 
 
 def _refused_write(exc: BaseException | None) -> OSError | None:
-    """The OSError in `exc`'s chain that refused a write for want of room (out_of_space's), or None."""
+    """The OSError in `exc`'s chain (`exc` or one it was raised from) that refused a write for want of room, or
+    None."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         seen.add(id(exc))
