@@ -138,15 +138,18 @@ def _steps(source: str, judge_steps: int, pose_steps: int) -> int | None:
 
 
 def setup_seconds(now: float | None = None) -> float | None:
-    """How long the set-up took when it has just been done (the .venv stamp written in the last 15 minutes): from the
-    venv's creation to the stamp. None when it was done earlier (make demo then spends nothing on it)."""
+    """How long the set-up took when it has just been done (the .venv stamp written in the last 15 minutes, within
+    half an hour of the venv's creation): from the venv's creation to the stamp. None when it was done earlier (make
+    demo then spends nothing on it) or the stamp is an update's."""
     stamp, venv = ROOT / ".venv/.installed", ROOT / ".venv/pyvenv.cfg"
     if not (stamp.is_file() and venv.is_file()):
         return None
     now = time.time() if now is None else now
-    if now - stamp.stat().st_mtime > 900:
+    made, done = venv.stat().st_mtime, stamp.stat().st_mtime
+    # a stamp renewed long after the venv was made (pyproject.toml changed) is an update, not a fresh set-up
+    if now - done > 900 or done - made > 1800:
         return None
-    return max(0.0, stamp.stat().st_mtime - venv.stat().st_mtime)
+    return max(0.0, done - made)
 
 
 def estimate(net_ms: float, scalar_ms: float, bf16: bool, runs: Path, demos: Path, judge_steps: int,

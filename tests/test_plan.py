@@ -97,3 +97,21 @@ def test_compute_imports_nothing_above_it():
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
                 [node.module or ""] if isinstance(node, ast.ImportFrom) else []
             assert not {n.split(".")[0] for n in names} & above, f"{f.name} imports {names}"
+
+
+def test_the_set_up_counts_only_when_it_has_just_been_made(tmp_path, monkeypatch):
+    """The set-up's time is the venv's creation to its stamp when both are recent; an old venv whose stamp was
+    renewed (an update after pyproject.toml changed) or a stamp from long ago count nothing."""
+    import os
+
+    (tmp_path / ".venv").mkdir()
+    venv, stamp = tmp_path / ".venv/pyvenv.cfg", tmp_path / ".venv/.installed"
+    venv.write_text("")
+    stamp.write_text("")
+    monkeypatch.setattr(plan, "ROOT", tmp_path)
+    now = 1_000_000.0
+    for made, done, want in ((now - 200, now - 100, 100.0), (now - 86_400, now - 60, None), (now - 5000, now - 4000,
+                                                                                              None)):
+        os.utime(venv, (made, made))
+        os.utime(stamp, (done, done))
+        assert plan.setup_seconds(now) == want
