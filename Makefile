@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 DEMO_DIR ?= data/demo
 
-.PHONY: install demo demo-lane-joint demo-lane-pose test bench bench-joint bench-lerobot bench-replay pictures lint clean
+.PHONY: install demo demo-lane-joint demo-lane-pose test bench bench-joint bench-depth bench-lerobot bench-replay pictures lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -175,6 +175,32 @@ bench-joint: $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/judge/judge.pt
 		--row "no_person_prior=$(QJ) --loss.robot_label_person=0" \
 		--row "rgb_encoder=$(QJ) --model.encoder_input=rgb --loss.robot_label_person=0" \
 		--runs $(RUNS)/bench --out bench/results/joint_route.json
+
+# J_E reading depth (model.encoder_depth) against the same J_E without it, trained alone as make demo's joint run
+# trains it (bench/joint_reader.py) over BENCH_SEEDS seeds, on make demo's robot frames and demos rendered again with
+# their depth (the same frames: the same seeds and configs), scored on the test demos, the seed-1 demos and the other
+# person, rendered with depth too; the miss split along and across the camera's ray. Uses make demo's J_D.
+DEPTH_SETS = data/bench/depth
+READER_DEPTH = --data.robot=$(DEPTH_SETS)/robot --data.human=$(DEPTH_SETS)/human --demos $(DEPTH_SETS)/human \
+	--seed1 $(DEPTH_SETS)/seed1 --other $(DEPTH_SETS)/other_person
+$(DEPTH_SETS)/robot/dataset.json: | $(STAMP)
+	$(PY) -m render robot --out $(DEPTH_SETS)/robot --frames 1200 --size 128 --workers $(RENDER_WORKERS) --seed 0 \
+		--motion.space=workspace --motion.episode_frames=20 --depth=true --quiet
+$(DEPTH_SETS)/human/dataset.json: | $(STAMP)
+	$(PY) -m render human-demos --out $(DEPTH_SETS)/human --demos 20 --random-frames 500 --size 128 \
+		--workers $(RENDER_WORKERS) --seed 0 --depth=true --quiet
+	$(PY) -m render human-demos --out $(DEPTH_SETS)/seed1 --demos 10 --seed 1 --random-frames 0 --size 128 \
+		--workers $(RENDER_WORKERS) --depth=true --quiet
+	$(PY) -m render human-demos --out $(DEPTH_SETS)/other_person --demos 8 --seed 2 --random-frames 0 --size 128 \
+		--workers $(RENDER_WORKERS) --depth=true --quiet --human.height_range=[1.93,1.98] \
+		--human.shirt=[0.92,0.92,0.90] --human.trousers=[0.72,0.62,0.42]
+bench-depth: $(DEPTH_SETS)/robot/dataset.json $(DEPTH_SETS)/human/dataset.json \
+		$(RUNS)/quick_joint_decoder/checkpoints/final.pt
+	for s in $$(echo $(BENCH_SEEDS) | tr , ' '); do \
+		$(PY) bench/joint_reader.py --run $(RUNS)/bench/reader_depth_seed$$s --seed $$s $(READER_DEPTH) \
+			--model.encoder_depth=true || exit 1; \
+		$(PY) bench/joint_reader.py --run $(RUNS)/bench/reader_seed$$s --seed $$s $(READER_DEPTH) || exit 1; \
+	done
 
 # After make demo: its converted test demos as a LeRobot dataset, read back by LeRobot's own reader
 # (lerobot-dataset==0.4.4, installed in .venv beside the project) and compared frame by frame.

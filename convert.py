@@ -110,12 +110,13 @@ def parse(argv: list[str]) -> ConvertCommand:
                    "the table, no collision) and replay.mp4")
     p.add_argument("--block", help="with --replay --physics: the block's start X,Y (metres, robot frame) where the "
                    "trajectory's source demo has no ground truth (default: the trajectory's pick point)")
-    p.add_argument("--depth", help="pose route: depth frames aligned to the input video (a folder of 16-bit PNGs, "
-                   "or an .npy/.npz in metres; datasets/depth.py), lifting each keypoint with the depth at its "
-                   "pixel; a demos dataset's own depth/ is read by itself; 'none' ignores it")
+    p.add_argument("--depth", help="depth frames aligned to the input video (a folder of 16-bit PNGs, or an "
+                   ".npy/.npz in metres; datasets/depth.py): the pose route lifts each keypoint with the depth at "
+                   "its pixel; a joint route model trained with depth (model.encoder_depth) reads them beside each "
+                   "silhouette and needs them; a demos dataset's own depth/ is read by itself; 'none' ignores it")
     p.add_argument("--depth-scale", type=float, default=None,
-                   help="metres per unit of the depth PNGs (default: the camera file's depth_scale, else 0.001: "
-                   "millimetres, as RealSense and Azure Kinect save them)")
+                   help="metres per unit of the depth PNGs (default: the camera file's depth_scale on the pose "
+                   "route, else 0.001: millimetres, as RealSense and Azure Kinect save them)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--robot", help="the robot the trajectory is for (default: the checkpoint's)")
     p.add_argument("--background", help="joint route, a J_E that reads silhouettes: an image of your camera's empty "
@@ -159,8 +160,9 @@ def parse(argv: list[str]) -> ConvertCommand:
         spec = spec.resolved(opts.images_only, converting=args.input is not None)
     except RouteError as exc:
         p.error(str(exc))
-    if args.depth is not None and (spec.route != "pose" or args.input is None):
-        p.error("--depth lifts the pose route's keypoints: it goes with --route pose --input")
+    if args.depth is not None and (spec.route not in ("pose", "joint") or args.input is None):
+        p.error("--depth gives the depth frames of the --input video: the pose route lifts its keypoints with them, "
+                "the joint route's J_E reads them when it was trained with depth (model.encoder_depth)")
     if args.depth_scale is not None and not (np.isfinite(args.depth_scale) and args.depth_scale > 0):
         p.error(f"--depth-scale: expected metres per depth unit (above 0), found {args.depth_scale}")
     return ConvertCommand(spec, opts, args.out, args.input, args.replay, args.physics, block, args.split,

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from h2r.compute import precision
+from h2r.compute.cpu import has_avx512
 from h2r.datasets.format import write_text_atomic
 from h2r.translation.model_base import build_generator
 from h2r.translation.train_config import TrainConfig
@@ -83,6 +84,17 @@ REFERENCE = {
         "seconds": {"robot_frames": 11.4, "human_frames": 39.6, "joint_decoder": 141.3, "joint_run": 924.8,
                     "judge_frames": 30.9, "judge": 210.6, "pose_frames": 245.9, "pose_estimator": 581.2,
                     "pose_convert": 10.3, "renderer": 501.4, "join": 2.6, "joint_convert": 12.5, "report": 37.4},
+    },
+    # make demo from a fresh clone of 77706f8 on a CPU with AVX2 only (docs/results.md), its clock's stage times and
+    # its plan's calibrations (the same run; taken as make demo takes them, at its start: on that machine warm passes
+    # ran at 75-83 ms and 31-37 ms, a start 107-134 and 50: the references hold what make demo will measure).
+    "fp32, AVX2 CPU": {
+        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 107.4, "scalar_ms": 49.6,
+        "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
+                  "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
+        "seconds": {"robot_frames": 23.8, "human_frames": 84.1, "joint_decoder": 321.7, "joint_run": 2097.4,
+                    "judge_frames": 54.4, "judge": 438.9, "pose_frames": 497.2, "pose_estimator": 1191.5,
+                    "pose_convert": 26.1, "renderer": 1141.5, "join": 4.6, "joint_convert": 24.7, "report": 83.1},
     },
 }
 
@@ -152,11 +164,17 @@ def setup_seconds(now: float | None = None) -> float | None:
     return max(0.0, done - made)
 
 
-def estimate(net_ms: float, scalar_ms: float, bf16: bool, runs: Path, demos: Path, judge_steps: int,
+def reference_kind(bf16: bool) -> str:
+    """The REFERENCE nearest this CPU: bf16 where `auto` picks it; in fp32, a CPU without AVX-512 its own (its cores
+    are not an AVX-512 CPU's restricted to AVX2 kernels: the calibrations alone under-tell the difference)."""
+    return "bf16" if bf16 else ("fp32" if has_avx512() else "fp32, AVX2 CPU")
+
+
+def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
              pose_steps: int) -> dict:
     """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (start + the longer lane
-    + end), from the reference of this precision."""
-    ref = REFERENCE["bf16" if bf16 else "fp32"]
+    + end), from the reference of this CPU kind (`reference_kind`)."""
+    ref = REFERENCE[kind]
     stages = []
     for s in STAGES:
         done = Path(s.done.format(runs=runs, demos=demos)).exists()
@@ -191,7 +209,7 @@ def measured(runs: Path) -> dict[str, float]:
 def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int) -> dict:
     net_ms, prec, bf16 = calibrate_net()
     scalar_ms = calibrate_scalar()
-    est = estimate(net_ms, scalar_ms, bf16, runs, demos, judge_steps, pose_steps)
+    est = estimate(net_ms, scalar_ms, reference_kind(bf16), runs, demos, judge_steps, pose_steps)
     before = measured(runs)
     err = sys.stderr
     print(f"make demo on {compute.cpu_name()}, {compute.available_cores()} cores; {prec}", file=err)

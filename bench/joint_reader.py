@@ -137,9 +137,12 @@ def plot_test_demos(checkpoint: Path, out: Path, demos: Path = ROOT / "data/demo
     fig, axes = plt.subplots(len(shown), 3, figsize=(11, 2.2 * len(shown)), squeeze=False, sharex="row")
     for row, d in zip(axes, shown, strict=True):
         hand = d.truth["hand_position"]
-        reads = {"J_E(x)": d.frames} | ({"J_E(reference render)": d.reference} if d.reference is not None else {})
-        for label, frames in reads.items():
-            tcp = tcp_position(lower + model.infer(frames, images=False)["joints"] * (upper - lower), base, offset)
+        reads = {"J_E(x)": (d.frames, d.depth)}
+        if d.reference is not None and not model.reads_depth:  # the reference renders have no depth
+            reads["J_E(reference render)"] = (d.reference, None)
+        for label, (frames, depth) in reads.items():
+            z = model.infer(frames, images=False, depth=depth)["joints"]
+            tcp = tcp_position(lower + z * (upper - lower), base, offset)
             for k, ax in enumerate(row):
                 ax.plot(tcp[:, k], lw=1.2, alpha=0.8 if label == "J_E(x)" else 0.5, label=label)
         for k, ax in enumerate(row):
@@ -165,6 +168,10 @@ def main() -> None:
     p.add_argument("--run", type=Path, required=True)
     p.add_argument("--seed", type=int, default=0, help="the training seed (runtime.seed)")
     p.add_argument("--steps", type=int, help="optim.steps (default: the config's)")
+    p.add_argument("--demos", type=Path, default=ROOT / "data/demo/human",
+                   help="the demos dataset whose test split is scored (and plotted)")
+    p.add_argument("--seed1", type=Path, default=ROOT / SEED1, help="the second demo set (all its demos)")
+    p.add_argument("--other", type=Path, default=ROOT / OTHER, help="the other person's demo set")
     args, overrides = p.parse_known_args()
     extra = [f"--runtime.seed={args.seed}"] + ([f"--optim.steps={args.steps}"] if args.steps else [])
     cfg = typed_config.load(TrainConfig, args.config, [*extra, *overrides])
@@ -178,16 +185,18 @@ def main() -> None:
     check_reader_only(cfg)
     own = own_frames(cfg, path)
     people = {}
-    for name, demos in (("seed-1 demos", SEED1), ("other person", OTHER)):
-        rows = [r for r in score_joint.main([str(path)], second=ROOT / demos)["rows"] if r["row"] == str(path)]
+    for name, demos in (("seed-1 demos", args.seed1), ("other person", args.other)):
+        rows = [r for r in score_joint.main([str(path)], demos=args.demos, second=demos)["rows"]
+                if r["row"] == str(path)]
         people.setdefault("test demos", next(r for r in rows if r["set"] == "test"))
         people[name] = next(r for r in rows if r["set"] == "second set")
     print(f"\nJ_E trained alone ({args.run}; CPU: {cpu_name()}), TCP to hand, median cm (along / across the ray)\n")
     print("| frames | median | along the ray | across it |\n|---|---|---|---|")
     for name, r in {**{f"its own {k} frames": v for k, v in own.items()}, **people}.items():
         print(f"| {name} | {r['median_cm']:.1f} | {r['along_ray_cm']:.1f} | {r['across_ray_cm']:.1f} |")
-    print(f"trajectories: {plot_test_demos(path, args.run / 'test_demos.png')}")
+    print(f"trajectories: {plot_test_demos(path, args.run / 'test_demos.png', args.demos)}")
     write_json_atomic(args.run / "reader.json", {"cpu": cpu_name(), "config": str(args.config), "seed": args.seed,
+                                                 "demos": [str(args.demos), str(args.seed1), str(args.other)],
                                                  "steps": cfg.optim.steps, "overrides": overrides,
                                                  "train_s": seconds, "checkpoint": str(path), "own_frames": own,
                                                  "people": people})

@@ -80,7 +80,10 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                 for d in ds:
                     if background == "median":
                         model.use_background(median_background(iter(d.frames), len(d.frames), d.name))
-                    z.append(model.infer(d.reference if reference else d.frames, images=False)["joints"])
+                    if reference and model.reads_depth:
+                        raise SystemExit(f"{path}: its J_E reads depth, and the reference renders have none")
+                    z.append(model.infer(d.reference if reference else d.frames, images=False,
+                                         depth=None if reference else d.depth)["joints"])
                 readings[path, name] = np.concatenate(z)
         rows = [(p, [p]) for p in paths] + ([(f"ensemble of {len(paths)}", paths)] if ensemble else [])
         hands = {name: np.concatenate([d.truth["hand_position"] for d in ds]) for name, ds in sets.items()}

@@ -49,6 +49,12 @@ def native_bf16_cpu() -> bool:
     return onednn_bf16()
 
 
+def has_avx512() -> bool:
+    """Whether the CPU has AVX-512 (its `avx512f` flag), whatever oneDNN is told to use: a CPU with only AVX2 also
+    has narrower, often slower cores than one restricted to AVX2 kernels (docs/results.md)."""
+    return "avx512f" in _flags()
+
+
 def cpu_kind() -> str:
     """'AMX-BF16', 'AVX512-BF16, no AMX' or 'no bf16 units', from the CPU's flags; where the flags have bf16 but
     oneDNN does not use it (ONEDNN_MAX_CPU_ISA), the restriction is named."""

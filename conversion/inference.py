@@ -179,7 +179,7 @@ class Translator:
         if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
             raise ValueError(f"{where}: an empty scene is a uint8 RGB image [H, W, 3], found {image.dtype} "
                              f"{list(image.shape)}")
-        self.silhouette = Silhouette(image, self.silhouette.threshold)
+        self.silhouette = Silhouette(image, self.silhouette.threshold, self.silhouette.depth_range)
         self.empty_scene = where
 
     # -- inference ------------------------------------------------------------------------------------------
@@ -191,18 +191,32 @@ class Translator:
         """The precision inference runs in: `load(bf16=)`, by default bf16 where the device runs it natively."""
         return precision.autocast(self.precision)
 
-    def prepare(self, frames: Sequence[np.ndarray], silhouettes: bool = False) -> torch.Tensor:
-        """Frames as the networks saw them in training; `silhouettes`: as J_E saw them (its silhouettes)."""
+    @property
+    def reads_depth(self) -> bool:
+        """Whether J_E reads each frame's depth beside its silhouette (model.encoder_depth): `infer` needs `depth`."""
+        return self.silhouette is not None and self.silhouette.depth_range is not None
+
+    def prepare(self, frames: Sequence[np.ndarray], silhouettes: bool = False,
+                depth: Sequence[np.ndarray] | None = None) -> torch.Tensor:
+        """Frames as the networks saw them in training; `silhouettes`: as J_E saw them (its silhouettes, with the
+        frames' `depth` where it reads depth)."""
         if silhouettes:
-            frames = [self.silhouette(f, f"frame {i}") for i, f in enumerate(frames)]
+            if self.reads_depth and (depth is None or len(depth) != len(frames)):
+                raise ValueError(f"the J_E of {self.path} reads each frame's depth beside its silhouette "
+                                 f"(model.encoder_depth), found {'no' if depth is None else len(depth)} depth frames "
+                                 f"for {len(frames)}: give the video's depth (convert.py --depth, or a demo's depth/)")
+            frames = [self.silhouette(f, f"frame {i}", depth[i] if self.reads_depth else None)
+                      for i, f in enumerate(frames)]
         x = torch.stack([self.preprocess(f) for f in frames]).to(self.device)
         return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
 
     @torch.inference_mode()
-    def infer(self, frames: Sequence[np.ndarray], images: bool = True, joints: bool = True) -> dict[str, np.ndarray]:
+    def infer(self, frames: Sequence[np.ndarray], images: bool = True, joints: bool = True,
+              depth: Sequence[np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """`images`: G(x) (and J(x) when there is a joint branch; for a J_E that reads silhouettes, `J_E_input`,
         the silhouettes it read); `joints`: J_E(x), and for a J_E that reads silhouettes `foreground`, the share of
-        each frame's J_E input that stands out of the empty scene."""
+        each frame's J_E input that stands out of the empty scene. `depth`: the frames' depth (float [H, W] metres
+        each, aligned to them), for a J_E that reads it (`reads_depth`)."""
         x = self.prepare(frames)
         out: dict[str, np.ndarray] = {}
         conditioned = self.conditioned
@@ -210,8 +224,8 @@ class Translator:
             if (joints or (images and conditioned)) and self.has_joints:
                 x_enc = x
                 if self.silhouette is not None:
-                    x_enc = self.prepare(frames, silhouettes=True)
-                    out["foreground"] = (x_enc > 0).float().mean((1, 2, 3)).cpu().numpy()
+                    x_enc = self.prepare(frames, silhouettes=True, depth=depth)
+                    out["foreground"] = (x_enc[:, :1] > 0).float().mean((1, 2, 3)).cpu().numpy()
                 z = self.nets["J_E"](x_enc, fp32_head=True)
                 out["joints"] = z.float().cpu().numpy().astype(np.float64)
                 if images:

@@ -17,7 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from h2r.conversion.route import RouteOutput
-from h2r.datasets.depth import PNG_SCALE, depth_at, read_depth
+from h2r.datasets.depth import DepthError, depth_at
 from h2r.pose.estimators import Landmarks, load_estimator
 from h2r.pose.mapping import (
     CycleAEMapping,
@@ -146,8 +146,10 @@ class PoseRoute:
                         "the camera file does not place the camera"}
         n = len(lm)
         first = next(iter(seq.frames()))
-        scale = seq.depth_scale or self.calib.depth_scale or PNG_SCALE  # --depth-scale, the camera file's, mm
-        depth = read_depth(seq.depth_source, n, (first.shape[1], first.shape[0]), scale)
+        depth = seq.depth(scale=self.calib.depth_scale)  # in --depth-scale's units, else the camera file's, else mm
+        if len(depth) != n:
+            raise DepthError(f"{seq.depth_source}: {len(depth)} depth frames for a video of {n}; expected one per "
+                             "frame")
         calib = self.calib.for_image(first.shape[1], first.shape[0])
         world = np.array(lm.world, float)
         used = np.zeros(world.shape[:2], bool)

@@ -115,11 +115,15 @@ class JointRoute:
     def infer(self, seq: Sequence, images: bool, joints: bool, progress: bool = False) -> dict[str, np.ndarray]:
         """J_E(x) [N, dof] in [0, 1] and/or G(x), J(x) [N, S, S, 3] for every frame of `seq`, in batches."""
         parts: dict[str, list[np.ndarray]] = {}
+        depth = None
+        if self.model.reads_depth and (joints or (images and self.model.conditioned)):
+            depth = seq.depth()  # the J_E reads depth: the sequence's own (a demo's depth/, convert.py --depth)
         with tqdm(total=len(seq) or None, desc=seq.name, unit="frame", disable=not progress, leave=False) as bar:
             done = 0
             for batch in _batches(seq.frames(), self.batch_size):
                 try:
-                    out = self.model.infer(batch, images=images, joints=joints)
+                    out = self.model.infer(batch, images=images, joints=joints,
+                                           depth=None if depth is None else depth[done:done + len(batch)])
                 except ValueError as exc:  # a frame the model cannot read: say which video, and where in it
                     raise ValueError(f"{seq.source} (frames from {done}): {exc}") from exc
                 for k, v in out.items():

@@ -139,6 +139,13 @@ def build(spec: RouteSpec, inputs: Path | None, open_inputs: Callable[[], list] 
     elif spec.background is not None:
         model.use_background(Path(spec.background))
     seqs = open_inputs()
+    if model.reads_depth and not images_only:
+        bare = [s for s in seqs if s.depth_source is None]
+        if bare:  # refused before anything is converted
+            raise RouteError(f"{bare[0].source}: the J_E of {spec.checkpoint} reads each frame's depth beside its "
+                             f"silhouette (model.encoder_depth), and {len(bare)} of {len(seqs)} inputs have none: give "
+                             "convert.py --depth DIR|ARRAY (depth aligned to the colour frames), or demos rendered "
+                             "with --depth=true (their depth/ is read by itself)")
     if median:
         short = [s for s in seqs if 0 < len(s) < MEDIAN_MIN_FRAMES]
         if short:

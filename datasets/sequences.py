@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from h2r.datasets import format as fmt
-from h2r.datasets.depth import DEPTH_DIR
+from h2r.datasets.depth import DEPTH_DIR, PNG_SCALE, DepthError, read_depth
 from h2r.datasets.human_demos import read_manifest, sequence_dir
 from h2r.datasets.images import read_image
 from h2r.datasets.video import VIDEO_SUFFIXES, VideoError, read_video, video_info
@@ -44,6 +44,7 @@ class Sequence:
         # a demo folder's depth/, or `convert.py --depth`
         self.depth_source: Path | None = None
         self.depth_scale: float | None = None  # metres per PNG unit; None: the camera file's, else PNG_SCALE
+        self._depth: np.ndarray | None = None  # the depth frames once read (`depth`)
         self._files = files
         self._frames: list[np.ndarray] | None = None
         self.fps = fps
@@ -68,10 +69,15 @@ class Sequence:
                     raise VideoError(f"{self.source}: the video has no frames")
 
     @classmethod
-    def from_frames(cls, name: str, frames: list[np.ndarray], fps: float | None = None) -> Sequence:
-        """A sequence of frames already in memory."""
+    def from_frames(cls, name: str, frames: list[np.ndarray], fps: float | None = None,
+                    depth: np.ndarray | None = None) -> Sequence:
+        """A sequence of frames already in memory, with their depth frames [N, H, W] metres where given."""
         seq = cls(name, Path(name), files=[], fps=fps)  # not a video: is_video is False
         seq._frames, seq._length = list(frames), len(frames)
+        if depth is not None:
+            if len(depth) != len(frames):
+                raise DepthError(f"{name}: {len(depth)} depth frames for {len(frames)} colour frames")
+            seq._depth, seq.depth_source = np.asarray(depth, np.float32), Path(f"{name} (depth in memory)")
         return seq
 
     @property
@@ -88,6 +94,19 @@ class Sequence:
         if self._files is None:
             raise TypeError(f"{self.source}: a streamed video has no random access; iterate frames()")
         return read_image(self._files[i])
+
+    def depth(self, i: int | None = None, scale: float | None = None) -> np.ndarray:
+        """The depth frames aligned to this sequence (`depth_source`), float32 metres, holes NaN: frame `i` [H, W],
+        or all of them [N, H, W] when `i` is None; read whole and checked against the frames' count and size once
+        (datasets.depth.read_depth), in units of `depth_scale`, else `scale`, else millimetres."""
+        if self.depth_source is None:
+            raise DepthError(f"{self.source}: no depth frames for this sequence (a demo rendered with --depth=true "
+                             "has its depth/; for a video give convert.py --depth)")
+        if self._depth is None:
+            first = self.frame(0) if self._frames is not None or self._files else next(iter(self.frames()))
+            units = self.depth_scale or scale or PNG_SCALE
+            self._depth = read_depth(self.depth_source, len(self) or None, (first.shape[1], first.shape[0]), units)
+        return self._depth if i is None else self._depth[i]
 
     def frames(self) -> Iterator[np.ndarray]:
         """Every frame in order, uint8 RGB [H, W, 3]."""

@@ -7,7 +7,8 @@ crop: `sim.camera.workspace_crop`), resized to `load_size` with area interpolati
 does (mean 0.5, std 0.5).
 
 A model whose J_E reads silhouettes (`model.encoder_input: silhouette`) first turns the frame into its
-`Silhouette` against the empty scene, then preprocesses that the same way.
+`Silhouette` against the empty scene, then preprocesses that the same way; one that reads depth too
+(`model.encoder_depth`) has the silhouette's depth in the picture's third channel (`depth_code`).
 """
 
 from __future__ import annotations
@@ -92,17 +93,30 @@ class Preprocess:
         return t / 127.5 - 1.0
 
 
+def depth_code(z: np.ndarray, near: float, far: float) -> np.ndarray:
+    """Depth `z` [H, W] (metres, NaN a hole) as uint8 [H, W]: 255 at `near` down to 1 at `far` (clipped there),
+    0 where there is none. Nearer is brighter, so that thickening a silhouette by a max filter spreads the near
+    surface, as a thicker limb would."""
+    t = np.clip((far - np.asarray(z, np.float32)) / (far - near), 0.0, 1.0)
+    return np.where(np.isfinite(z), np.round(1 + 254 * np.nan_to_num(t)), 0).astype(np.uint8)
+
+
 @dataclass(frozen=True, eq=False)
 class Silhouette:
     """What stands in front of the empty scene, without its colours: uint8 [H, W, 3] white where a frame differs
     from `background` (the empty scene, uint8 [H, W, 3]) by more than `threshold` in some channel, black elsewhere.
     A person and the robot are then the same kind of picture, a white shape over black, which is what lets a reader
-    trained on robot frames read a person (bench/joint_ceiling.py measures it)."""
+    trained on robot frames read a person (bench/joint_ceiling.py measures it).
+
+    With `depth_range` (near, far metres along the camera's axis), the third channel holds the silhouette's depth
+    instead (`depth_code`: the depth frame aligned to `frame`, 0 off the silhouette and in holes): what one view
+    does not show, how far along its ray each pixel lies."""
 
     background: np.ndarray
     threshold: int = 24
+    depth_range: tuple[float, float] | None = None
 
-    def __call__(self, frame: np.ndarray, source: str = "the frame") -> np.ndarray:
+    def __call__(self, frame: np.ndarray, source: str = "the frame", depth: np.ndarray | None = None) -> np.ndarray:
         bg = self.background
         if bg.shape != frame.shape:
             h, w = frame.shape[:2]
@@ -114,7 +128,18 @@ class Silhouette:
                                  "scene from this camera, at the video's size)")
             bg = cv2.resize(bg, (w, h), interpolation=cv2.INTER_AREA)
         fg = silhouette(frame[None], bg, self.threshold, channels=np.max)[0]
-        return np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)
+        out = np.repeat((fg * 255).astype(np.uint8)[..., None], 3, axis=-1)
+        if self.depth_range is not None:
+            if depth is None:
+                raise ValueError(f"{source}: this J_E reads depth beside the silhouette (model.encoder_depth), and "
+                                 "the frame has none: give the video's depth frames (convert.py --depth, or a demo's "
+                                 "depth/, rendered with --depth=true)")
+            if depth.shape != frame.shape[:2]:
+                raise ValueError(f"{source}: a depth frame of {depth.shape[1]}x{depth.shape[0]} for a colour frame of "
+                                 f"{frame.shape[1]}x{frame.shape[0]}; expected depth aligned to the colour camera, at "
+                                 "its size")
+            out[..., 2] = np.where(fg, depth_code(depth, *self.depth_range), 0)
+        return out
 
 
 # The empty scene estimated from a video is the per-pixel median of this many of its frames at most (evenly spaced),

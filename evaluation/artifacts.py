@@ -66,10 +66,11 @@ class Demo:
     truth: dict | None = None
     reference: np.ndarray | None = None  # uint8 [N, h, w, 3], the ideal translation
     reference_mask: np.ndarray | None = None  # bool [N, h, w]
+    depth: np.ndarray | None = None  # float32 [N, H, W] metres (holes NaN), a demo rendered with --depth=true
 
     @property
     def seq(self) -> Sequence:
-        return Sequence.from_frames(self.name, list(self.frames), self.fps)
+        return Sequence.from_frames(self.name, list(self.frames), self.fps, depth=self.depth)
 
 
 def load_demos(path: Path, split: str = "test", max_frames: int | None = None) -> tuple[list[Demo], dict]:
@@ -91,7 +92,8 @@ def load_demos(path: Path, split: str = "test", max_frames: int | None = None) -
             if (ref_dir / fmt.RGB_DIR).is_dir() and (ref_dir / fmt.MASKS).is_file():
                 ref = np.stack([read_image(f) for f in image_files(ref_dir / fmt.RGB_DIR)])
                 mask = fmt.unpack_masks(fmt.read_npz(ref_dir / fmt.MASKS, "reference masks", ("bits", "shape")))
-            demos.append(Demo(s.name, np.stack(list(s.frames())), float(s.fps or 15.0), truth, ref, mask))
+            demos.append(Demo(s.name, np.stack(list(s.frames())), float(s.fps or 15.0), truth, ref, mask,
+                              s.depth() if s.depth_source is not None else None))
         if not manifest.get("reference_renders", True) or any(d.reference is None for d in demos):
             notes["reference"] = f"{path} has no reference renders (rendered with --reference=false)"
     else:
@@ -118,7 +120,7 @@ def _first(d: Demo, n: int) -> Demo:
         return d
     truth = {k: v[:n] for k, v in d.truth.items()} if d.truth is not None else None
     return Demo(d.name, d.frames[:n], d.fps, truth, None if d.reference is None else d.reference[:n],
-                None if d.reference_mask is None else d.reference_mask[:n])
+                None if d.reference_mask is None else d.reference_mask[:n], None if d.depth is None else d.depth[:n])
 
 
 @dataclass

@@ -58,12 +58,21 @@ class Camera:
         T[:3, :3], T[:3, 3] = R, -R @ eye
         return T
 
+    def _in_camera(self, points_world: np.ndarray) -> np.ndarray:
+        """World points [N, 3] in the camera's frame [3, N] (OpenCV: z forward)."""
+        pts = np.asarray(points_world, float).reshape(-1, 3)
+        return (self.extrinsics() @ np.c_[pts, np.ones(len(pts))].T)[:3]
+
     def project(self, points_world: np.ndarray) -> np.ndarray:
         """Pixel coordinates (u, v) [N, 2] of world points [N, 3]."""
-        pts = np.asarray(points_world, float).reshape(-1, 3)
-        cam = (self.extrinsics() @ np.c_[pts, np.ones(len(pts))].T)[:3]
+        cam = self._in_camera(points_world)
         uv = (self.intrinsics() @ cam)[:2] / cam[2]
         return uv.T
+
+    def depth(self, points_world: np.ndarray) -> np.ndarray:
+        """Depth [N] of world points [N, 3]: metres along the optical axis, as a depth camera (and our renderers'
+        depth frames, datasets/depth.py) measure it."""
+        return self._in_camera(points_world)[2]
 
     def sees(self, point_world) -> bool:
         """Whether a world point projects inside the image and lies in front of the camera."""
@@ -73,18 +82,31 @@ class Camera:
         return bool(depth > self.near and 0 <= u < self.width and 0 <= v < self.height)
 
 
+def _workspace_points(cfg, reach: float, height: float) -> np.ndarray:
+    """World points [10, 3] that bound the task's workspace: the table top's corners and those `height` above it,
+    and the robot's base and the point `reach` above it (the person stands there)."""
+    s, base = cfg.scene, np.asarray(cfg.robot.base_position, float)
+    (cx, cy), (dx, dy) = s.table_center, (s.table_size[0] / 2, s.table_size[1] / 2)
+    pts = [[cx + a * dx, cy + b * dy, s.table_height + z] for a in (-1, 1) for b in (-1, 1) for z in (0.0, height)]
+    return np.asarray(pts + [base.tolist(), (base + [0.0, 0.0, reach]).tolist()])
+
+
+def workspace_depth(cfg, reach: float = 1.3, height: float = 0.45, margin: float = 0.25) -> tuple[float, float]:
+    """(near, far) metres along the scene camera's axis (`cfg`: a RenderConfig) that the workspace spans (the
+    points `workspace_crop` frames), widened by `margin` each way: the range a reader's depth channel is normalised
+    in (datasets.transforms.Silhouette). The person's body, which stands at the robot base's place and leans in, lies
+    inside it."""
+    z = Camera.from_config(cfg.camera, 1000).depth(_workspace_points(cfg, reach, height))
+    return max(float(z.min()) - margin, 0.01), float(z.max()) + margin
+
+
 def workspace_crop(cfg, reach: float = 1.3, height: float = 0.45, margin: float = 0.04) -> tuple[float, float, float]:
     """The fixed square cut around the task workspace, (top, left, side) in fractions of the frame, from the
     scene's camera (`cfg`: a RenderConfig) and table: the bounding box of the table top and of the space `height`
     above it, and of the robot's base up to `reach` above it (where the arm can be), padded by `margin` of the
     frame, made square about its centre and moved (not shrunk) to lie within the frame. The same box serves both
     domains: the person stands where the robot's base is."""
-    cam = Camera.from_config(cfg.camera, 1000)
-    s, base = cfg.scene, np.asarray(cfg.robot.base_position, float)
-    (cx, cy), (dx, dy) = s.table_center, (s.table_size[0] / 2, s.table_size[1] / 2)
-    pts = [[cx + a * dx, cy + b * dy, s.table_height + z] for a in (-1, 1) for b in (-1, 1) for z in (0.0, height)]
-    pts += [base.tolist(), (base + [0.0, 0.0, reach]).tolist()]
-    uv = cam.project(np.asarray(pts)) / 1000.0
+    uv = Camera.from_config(cfg.camera, 1000).project(_workspace_points(cfg, reach, height)) / 1000.0
     lo, hi = uv.min(0) - margin, uv.max(0) + margin
     side = float(min(1.0, max(hi - lo)))
     centre = (lo + hi) / 2

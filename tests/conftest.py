@@ -50,6 +50,17 @@ def tiny_demos(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.fixture(scope="session")
+def tiny_depth_demos(tmp_path_factory) -> Path:
+    """The tiny demos rendered with their depth frames (`--depth=true`)."""
+    from h2r.render.human_demos import render_human_demos
+
+    out = tmp_path_factory.mktemp("human_depth") / "demos"
+    render_human_demos(tiny_human_config(), out, demos=2, random_frames=6, seed=5, workers=1, progress=False,
+                       depth=True)
+    return out
+
+
 def tiny_train_config(robot: Path, human: Path | None = None, mode: str = "cyclegan", **sections):
     """A TrainConfig small enough to run a step in well under a second on a CPU (32 px, 8 filters)."""
     from h2r.translation.train_config import TrainConfig

@@ -23,33 +23,41 @@ def finish(stage: plan.Stage, runs: Path, demos: Path) -> None:
     path.write_text("")
 
 
-@pytest.mark.parametrize("bf16", [True, False])
-def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(tmp_path, bf16):
-    ref = plan.REFERENCE["bf16" if bf16 else "fp32"]
+@pytest.mark.parametrize("kind", list(plan.REFERENCE))
+def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(tmp_path, kind):
+    ref = plan.REFERENCE[kind]
+    assert set(ref["seconds"]) == {s.name for s in plan.STAGES}  # every stage has its reference time
     runs, demos = tmp_path / "runs", tmp_path / "demos"
     steps = ref["steps"]
-    same = plan.estimate(ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, steps["judge"], steps["pose"])
+    same = plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, runs, demos, steps["judge"], steps["pose"])
     secs = ref["seconds"]
     lane = {k: sum(secs[s.name] * plan._steps(s.steps, steps["judge"], steps["pose"]) / steps[s.steps]
                    if s.steps else secs[s.name] for s in plan.STAGES if s.lane == k) for k in ("joint", "pose", "end")}
     want = max(secs["robot_frames"], secs["human_frames"]) + max(lane["joint"], lane["pose"]) + lane["end"]
     assert same["seconds"] == pytest.approx(want)
     # a CPU twice as slow at the networks: the training stages take twice as long, the renders as long
-    slow = plan.estimate(2 * ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, steps["judge"], steps["pose"])
+    slow = plan.estimate(2 * ref["net_ms"], ref["scalar_ms"], kind, runs, demos, steps["judge"], steps["pose"])
     by = {s["stage"]: s["seconds"] for s in slow["stages"]}
     base = {s["stage"]: s["seconds"] for s in same["stages"]}
     assert by["joint_run"] == pytest.approx(2 * base["joint_run"]) and by["pose_frames"] == base["pose_frames"]
     # twice the judge's steps: twice its time
-    more = plan.estimate(ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, 2 * steps["judge"], steps["pose"])
+    more = plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, runs, demos, 2 * steps["judge"], steps["pose"])
     assert {s["stage"]: s["seconds"] for s in more["stages"]}["judge"] == pytest.approx(2 * base["judge"])
     # what is left: finished stages count nothing, and the whole shrinks with them
     left = same["seconds"]
     for stage in plan.STAGES:
         finish(stage, runs, demos)
-        now = plan.estimate(ref["net_ms"], ref["scalar_ms"], bf16, runs, demos, steps["judge"], steps["pose"])
+        now = plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, runs, demos, steps["judge"], steps["pose"])
         assert {s["stage"]: s for s in now["stages"]}[stage.name]["done"] and now["seconds"] <= left
         left = now["seconds"]
     assert left == 0
+
+
+def test_the_reference_is_the_nearest_cpu_kind(monkeypatch):
+    monkeypatch.setattr(plan, "has_avx512", lambda: True)
+    assert plan.reference_kind(True) == "bf16" and plan.reference_kind(False) == "fp32"
+    monkeypatch.setattr(plan, "has_avx512", lambda: False)  # a CPU with AVX2 only: its own reference in fp32
+    assert plan.reference_kind(False) == "fp32, AVX2 CPU" and plan.reference_kind(True) == "bf16"
 
 
 def test_make_demos_plan_names_the_cpu_the_precision_the_lanes_and_what_is_left(tmp_path):

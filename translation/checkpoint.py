@@ -103,12 +103,14 @@ class Checkpoint(dict):
 
     @property
     def encoder_silhouette(self):
-        """(empty scene uint8 [H, W, 3], threshold) that J_E's silhouettes are computed against, or None (J_E reads
-        the frames)."""
+        """(empty scene uint8 [H, W, 3], threshold, depth range (near, far) metres or None) that J_E's silhouettes
+        are computed against (datasets.transforms.Silhouette), or None (J_E reads the frames)."""
         enc = self.get("encoder_input") or {}
         if enc.get("kind") != "silhouette" or enc.get("background") is None:
             return None
-        return np.asarray(enc["background"].numpy(), np.uint8), int(enc["threshold"])
+        span = enc.get("depth_range")
+        return (np.asarray(enc["background"].numpy(), np.uint8), int(enc["threshold"]),
+                None if span is None else (float(span[0]), float(span[1])))
 
     @property
     def render_config(self) -> dict | None:

@@ -53,6 +53,12 @@ class ModelConfig:
     # checkpoint, so conversion computes the same silhouettes. G, F and the discriminators always see the frame.
     encoder_input: Literal["rgb", "silhouette"] = "rgb"
     silhouette_threshold: int = 24
+    # With encoder_input: silhouette, J_E reads the silhouette's depth too, in its input's third channel (near bright,
+    # normalised over the workspace's depth range: sim.camera.workspace_depth; datasets.transforms.depth_code): the
+    # robot frames and the human videos need their depth frames (render ... --depth=true; convert.py --depth), and
+    # the person prior draws its body and arm with theirs. One silhouette shows where the hand is in the image, not how
+    # far along its ray (docs/results.md).
+    encoder_depth: bool = False
     # joint mode, G's own levers (both off: the paper's G, a plain CycleGAN generator). generator_condition: joints
     # makes G read J(x) = J_D(J_E(x)) beside x (6 input channels, J(x) without gradient; a robot frame y as G's input,
     # in the identity and y -> F -> G terms, comes with J_D of y's own joints), so that G knows where the arm is.
@@ -217,6 +223,10 @@ class TrainConfig:
                              "(train one with configs/quick_joint_decoder.yaml)")
         if self.data.flip_robot and self.model.mode != "cyclegan":
             raise ValueError("data.flip_robot: flipping joint-labelled robot images would break their labels")
+        if self.model.encoder_depth and (self.model.mode != "joint" or self.model.encoder_input != "silhouette"):
+            raise ValueError(f"model.encoder_depth puts the silhouette's depth beside it: it needs model.mode: joint "
+                             f"and model.encoder_input: silhouette, found {self.model.mode} and "
+                             f"{self.model.encoder_input}")
         m = self.model
         if self.loss.decoder_arm_weight and self.model.mode != "joint_decoder":
             raise ValueError(f"loss.decoder_arm_weight weighs J_D's pre-training (model.mode: joint_decoder), found "

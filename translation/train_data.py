@@ -36,10 +36,10 @@ from h2r.datasets.robot_frames import RobotFrames
 from h2r.datasets.sequences import Sequence, image_files, open_sequences
 from h2r.datasets.transforms import Preprocess, Silhouette, silhouette_augment
 from h2r.robot.ur_ik import tcp_position
-from h2r.sim.camera import Camera, workspace_crop
+from h2r.sim.camera import Camera, workspace_crop, workspace_depth
 from h2r.sim.config import RenderConfig
 from h2r.sim.stage import RobotStage
-from h2r.translation.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body
+from h2r.translation.person_prior import STATIC_MIN_FRAMES, PersonPrior, static_body, static_depth
 from h2r.translation.train_config import TrainConfig
 
 
@@ -86,9 +86,10 @@ class TrainingData:
         if cfg.loss.robot_label_person > 0 and (not labels or cfg.model.encoder_input != "silhouette"):
             raise DataError("loss.robot_label_person changes J_E's labelled robot silhouettes: it needs model.mode: "
                             "joint, model.encoder_input: silhouette and loss.lambda_robot_label > 0")
+        self.depth = mode == "joint" and cfg.model.encoder_depth  # J_E reads the silhouettes' depth
         if mode == "joint" and cfg.model.encoder_input == "silhouette":
-
-            self.silhouette = Silhouette(self._robot_stage.empty, cfg.model.silhouette_threshold)
+            span = workspace_depth(self._robot_stage.scene) if self.depth else None
+            self.silhouette = Silhouette(self._robot_stage.empty, cfg.model.silhouette_threshold, span)
         self.robot: RobotFrames | None = None
         self.robot_folder: Sequence | None = None
         if d.folder_b and mode == "cyclegan":
@@ -109,6 +110,8 @@ class TrainingData:
                     self.human = open_sequences(d.human, split="train", random_frames=d.random_human)
                 except (fmt.DatasetFormatError, ValueError) as exc:
                     raise DataError(f"data.human: {exc}") from exc
+        if self.depth:
+            self._check_depth()
         self.person, self._tcp = self._person_prior() if labels and cfg.loss.robot_label_person > 0 else (None, None)
         # (sequence, t) for every frame that has a successor; single-frame sequences pair a frame with itself.
         self.pairs = [(s, t) for s, seq in enumerate(self.human) for t in range(max(1, len(seq) - 1))]
@@ -126,13 +129,34 @@ class TrainingData:
                 val = np.isin(episode, order[:n_val])
                 self.robot_val, self.robot_train = np.flatnonzero(val), np.flatnonzero(~val)
 
-    def _person_prior(self):
-        """loss.robot_label_person's drawer (the static body of every human video long enough to tell, the scene
-        camera at the robot frames' size) and each robot frame's TCP, world [N, 3] (where it draws the hand)."""
+    def _check_depth(self) -> None:
+        """model.encoder_depth: the robot frames and every human sequence must come with their depth frames."""
+        if self.robot is not None and not self.robot.has_depth:
+            raise DataError(f"data.robot: model.encoder_depth reads the robot frames' depth, and {self.robot.root} was "
+                            f"rendered without it (render it again with `python -m render robot ... --depth=true`)")
+        lacking = [seq for seq in self.human if seq.depth_source is None]
+        if lacking:
+            raise DataError(f"data.human: model.encoder_depth reads the human frames' depth, and {len(lacking)} of "
+                            f"{len(self.human)} sequences have none (first: {lacking[0].source}); render the demos "
+                            f"with `python -m render human-demos ... --depth=true`")
 
-        bodies = [static_body(np.stack([self.silhouette(seq.frame(t), f"{seq.name} frame {t}")[..., 0]
-                                        for t in range(len(seq))]))
-                  for seq in self.human if len(seq) >= STATIC_MIN_FRAMES]
+    def _seq_depth(self, seq: Sequence, t: int) -> np.ndarray | None:
+        return seq.depth(t) if self.depth else None
+
+    def _person_prior(self):
+        """loss.robot_label_person's drawer (the static body of every human video long enough to tell, and its
+        depth where J_E reads depth; the scene camera at the robot frames' size) and each robot frame's TCP, world
+        [N, 3] (where it draws the hand)."""
+
+        bodies, depths = [], []
+        for seq in self.human:
+            if len(seq) < STATIC_MIN_FRAMES:
+                continue
+            sil = np.stack([self.silhouette(seq.frame(t), f"{seq.name} frame {t}", self._seq_depth(seq, t))[..., 0]
+                            for t in range(len(seq))])
+            bodies.append(static_body(sil))
+            if self.depth:
+                depths.append(static_depth(sil, seq.depth()))
         if not bodies:
             raise DataError(f"loss.robot_label_person: the person's static body needs a video of at least "
                             f"{STATIC_MIN_FRAMES} frames in data.human ({self.cfg.data.human}), found none")
@@ -143,7 +167,9 @@ class TrainingData:
         loss = self.cfg.loss
         return PersonPrior(bodies, camera, np.array([*st.scene.human.stand_position, 0.0]),
                            lean=loss.robot_label_person_trunk == "lean",
-                           twist_max=np.radians(loss.robot_label_person_twist)), tcp
+                           twist_max=np.radians(loss.robot_label_person_twist),
+                           depths=depths if self.depth else None,
+                           depth_range=self.silhouette.depth_range if self.depth else None), tcp
 
     @functools.cached_property
     def _robot_stage(self) -> StageFacts:
@@ -191,22 +217,23 @@ class TrainingData:
         return img, torch.from_numpy(self.robot.labels["joints_norm"][i].astype(np.float32))
 
     def _views(self, frame: np.ndarray, rng: np.random.Generator | None, flip: bool, source: str,
-               out: dict[str, list], key: str) -> None:
-        """`frame` preprocessed into out[key], and its silhouette with the same draw into out[key + '_enc'] when J_E
-        reads silhouettes."""
+               out: dict[str, list], key: str, depth: np.ndarray | None = None) -> None:
+        """`frame` preprocessed into out[key], and its silhouette (with `depth`, where J_E reads it) with the same
+        draw into out[key + '_enc'] when J_E reads silhouettes."""
         state = rng.bit_generator.state if rng is not None else None
         out[key].append(self.preprocess(frame, rng, flip))
         if self.silhouette is not None:
             if rng is not None:
                 rng.bit_generator.state = state
-            out[key + "_enc"].append(self.preprocess(self.silhouette(frame, source), rng, flip))
+            out[key + "_enc"].append(self.preprocess(self.silhouette(frame, source, depth), rng, flip))
 
     def label_frame(self, i: int, rng: np.random.Generator, as_person: bool | None = None) -> torch.Tensor:
         """Robot frame `i` as J_E's label term reads it, preprocessed: its silhouette (or its colours), drawn as the
         person by the prior (translation/person_prior.py) when `as_person`, or, when None, in a share
         loss.robot_label_person of draws from `rng`. The batch's shape augmentation comes after, in `batch`."""
         rgb = self.robot.rgb(i)
-        frame = self.silhouette(rgb, f"robot frame {i}") if self.silhouette is not None else rgb
+        depth = self.robot.depth(i) if self.depth else None
+        frame = self.silhouette(rgb, f"robot frame {i}", depth) if self.silhouette is not None else rgb
         if as_person is None:
             as_person = self.person is not None and rng.random() < self.cfg.loss.robot_label_person
         if as_person:
@@ -233,10 +260,11 @@ class TrainingData:
             seq = self.human[s]
             # One draw for both frames of a pair: the same crop and flip, so L_seq compares like with like.
             state = rng.bit_generator.state
-            self._views(seq.frame(t), rng, flip, f"{seq.name} frame {t}", out, "human")
+            self._views(seq.frame(t), rng, flip, f"{seq.name} frame {t}", out, "human", self._seq_depth(seq, t))
             rng.bit_generator.state = state
             t_next = min(t + 1, len(seq) - 1)
-            self._views(seq.frame(t_next), rng, flip, f"{seq.name} frame {t_next}", out, "human_next")
+            self._views(seq.frame(t_next), rng, flip, f"{seq.name} frame {t_next}", out, "human_next",
+                        self._seq_depth(seq, t_next))
         renderer = self.cfg.model.renderer  # the renderer stage trains G alone: no labels for J_E
         if self.cfg.model.mode == "joint" and self.cfg.loss.lambda_robot_label > 0 and not renderer:
             for i in rng.choice(self.robot_train, self.cfg.loss.robot_label_batch):
@@ -269,8 +297,11 @@ class TrainingData:
         truths = {}
         for k in pick:
             seq, t = pairs[k]
-            self._views(seq.frame(t), None, False, f"{seq.name} frame {t}", out, "human")
-            self._views(seq.frame(t + 1), None, False, f"{seq.name} frame {t + 1}", out, "human_next")
+            if self.depth and seq.depth_source is None:
+                return None  # test demos rendered without depth: no monitor for a J_E that reads depth
+            self._views(seq.frame(t), None, False, f"{seq.name} frame {t}", out, "human", self._seq_depth(seq, t))
+            self._views(seq.frame(t + 1), None, False, f"{seq.name} frame {t + 1}", out, "human_next",
+                        self._seq_depth(seq, t + 1))
             if seq.name not in truths:
                 truths[seq.name] = load_truth(root, seq.name)["robot_joints_norm"]
             out["reference"].append(torch.as_tensor(truths[seq.name][t], dtype=torch.float32))

@@ -196,6 +196,8 @@ class Trainer:
         if d.silhouette is not None:  # what J_E reads: silhouettes against this empty scene
             out["encoder_input"] = {"kind": "silhouette", "threshold": d.silhouette.threshold,
                                     "background": torch.from_numpy(d.silhouette.background.copy())}
+            if d.silhouette.depth_range is not None:  # and their depth, normalised over this range (metres)
+                out["encoder_input"]["depth_range"] = [float(v) for v in d.silhouette.depth_range]
         return out
 
     def save(self, path: Path) -> Path:

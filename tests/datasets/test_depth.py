@@ -11,7 +11,6 @@ import pytest
 from h2r.datasets.depth import DepthError, depth_at, read_depth, write_depth_png
 
 import convert
-from tests.conftest import tiny_human_config
 
 
 def _pngs(folder, frames):
@@ -66,13 +65,8 @@ def test_depth_at_takes_the_near_half_of_its_window():
 
 
 @pytest.fixture(scope="module")
-def depth_demos(tmp_path_factory):
-    from h2r.render.human_demos import render_human_demos
-
-    out = tmp_path_factory.mktemp("depth") / "demos"
-    render_human_demos(tiny_human_config(), out, demos=2, random_frames=0, seed=5, workers=1, progress=False,
-                       depth=True)
-    return out
+def depth_demos(tiny_depth_demos):
+    return tiny_depth_demos
 
 
 def test_the_renderer_writes_depth_where_the_hand_is(depth_demos):
