@@ -111,7 +111,8 @@ def calibrate_net(repeats: int = 7) -> tuple[float, str, bool]:
     torch.set_num_threads(1)
     try:
         torch.manual_seed(0)
-        fmt = torch.channels_last if cfg.runtime.channels_last else torch.contiguous_format
+        fmt = torch.channels_last if precision.channels_last(cfg.runtime.channels_last, prec) else \
+            torch.contiguous_format
         net = build_generator(cfg).to(memory_format=fmt)
         x = torch.randn(1, 3, cfg.data.crop_size, cfg.data.crop_size).contiguous(memory_format=fmt)
         times = []

@@ -54,8 +54,9 @@ from bench.machine import cpu_name
 from h2r import typed_config
 
 # Every key set explicitly: the quick configs' own runtime section must not leak into the fp32 row.
-PRECISIONS = {"auto": {"bf16": "auto", "channels_last": True, "compile": False},  # the configs' own: the device's
+PRECISIONS = {"auto": {"bf16": "auto", "channels_last": "auto", "compile": False},  # the configs' own: the device's
               "fp32": {"bf16": False, "channels_last": False, "compile": False},
+              "fp32 channels-last": {"bf16": False, "channels_last": True, "compile": False},
               "bf16": {"bf16": True, "channels_last": True, "compile": False},
               "bf16+compile": {"bf16": True, "channels_last": True, "compile": True},
               "fp32+compile": {"bf16": False, "channels_last": False, "compile": True},

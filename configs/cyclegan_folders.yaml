@@ -15,4 +15,4 @@ optim:
   decay_steps: 100000
 runtime:
   bf16: auto  # bf16 autocast where the device runs it natively (AMX, AVX512-BF16, CUDA), else fp32
-  channels_last: true
+  channels_last: auto  # NHWC in bf16 and on CUDA, NCHW in fp32 on a CPU (compute/precision.py)

@@ -25,4 +25,4 @@ log:
 runtime:
   device: cuda
   bf16: auto  # bf16 autocast where the device runs it natively (AMX, AVX512-BF16, CUDA), else fp32
-  channels_last: true
+  channels_last: true  # J_D gains from NHWC in fp32 too (0.80-0.83x a step; docs/results.md)

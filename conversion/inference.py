@@ -208,7 +208,8 @@ class Translator:
             frames = [self.silhouette(f, f"frame {i}", depth[i] if self.reads_depth else None)
                       for i, f in enumerate(frames)]
         x = torch.stack([self.preprocess(f) for f in frames]).to(self.device)
-        return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
+        layout = precision.channels_last(self.cfg.runtime.channels_last, self.precision)
+        return x.contiguous(memory_format=torch.channels_last) if layout else x
 
     @torch.inference_mode()
     def infer(self, frames: Sequence[np.ndarray], images: bool = True, joints: bool = True,

@@ -94,7 +94,8 @@ class TranslationModel(abc.ABC):
         self.precision = precision.resolve(cfg.runtime.bf16, device, "runtime.bf16", warn=rank == 0)
         self.nets = nn.ModuleDict(self.build_networks(cfg, dof))
         self.nets.to(device)
-        if cfg.runtime.channels_last:
+        self.channels_last = precision.channels_last(cfg.runtime.channels_last, self.precision)
+        if self.channels_last:
             self.nets.to(memory_format=torch.channels_last)
         # Set by the subclass once its networks are final (`compile_now`): True when the training step is compiled.
         self.compiled = False
@@ -150,7 +151,7 @@ class TranslationModel(abc.ABC):
 
     def prepare_images(self, x: torch.Tensor) -> torch.Tensor:
         x = x.to(self.device, non_blocking=True)
-        return x.contiguous(memory_format=torch.channels_last) if self.cfg.runtime.channels_last else x
+        return x.contiguous(memory_format=torch.channels_last) if self.channels_last else x
 
     def _step(self, name: str, params: list[nn.Parameter]) -> None:
         if self.grad_sync is not None:

@@ -178,7 +178,9 @@ class RuntimeConfig:
     # bf16 autocast: auto (bf16 where the device runs it natively: a CPU with AMX or AVX512-BF16, CUDA with bf16;
     # fp32 elsewhere), true or false. Weights and optimiser state stay fp32 (compute/precision.py).
     bf16: bool | Literal["auto"] = "auto"
-    channels_last: bool = False  # NHWC memory format for the convolutions
+    # NHWC memory format for the convolutions: auto (NHWC in bf16 and on CUDA, NCHW in fp32 on a CPU, where it costs
+    # the generators; compute/precision.py), true or false.
+    channels_last: bool | Literal["auto"] = "auto"
     compile: bool = False  # torch.compile (inductor) each network for training; eager, with a warning, when the
     #                        machine has no C++ compiler. Pays at 128 px and up; see docs/results.md
     seed: int = 0

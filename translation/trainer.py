@@ -129,7 +129,8 @@ class Trainer:
             self.model.set_sketch(*self.data.robot_geometry, self.data.joint_limits, self.data.preprocess)
         # What the run computes with, printed at its start and kept in config.yaml, runtime.json, every metrics line
         # and the checkpoint, so that a figure says what it was measured with.
-        self.runtime = {**self.model.precision.to_dict(), "threads": self.threads, "world_size": self.ctx.world}
+        self.runtime = {**self.model.precision.to_dict(), "channels_last": self.model.channels_last,
+                        "threads": self.threads, "world_size": self.ctx.world}
         if self.ctx.main:
             print(f"precision: {self.model.precision.describe()}; threads: {self.threads or 'n/a'}", file=sys.stderr)
         if decoder is not None:

@@ -91,6 +91,19 @@ def test_the_config_reads_auto_true_and_false_and_refuses_the_rest(tmp_path):
         typed_config.from_dict(TrainConfig, {"runtime": {"bf16": "half"}})
 
 
+def test_channels_last_auto_is_nhwc_in_bf16_and_on_cuda_and_nchw_in_fp32_on_a_cpu():
+    fp32, bf16 = precision.resolve("fp32", "cpu"), precision.resolve("bf16", "cpu", warn=False)
+    cuda = precision.Precision(False, "fp32", "cuda", True)
+    assert not precision.channels_last("auto", fp32) and not precision.channels_last(None, fp32)
+    assert precision.channels_last("auto", bf16) and precision.channels_last("auto", cuda)
+    assert precision.channels_last(True, fp32) and not precision.channels_last(False, bf16)
+    with pytest.raises(ValueError, match="channels_last: expected auto, true or false"):
+        precision.channels_last("nhwc", fp32)
+    for raw, want in (("auto", "auto"), ("true", True), ("false", False)):
+        data = typed_config.apply_overrides({}, [f"--runtime.channels_last={raw}"], TrainConfig)
+        assert typed_config.from_dict(TrainConfig, data).runtime.channels_last == want
+
+
 def test_every_shipped_config_leaves_precision_to_the_device():
     """A config that forces bf16 runs emulated, several times slower, on an AVX2-only CPU."""
     for path in sorted((ROOT / "configs").glob("*.yaml")):
@@ -129,6 +142,7 @@ def test_a_training_run_records_what_it_computed_with(tmp_path, tiny_dataset):
     want = precision.resolve("auto", "cpu")
     runtime = json.loads((tmp_path / "run" / "runtime.json").read_text())
     assert runtime["precision"] == want.name and runtime["setting"] == "auto" and runtime["threads"] >= 1
+    assert runtime["channels_last"] == precision.channels_last(cfg.runtime.channels_last, want)
     lines = [json.loads(ln) for ln in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     assert lines and all(ln["runtime/bf16"] == float(want.bf16) for ln in lines)
     assert (tmp_path / "run" / "config.yaml").read_text().startswith(f"# computed in {want.describe()}")
