@@ -50,10 +50,15 @@ JUDGE_STEPS ?= 3000
 # The pose estimator's steps: 1,500 of batch 48 put the gripper 2.2 / 2.0 cm from the hand on the test / seed-1 demos
 # against 2.0 / 1.6 at its default 3,000, in half the time (docs/results.md).
 POSE_STEPS ?= 1500
-LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR)
+LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) JOINT_RUN=$(JOINT_RUN)
+# The joint run: J_E alone (model.encoder_alone, JOINT_RUN=encoder): the full run's J_E up to rounding at a quarter
+# of its time, since J_E's one teacher in configs/quick_joint.yaml is the robot labels; G, F and the discriminators
+# stay as drawn (the route reads J_E, J_D and the renderer stage's G). JOINT_RUN=full trains the paper's CycleGAN +
+# joint branch beside it (F and the discriminators trained; 4x the stage, docs/results.md); in a fresh RUNS.
+JOINT_RUN ?= encoder
 demo: $(STAMP)
 	@$(PY) plan.py --runs $(RUNS) --demos $(DEMO_DIR) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS) \
-		--json $(RUNS)/plan.json
+		--joint-run $(JOINT_RUN) --json $(RUNS)/plan.json
 	$(MAKE) --no-print-directory -j2 RENDER_WORKERS=1 DEMO_DIR=$(DEMO_DIR) $(DEMO_DIR)/robot/dataset.json \
 		$(DEMO_DIR)/human/dataset.json
 	$(LANE) demo-lane-joint & j=$$!; trap 'kill $$j 2>/dev/null' INT TERM; \
@@ -65,9 +70,22 @@ demo: $(STAMP)
 	@echo "converted test demos, pose route (synthetic estimator, retargeting): $(RUNS)/converted_pose/"
 	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
 
-# make demo's two lanes, each in order (no -j inside a lane), balanced on both bf16 and fp32 CPUs (docs/results.md).
+# make demo's two lanes, each in order (no -j inside a lane), balanced on both bf16 and fp32 CPUs (docs/results.md):
+# J_E alone is short, so the renderer stage follows it and the judge is in the pose lane; beside the full run, the
+# other way round.
+ifeq ($(JOINT_RUN),full)
+JOINT_FLAGS :=
+JOINT_STAGE := joint_run
 demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
 demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/quick_renderer_alone/checkpoints/final.pt
+else ifeq ($(JOINT_RUN),encoder)
+JOINT_FLAGS := --model.encoder_alone=true
+JOINT_STAGE := joint_encoder
+demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/quick_renderer_alone/checkpoints/final.pt
+demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
+else
+$(error JOINT_RUN: expected encoder or full, found '$(JOINT_RUN)')
+endif
 
 # Each stage's wall time, appended to $(RUNS)/stage_times.jsonl (compute/clock.py; plan.py shows them).
 CLOCK = $(PY) -m compute.clock --log $(RUNS)/stage_times.jsonl --stage $(1) --
@@ -85,8 +103,8 @@ $(RUNS)/quick_joint_decoder/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.json
 	$(call CLOCK,joint_decoder) $(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder --resume auto
 
 $(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoints/final.pt $(DEMO_DIR)/human/dataset.json
-	$(call CLOCK,joint_run) $(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint --resume auto \
-		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt
+	$(call CLOCK,$(JOINT_STAGE)) $(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint --resume auto \
+		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt $(JOINT_FLAGS)
 
 # The renderer stage: G trained again on the robot frames as pairs, so that G(x) shows the robot where the trajectory
 # puts it. Its G reads nothing of the joint run, so it trains alone in the other lane; `python -m translation join`
@@ -149,8 +167,8 @@ bench: $(STAMP)
 	$(PY) bench/pose_route.py --out bench/results/pose_route.json
 	$(PY) bench/joint_ceiling.py --out bench/results/joint_ceiling.json
 
-# The joint route's bench table (bench/joint_route.py): make demo's model (and its joint run, G before the renderer
-# stage; and the renderer stage over the seeds, on make demo's joint run), and trained after make demo (whose J_D,
+# The joint route's bench table (bench/joint_route.py): make demo's model (and, after JOINT_RUN=full, its joint run's
+# G before the renderer stage; and the renderer stage over the seeds, on make demo's joint run), and trained after make demo (whose J_D,
 # robot data and judge they use) over BENCH_SEEDS training seeds each: configs/bench_joint.yaml, plain CycleGAN, the
 # paper's own form (configs/quick_joint_paper.yaml), make demo's config with G's levers taken away (all of them, then
 # each but one: the arm sketch, the composite over the empty scene, the arm-weighted L_diff), with J(x) in place of
@@ -163,7 +181,7 @@ QJ = configs/quick_joint.yaml
 NO_G_LEVERS = --model.generator_condition=none --model.generator_composite=false --loss.diff_arm_weight=0
 bench-joint: $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/judge/judge.pt
 	$(PY) bench/joint_route.py --seeds $(BENCH_SEEDS) --row demo=$(RUNS)/quick_renderer/checkpoints/final.pt \
-		--row demo_joint_run=$(RUNS)/quick_joint/checkpoints/final.pt \
+		$(if $(filter full,$(JOINT_RUN)),--row demo_joint_run=$(RUNS)/quick_joint/checkpoints/final.pt) \
 		--row "renderer_stage=configs/quick_renderer.yaml --model.renderer_of=$(RUNS)/quick_joint/checkpoints/final.pt" \
 		--row bench_joint=configs/bench_joint.yaml --row quick_cyclegan=configs/quick_cyclegan.yaml \
 		--row paper_form=configs/quick_joint_paper.yaml \

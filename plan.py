@@ -1,6 +1,6 @@
 """What `make demo` will do on this machine, and about how long it will take; what is left when some is done.
 
-    python plan.py [--runs runs] [--demos data/demo] [--judge-steps 3000] [--pose-steps 1500]
+    python plan.py [--runs runs] [--demos data/demo] [--judge-steps 3000] [--pose-steps 1500] [--joint-run encoder]
 
 `make demo` prints this first. Each stage's time is what it took in `make demo` on a reference machine of the same
 precision (bf16 or fp32: their networks' speeds differ by more than a scale), times this CPU's speed against that
@@ -42,24 +42,40 @@ class Stage:
     steps: str = ""  # for a training stage: where its steps come from (a config, or --judge-steps / --pose-steps)
 
 
-STAGES = (
-    Stage("robot_frames", "start", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
-    Stage("human_frames", "start", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
-    Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
-          "configs/quick_joint_decoder.yaml"),
-    Stage("joint_run", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt", "the joint run",
-          "configs/quick_joint.yaml"),
-    Stage("judge_frames", "joint", "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
-    Stage("judge", "joint", "net", "{runs}/judge/judge.pt", "the judge", "judge"),
-    Stage("pose_frames", "pose", "scalar", "{demos}/pose_train/dataset.json", "the pose estimator's frames (17,435)"),
-    Stage("pose_estimator", "pose", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator", "pose"),
-    Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"),
-    Stage("renderer", "pose", "net", "{runs}/quick_renderer_alone/checkpoints/final.pt",
-          "the renderer stage (G alone)", "configs/quick_renderer.yaml"),
-    Stage("join", "end", "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
-    Stage("joint_convert", "end", "net", "{runs}/converted/index.json", "the test demos, joint route"),
-    Stage("report", "end", "net", "{runs}/report/index.html", "the report (every route, MediaPipe too)"),
-)
+JOINT_RUNS = ("encoder", "full")  # make demo's JOINT_RUN: J_E alone (model.encoder_alone), or the full joint run
+
+
+def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
+    """make demo's stages, in their lanes, for its JOINT_RUN. J_E alone takes a quarter of the full run's time, so
+    the renderer stage follows it in lane 1 and the judge goes to lane 2; beside the full run the two swap."""
+    if joint_run not in JOINT_RUNS:
+        raise ValueError(f"joint run: expected one of {', '.join(JOINT_RUNS)}, found {joint_run!r}")
+    full = joint_run == "full"
+    beside = "pose" if full else "joint"  # the renderer stage's lane; the judge's is the other
+    judge = "joint" if full else "pose"
+    joint = Stage("joint_run", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt", "the joint run",
+                  "configs/quick_joint.yaml") if full else \
+        Stage("joint_encoder", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt",
+              "the joint run's J_E alone (model.encoder_alone)", "configs/quick_joint.yaml")
+    return (
+        Stage("robot_frames", "start", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
+        Stage("human_frames", "start", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
+        Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
+              "configs/quick_joint_decoder.yaml"),
+        joint,
+        Stage("renderer", beside, "net", "{runs}/quick_renderer_alone/checkpoints/final.pt",
+              "the renderer stage (G alone)", "configs/quick_renderer.yaml"),
+        Stage("pose_frames", "pose", "scalar", "{demos}/pose_train/dataset.json",
+              "the pose estimator's frames (17,435)"),
+        Stage("pose_estimator", "pose", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator", "pose"),
+        Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"),
+        Stage("judge_frames", judge, "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
+        Stage("judge", judge, "net", "{runs}/judge/judge.pt", "the judge", "judge"),
+        Stage("join", "end", "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
+        Stage("joint_convert", "end", "net", "{runs}/converted/index.json", "the test demos, joint route"),
+        Stage("report", "end", "net", "{runs}/report/index.html", "the report (every route, MediaPipe too)"),
+    )
+
 
 # What each stage took in make demo on a reference machine, in seconds (compute/clock.py's records), at the steps
 # given, with the calibrations measured there the same hour (ms): per precision, as `auto` picks it.
@@ -72,7 +88,8 @@ REFERENCE = {
                   "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
         "seconds": {"robot_frames": 11.2, "human_frames": 38.5, "joint_decoder": 92.9, "joint_run": 484.3,
                     "judge_frames": 29.7, "judge": 103.2, "pose_frames": 234.6, "pose_estimator": 218.0,
-                    "pose_convert": 10.2, "renderer": 222.3, "join": 2.3, "joint_convert": 10.5, "report": 34.6},
+                    "pose_convert": 10.2, "renderer": 222.3, "join": 2.3, "joint_convert": 10.5, "report": 34.6,
+                    "joint_encoder": 145.3},
     },
     # make demo from a fresh clone of 358ad51 under the restriction (docs/results.md), its clock's stage times and
     # its plan's calibrations (the same run).
@@ -83,7 +100,8 @@ REFERENCE = {
                   "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
         "seconds": {"robot_frames": 11.4, "human_frames": 39.6, "joint_decoder": 141.3, "joint_run": 924.8,
                     "judge_frames": 30.9, "judge": 210.6, "pose_frames": 245.9, "pose_estimator": 581.2,
-                    "pose_convert": 10.3, "renderer": 501.4, "join": 2.6, "joint_convert": 12.5, "report": 37.4},
+                    "pose_convert": 10.3, "renderer": 501.4, "join": 2.6, "joint_convert": 12.5, "report": 37.4,
+                    "joint_encoder": 277.4},
     },
     # make demo from a fresh clone of 77706f8 on a CPU with AVX2 only (docs/results.md), its clock's stage times and
     # its plan's calibrations (the same run; taken as make demo takes them, at its start: on that machine warm passes
@@ -95,6 +113,7 @@ REFERENCE = {
         "seconds": {"robot_frames": 23.8, "human_frames": 84.1, "joint_decoder": 321.7, "joint_run": 2097.4,
                     "judge_frames": 54.4, "judge": 438.9, "pose_frames": 497.2, "pose_estimator": 1191.5,
                     "pose_convert": 26.1, "renderer": 1141.5, "join": 4.6, "joint_convert": 24.7, "report": 83.1},
+        "derived": {"joint_encoder": ("fp32", "joint_run")},  # J_E alone never ran there: its share of the full run
     },
 }
 
@@ -171,24 +190,34 @@ def reference_kind(bf16: bool) -> str:
     return "bf16" if bf16 else ("fp32" if has_avx512() else "fp32, AVX2 CPU")
 
 
-def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
-             pose_steps: int) -> dict:
-    """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (start + the longer lane
-    + end), from the reference of this CPU kind (`reference_kind`)."""
+def reference_seconds(kind: str, stage: str) -> float:
+    """What `stage` took in the reference make demo of `kind`; for a stage that reference never ran, its `derived`
+    time: a stage it ran, times the ratio of the two in the reference named there (the same precision)."""
     ref = REFERENCE[kind]
-    stages = []
-    for s in STAGES:
+    if stage in ref["seconds"]:
+        return ref["seconds"][stage]
+    other, like = ref["derived"][stage]
+    return ref["seconds"][like] * REFERENCE[other]["seconds"][stage] / REFERENCE[other]["seconds"][like]
+
+
+def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
+             pose_steps: int, joint_run: str = "encoder") -> dict:
+    """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (start + the longer lane
+    + end), from the reference of this CPU kind (`reference_kind`), for make demo's JOINT_RUN."""
+    ref = REFERENCE[kind]
+    rows = []
+    for s in stages(joint_run):
         done = Path(s.done.format(runs=runs, demos=demos)).exists()
         speed = net_ms / ref["net_ms"] if s.scale == "net" else scalar_ms / ref["scalar_ms"]
-        seconds = ref["seconds"][s.name] * speed
+        seconds = reference_seconds(kind, s.name) * speed
         steps = _steps(s.steps, judge_steps, pose_steps)
         if steps is not None:
             seconds *= steps / ref["steps"][s.steps]
-        stages.append({"stage": s.name, "lane": s.lane, "what": s.what, "steps": steps, "done": done,
+        rows.append({"stage": s.name, "lane": s.lane, "what": s.what, "steps": steps, "done": done,
                        "seconds": 0.0 if done else seconds})
-    lanes = {lane: sum(x["seconds"] for x in stages if x["lane"] == lane) for lane in ("joint", "pose", "end")}
-    lanes["start"] = max(x["seconds"] for x in stages if x["lane"] == "start")  # at once, one core each
-    return {"reference": ref["cpu"], "stages": stages, "lanes": lanes,
+    lanes = {lane: sum(x["seconds"] for x in rows if x["lane"] == lane) for lane in ("joint", "pose", "end")}
+    lanes["start"] = max(x["seconds"] for x in rows if x["lane"] == "start")  # at once, one core each
+    return {"reference": ref["cpu"], "stages": rows, "lanes": lanes,
             "seconds": lanes["start"] + max(lanes["joint"], lanes["pose"]) + lanes["end"]}
 
 
@@ -207,10 +236,10 @@ def measured(runs: Path) -> dict[str, float]:
     return out
 
 
-def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int) -> dict:
+def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int, joint_run: str = "encoder") -> dict:
     net_ms, prec, bf16 = calibrate_net()
     scalar_ms = calibrate_scalar()
-    est = estimate(net_ms, scalar_ms, reference_kind(bf16), runs, demos, judge_steps, pose_steps)
+    est = estimate(net_ms, scalar_ms, reference_kind(bf16), runs, demos, judge_steps, pose_steps, joint_run)
     before = measured(runs)
     err = sys.stderr
     print(f"make demo on {compute.cpu_name()}, {compute.available_cores()} cores; {prec}", file=err)
@@ -244,12 +273,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--demos", type=Path, default=Path("data/demo"), help="make demo's DEMO_DIR")
     p.add_argument("--judge-steps", type=int, default=3000, help="make demo's JUDGE_STEPS")
     p.add_argument("--pose-steps", type=int, default=1500, help="make demo's POSE_STEPS")
+    p.add_argument("--joint-run", choices=JOINT_RUNS, default="encoder",
+                   help="make demo's JOINT_RUN: J_E alone (model.encoder_alone) or the full joint run")
     p.add_argument("--json", type=Path, help="also write the estimate here")
     args = p.parse_args(argv)
     for flag in ("judge_steps", "pose_steps"):
         if getattr(args, flag) < 1:
             p.error(f"--{flag.replace('_', '-')} must be 1 or more, found {getattr(args, flag)}")
-    out = plan(args.runs, args.demos, args.judge_steps, args.pose_steps)
+    out = plan(args.runs, args.demos, args.judge_steps, args.pose_steps, args.joint_run)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         write_text_atomic(args.json, json.dumps({**out, "at": time.time()}, indent=1) + "\n")

@@ -1,13 +1,12 @@
-"""J_E alone, as a joint run of `make demo`'s config trains it: a fast bench for the joint route's trajectory.
+"""J_E alone, as `make demo` trains it (model.encoder_alone), scored: a fast bench for the joint route's trajectory.
 
 In `configs/quick_joint.yaml` J_E has one teacher, the robot frames' own joints (`loss.lambda_robot_label`, with the
 person prior's frames among them): L_diff goes into G only (`diff_into: generator`), and the joint cycle, L_real and
-L_seq are off. So the trajectory J_E(x) does not depend on the CycleGAN beside it, and this script trains J_E with
-that loss alone: the run's own data draws (`TrainingData.batch`, the same per-step generator), J_E's own Adam and
-learning-rate schedule, its precision. What it leaves out is the CycleGAN's cost (about 0.7-1.5 s a step on a CPU),
-so it is its joint run's J_E up to floating-point rounding (tests/translation/test_joint_reader.py), which 2,000
-steps amplify into a seed's worth of spread (seed 0 read the test / seed-1 demos at 11.2 / 10.5 cm, its joint run's
-J_E at 10.9 / 9.7). A config whose J_E learns from anything else is refused: there it would not be the run's J_E.
+L_seq are off. So the trajectory J_E(x) does not depend on the CycleGAN beside it, and `model.encoder_alone`
+(translation/encoder_stage.py) trains J_E with that loss alone: its J_E is the full joint run's up to floating-point
+rounding (tests/translation/test_encoder_stage.py), which 2,000 steps amplify into a seed's worth of spread (seed 0
+read the test / seed-1 demos at 11.2 / 10.5 cm, its full run's J_E at 10.9 / 9.7). A config whose J_E learns from
+anything else is refused.
 
     .venv/bin/python bench/joint_reader.py --run runs/bench/reader [--config configs/quick_joint.yaml] \
         [--seed 0] [--steps N] [--section.key=value ...]
@@ -24,6 +23,7 @@ its final.pt is scored again, not retrained.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -33,7 +33,6 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 import torch
-from tqdm import tqdm
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -63,42 +62,15 @@ from h2r import typed_config
 OTHER = "data/bench/demos_other_person"
 
 
-def check_reader_only(cfg: TrainConfig) -> None:
-    """The config's J_E must learn from the robot labels alone, or a reader trained apart is not the run's J_E."""
-    c = cfg.loss
-    others = {"loss.lambda_real": c.lambda_real, "loss.lambda_seq": c.lambda_seq,
-              "loss.lambda_joint_cycle": c.lambda_joint_cycle}
-    wrong = [f"{k}={v}" for k, v in others.items() if v > 0]
-    if c.lambda_diff > 0 and c.diff_into != "generator":
-        wrong.append(f"loss.diff_into={c.diff_into} (L_diff reaches J_E)")
-    if cfg.model.mode != "joint" or c.lambda_robot_label <= 0:
-        wrong.append(f"model.mode={cfg.model.mode}, loss.lambda_robot_label={c.lambda_robot_label} (no labels)")
-    if cfg.model.renderer_of:
-        wrong.append(f"model.renderer_of={cfg.model.renderer_of} (a renderer stage trains G alone)")
-    if wrong:
-        raise SystemExit(f"J_E of this config does not learn from the robot labels alone ({', '.join(wrong)}): a "
-                         f"reader trained apart would not be its J_E; train it with train.py")
-
-
 def train_reader(cfg: TrainConfig, run: Path, progress: bool = True) -> Path:
-    check_reader_only(cfg)
+    """J_E alone (model.encoder_alone: translation/encoder_stage.py; TrainConfig refuses a config whose J_E has
+    another teacher) into RUN; its final checkpoint."""
+    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, encoder_alone=True))
     trainer = Trainer(cfg, run)
-    model, enc = trainer.model, trainer.model.nets["J_E"]
-    opt, sched = model.optimizers["J_E"], model.schedulers["J_E"]
-    steps = cfg.optim.steps
-    enc.train()
-    for step in tqdm(range(steps), desc="reader", unit="step", disable=not progress, file=sys.stderr):
-        batch = trainer.data.batch(step)
-        opt.zero_grad(set_to_none=True)
-        with model.autocast():
-            loss = model.robot_label_loss(batch)
-        loss.backward()
-        opt.step()
-        sched.step()
-    trainer.step = steps
-    path = trainer.save(trainer.ckpt_dir / "final.pt")
-    trainer.close()
-    return path
+    try:
+        return trainer.run(progress=progress)
+    finally:
+        trainer.close()
 
 
 def own_frames(cfg: TrainConfig, checkpoint: Path, count: int = 300, seed: int = 5) -> dict:
@@ -182,7 +154,6 @@ def main() -> None:
         seconds = time.perf_counter() - t0
     elif (args.run / "reader.json").is_file():  # only scored again: the training time is the first call's
         seconds = json.loads((args.run / "reader.json").read_text()).get("train_s")
-    check_reader_only(cfg)
     own = own_frames(cfg, path)
     people = {}
     for name, demos in (("seed-1 demos", args.seed1), ("other person", args.other)):

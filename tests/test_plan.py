@@ -23,34 +23,48 @@ def finish(stage: plan.Stage, runs: Path, demos: Path) -> None:
     path.write_text("")
 
 
+@pytest.mark.parametrize("joint_run", plan.JOINT_RUNS)
 @pytest.mark.parametrize("kind", list(plan.REFERENCE))
-def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(tmp_path, kind):
-    ref = plan.REFERENCE[kind]
-    assert set(ref["seconds"]) == {s.name for s in plan.STAGES}  # every stage has its reference time
+def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(tmp_path, kind, joint_run):
+    ref, stages = plan.REFERENCE[kind], plan.stages(joint_run)
+    secs = {s.name: plan.reference_seconds(kind, s.name) for s in stages}  # every stage has its reference time
     runs, demos = tmp_path / "runs", tmp_path / "demos"
     steps = ref["steps"]
-    same = plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, runs, demos, steps["judge"], steps["pose"])
-    secs = ref["seconds"]
+
+    def est(net_ms=ref["net_ms"], judge=steps["judge"]):
+        return plan.estimate(net_ms, ref["scalar_ms"], kind, runs, demos, judge, steps["pose"], joint_run)
+
+    same = est()
     lane = {k: sum(secs[s.name] * plan._steps(s.steps, steps["judge"], steps["pose"]) / steps[s.steps]
-                   if s.steps else secs[s.name] for s in plan.STAGES if s.lane == k) for k in ("joint", "pose", "end")}
+                   if s.steps else secs[s.name] for s in stages if s.lane == k) for k in ("joint", "pose", "end")}
     want = max(secs["robot_frames"], secs["human_frames"]) + max(lane["joint"], lane["pose"]) + lane["end"]
     assert same["seconds"] == pytest.approx(want)
     # a CPU twice as slow at the networks: the training stages take twice as long, the renders as long
-    slow = plan.estimate(2 * ref["net_ms"], ref["scalar_ms"], kind, runs, demos, steps["judge"], steps["pose"])
-    by = {s["stage"]: s["seconds"] for s in slow["stages"]}
-    base = {s["stage"]: s["seconds"] for s in same["stages"]}
-    assert by["joint_run"] == pytest.approx(2 * base["joint_run"]) and by["pose_frames"] == base["pose_frames"]
+    by, base = ({s["stage"]: s["seconds"] for s in e["stages"]} for e in (est(net_ms=2 * ref["net_ms"]), same))
+    joint = "joint_run" if joint_run == "full" else "joint_encoder"
+    assert by[joint] == pytest.approx(2 * base[joint]) and by["pose_frames"] == base["pose_frames"]
     # twice the judge's steps: twice its time
-    more = plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, runs, demos, 2 * steps["judge"], steps["pose"])
-    assert {s["stage"]: s["seconds"] for s in more["stages"]}["judge"] == pytest.approx(2 * base["judge"])
+    assert {s["stage"]: s["seconds"] for s in est(judge=2 * steps["judge"])["stages"]}["judge"] == \
+        pytest.approx(2 * base["judge"])
     # what is left: finished stages count nothing, and the whole shrinks with them
     left = same["seconds"]
-    for stage in plan.STAGES:
+    for stage in stages:
         finish(stage, runs, demos)
-        now = plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, runs, demos, steps["judge"], steps["pose"])
+        now = est()
         assert {s["stage"]: s for s in now["stages"]}[stage.name]["done"] and now["seconds"] <= left
         left = now["seconds"]
     assert left == 0
+
+
+def test_j_e_alone_takes_a_share_of_the_full_run_and_swaps_the_judge_and_the_renderer_stage():
+    for kind in plan.REFERENCE:
+        share = plan.reference_seconds(kind, "joint_encoder") / plan.reference_seconds(kind, "joint_run")
+        assert 0.1 < share < 0.6, kind
+    lanes = {run: {s.name: s.lane for s in plan.stages(run)} for run in plan.JOINT_RUNS}
+    assert lanes["encoder"]["renderer"] == "joint" and lanes["encoder"]["judge"] == "pose"
+    assert lanes["full"]["renderer"] == "pose" and lanes["full"]["judge"] == "joint"
+    with pytest.raises(ValueError, match="expected one of encoder, full"):
+        plan.stages("half")
 
 
 def test_the_reference_is_the_nearest_cpu_kind(monkeypatch):
@@ -71,15 +85,15 @@ def test_make_demos_plan_names_the_cpu_the_precision_the_lanes_and_what_is_left(
     assert 0 < out["seconds"] < 6 * 3600 and out["net_ms"] > 0 and out["scalar_ms"] > 0
     assert out["seconds"] == pytest.approx(out["lanes"]["start"] + max(out["lanes"]["joint"], out["lanes"]["pose"])
                                            + out["lanes"]["end"])
-    report = next(s for s in plan.STAGES if s.name == "report")
+    report = next(s for s in plan.stages() if s.name == "report")
     finish(report, tmp_path / "runs", tmp_path / "demos")
-    (tmp_path / "runs" / "stage_times.jsonl").write_text(json.dumps({"stage": "joint_run", "seconds": 600.0,
+    (tmp_path / "runs" / "stage_times.jsonl").write_text(json.dumps({"stage": "joint_encoder", "seconds": 600.0,
                                                                       "exit": 0}) + "\n")
     r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert "already finished, kept" in r.stderr and "report" in r.stderr and " left on this CPU" in r.stderr
     assert "last time here: 10.0 min" in r.stderr
     again = {s["stage"]: s for s in json.loads((tmp_path / "plan.json").read_text())["stages"]}
-    assert again["report"]["done"] and again["report"]["seconds"] == 0 and not again["joint_run"]["done"]
+    assert again["report"]["done"] and again["report"]["seconds"] == 0 and not again["joint_encoder"]["done"]
     bad = subprocess.run([*cmd, "--judge-steps", "0"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "--judge-steps must be 1 or more, found 0" in bad.stderr
 

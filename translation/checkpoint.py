@@ -64,6 +64,12 @@ class Checkpoint(dict):
         return int(self["step"])
 
     @property
+    def untrained(self) -> list[str]:
+        """The networks the run never trained (as drawn): a renderer stage's or J_E's alone; [] for a full run and
+        for checkpoints that predate the field."""
+        return list(self.get("untrained") or [])
+
+    @property
     def config(self) -> dict:
         """The run's config as recorded, less the keys this version retired (translation.train_config.RETIRED)."""
         return without_retired(self["config"], f"{getattr(self, 'path', 'the checkpoint')} (its config)")

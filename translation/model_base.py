@@ -173,6 +173,10 @@ class TranslationModel(abc.ABC):
     def learning_rates(self) -> dict[str, float]:
         return {k: opt.param_groups[0]["lr"] for k, opt in self.optimizers.items()}
 
+    def untrained(self) -> list[str]:
+        """The networks this run never steps and that start as drawn (recorded in the checkpoint as `untrained`)."""
+        return []
+
     # -- state ----------------------------------------------------------------------------------------------
     def state_dict(self) -> dict:
         return {"networks": {k: v.state_dict() for k, v in self.nets.items()},

@@ -16,7 +16,7 @@ from h2r import typed_config
 
 # What a renderer stage may change of its joint run's config: the stage's own keys. All else of `model` and `data`
 # (the networks, J_E's input, the robot data and its crop) must be the joint run's, for its J_E to read as it learnt.
-RENDERER_KEYS = ("joint_decoder", "renderer", "renderer_of", "renderer_init")
+RENDERER_KEYS = ("joint_decoder", "renderer", "renderer_of", "renderer_init", "encoder_alone")
 
 
 def check_renderer_of(cfg: TrainConfig, joint_run: ckpt_io.Checkpoint, path: str | Path | None = None) -> None:
@@ -89,6 +89,10 @@ class RendererStage(JointCycleGAN):
     def learning_rates(self) -> dict[str, float]:
         return {k: self.optimizers[k].param_groups[0]["lr"] for k in self._stepped()}
 
+    def untrained(self) -> list[str]:
+        """Trained alone, every network but G (and J_D, pre-trained) is as drawn until the join."""
+        return [n for n in self.nets if n not in ("G", "J_D")] if self.cfg.model.renderer_alone else []
+
 
 def join(renderer: str | Path, joint_run: str | Path, out: str | Path) -> Path:
     """The route's model from a renderer stage trained alone (`renderer`, its finished checkpoint) and the finished
@@ -114,4 +118,5 @@ def join(renderer: str | Path, joint_run: str | Path, out: str | Path) -> Path:
     payload = dict(r)
     payload["networks"] = {name: r.network("G") if name == "G" else j.network(name) for name in r["networks"]}
     payload["config"] = {**r["config"], "model": {**r["config"]["model"], "renderer_of": str(joint_run)}}
+    payload["untrained"] = [name for name in j.untrained if name != "G"]  # a joint run of J_E alone: F, D_X, D_Y
     return ckpt_io.save(Path(out), payload)

@@ -83,6 +83,12 @@ class ModelConfig:
     renderer: bool = False
     renderer_of: str = ""
     renderer_init: Literal["joint_run", "fresh"] = "joint_run"
+    # joint mode, J_E alone (translation/encoder_stage.py): a step is J_E's, on the robot labels; G, F and the
+    # discriminators stay as drawn. Allowed only where J_E's one teacher is the robot labels (L_diff into G alone, no
+    # joint cycle, L_real or L_seq: configs/quick_joint.yaml), where the CycleGAN beside it changes nothing of J_E: its
+    # J_E is the full run's up to rounding, at a quarter of the cost. `make demo` trains it and joins the renderer
+    # stage's G to it (the route reads J_E, J_D and G; the checkpoint lists F and the discriminators as untrained).
+    encoder_alone: bool = False
 
     @property
     def renderer_alone(self) -> bool:
@@ -256,6 +262,20 @@ class TrainConfig:
                              f"it needs model.renderer_init: fresh and model.generator_condition: sketch (nothing of "
                              f"the joint run), found {m.renderer_init} and {m.generator_condition}; or give "
                              f"model.renderer_of")
+        if m.encoder_alone:
+            c = self.loss
+            wrong = [f"loss.{k}={getattr(c, k)}" for k in ("lambda_real", "lambda_seq", "lambda_joint_cycle")
+                     if getattr(c, k) > 0]
+            if c.lambda_diff > 0 and c.diff_into != "generator":
+                wrong.append(f"loss.diff_into={c.diff_into} (L_diff reaches J_E)")
+            if m.mode != "joint" or c.lambda_robot_label <= 0:
+                wrong.append(f"model.mode={m.mode}, loss.lambda_robot_label={c.lambda_robot_label} (no labels)")
+            if m.renderer:
+                wrong.append("model.renderer=True (a renderer stage trains G alone)")
+            if wrong:
+                raise ValueError(f"model.encoder_alone trains J_E alone, the full run's J_E only where its one teacher "
+                                 f"is the robot labels; this config's J_E has others ({', '.join(wrong)}): train the "
+                                 f"full run (model.encoder_alone: false)")
         for key in ("diff_arm_weight", "decoder_arm_weight", "lambda_robot_pair", "renderer_gan"):
             if not math.isfinite(getattr(self.loss, key)) or getattr(self.loss, key) < 0:
                 raise ValueError(f"loss.{key} must be a finite number, 0 or more, found {getattr(self.loss, key)}")

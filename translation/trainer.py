@@ -187,7 +187,8 @@ class Trainer:
                "world_size": self.ctx.world, "preprocess": d.preprocess.to_dict(),
                "rng": {"torch": torch.get_rng_state(),
                        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else []},
-               "log_window": list(self._window), "runtime": self.runtime, **self.model.state_dict()}
+               "log_window": list(self._window), "runtime": self.runtime, "untrained": self.model.untrained(),
+               **self.model.state_dict()}
         if d.robot is not None:
             lower, upper = d.joint_limits
             out["robot"] = d.robot.manifest.get("robot", "")
