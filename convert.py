@@ -1,6 +1,6 @@
 """Convert videos of a person demonstrating a task into robot joint trajectories and robot videos.
 
-    python convert.py --checkpoint runs/quick_joint/checkpoints/final.pt --input demo.mp4 --out converted/
+    python convert.py --checkpoint runs/quick_renderer/checkpoints/final.pt --input demo.mp4 --out converted/
     python convert.py --checkpoint CKPT --input frames/ --out converted/ --fps=30      # a folder of frames
     python convert.py --checkpoint CKPT --input videos/ --out converted/              # one trajectory per video
     python convert.py --checkpoint CKPT --input data/demo/human --out converted/      # a demos dataset (test split)

@@ -1,6 +1,6 @@
 """A trained checkpoint, loaded for inference: G (human -> robot image) and, in `joint` mode, J_E and J_D.
 
-    model = Translator.load("runs/quick_joint/checkpoints/final.pt")
+    model = Translator.load("runs/quick_renderer/checkpoints/final.pt")
     out = model.infer(frames)          # uint8 RGB [H, W, 3] frames of any size
     out["joints"]                      # [N, dof] normalised joints in [0, 1] (J_E(x)), when the model has them
     out["G"], out["J"]                 # uint8 [N, S, S, 3] robot images G(x) and J(x) = J_D(J_E(x))
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,6 +110,12 @@ class Translator:
         if mode == "joint":
             builders["J_E"] = lambda: build_encoder(cfg, dof)
             builders["J_D"] = lambda: build_decoder(cfg, dof)
+        unread = [name for name in builders if name in ckpt.untrained]
+        if unread:  # J_E alone (model.encoder_alone) before the join: its G draws noise
+            print(f"warning: {path}: its {', '.join(unread)} never trained ({ckpt.mode} run of "
+                  f"{'J_E alone' if 'G' in unread else 'G alone'}); what {' and '.join(unread)} give is noise. The "
+                  f"route's model is the joined checkpoint (python -m translation join; make demo's: "
+                  f"runs/quick_renderer/checkpoints/final.pt)", file=sys.stderr)
         nets = {}
         for name, build in builders.items():
             net = build()

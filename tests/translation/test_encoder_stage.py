@@ -18,7 +18,7 @@ LABELS_ONLY = {"lambda_real": 0.0, "lambda_seq": 0.0, "lambda_joint_cycle": 0.0,
                "lambda_robot_label": 1.0, "robot_label_batch": 3}
 
 
-def test_j_e_alone_learns_what_the_joint_runs_j_e_learns(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+def test_j_e_alone_learns_what_the_joint_runs_j_e_learns(tmp_path, tiny_dataset, tiny_demos, tiny_decoder, capsys):
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={"joint_decoder": str(tiny_decoder)},
                             loss=LABELS_ONLY, optim={"steps": 3, "decay_steps": 1})
     joint = ckpt_io.Checkpoint.read(Trainer(cfg, tmp_path / "joint").run())
@@ -33,9 +33,14 @@ def test_j_e_alone_learns_what_the_joint_runs_j_e_learns(tmp_path, tiny_dataset,
     assert sorted(alone.untrained) == ["D_X", "D_Y", "F", "G"] and joint.untrained == []
     assert all(torch.equal(alone.network("J_D")[k], v) for k, v in joint.network("J_D").items())  # the pre-trained J_D
     assert alone.config["model"]["encoder_alone"] is True
+    capsys.readouterr()
+    Translator.load(alone.path, device="cpu")  # converting with it would write G's noise: said, with the way out
+    err = capsys.readouterr().err
+    assert "its G never trained" in err and "translation join" in err
 
 
-def test_the_renderer_stage_joins_j_e_alone_into_the_routes_model(tmp_path, tiny_dataset, tiny_demos, tiny_decoder):
+def test_the_renderer_stage_joins_j_e_alone_into_the_routes_model(tmp_path, tiny_dataset, tiny_demos, tiny_decoder,
+                                                                   capsys):
     base = {"model": {"joint_decoder": str(tiny_decoder), "generator_condition": "sketch"}, "loss": LABELS_ONLY,
             "optim": {"steps": 2, "decay_steps": 1}}
     cfg = tiny_train_config(tiny_dataset, tiny_demos, "joint", **base)
@@ -51,8 +56,10 @@ def test_the_renderer_stage_joins_j_e_alone_into_the_routes_model(tmp_path, tiny
     assert all(torch.equal(joined.network("G")[k], v) for k, v in r.network("G").items())
     assert sorted(joined.untrained) == ["D_X", "D_Y", "F"]  # what the route never reads
     frame = next(open_sequences(tiny_demos, split="test")[0].frames())
+    capsys.readouterr()
     out = Translator.load(tmp_path / "model.pt", device="cpu").infer([frame], images=True)
     assert out["joints"].shape == (1, 6) and out["G"].shape[0] == 1
+    assert "never trained" not in capsys.readouterr().err  # everything the route reads has trained
 
 
 @pytest.mark.parametrize("change", [
