@@ -79,37 +79,36 @@ def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
 
 # What each stage took in make demo on a reference machine, in seconds (compute/clock.py's records), at the steps
 # given, with the calibrations measured there the same hour (ms): per precision, as `auto` picks it.
+DEMO_STEPS = {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
+              "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500}  # every reference's steps
 REFERENCE = {
-    # make demo from a fresh clone of 358ad51 (docs/results.md), its clock's stage times and its plan's calibrations
-    # (the same run).
+    # make demo from a fresh clone of 87988ea (docs/results.md), its clock's stage times and its plan's calibrations
+    # (the same run). It ran J_E alone: the full joint run is 358ad51's (484.3 s at 20.5 ms) scaled by the two
+    # calibrations.
     "bf16": {
-        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 20.5, "scalar_ms": 16.1,
-        "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
-                  "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
-        "seconds": {"robot_frames": 11.2, "human_frames": 38.5, "joint_decoder": 92.9, "joint_run": 484.3,
-                    "judge_frames": 29.7, "judge": 103.2, "pose_frames": 234.6, "pose_estimator": 218.0,
-                    "pose_convert": 10.2, "renderer": 222.3, "join": 2.3, "joint_convert": 10.5, "report": 34.6,
-                    "joint_encoder": 145.3},
+        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 29.8, "scalar_ms": 22.5, "steps": DEMO_STEPS,
+        "seconds": {"robot_frames": 17.9, "human_frames": 64.1, "joint_decoder": 145.8, "joint_encoder": 229.4,
+                    "renderer": 353.6, "pose_frames": 355.5, "pose_estimator": 308.6, "pose_convert": 17.8,
+                    "judge_frames": 45.0, "judge": 171.1, "join": 3.7, "joint_convert": 17.4, "report": 66.0,
+                    "joint_run": round(484.3 * 29.8 / 20.5, 1)},
     },
-    # make demo from a fresh clone of 358ad51 under the restriction (docs/results.md), its clock's stage times and
-    # its plan's calibrations (the same run).
+    # make demo from a fresh clone of f79ed87 under the restriction (docs/results.md), its clock's stage times and its
+    # plan's calibrations (the same run). It ran J_E alone: the full joint run is 358ad51's restricted run (924.8 s at
+    # 42.3 ms) scaled by the two calibrations.
     "fp32": {
-        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 42.3,
-        "scalar_ms": 15.6,
-        "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
-                  "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
-        "seconds": {"robot_frames": 11.4, "human_frames": 39.6, "joint_decoder": 141.3, "joint_run": 924.8,
-                    "judge_frames": 30.9, "judge": 210.6, "pose_frames": 245.9, "pose_estimator": 581.2,
-                    "pose_convert": 10.3, "renderer": 501.4, "join": 2.6, "joint_convert": 12.5, "report": 37.4,
-                    "joint_encoder": 277.4},
+        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 61.3,
+        "scalar_ms": 32.0, "steps": DEMO_STEPS,
+        "seconds": {"robot_frames": 19.0, "human_frames": 58.1, "joint_decoder": 214.5, "joint_encoder": 424.8,
+                    "renderer": 752.4, "pose_frames": 349.8, "pose_estimator": 843.5, "pose_convert": 14.7,
+                    "judge_frames": 45.0, "judge": 325.4, "join": 5.4, "joint_convert": 19.9, "report": 63.5,
+                    "joint_run": round(924.8 * 61.3 / 42.3, 1)},
     },
     # make demo from a fresh clone of 77706f8 on a CPU with AVX2 only (docs/results.md), its clock's stage times and
     # its plan's calibrations (the same run; taken as make demo takes them, at its start: on that machine warm passes
     # ran at 75-83 ms and 31-37 ms, a start 107-134 and 50: the references hold what make demo will measure).
     "fp32, AVX2 CPU": {
         "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 107.4, "scalar_ms": 49.6,
-        "steps": {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
-                  "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500},
+        "steps": DEMO_STEPS,
         "seconds": {"robot_frames": 23.8, "human_frames": 84.1, "joint_decoder": 321.7, "joint_run": 2097.4,
                     "judge_frames": 54.4, "judge": 438.9, "pose_frames": 497.2, "pose_estimator": 1191.5,
                     "pose_convert": 26.1, "renderer": 1141.5, "join": 4.6, "joint_convert": 24.7, "report": 83.1},
