@@ -28,6 +28,10 @@ def check_renderer_of(cfg: TrainConfig, joint_run: ckpt_io.Checkpoint, path: str
         kind = "renderer stage" if joint_run.mode == "joint" else f"'{joint_run.mode}'"
         raise envelope.CheckpointError(f"{path}: model.renderer_of must be a joint run's checkpoint, found a {kind} "
                                       f"one")
+    if cfg.model.renderer_init == "joint_run" and "G" in joint_run.untrained:
+        raise envelope.CheckpointError(f"{path}: model.renderer_init: joint_run starts G from the joint run's G, which "
+                                      f"never trained (a run of J_E alone, model.encoder_alone); give "
+                                      f"model.renderer_init: fresh")
     ours = typed_config.to_dict(cfg)
     differ = [f"{section}.{k} (this run {ours[section][k]!r}, the joint run {theirs.get(k)!r})"
               for section in ("model", "data") for theirs in [joint_run.config[section]]

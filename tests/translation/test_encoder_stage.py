@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+from h2r.checkpoints import CheckpointError
 from h2r.conversion.inference import Translator
 from h2r.datasets.sequences import open_sequences
 from h2r.translation import checkpoint as ckpt_io
@@ -49,6 +50,11 @@ def test_the_renderer_stage_joins_j_e_alone_into_the_routes_model(tmp_path, tiny
         tiny_dataset, tiny_demos, "joint", model={**base["model"], "renderer": True, "renderer_init": "fresh"},
         loss={**LABELS_ONLY, "robot_pair_batch": 2}, optim=base["optim"])
     renderer = Trainer(renderer_cfg, tmp_path / "renderer").run()
+    from_its_g = tiny_train_config(
+        tiny_dataset, tiny_demos, "joint", model={**base["model"], "renderer_of": str(alone)},
+        loss={**LABELS_ONLY, "robot_pair_batch": 2}, optim=base["optim"])
+    with pytest.raises(CheckpointError, match="never trained"):  # G from a G that never trained: refused
+        Trainer(from_its_g, tmp_path / "from_its_g")
     assert sorted(ckpt_io.Checkpoint.read(renderer).untrained) == ["D_X", "D_Y", "F", "J_E"]
     joined = ckpt_io.Checkpoint.read(join(renderer, alone, tmp_path / "model.pt"))
     a, r = ckpt_io.Checkpoint.read(alone), ckpt_io.Checkpoint.read(renderer)
