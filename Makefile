@@ -51,10 +51,10 @@ JUDGE_STEPS ?= 3000
 # against 2.0 / 1.6 at its default 3,000, in half the time (docs/results.md).
 POSE_STEPS ?= 1500
 LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) JOINT_RUN=$(JOINT_RUN)
-# The joint run: J_E alone (model.encoder_alone, JOINT_RUN=encoder): the full run's J_E up to rounding at a quarter
+# The joint run: J_E alone (model.encoder_alone, JOINT_RUN=encoder): the full run's J_E up to rounding at a third
 # of its time, since J_E's one teacher in configs/quick_joint.yaml is the robot labels; G, F and the discriminators
 # stay as drawn (the route reads J_E, J_D and the renderer stage's G). JOINT_RUN=full trains the paper's CycleGAN +
-# joint branch beside it (F and the discriminators trained; 4x the stage, docs/results.md); in a fresh RUNS.
+# joint branch beside it (F and the discriminators trained; 3x the stage, docs/results.md); in a fresh RUNS.
 JOINT_RUN ?= encoder
 demo: $(STAMP)
 	@$(PY) plan.py --runs $(RUNS) --demos $(DEMO_DIR) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS) \

@@ -46,7 +46,7 @@ JOINT_RUNS = ("encoder", "full")  # make demo's JOINT_RUN: J_E alone (model.enco
 
 
 def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
-    """make demo's stages, in their lanes, for its JOINT_RUN. J_E alone takes a quarter of the full run's time, so
+    """make demo's stages, in their lanes, for its JOINT_RUN. J_E alone takes a third of the full run's time, so
     the renderer stage follows it in lane 1 and the judge goes to lane 2; beside the full run the two swap."""
     if joint_run not in JOINT_RUNS:
         raise ValueError(f"joint run: expected one of {', '.join(JOINT_RUNS)}, found {joint_run!r}")
@@ -57,20 +57,22 @@ def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
                   "configs/quick_joint.yaml") if full else \
         Stage("joint_encoder", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt",
               "the joint run's J_E alone (model.encoder_alone)", "configs/quick_joint.yaml")
+    renderer = Stage("renderer", beside, "net", "{runs}/quick_renderer_alone/checkpoints/final.pt",
+                     "the renderer stage (G alone)", "configs/quick_renderer.yaml")
+    judging = (Stage("judge_frames", judge, "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
+               Stage("judge", judge, "net", "{runs}/judge/judge.pt", "the judge", "judge"))
+    pose = (Stage("pose_frames", "pose", "scalar", "{demos}/pose_train/dataset.json",
+                  "the pose estimator's frames (17,435)"),
+            Stage("pose_estimator", "pose", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator", "pose"),
+            Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"))
+    lanes = (*judging, *pose, renderer) if full else (renderer, *pose, *judging)  # in each lane's own order
     return (
         Stage("robot_frames", "start", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
         Stage("human_frames", "start", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
         Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
               "configs/quick_joint_decoder.yaml"),
         joint,
-        Stage("renderer", beside, "net", "{runs}/quick_renderer_alone/checkpoints/final.pt",
-              "the renderer stage (G alone)", "configs/quick_renderer.yaml"),
-        Stage("pose_frames", "pose", "scalar", "{demos}/pose_train/dataset.json",
-              "the pose estimator's frames (17,435)"),
-        Stage("pose_estimator", "pose", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator", "pose"),
-        Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"),
-        Stage("judge_frames", judge, "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
-        Stage("judge", judge, "net", "{runs}/judge/judge.pt", "the judge", "judge"),
+        *lanes,
         Stage("join", "end", "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
         Stage("joint_convert", "end", "net", "{runs}/converted/index.json", "the test demos, joint route"),
         Stage("report", "end", "net", "{runs}/report/index.html", "the report (every route, MediaPipe too)"),

@@ -4,7 +4,7 @@ Where J_E's one teacher is the robot labels (configs/quick_joint.yaml: L_diff go
 L_real and L_seq are off; TrainConfig refuses the rest), the CycleGAN beside J_E changes nothing of it: the same data
 draws (`TrainingData.batch`, one generator per step), J_E's own Adam and schedule, the same loss. So this run's J_E is
 the full joint run's up to floating-point rounding (tests/translation/test_encoder_stage.py), without the CycleGAN's
-three quarters of the step. G, F and the discriminators stay as drawn and are listed as untrained in the checkpoint;
+70% of the step. G, F and the discriminators stay as drawn and are listed as untrained in the checkpoint;
 `python -m translation join` puts a renderer stage's G beside this J_E, which is the route's model in `make demo`.
 """
 

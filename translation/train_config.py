@@ -86,7 +86,7 @@ class ModelConfig:
     # joint mode, J_E alone (translation/encoder_stage.py): a step is J_E's, on the robot labels; G, F and the
     # discriminators stay as drawn. Allowed only where J_E's one teacher is the robot labels (L_diff into G alone, no
     # joint cycle, L_real or L_seq: configs/quick_joint.yaml), where the CycleGAN beside it changes nothing of J_E: its
-    # J_E is the full run's up to rounding, at a quarter of the cost. `make demo` trains it and joins the renderer
+    # J_E is the full run's up to rounding, at a third of the time. `make demo` trains it and joins the renderer
     # stage's G to it (the route reads J_E, J_D and G; the checkpoint lists F and the discriminators as untrained).
     encoder_alone: bool = False
 
