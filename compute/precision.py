@@ -91,7 +91,7 @@ def channels_last(value, precision: Precision) -> bool:
     """Whether the networks run channels-last (NHWC) for `value` (`auto`, true or false; None is `auto`) in
     `precision`. `auto`: in bf16 and on CUDA (a bf16 step 1.4x on AMX), not in fp32 on a CPU, where it costs the
     generators (the 64 px joint step 1.03-1.06x, the cyclegan step 1.02-1.10x, interleaved in one process on AMD EPYC
-    with and without AVX-512 kernels; docs/results.md). J_D and the pose estimator gain from it in fp32 too (0.80-0.86x
+    with and without AVX-512 kernels; docs/results.md). J_D and the pose estimator gain from it in fp32 too (0.74-0.87x
     a step): their configs say true."""
     if value is True or value is False:
         return value
