@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 import time
 from dataclasses import dataclass
@@ -119,10 +120,18 @@ REFERENCE = {
 }
 
 
-def calibrate_net(repeats: int = 7) -> tuple[float, str, bool]:
-    """The median time (ms) of one forward and backward pass of the joint run's generator G (configs/quick_joint.yaml:
-    a ResNet generator at 64 px, batch 1) on one thread, in the precision `auto` picks here; that precision's
-    description, and whether it is bf16."""
+CALIBRATION_SECONDS = 8.0  # the window both workloads share; the references were calibrated the same way
+
+
+def calibrate(seconds: float = CALIBRATION_SECONDS) -> tuple[float, float, str, bool]:
+    """This CPU's speed now: the median time (ms) of one forward and backward pass of the joint run's generator G
+    (configs/quick_joint.yaml: a ResNet generator at 64 px, batch 1) on one thread, in the precision `auto` picks
+    here, and of a fixed plain-Python arithmetic loop (the speed of scalar code, as the renderer's), taken in turn
+    (two passes, one loop) over `seconds`; that precision's description, and whether it is bf16.
+
+    One window, interleaved and long: this machine's speed changes from second to second (the same pass 29 ms in one
+    process, 39 ms in the next), and a few passes at a process's start read it 29% slower than the 20 minutes that
+    followed, while medians over 8 s spread half as much (docs/results.md)."""
     import torch  # imported when the plan is made: `--help` needs none of it
 
     cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml", [])
@@ -135,29 +144,32 @@ def calibrate_net(repeats: int = 7) -> tuple[float, str, bool]:
             torch.contiguous_format
         net = build_generator(cfg).to(memory_format=fmt)
         x = torch.randn(1, 3, cfg.data.crop_size, cfg.data.crop_size).contiguous(memory_format=fmt)
-        times = []
-        for i in range(repeats + 2):
+
+        def net_pass() -> float:
             t0 = time.perf_counter()
             with precision.autocast(prec):
                 y = net(x)
             y.float().square().mean().backward()
-            if i >= 2:  # the first two build oneDNN's kernels
-                times.append(time.perf_counter() - t0)
+            return time.perf_counter() - t0
+
+        net_pass(), net_pass()  # the first two build oneDNN's kernels
+        nets, scalars = [], []
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end or len(scalars) < 3:
+            nets += [net_pass(), net_pass()]
+            scalars.append(_scalar_loop())
     finally:
         torch.set_num_threads(before)
-    return 1000 * sorted(times)[len(times) // 2], prec.describe(), prec.bf16
+    return 1000 * statistics.median(nets), 1000 * statistics.median(scalars), prec.describe(), prec.bf16
 
 
-def calibrate_scalar(repeats: int = 5) -> float:
-    """The median time (ms) of a fixed plain-Python arithmetic loop: the speed of scalar code, as the renderer's."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        acc = 0.0
-        for i in range(300_000):
-            acc += (i * 1.000001) % 7.0
-        times.append(time.perf_counter() - t0)
-    return 1000 * sorted(times)[len(times) // 2]
+def _scalar_loop() -> float:
+    """Seconds of a fixed plain-Python arithmetic loop."""
+    t0 = time.perf_counter()
+    acc = 0.0
+    for i in range(300_000):
+        acc += (i * 1.000001) % 7.0
+    return time.perf_counter() - t0
 
 
 def _steps(source: str, judge_steps: int, pose_steps: int) -> int | None:
@@ -238,8 +250,7 @@ def measured(runs: Path) -> dict[str, float]:
 
 
 def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int, joint_run: str = "encoder") -> dict:
-    net_ms, prec, bf16 = calibrate_net()
-    scalar_ms = calibrate_scalar()
+    net_ms, scalar_ms, prec, bf16 = calibrate()
     est = estimate(net_ms, scalar_ms, reference_kind(bf16), runs, demos, judge_steps, pose_steps, joint_run)
     before = measured(runs)
     err = sys.stderr

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from h2r.compute import precision
+from h2r.compute import clock, precision
 
 import plan
 from h2r import compute
@@ -108,6 +108,24 @@ def test_the_clock_records_each_stage_and_keeps_its_exit_status(tmp_path):
     assert [(ln["stage"], ln["exit"]) for ln in lines] == [("ok", 0), ("broken", 3)]
     assert all(ln["seconds"] >= 0 and ln["cpu"] == compute.cpu_name() for ln in lines)
     assert plan.measured(tmp_path / "runs") == {"ok": lines[0]["seconds"]}  # a failed stage is no timing
+
+
+def test_a_finished_stage_says_what_is_left_at_the_pace_the_stages_since_the_plan_ran(tmp_path):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    log = runs / "stage_times.jsonl"
+    stages = [{"stage": "a", "seconds": 100.0}, {"stage": "b", "seconds": 300.0}, {"stage": "kept", "seconds": 0.0}]
+    (runs / "plan.json").write_text(json.dumps({"stages": stages, "seconds": 1000.0, "at": 5000.0}))
+    records = [{"stage": "a", "seconds": 999.0, "exit": 0, "at": 4000.0},  # before the plan: not this run's
+               {"stage": "a", "seconds": 150.0, "exit": 0, "at": 5010.0},
+               {"stage": "b", "seconds": 1.0, "exit": 2, "at": 5160.0}]  # failed: no timing
+    log.write_text("".join(json.dumps(r) + "\n" for r in records))
+    # a at 1.5x the plan: the whole 1,500 s, 160 s gone
+    assert clock.pace(log, "a", now=5160.0) == ("[a: 2.5 min, the plan said 1.7; the stages so far at 1.50x the "
+                                                  "plan: about 22 min left]")
+    assert clock.pace(log, "b", now=5160.0) is None  # it failed
+    (runs / "plan.json").unlink()
+    assert clock.pace(log, "a", now=5160.0) is None  # no plan: nothing to say
 
 
 def test_compute_imports_nothing_above_it():
