@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 import time
 from dataclasses import dataclass
@@ -85,32 +84,35 @@ def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
 DEMO_STEPS = {"configs/quick_joint_decoder.yaml": 2000, "configs/quick_joint.yaml": 2000,
               "configs/quick_renderer.yaml": 1500, "judge": 3000, "pose": 1500}  # every reference's steps
 REFERENCE = {
-    # make demo from a fresh clone of 87988ea (docs/results.md), its clock's stage times and its plan's calibrations
-    # (the same run). It ran J_E alone: the full joint run is 358ad51's (484.3 s at 20.5 ms) scaled by the two
-    # calibrations.
+    # make demo from a fresh clone of 3ace76a (docs/results.md), its clock's stage times; the calibration is the median
+    # of six windows (`calibrate`) taken the same hour (28.9-41.4 ms, 18.9-33.4: the run's own start-up window read a
+    # slow spell). It ran J_E alone: the full joint run is J_E alone's time times their ratio in one run on this
+    # machine (87988ea's data, JOINT_RUN=full: 703.3 s against 229.4).
     "bf16": {
-        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 29.8, "scalar_ms": 22.5, "steps": DEMO_STEPS,
-        "seconds": {"robot_frames": 17.9, "human_frames": 64.1, "joint_decoder": 145.8, "joint_encoder": 229.4,
-                    "renderer": 353.6, "pose_frames": 355.5, "pose_estimator": 308.6, "pose_convert": 17.8,
-                    "judge_frames": 45.0, "judge": 171.1, "join": 3.7, "joint_convert": 17.4, "report": 66.0,
-                    "joint_run": round(484.3 * 29.8 / 20.5, 1)},
+        "cpu": "AMD EPYC (AVX512-BF16, no AMX), 2 cores", "net_ms": 31.6, "scalar_ms": 20.2, "steps": DEMO_STEPS,
+        "seconds": {"robot_frames": 17.9, "human_frames": 56.9, "joint_decoder": 148.4, "joint_encoder": 259.2,
+                    "renderer": 402.7, "pose_frames": 380.3, "pose_estimator": 362.3, "pose_convert": 18.3,
+                    "judge_frames": 47.3, "judge": 185.1, "join": 3.9, "joint_convert": 19.2, "report": 53.0,
+                    "joint_run": round(259.2 * 703.3 / 229.4, 1)},
     },
-    # make demo from a fresh clone of f79ed87 under the restriction (docs/results.md), its clock's stage times and its
-    # plan's calibrations (the same run). It ran J_E alone: the full joint run is 358ad51's restricted run (924.8 s at
-    # 42.3 ms) scaled by the two calibrations.
+    # make demo from a fresh clone of f79ed87 under the restriction (docs/results.md), its clock's stage times; the
+    # calibration is the median of six windows under the restriction the hour the bf16 reference ran, on a machine at
+    # that run's pace (its bf16 stages within 10% of the bf16 reference's: J_D 145.8 s against 148.4). It ran J_E
+    # alone: the full joint run is 358ad51's restricted run (924.8 s at 42.3 ms, its own start-up calibration) scaled
+    # by f79ed87's start-up calibration (61.3 ms).
     "fp32": {
-        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 61.3,
-        "scalar_ms": 32.0, "steps": DEMO_STEPS,
+        "cpu": "AMD EPYC under ONEDNN_MAX_CPU_ISA=AVX2 ATEN_CPU_CAPABILITY=avx2, 2 cores", "net_ms": 59.6,
+        "scalar_ms": 20.3, "steps": DEMO_STEPS,
         "seconds": {"robot_frames": 19.0, "human_frames": 58.1, "joint_decoder": 214.5, "joint_encoder": 424.8,
                     "renderer": 752.4, "pose_frames": 349.8, "pose_estimator": 843.5, "pose_convert": 14.7,
                     "judge_frames": 45.0, "judge": 325.4, "join": 5.4, "joint_convert": 19.9, "report": 63.5,
                     "joint_run": round(924.8 * 61.3 / 42.3, 1)},
     },
-    # make demo from a fresh clone of 77706f8 on a CPU with AVX2 only (docs/results.md), its clock's stage times and
-    # its plan's calibrations (the same run; taken as make demo takes them, at its start: on that machine warm passes
-    # ran at 75-83 ms and 31-37 ms, a start 107-134 and 50: the references hold what make demo will measure).
+    # make demo from a fresh clone of 77706f8 on a CPU with AVX2 only (docs/results.md), its clock's stage times; the
+    # calibration is the fast end of what warm passes took on that machine (75-83 ms and 31-37 ms; its plan's start-up
+    # passes read 107.4 and 49.6): `calibrate` reads warm passes' fast end.
     "fp32, AVX2 CPU": {
-        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 107.4, "scalar_ms": 49.6,
+        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 75.0, "scalar_ms": 31.0,
         "steps": DEMO_STEPS,
         "seconds": {"robot_frames": 23.8, "human_frames": 84.1, "joint_decoder": 321.7, "joint_run": 2097.4,
                     "judge_frames": 54.4, "judge": 438.9, "pose_frames": 497.2, "pose_estimator": 1191.5,
@@ -120,18 +122,21 @@ REFERENCE = {
 }
 
 
-CALIBRATION_SECONDS = 8.0  # the window both workloads share; the references were calibrated the same way
+CALIBRATION_SECONDS = 12.0  # the window both workloads share; the references were calibrated the same way
+CALIBRATION_QUANTILE = 0.1
 
 
 def calibrate(seconds: float = CALIBRATION_SECONDS) -> tuple[float, float, str, bool]:
-    """This CPU's speed now: the median time (ms) of one forward and backward pass of the joint run's generator G
-    (configs/quick_joint.yaml: a ResNet generator at 64 px, batch 1) on one thread, in the precision `auto` picks
-    here, and of a fixed plain-Python arithmetic loop (the speed of scalar code, as the renderer's), taken in turn
-    (two passes, one loop) over `seconds`; that precision's description, and whether it is bf16.
+    """This CPU's speed: the fast end (`CALIBRATION_QUANTILE`) of the times (ms) of one forward and backward pass of
+    the joint run's generator G (configs/quick_joint.yaml: a ResNet generator at 64 px, batch 1) on one thread, in the
+    precision `auto` picks here, and of a fixed plain-Python arithmetic loop (the speed of scalar code, as the
+    renderer's), taken in turn (two passes, one loop) over `seconds`; that precision's description, and whether it is
+    bf16.
 
-    One window, interleaved and long: this machine's speed changes from second to second (the same pass 29 ms in one
-    process, 39 ms in the next), and a few passes at a process's start read it 29% slower than the 20 minutes that
-    followed, while medians over 8 s spread half as much (docs/results.md)."""
+    The fast end, over a long window: this machine's speed jumps between levels (the scalar loop at 20, 31 or 60 ms)
+    for 5-30 s at a time, while make demo's stages, minutes each, keep a steady pace. A few passes at a process's
+    start, or a median over 8 s, read a slow spell (51.6 ms where the stages then ran at 30) and told the whole
+    60% long; the fast end reads the machine, not the moment (docs/results.md)."""
     import torch  # imported when the plan is made: `--help` needs none of it
 
     cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml", [])
@@ -160,7 +165,11 @@ def calibrate(seconds: float = CALIBRATION_SECONDS) -> tuple[float, float, str, 
             scalars.append(_scalar_loop())
     finally:
         torch.set_num_threads(before)
-    return 1000 * statistics.median(nets), 1000 * statistics.median(scalars), prec.describe(), prec.bf16
+    return 1000 * _quantile(nets), 1000 * _quantile(scalars), prec.describe(), prec.bf16
+
+
+def _quantile(times: list[float], q: float = CALIBRATION_QUANTILE) -> float:
+    return sorted(times)[int(q * (len(times) - 1))]
 
 
 def _scalar_loop() -> float:
