@@ -6,10 +6,11 @@
 precision (bf16 or fp32: their networks' speeds differ by more than a scale), times this CPU's speed against that
 one's: a fixed training workload (one forward and backward pass of the joint run's generator G, one thread, in the
 precision `auto` picks) for the training stages, a fixed scalar workload (plain Python arithmetic, as PyBullet's
-TinyRenderer is scalar code) for the render stages. The lanes run at once (one core each), so the whole is the
-start, the longer lane and the end. Finished stages (their outputs exist) count nothing. It is an estimate: a
-machine's speed drifts by up to 2x over hours. `make demo` records what each stage took in RUNS/stage_times.jsonl
-(compute/clock.py); this prints them beside the estimate when they are there.
+TinyRenderer is scalar code) for the render stages, each the fast end of a 12 s window (`calibrate`). The lanes run
+at once (one core each), so the whole is the start, the longer lane and the end. Finished stages (their outputs
+exist) count nothing. It is an estimate: a machine's speed drifts by up to 2x over hours. `make demo` records what
+each stage took in RUNS/stage_times.jsonl (compute/clock.py); this prints them beside the estimate when they are
+there, and each finished stage prints the pace against this plan and what is left at that pace.
 """
 
 from __future__ import annotations
