@@ -51,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
 def pace(log: Path, stage: str, now: float | None = None) -> str | None:
     """The line a finished stage prints against the plan beside `log` (plan.json: plan.py --json): what it took and
     what the plan said, and what is left of make demo, the plan's whole scaled by the pace of the stages finished since
-    the plan (their measured seconds over their estimated), less the time gone. None without a plan or a timing."""
+    the plan (their measured seconds over their estimated), less the time gone. None without a plan or a timing, or
+    with a plan from long before (a stage made by hand after make demo)."""
     try:
         planned = json.loads((log.parent / "plan.json").read_text())
         said = {str(s["stage"]): float(s["seconds"]) for s in planned["stages"]}
@@ -63,10 +64,11 @@ def pace(log: Path, stage: str, now: float | None = None) -> str | None:
                 took[str(rec["stage"])] = float(rec["seconds"])
     except (OSError, ValueError, KeyError, TypeError):
         return None
-    if stage not in took:
+    gone = (time.time() if now is None else now) - start
+    if stage not in took or gone > 3 * whole + 3600:  # a stage made long after make demo: that plan is not its own
         return None
     ratio = sum(took.values()) / sum(said[s] for s in took)
-    left = max(0.0, whole * ratio - ((time.time() if now is None else now) - start))
+    left = max(0.0, whole * ratio - gone)
     return (f"[{stage}: {took[stage] / 60:.1f} min, the plan said {said[stage] / 60:.1f}; the stages so far at "
             f"{ratio:.2f}x the plan: about {left / 60:.0f} min left]")
 

@@ -124,6 +124,7 @@ def test_a_finished_stage_says_what_is_left_at_the_pace_the_stages_since_the_pla
     assert clock.pace(log, "a", now=5160.0) == ("[a: 2.5 min, the plan said 1.7; the stages so far at 1.50x the "
                                                   "plan: about 22 min left]")
     assert clock.pace(log, "b", now=5160.0) is None  # it failed
+    assert clock.pace(log, "a", now=5000.0 + 10 * 3600) is None  # a plan from hours before: not this stage's
     (runs / "plan.json").unlink()
     assert clock.pace(log, "a", now=5160.0) is None  # no plan: nothing to say
 
