@@ -137,7 +137,7 @@ def calibrate(seconds: float = CALIBRATION_SECONDS) -> tuple[float, float, str, 
     The fast end, over a long window: this machine's speed jumps between levels (the scalar loop at 20, 31 or 60 ms)
     for 5-30 s at a time, while make demo's stages, minutes each, keep a steady pace. A few passes at a process's
     start, or a median over 8 s, read a slow spell (51.6 ms where the stages then ran at 30) and told the whole
-    60% long; the fast end reads the machine, not the moment (docs/results.md)."""
+    50% long; the fast end reads the machine, not the moment (docs/results.md)."""
     import torch  # imported when the plan is made: `--help` needs none of it
 
     cfg = typed_config.load(TrainConfig, ROOT / "configs/quick_joint.yaml", [])
