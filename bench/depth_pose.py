@@ -28,7 +28,7 @@ from h2r.datasets import format as fmt
 from h2r.datasets.format import dataset_scene
 from h2r.datasets.human_demos import load_truth, read_manifest
 from h2r.evaluation.metrics import tcp_error_cm
-from h2r.sim.skeleton import KEYPOINTS
+from h2r.pose.estimators import Landmarks, keypoint_error_arrays
 from h2r.sim.stage import RobotStage
 
 from bench.body_mapping import trajectories
@@ -58,15 +58,15 @@ def convert(folder: Path, split: str, estimator: str, depth: bool, out: Path, ch
 
 def score(folder: Path, out: Path, size: int) -> dict:
     tcp, px, from_depth = [], [], []
-    hand = KEYPOINTS.index("right_hand")
     with RobotStage(dataset_scene(folder)[0]) as stage:
         base, offset = stage.base_pose(), stage.tcp_offset
         for t in trajectories(out):
             truth = load_truth(folder, t["source"]["name"])
             tcp.append(tcp_error_cm(np.asarray(t["joints_rad"]), truth["hand_position"], base, offset))
-            found = np.asarray(t["landmarks"]["found"], bool)
-            uv = np.asarray(t["landmarks"]["uv"], float)[found, hand]
-            px.append(np.linalg.norm(uv - truth["keypoints_2d"][found, hand], axis=1))
+            lm = t["landmarks"]
+            px.append(keypoint_error_arrays(Landmarks(np.asarray(lm["uv"], float), np.asarray(lm["world"], float),
+                                                      np.asarray(lm["score"], float), np.asarray(lm["found"], bool),
+                                                      lm["estimator"]), truth)["hand_2d_px"])
             from_depth.append(float(t["depth"].get("right_hand_frames_from_depth", 0.0)))
     tcp, px = np.concatenate(tcp), np.concatenate(px)
     return {"tcp_cm_median": float(np.median(tcp)), "tcp_cm_p90": float(np.percentile(tcp, 90)),
