@@ -112,8 +112,9 @@ def parse(argv: list[str]) -> ConvertCommand:
                    "trajectory's source demo has no ground truth (default: the trajectory's pick point)")
     p.add_argument("--depth", help="depth frames aligned to the input video (a folder of 16-bit PNGs, or an "
                    ".npy/.npz in metres; datasets/depth.py): the pose route lifts each keypoint with the depth at "
-                   "its pixel; a joint route model trained with depth (model.encoder_depth) reads them beside each "
-                   "silhouette and needs them; a demos dataset's own depth/ is read by itself; 'none' ignores it")
+                   "its pixel; the joint route moves J_E's TCP along the camera's ray to the depth at its pixel, and "
+                   "a J_E trained with depth (model.encoder_depth) reads them beside each silhouette and needs them; "
+                   "a demos dataset's own depth/ is read by itself; 'none' ignores it")
     p.add_argument("--depth-scale", type=float, default=None,
                    help="metres per unit of the depth PNGs (default: the camera file's depth_scale on the pose "
                    "route, else 0.001: millimetres, as RealSense and Azure Kinect save them)")
@@ -162,7 +163,7 @@ def parse(argv: list[str]) -> ConvertCommand:
         p.error(str(exc))
     if args.depth is not None and (spec.route not in ("pose", "joint") or args.input is None):
         p.error("--depth gives the depth frames of the --input video: the pose route lifts its keypoints with them, "
-                "the joint route's J_E reads them when it was trained with depth (model.encoder_depth)")
+                "the joint route moves J_E's TCP along the camera's ray with them")
     if args.depth_scale is not None and not (np.isfinite(args.depth_scale) and args.depth_scale > 0):
         p.error(f"--depth-scale: expected metres per depth unit (above 0), found {args.depth_scale}")
     return ConvertCommand(spec, opts, args.out, args.input, args.replay, args.physics, block, args.split,

@@ -15,9 +15,10 @@ It writes RUN/checkpoints/final.pt, a joint checkpoint whose G, F and discrimina
 never its G), then scores J_E (`bench/score_joint.py`) on the test demos, the seed-1 demos and the other person, and on
 its own teacher's frames: robot frames as they are and as the person prior draws them. Each as the TCP's median
 distance from the hand, and that miss split by the camera's ray through the hand (along it: the depth one view does
-not show; across it: what the image shows). A table on stdout; RUN/test_demos.png (the hand and the TCP J_E reads, per
-test demo and world axis); RUN/reader.json (config overrides, steps, seconds, CPU, the figures). A RUN that holds
-its final.pt is scored again, not retrained.
+not show; across it: what the image shows); where the demos have depth, also with J_E's TCP moved along the ray to
+the depth at its pixel (conversion.route.along_ray, as convert.py does with depth). A table on stdout;
+RUN/test_demos.png (the hand and the TCP J_E reads, per test demo and world axis); RUN/reader.json (config overrides,
+steps, seconds, CPU, the figures). A RUN that holds its final.pt is scored again, not retrained.
 """
 
 from __future__ import annotations
@@ -157,10 +158,13 @@ def main() -> None:
     own = own_frames(cfg, path)
     people = {}
     for name, demos in (("seed-1 demos", args.seed1), ("other person", args.other)):
-        rows = [r for r in score_joint.main([str(path)], demos=args.demos, second=demos)["rows"]
-                if r["row"] == str(path)]
-        people.setdefault("test demos", next(r for r in rows if r["set"] == "test"))
-        people[name] = next(r for r in rows if r["set"] == "second set")
+        rows = score_joint.main([str(path)], demos=args.demos, second=demos)["rows"]
+        for suffix, label in (("", ""), (" + depth along the ray", ", depth along the ray")):
+            mine = [r for r in rows if r["row"] == f"{path}{suffix}"]
+            for key, where in (("test demos", "test"), (name, "second set")):
+                row = next((r for r in mine if r["set"] == where), None)
+                if row is not None:  # (the depth rows where the demos have depth)
+                    people.setdefault(f"{key}{label}", row)
     print(f"\nJ_E trained alone ({args.run}; CPU: {cpu_name()}), TCP to hand, median cm (along / across the ray)\n")
     print("| frames | median | along the ray | across it |\n|---|---|---|---|")
     for name, r in {**{f"its own {k} frames": v for k, v in own.items()}, **people}.items():

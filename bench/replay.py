@@ -54,7 +54,11 @@ PY = sys.executable
 # name -> (folder, split, how it is rendered when missing)
 SETS = {"test": ("data/demo/human", "test", None),
         "seed1": ("data/bench/demos_seed1", "all", ["--demos", "10", "--seed", "1"]),
-        "seed3": ("data/bench/demos_seed3", "all", ["--demos", "12", "--seed", "3"])}
+        "seed3": ("data/bench/demos_seed3", "all", ["--demos", "12", "--seed", "3"]),
+        # the same demos as test and seed1 with their depth frames (bench/depth_pose.py's sets): a route converts them
+        # with depth by itself (convert.py reads a demo's depth/), and without it given `--depth none`
+        "depth_test": ("data/bench/depth_seed0", "test", ["--demos", "20", "--seed", "0", "--depth=true"]),
+        "depth_seed1": ("data/bench/depth_seed1", "all", ["--demos", "10", "--seed", "1", "--depth=true"])}
 ROUTES = {"pose_synthetic": "--route pose --estimator synthetic "
                             "--estimator-checkpoint runs/pose_estimator/estimator.pt",
           "joint": "--checkpoint runs/quick_renderer/checkpoints/final.pt",

@@ -9,6 +9,9 @@ one view does not show; across it: what the image shows). Prints a table and wri
 - `--ensemble`: a row for the mean of the checkpoints' J_E(x) in normalised joints (an ensemble of training seeds).
 - `--reference`: J_E reads the demos' reference renders (the robot at the person's poses, in the person's scene: a
   perfect translation of each frame) instead of the person's frames, against the same hands: J_E's floor.
+- A demo set rendered with depth (`--depth=true`) gets a second row per checkpoint, "depth along the ray": J_E's
+  TCP moved along the camera's ray to the depth at its pixel (conversion.route.along_ray, what `convert.py` does
+  with depth), with the share of frames it moved.
 
     .venv/bin/python bench/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
         [--ensemble] [--reference] [--demos data/demo/human] [--second data/bench/demos_seed1] [--out FILE.json]
@@ -27,6 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from h2r.conversion.inference import Translator
+from h2r.conversion.route import along_ray
+from h2r.datasets.camera_file import from_manifest
 from h2r.datasets.format import dataset_scene, write_json_atomic
 from h2r.datasets.transforms import median_background
 from h2r.evaluation.artifacts import load_demos
@@ -89,18 +94,29 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
         hands = {name: np.concatenate([d.truth["hand_position"] for d in ds]) for name, ds in sets.items()}
         extrinsics = {name: np.concatenate([d.truth["camera_extrinsics"] for d in ds]) for name, ds in sets.items()}
         lo, hi = limits
+        cameras = {"test": from_manifest(demos), "second set": from_manifest(second)}
         for label, keys in rows:
-            for name in sets:
+            for name, ds in sets.items():
                 z = np.mean([readings[k, name] for k in keys], axis=0)
                 q = lo + z * (hi - lo)
-                e = tcp_error_cm(q, hands[name], base, offset)
-                along, across = ray_split_cm(tcp_position(q, base, offset), hands[name], extrinsics[name])
-                flags = stage.collision_flags(q, 0.0)
-                free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
-                row(f"{label}{' (median background)' if background else ''}"
-                    f"{' (reference renders)' if reference else ''}", name, e, spread=float(z.std(0).mean()),
-                    collision_free=float(free), along_ray_cm=float(np.median(np.abs(along))),
-                    across_ray_cm=float(np.median(across)))
+                text = (f"{label}{' (median background)' if background else ''}"
+                        f"{' (reference renders)' if reference else ''}")
+                variants = [(text, q, {})]
+                if not reference and all(d.depth is not None for d in ds):
+                    moved = np.split(np.zeros(len(q)), np.cumsum([len(d.frames) for d in ds])[:-1])
+                    parts = np.split(q, np.cumsum([len(d.frames) for d in ds])[:-1])
+                    for j, d in enumerate(ds):
+                        parts[j], moved[j] = along_ray(parts[j], d.depth, cameras[name], stage)
+                    variants.append((f"{text} + depth along the ray", np.concatenate(parts),
+                                     {"moved": float(np.concatenate(moved).mean())}))
+                for what, qv, extra in variants:
+                    e = tcp_error_cm(qv, hands[name], base, offset)
+                    along, across = ray_split_cm(tcp_position(qv, base, offset), hands[name], extrinsics[name])
+                    flags = stage.collision_flags(qv, 0.0)
+                    free = 1 - np.mean(np.any(np.stack(list(flags.values())), axis=0))
+                    row(what, name, e, spread=float(z.std(0).mean()), collision_free=float(free),
+                        along_ray_cm=float(np.median(np.abs(along))), across_ray_cm=float(np.median(across)),
+                        **extra)
     if out is not None:
         write_json_atomic(out, result)
         print(f"wrote {out}")

@@ -17,7 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from h2r.conversion.route import RouteOutput
-from h2r.datasets.depth import DepthError, depth_at
+from h2r.datasets.depth import DEPTH_AGREE, DEPTH_SURFACE, DepthError, depth_at
 from h2r.pose.estimators import Landmarks, load_estimator
 from h2r.pose.mapping import (
     CycleAEMapping,
@@ -29,15 +29,6 @@ from h2r.pose.mapping import (
     task_workspace,
 )
 from h2r.sim.skeleton import KEYPOINTS
-
-# metres: a keypoint whose depth frame disagrees with the estimator's own depth by more is hidden behind something
-# (or before it): its depth is not its own. The synthetic estimator's own depth is a few cm off; MediaPipe's,
-# guessed from where the person stands, tens of cm: half a metre passes both and stops a background.
-DEPTH_AGREE = 0.5
-# metres: a depth camera sees a limb's near surface; the keypoints are its middle (the palm's, the elbow's),
-# about this much farther along the ray (on the synthetic estimator's demos: 1, 2, 3 cm put the hand 2.1, 1.4, 1.0
-# cm from its truth, median; 2 is a real hand's half thickness, 3 fits this renderer's hand: docs/results.md)
-DEPTH_SURFACE = 0.02
 
 # Skeleton edges drawn on the input frames (KEYPOINTS names).
 EDGES = [("head", "torso"), ("torso", "left_shoulder"), ("torso", "right_shoulder"),

@@ -23,8 +23,11 @@ from typing import Any, Protocol
 
 import numpy as np
 from h2r.conversion.inference import SCENE_MISMATCH_FOREGROUND, Translator
+from h2r.datasets.depth import DEPTH_AGREE, DEPTH_SURFACE, depth_at
 from h2r.datasets.sequences import Sequence
 from h2r.datasets.transforms import median_background
+from h2r.robot.kinematics import forward_kinematics
+from h2r.robot.ur_ik import ik_nearest
 from tqdm import tqdm
 
 
@@ -69,6 +72,43 @@ def to_radians(z: np.ndarray, limits: tuple[np.ndarray, np.ndarray]) -> np.ndarr
     return lo + np.asarray(z, float) * (hi - lo)
 
 
+# pixels of a 128 px frame: the window the depth at the TCP's pixel is read in (the nearer half of its values,
+# datasets.depth.depth_at), scaled with the frame
+RAY_WINDOW = 5
+
+
+def along_ray(q: np.ndarray, depth: np.ndarray, camera, stage) -> tuple[np.ndarray, np.ndarray]:
+    """The joints `q` [N, dof] with each frame's TCP moved along the camera's ray through its pixel to the depth
+    frame's depth there, plus DEPTH_SURFACE (a depth camera sees the hand's near surface): what one image cannot
+    show J_E (the depth along the ray), read from the depth frames [N, H, W] (metres, NaN holes) aligned to the
+    frames of `camera` (datasets.camera_file.Calibration, the robot in its world: `stage`). The flange keeps J_E's
+    orientation; the IK takes the solution nearest J_E's joints. A frame keeps J_E's joints where the depth there is
+    a hole, lies more than DEPTH_AGREE from J_E's own (the pixel is on something else), or the moved TCP is out of
+    the joint limits. Returns the joints and [N] bool: moved."""
+    q = np.asarray(q, float)
+    n, h, w = depth.shape
+    if len(q) != n:
+        raise ValueError(f"{n} depth frames for {len(q)} joint vectors")
+    calib = camera.for_image(w, h)
+    window = max(3, int(round(RAY_WINDOW * w / 128)) | 1)
+    base, offset, space = stage.base_pose(), stage.tcp_offset, stage.scene.joint_space
+    flange = forward_kinematics(q, base)  # [N, 4, 4] world
+    tcp = flange[:, :3, 3] + offset * flange[:, :3, 2]
+    uv = calib.project(tcp)
+    own = calib.depth(tcp)
+    out, moved = q.copy(), np.zeros(n, bool)
+    for i in range(n):
+        z = depth_at(depth[i], uv[i:i + 1], window)[0]
+        if not (np.isfinite(z) and abs(z - own[i]) < DEPTH_AGREE):
+            continue
+        T = flange[i].copy()
+        T[:3, 3] += calib.backproject(uv[i], z + DEPTH_SURFACE) - tcp[i]
+        qi = ik_nearest(T, base, space, q[i])
+        if qi is not None:
+            out[i], moved[i] = qi, True
+    return out, moved
+
+
 def _batches(frames: Iterator[np.ndarray], size: int) -> Iterator[list[np.ndarray]]:
     batch: list[np.ndarray] = []
     for f in frames:
@@ -85,13 +125,17 @@ class JointRoute:
     `median_background`: a silhouette J_E reads each sequence against the per-pixel median of its own frames
     (`convert.py --background median`); that empty scene comes back as `extras["background"]`. `camera`: the
     camera the video is taken to be filmed from (the robot renders' own, where no other scene is given), for
-    seeing the object (conversion/demonstration.py); None where it is not known."""
+    seeing the object (conversion/demonstration.py); None where it is not known. `depth_camera`: the camera J_E
+    learned the robot through (its robot renders'), and `stage` (sim.stage.RobotStage) the robot in its world: where
+    a sequence has depth frames and both are given, each frame's TCP is moved along that camera's ray to the depth at
+    its pixel (`along_ray`)."""
 
     kind = "joint"
 
-    def __init__(self, model: Translator, batch_size: int = 16, median_background: bool = False, camera=None):
+    def __init__(self, model: Translator, batch_size: int = 16, median_background: bool = False, camera=None,
+                 stage=None, depth_camera=None):
         self.model, self.batch_size, self.median_background = model, batch_size, median_background
-        self.camera = camera
+        self.camera, self.stage, self.depth_camera = camera, stage, depth_camera
 
     @property
     def robot(self) -> str:
@@ -149,12 +193,24 @@ class JointRoute:
         flags = {}
         if "foreground" in res:  # a silhouette J_E read against an empty scene that is not this camera's
             flags["scene_mismatch"] = res["foreground"] > SCENE_MISMATCH_FOREGROUND
+        q, meta = to_radians(z, self.joint_limits), {}
+        if self.model.silhouette is not None:
+            meta["empty_scene"] = self.model.empty_scene
+        if seq.depth_source is not None:
+            if self.depth_camera is None or self.stage is None:
+                meta["depth"] = {"used": False, "why": "the route was built without its camera and robot stage"}
+            else:
+                q, moved = along_ray(q, seq.depth(), self.depth_camera, self.stage)
+                lo, hi = (np.asarray(a, float) for a in self.joint_limits)
+                z = (q - lo) / (hi - lo)
+                meta["depth"] = {"used": True, "source": str(seq.depth_source),
+                                 "frames_moved_along_ray": float(moved.mean()) if len(moved) else 0.0}
         extras: dict[str, Any] = {**res, "joints_norm": z, "timings": timings}
         if empty is not None:
             extras["background"] = empty
-        if self.model.silhouette is not None:
-            extras["meta"] = {"empty_scene": self.model.empty_scene}
-        return RouteOutput(to_radians(z, self.joint_limits), flags, extras)
+        if meta:
+            extras["meta"] = meta
+        return RouteOutput(q, flags, extras)
 
     def images(self, seq: Sequence, progress: bool = False) -> RouteOutput:
         """G(x) and J(x) only (`convert.py --images_only=true`): no joints, no trajectory."""

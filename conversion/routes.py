@@ -152,9 +152,11 @@ def build(spec: RouteSpec, inputs: Path | None, open_inputs: Callable[[], list] 
             raise RouteError(f"{short[0].source}: --background median estimates the empty scene from each input's "
                              f"frames and needs at least {MEDIAN_MIN_FRAMES}, found {len(short[0])}; give an image of "
                              "the empty scene instead (--background FILE)")
-    scene, camera, own = None, None, stage is None
+    scene, camera, depth_camera, own = None, None, None, stage is None
     if not images_only:
         rcfg, where = scene_config(model.ckpt, spec.scene)
+        # J_E learned the robot as its robot renders' camera saw it: the camera the depth along the ray is read in
+        depth_camera = calibration.from_render_config(scene_config(model.ckpt)[0], "the robot renders' camera")
         if rcfg.robot.name != model.robot:
             raise typed_config.ConfigError(f"{spec.scene or where}: the scene's robot is '{rcfg.robot.name}', the "
                                            f"checkpoint's '{model.robot}'")
@@ -163,7 +165,7 @@ def build(spec: RouteSpec, inputs: Path | None, open_inputs: Callable[[], list] 
         # The object is looked for with the robot renders' camera only where the video is taken to be of their scene.
         if spec.background is None:
             camera = calibration.from_render_config(rcfg, str(spec.scene or where))
-    return BuiltRoute(JointRoute(model, batch_size, median, camera), stage, scene, seqs, own)
+    return BuiltRoute(JointRoute(model, batch_size, median, camera, stage, depth_camera), stage, scene, seqs, own)
 
 
 def _pose(spec: RouteSpec, inputs: Path | None, open_inputs, stage: RobotStage | None, quiet: bool) -> BuiltRoute:

@@ -22,6 +22,15 @@ import numpy as np
 
 DEPTH_DIR = "depth"  # a demo folder's depth frames (rendered with --depth=true), beside rgb/
 PNG_SCALE = 0.001  # metres per unit of our 16-bit PNGs (millimetres)
+# What lifting a point with the depth at its pixel takes (the pose route's keypoints, the joint route's TCP):
+# metres: a point whose depth frame disagrees with the route's own depth by more is hidden behind something
+# (or before it): its depth is not its own. The synthetic estimator's own depth is a few cm off; MediaPipe's,
+# guessed from where the person stands, tens of cm: half a metre passes both and stops a background.
+DEPTH_AGREE = 0.5
+# metres: a depth camera sees a limb's near surface; the keypoints are its middle (the palm's, the elbow's),
+# about this much farther along the ray (on the synthetic estimator's demos: 1, 2, 3 cm put the hand 2.1, 1.4, 1.0
+# cm from its truth, median; 2 is a real hand's half thickness, 3 fits this renderer's hand: docs/results.md)
+DEPTH_SURFACE = 0.02
 
 
 def manifest_entry() -> dict:

@@ -312,8 +312,8 @@ def evaluate_model(model: Translator, demos: list[Demo], ctx: Context, notes: di
     silhouette J_E reads each demo against that demo's own estimated empty scene (`convert.py --background median`)."""
     stage, judge, size = ctx.stage, ctx.judge, ctx.size
     # The object is looked for with the robot renders' camera where the demos are taken to be of their scene.
-    camera = None if median_background else calibration.from_render_config(stage.cfg, "the robot renders' camera")
-    route = JointRoute(model, batch_size, median_background, camera)
+    renders = calibration.from_render_config(stage.cfg, "the robot renders' camera")
+    route = JointRoute(model, batch_size, median_background, None if median_background else renders, stage, renders)
     acc: dict[str, list] = {}
     results = []
 

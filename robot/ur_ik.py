@@ -99,6 +99,15 @@ def nearest_in_limits(solutions: np.ndarray, ref: np.ndarray, space: JointSpace)
     return best
 
 
+def ik_nearest(world_T_flange: np.ndarray, base_pose: np.ndarray, space: JointSpace, ref: np.ndarray,
+               dh: DHParams = UR10_DH) -> np.ndarray | None:
+    """The joints within `space` putting the flange at the world pose `world_T_flange` [4, 4] nearest `ref` (a UR
+    with world_T_base_link `base_pose`); None where no solution fits the limits."""
+    T = np.linalg.inv(np.asarray(base_pose) @ BASE_LINK_T_DH_BASE) @ np.asarray(world_T_flange, float)
+    sols = ik_flange(T, dh)
+    return nearest_in_limits(sols, np.asarray(ref, float), space) if len(sols) else None
+
+
 @dataclass
 class PathIK:
     """Result of `follow_path`: joints [N, 6] radians, and which frames had a valid solution."""
