@@ -10,8 +10,8 @@ one view does not show; across it: what the image shows). Prints a table and wri
 - `--reference`: J_E reads the demos' reference renders (the robot at the person's poses, in the person's scene: a
   perfect translation of each frame) instead of the person's frames, against the same hands: J_E's floor.
 - A demo set rendered with depth (`--depth=true`) gets a second row per checkpoint, "depth along the ray": J_E's
-  TCP moved along the camera's ray to the depth at its pixel (conversion.route.along_ray, what `convert.py` does
-  with depth), with the share of frames it moved.
+  TCP moved along the camera's ray to the depth at its pixel, then onto the person's surface there
+  (conversion.route.along_ray, what `convert.py` does with depth), with the share of frames it moved.
 
     .venv/bin/python bench/score_joint.py runs/quick_joint/checkpoints/final.pt [B.pt ...] [--background median]
         [--ensemble] [--reference] [--demos data/demo/human] [--second data/bench/demos_seed1] [--out FILE.json]
@@ -106,7 +106,8 @@ def main(paths: list[str], background: str | None = None, ensemble: bool = False
                     moved = np.split(np.zeros(len(q)), np.cumsum([len(d.frames) for d in ds])[:-1])
                     parts = np.split(q, np.cumsum([len(d.frames) for d in ds])[:-1])
                     for j, d in enumerate(ds):
-                        parts[j], moved[j] = along_ray(parts[j], d.depth, cameras[name], stage)
+                        person = model.person_masks(d.frames, d.name)  # (the last model's empty scene: one robot's)
+                        parts[j], moved[j] = along_ray(parts[j], d.depth, cameras[name], stage, person)
                     variants.append((f"{text} + depth along the ray", np.concatenate(parts),
                                      {"moved": float(np.concatenate(moved).mean())}))
                 for what, qv, extra in variants:

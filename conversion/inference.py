@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -188,6 +188,14 @@ class Translator:
                              f"{list(image.shape)}")
         self.silhouette = Silhouette(image, self.silhouette.threshold, self.silhouette.depth_range)
         self.empty_scene = where
+
+    def person_masks(self, frames: Iterable[np.ndarray], source: str = "the frame") -> Iterator[np.ndarray] | None:
+        """Per frame, the person's pixels (bool [H, W] at the frame's size): what the silhouette J_E reads holds
+        (what differs from the empty scene); None for a J_E that reads the frames themselves."""
+        if self.silhouette is None:
+            return None
+        plain = Silhouette(self.silhouette.background, self.silhouette.threshold)  # its mask, without the depth code
+        return (plain(f, source)[..., 0] > 127 for f in frames)
 
     # -- inference ------------------------------------------------------------------------------------------
     @property

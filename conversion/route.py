@@ -17,7 +17,7 @@ trajectory, recorded in trajectory.json).
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -75,16 +75,46 @@ def to_radians(z: np.ndarray, limits: tuple[np.ndarray, np.ndarray]) -> np.ndarr
 # pixels of a 128 px frame: the window the depth at the TCP's pixel is read in (the nearer half of its values,
 # datasets.depth.depth_at), scaled with the frame
 RAY_WINDOW = 5
+# metres: the hand is the centroid of the person's surface within this of the surface point nearest the TCP on its
+# ray: a hand and wrist (make demo's J_E on the depth demos' train split, bench/score_joint.py: 6, 8, 10, 12 cm put
+# the TCP 4.8, 4.3, 3.8, 4.2 cm from the hand, median; the ray alone 6.6)
+HAND_RADIUS = 0.10
 
 
-def along_ray(q: np.ndarray, depth: np.ndarray, camera, stage) -> tuple[np.ndarray, np.ndarray]:
-    """The joints `q` [N, dof] with each frame's TCP moved along the camera's ray through its pixel to the depth
-    frame's depth there, plus DEPTH_SURFACE (a depth camera sees the hand's near surface): what one image cannot
-    show J_E (the depth along the ray), read from the depth frames [N, H, W] (metres, NaN holes) aligned to the
-    frames of `camera` (datasets.camera_file.Calibration, the robot in its world: `stage`). The flange keeps J_E's
-    orientation; the IK takes the solution nearest J_E's joints. A frame keeps J_E's joints where the depth there is
-    a hole, lies more than DEPTH_AGREE from J_E's own (the pixel is on something else), or the moved TCP is out of
-    the joint limits. Returns the joints and [N] bool: moved."""
+def hand_on_surface(point: np.ndarray, depth: np.ndarray, person: np.ndarray, calib) -> np.ndarray | None:
+    """The hand near `point` (world [3]) on the person's surface: the person's pixels (`person` [H, W] bool) with a
+    depth (`depth` [H, W] metres, NaN holes) back through `calib` (plus DEPTH_SURFACE), the one nearest `point`, and
+    the centroid of those within HAND_RADIUS of it. None where the person shows no surface within 3 HAND_RADIUS."""
+    h, w = depth.shape
+    u, v = calib.project(point)
+    z = float(calib.depth(point))
+    r = int(np.ceil(3 * HAND_RADIUS * calib.K[0, 0] / max(z, 0.1))) + 1  # pixels 3 radii span at that depth
+    y0, y1, x0, x1 = max(0, int(v) - r), min(h, int(v) + r + 1), max(0, int(u) - r), min(w, int(u) + r + 1)
+    if y0 >= y1 or x0 >= x1:
+        return None
+    d, m = depth[y0:y1, x0:x1], person[y0:y1, x0:x1]
+    ys, xs = np.nonzero(m & np.isfinite(d))
+    if not len(ys):
+        return None
+    pts = calib.backproject(np.stack([xs + x0 + 0.5, ys + y0 + 0.5], -1), d[ys, xs] + DEPTH_SURFACE)
+    dist = np.linalg.norm(pts - point, axis=1)
+    if dist.min() > 3 * HAND_RADIUS:
+        return None
+    near = pts[np.argmin(dist)]
+    return pts[np.linalg.norm(pts - near, axis=1) < HAND_RADIUS].mean(0)
+
+
+def along_ray(q: np.ndarray, depth: np.ndarray, camera, stage,
+              person: Iterable[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The joints `q` [N, dof] with each frame's TCP put where the depth frames [N, H, W] (metres, NaN holes) aligned
+    to the frames of `camera` (datasets.camera_file.Calibration; the robot in its world: `stage`) show the hand: what
+    one image cannot show J_E. First along the camera's ray through the TCP's pixel to the depth there, plus
+    DEPTH_SURFACE (a depth camera sees the hand's near surface); then, given `person` (per frame the person's pixels,
+    [H, W] bool: the silhouette J_E reads), onto the person's surface there (`hand_on_surface`). The flange keeps
+    J_E's orientation; the IK takes the solution nearest J_E's joints. Where the depth at the TCP's pixel is a hole
+    or lies more than DEPTH_AGREE from J_E's own (the pixel is on something else), the surface is looked for from J_E's
+    own TCP; a frame keeps J_E's joints where neither finds the hand, or the moved TCP is out of the joint limits.
+    Returns the joints and [N] bool: moved."""
     q = np.asarray(q, float)
     n, h, w = depth.shape
     if len(q) != n:
@@ -97,12 +127,19 @@ def along_ray(q: np.ndarray, depth: np.ndarray, camera, stage) -> tuple[np.ndarr
     uv = calib.project(tcp)
     own = calib.depth(tcp)
     out, moved = q.copy(), np.zeros(n, bool)
+    masks = iter(person) if person is not None else None
     for i in range(n):
+        mask = next(masks) if masks is not None else None
         z = depth_at(depth[i], uv[i:i + 1], window)[0]
-        if not (np.isfinite(z) and abs(z - own[i]) < DEPTH_AGREE):
+        target = calib.backproject(uv[i], z + DEPTH_SURFACE) if np.isfinite(z) and abs(z - own[i]) < DEPTH_AGREE \
+            else None
+        if mask is not None:  # from the ray's point, else (its pixel on something else) from J_E's own TCP
+            on = hand_on_surface(tcp[i] if target is None else target, depth[i], mask, calib)
+            target = target if on is None else on
+        if target is None:
             continue
         T = flange[i].copy()
-        T[:3, 3] += calib.backproject(uv[i], z + DEPTH_SURFACE) - tcp[i]
+        T[:3, 3] += target - tcp[i]
         qi = ik_nearest(T, base, space, q[i])
         if qi is not None:
             out[i], moved[i] = qi, True
@@ -200,7 +237,8 @@ class JointRoute:
             if self.depth_camera is None or self.stage is None:
                 meta["depth"] = {"used": False, "why": "the route was built without its camera and robot stage"}
             else:
-                q, moved = along_ray(q, seq.depth(), self.depth_camera, self.stage)
+                person = self.model.person_masks(seq.frames(), str(seq.source))
+                q, moved = along_ray(q, seq.depth(), self.depth_camera, self.stage, person)
                 lo, hi = (np.asarray(a, float) for a in self.joint_limits)
                 z = (q - lo) / (hi - lo)
                 meta["depth"] = {"used": True, "source": str(seq.depth_source),

@@ -11,7 +11,7 @@ from h2r.conversion.route import along_ray
 from h2r.datasets import camera_file as calibration
 from h2r.datasets import format as fmt
 from h2r.datasets.depth import DEPTH_SURFACE
-from h2r.datasets.human_demos import load_truth
+from h2r.datasets.human_demos import load_truth, sequence_dir
 from h2r.datasets.sequences import open_sequences
 from h2r.robot.kinematics import forward_kinematics
 from h2r.robot.ur_ik import ik_nearest, tcp_position
@@ -68,6 +68,32 @@ def test_a_tcp_off_along_the_ray_comes_back_to_the_hand_the_depth_shows(demo, st
         # the flange's orientation is J_E's
         R_q, R_f = forward_kinematics(q, base)[:, :3, :3], forward_kinematics(fixed, base)[:, :3, :3]
         np.testing.assert_allclose(R_q[moved], R_f[moved], atol=1e-6)
+
+
+def test_on_the_persons_surface_a_tcp_off_across_the_ray_comes_nearer_the_hand(demo, stage, tiny_depth_demos):
+    """A TCP 10 cm off the hand along the ray and 5 cm across it: the ray's depth is then often of what lies behind
+    the hand; the person's surface there (the demo's own person masks) brings it much nearer. With nobody in the
+    masks the surface step changes nothing."""
+    q_true, hand, depth, camera = demo
+    seq = open_sequences(tiny_depth_demos, split="test", random_frames=False)[0]
+    masks = sequence_dir(tiny_depth_demos, seq.name) / fmt.MASKS
+    person = fmt.unpack_masks(fmt.read_npz(masks, "masks", ("bits", "shape")))
+    base, offset = stage.base_pose(), stage.tcp_offset
+    side = np.cross(hand - camera.eye, [1.0, 0.0, 0.0])  # across the ray, mostly up and down
+    side = 0.05 * side / np.linalg.norm(side, axis=1, keepdims=True)
+    q = pushed_along_the_ray(q_true, camera, stage, 0.1)
+    for i in range(len(q)):  # then 5 cm across the ray
+        T = forward_kinematics(q[i], base)
+        T[:3, 3] += side[i]
+        q[i] = ik_nearest(T, base, stage.scene.joint_space, q[i])
+    miss = {}
+    for label, masks in (("ray", None), ("surface", person)):
+        fixed, moved = along_ray(q, depth, camera, stage, masks)
+        miss[label] = np.median(np.linalg.norm(tcp_position(fixed, base, offset) - hand, axis=1))
+        assert moved.mean() > 0.8
+    assert miss["surface"] < 0.7 * miss["ray"], miss
+    nobody = np.zeros_like(person)
+    np.testing.assert_array_equal(along_ray(q, depth, camera, stage, nobody)[0], along_ray(q, depth, camera, stage)[0])
 
 
 def test_holes_and_a_depth_of_something_else_leave_j_e_as_it_is(demo, stage):
