@@ -7,7 +7,8 @@ writes JSON.
         [--videos] [--out bench/results/replay.json]
 
 Rows, per demo set (the built-in test split, and every demo of sets rendered with other seeds: no model trained on
-them):
+them; `depth_test` and `depth_seed1` are the test and seed-1 demos with their depth frames, which convert.py reads by
+itself, `--depth none` ignores):
 - `reference`: the demo's ground-truth robot trajectory (robot_joints_rad) with the true grasp and release (from the
   phases): the instrument. It must succeed on every demo.
 - `reference, motion events`: the same joints, the gripper from the motion rule on their TCP (conversion/gripper.py):

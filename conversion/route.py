@@ -165,7 +165,7 @@ class JointRoute:
     seeing the object (conversion/demonstration.py); None where it is not known. `depth_camera`: the camera J_E
     learned the robot through (its robot renders'), and `stage` (sim.stage.RobotStage) the robot in its world: where
     a sequence has depth frames and both are given, each frame's TCP is moved along that camera's ray to the depth at
-    its pixel (`along_ray`)."""
+    its pixel and onto the person's surface there (`along_ray`)."""
 
     kind = "joint"
 
