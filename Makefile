@@ -39,17 +39,20 @@ install: $(STAMP)
 # report on them. A finished training run is kept (its final.pt is the target); delete runs/ to train again.
 #
 # After the robot frames and the demos (both cores), it runs in two lanes at once, one core each (H2R_THREADS=1, one
-# render worker): J_D, the joint run and the judge (its frames, its training) beside the pose route (its frames, the
-# estimator, its conversion) and the renderer stage's G; then G joined into the joint run, the joint route's
-# conversion and the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of one two-thread
+# render worker): the joint run's J_E alone and the renderer stage's G beside the pose route (its frames, the
+# estimator, its conversion), the judge (its frames, its training) and J_D; then G and J_D joined into the joint
+# run, the joint route's conversion and the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of one two-thread
 # training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto). `python plan.py` says
 # what is left and about how long it takes here; each stage's time goes to $(RUNS)/stage_times.jsonl.
 RUNS ?= runs
 RENDER_WORKERS ?= 2
 JUDGE_STEPS ?= 3000
-# The pose estimator's steps: 1,500 of batch 48 put the gripper 2.2 / 2.0 cm from the hand on the test / seed-1 demos
-# against 2.0 / 1.6 at its default 3,000, in half the time (docs/results.md).
-POSE_STEPS ?= 1500
+# The pose estimator: 2,000 steps of batch 48 at half its default width (16 channels in its first stage against 32;
+# pose/keypoint_net.py's defaults are 3,000 steps at 32): the gripper 2.1 / 2.0 cm from the hand on the test / seed-1
+# demos against 2.5 / 1.9 at 1,500 steps of width 32 (make demo's before), in 0.52 of its time; 1,500 steps of width
+# 16 gave 2.7 / 2.4 (fp32, docs/results.md).
+POSE_STEPS ?= 2000
+POSE_WIDTH ?= 16
 LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) JOINT_RUN=$(JOINT_RUN)
 # The joint run: J_E alone (model.encoder_alone, JOINT_RUN=encoder): the full run's J_E up to rounding at a third
 # of its time, since J_E's one teacher in configs/quick_joint.yaml is the robot labels; G, F and the discriminators
@@ -58,7 +61,7 @@ LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) 
 JOINT_RUN ?= encoder
 demo: $(STAMP)
 	@$(PY) plan.py --runs $(RUNS) --demos $(DEMO_DIR) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS) \
-		--joint-run $(JOINT_RUN) --json $(RUNS)/plan.json
+		--pose-width $(POSE_WIDTH) --joint-run $(JOINT_RUN) --json $(RUNS)/plan.json
 	$(MAKE) --no-print-directory -j2 RENDER_WORKERS=1 DEMO_DIR=$(DEMO_DIR) $(DEMO_DIR)/robot/dataset.json \
 		$(DEMO_DIR)/human/dataset.json
 	$(LANE) demo-lane-joint & j=$$!; trap 'kill $$j 2>/dev/null' INT TERM; \
@@ -71,18 +74,22 @@ demo: $(STAMP)
 	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
 
 # make demo's two lanes, each in order (no -j inside a lane), balanced on both bf16 and fp32 CPUs (docs/results.md):
-# J_E alone is short, so the renderer stage follows it and the judge is in the pose lane; beside the full run, the
-# other way round.
+# J_E alone is short, so the renderer stage follows it and the judge is in the pose lane; J_E alone reads nothing of
+# J_D, so it trains without it, J_D goes to the pose lane too, and the join puts it in. Beside the full run (which
+# reads J_D) the renderer stage and the judge swap.
+JOINT_DECODER := $(RUNS)/quick_joint_decoder/checkpoints/final.pt
 ifeq ($(JOINT_RUN),full)
-JOINT_FLAGS :=
+JOINT_FLAGS := --model.joint_decoder=$(JOINT_DECODER)
+JOINT_NEEDS := $(JOINT_DECODER)
 JOINT_STAGE := joint_run
 demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
 demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/quick_renderer_alone/checkpoints/final.pt
 else ifeq ($(JOINT_RUN),encoder)
-JOINT_FLAGS := --model.encoder_alone=true
+JOINT_FLAGS := --model.encoder_alone=true '--model.joint_decoder=""'
+JOINT_NEEDS :=
 JOINT_STAGE := joint_encoder
 demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/quick_renderer_alone/checkpoints/final.pt
-demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
+demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt $(JOINT_DECODER)
 else
 $(error JOINT_RUN: expected encoder or full, found '$(JOINT_RUN)')
 endif
@@ -102,9 +109,9 @@ $(DEMO_DIR)/human/dataset.json: | $(STAMP)
 $(RUNS)/quick_joint_decoder/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.json
 	$(call CLOCK,joint_decoder) $(PY) train.py --config configs/quick_joint_decoder.yaml --out $(RUNS)/quick_joint_decoder --resume auto
 
-$(RUNS)/quick_joint/checkpoints/final.pt: $(RUNS)/quick_joint_decoder/checkpoints/final.pt $(DEMO_DIR)/human/dataset.json
+$(RUNS)/quick_joint/checkpoints/final.pt: $(JOINT_NEEDS) $(DEMO_DIR)/robot/dataset.json $(DEMO_DIR)/human/dataset.json
 	$(call CLOCK,$(JOINT_STAGE)) $(PY) train.py --config configs/quick_joint.yaml --out $(RUNS)/quick_joint --resume auto \
-		--model.joint_decoder=$(RUNS)/quick_joint_decoder/checkpoints/final.pt $(JOINT_FLAGS)
+		$(JOINT_FLAGS)
 
 # The renderer stage: G trained again on the robot frames as pairs, so that G(x) shows the robot where the trajectory
 # puts it. Its G reads nothing of the joint run, so it trains alone in the other lane; `python -m translation join`
@@ -114,9 +121,9 @@ $(RUNS)/quick_renderer_alone/checkpoints/final.pt: $(DEMO_DIR)/robot/dataset.jso
 		--resume auto
 
 $(RUNS)/quick_renderer/checkpoints/final.pt: $(RUNS)/quick_joint/checkpoints/final.pt \
-		$(RUNS)/quick_renderer_alone/checkpoints/final.pt
+		$(RUNS)/quick_renderer_alone/checkpoints/final.pt $(JOINT_DECODER)
 	$(call CLOCK,join) $(PY) -m translation join --renderer $(RUNS)/quick_renderer_alone/checkpoints/final.pt \
-		--joint-run $< --out $@
+		--joint-run $< --joint-decoder $(JOINT_DECODER) --out $@
 
 # The held-out test demos of the built-in data, converted into UR10 trajectories and robot videos.
 $(RUNS)/converted/index.json: $(RUNS)/quick_renderer/checkpoints/final.pt
@@ -130,7 +137,8 @@ $(DEMO_DIR)/pose_train/dataset.json: | $(STAMP)
 		--size 128 --workers $(RENDER_WORKERS) --seed 2 --config configs/render/pose_train.yaml
 
 $(RUNS)/pose_estimator/estimator.pt: $(DEMO_DIR)/pose_train/dataset.json
-	$(call CLOCK,pose_estimator) $(PY) -m pose train --data $(DEMO_DIR)/pose_train --out $@ --steps=$(POSE_STEPS)
+	$(call CLOCK,pose_estimator) $(PY) -m pose train --data $(DEMO_DIR)/pose_train --out $@ --steps=$(POSE_STEPS) \
+		--width=$(POSE_WIDTH)
 
 $(RUNS)/converted_pose/index.json: $(RUNS)/pose_estimator/estimator.pt $(DEMO_DIR)/human/dataset.json
 	$(call CLOCK,pose_convert) $(PY) convert.py --route pose --estimator synthetic --estimator-checkpoint $< --input $(DEMO_DIR)/human \

@@ -1,6 +1,7 @@
 """What `make demo` will do on this machine, and about how long it will take; what is left when some is done.
 
-    python plan.py [--runs runs] [--demos data/demo] [--judge-steps 3000] [--pose-steps 1500] [--joint-run encoder]
+    python plan.py [--runs runs] [--demos data/demo] [--judge-steps 3000] [--pose-steps 2000] [--pose-width 16]
+        [--joint-run encoder]
 
 `make demo` prints this first. Each stage's time is what it took in `make demo` on a reference machine of the same
 precision (bf16 or fp32: their networks' speeds differ by more than a scale), times this CPU's speed against that
@@ -47,8 +48,9 @@ JOINT_RUNS = ("encoder", "full")  # make demo's JOINT_RUN: J_E alone (model.enco
 
 
 def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
-    """make demo's stages, in their lanes, for its JOINT_RUN. J_E alone takes a third of the full run's time, so
-    the renderer stage follows it in lane 1 and the judge goes to lane 2; beside the full run the two swap."""
+    """make demo's stages, in their lanes, for its JOINT_RUN. J_E alone takes a third of the full run's time and
+    reads nothing of J_D, so the renderer stage follows it in lane 1 and the judge and J_D go to lane 2; beside the
+    full run (which reads J_D) the renderer stage and the judge swap."""
     if joint_run not in JOINT_RUNS:
         raise ValueError(f"joint run: expected one of {', '.join(JOINT_RUNS)}, found {joint_run!r}")
     full = joint_run == "full"
@@ -66,13 +68,13 @@ def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
                   "the pose estimator's frames (17,435)"),
             Stage("pose_estimator", "pose", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator", "pose"),
             Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"))
-    lanes = (*judging, *pose, renderer) if full else (renderer, *pose, *judging)  # in each lane's own order
+    decoder = Stage("joint_decoder", "joint" if full else "pose", "net",
+                    "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D", "configs/quick_joint_decoder.yaml")
+    # in each lane's own order
+    lanes = (decoder, joint, *judging, *pose, renderer) if full else (joint, renderer, *pose, *judging, decoder)
     return (
         Stage("robot_frames", "start", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
         Stage("human_frames", "start", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
-        Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
-              "configs/quick_joint_decoder.yaml"),
-        joint,
         *lanes,
         Stage("join", "end", "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
         Stage("joint_convert", "end", "net", "{runs}/converted/index.json", "the test demos, joint route"),
@@ -223,10 +225,23 @@ def reference_seconds(kind: str, stage: str) -> float:
     return ref["seconds"][like] * REFERENCE[other]["seconds"][stage] / REFERENCE[other]["seconds"][like]
 
 
+# The pose estimator's stage against its network's width (its first stage's channels): (width / 32) to this power,
+# fitted to bench/estimator_size.py's step times (widths 16 / 24 / 32: 0.32 / 0.57 / 1 of a step, AMD EPYC with
+# AVX2 only, fp32, 1 thread; bench/results/estimator_size_avx2.json). Every reference ran at width 32.
+POSE_WIDTH_EXPONENT = 1.64
+REFERENCE_POSE_WIDTH = 32
+POSE_WIDTH = 16  # make demo's POSE_WIDTH
+
+
+def pose_width_factor(width: int) -> float:
+    return (width / REFERENCE_POSE_WIDTH) ** POSE_WIDTH_EXPONENT
+
+
 def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
-             pose_steps: int, joint_run: str = "encoder") -> dict:
+             pose_steps: int, joint_run: str = "encoder", pose_width: int = REFERENCE_POSE_WIDTH) -> dict:
     """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (start + the longer lane
-    + end), from the reference of this CPU kind (`reference_kind`), for make demo's JOINT_RUN."""
+    + end), from the reference of this CPU kind (`reference_kind`), for make demo's JOINT_RUN and the estimator's
+    POSE_WIDTH."""
     ref = REFERENCE[kind]
     rows = []
     for s in stages(joint_run):
@@ -236,6 +251,8 @@ def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path
         steps = _steps(s.steps, judge_steps, pose_steps)
         if steps is not None:
             seconds *= steps / ref["steps"][s.steps]
+        if s.name == "pose_estimator":
+            seconds *= pose_width_factor(pose_width)
         rows.append({"stage": s.name, "lane": s.lane, "what": s.what, "steps": steps, "done": done,
                        "seconds": 0.0 if done else seconds})
     lanes = {lane: sum(x["seconds"] for x in rows if x["lane"] == lane) for lane in ("joint", "pose", "end")}
@@ -259,9 +276,11 @@ def measured(runs: Path) -> dict[str, float]:
     return out
 
 
-def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int, joint_run: str = "encoder") -> dict:
+def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int, joint_run: str = "encoder",
+         pose_width: int = REFERENCE_POSE_WIDTH) -> dict:
     net_ms, scalar_ms, prec, bf16 = calibrate()
-    est = estimate(net_ms, scalar_ms, reference_kind(bf16), runs, demos, judge_steps, pose_steps, joint_run)
+    est = estimate(net_ms, scalar_ms, reference_kind(bf16), runs, demos, judge_steps, pose_steps, joint_run,
+                   pose_width)
     before = measured(runs)
     err = sys.stderr
     print(f"make demo on {compute.cpu_name()}, {compute.available_cores()} cores; {prec}", file=err)
@@ -294,15 +313,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=Path, default=Path("runs"), help="make demo's RUNS folder")
     p.add_argument("--demos", type=Path, default=Path("data/demo"), help="make demo's DEMO_DIR")
     p.add_argument("--judge-steps", type=int, default=3000, help="make demo's JUDGE_STEPS")
-    p.add_argument("--pose-steps", type=int, default=1500, help="make demo's POSE_STEPS")
+    p.add_argument("--pose-steps", type=int, default=2000, help="make demo's POSE_STEPS")
+    p.add_argument("--pose-width", type=int, default=POSE_WIDTH, help="make demo's POSE_WIDTH")
     p.add_argument("--joint-run", choices=JOINT_RUNS, default="encoder",
                    help="make demo's JOINT_RUN: J_E alone (model.encoder_alone) or the full joint run")
     p.add_argument("--json", type=Path, help="also write the estimate here")
     args = p.parse_args(argv)
-    for flag in ("judge_steps", "pose_steps"):
+    for flag in ("judge_steps", "pose_steps", "pose_width"):
         if getattr(args, flag) < 1:
             p.error(f"--{flag.replace('_', '-')} must be 1 or more, found {getattr(args, flag)}")
-    out = plan(args.runs, args.demos, args.judge_steps, args.pose_steps, args.joint_run)
+    out = plan(args.runs, args.demos, args.judge_steps, args.pose_steps, args.joint_run, args.pose_width)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         write_text_atomic(args.json, json.dumps({**out, "at": time.time()}, indent=1) + "\n")

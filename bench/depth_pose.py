@@ -7,9 +7,10 @@ demos again (`render human-demos --demos 20 --random-frames 0 --seed 0`, its tes
 --demos 10`, every demo) at the built-in 128 px, and the test demos at 384 px (what MediaPipe reads of the person at
 a real RGB-D camera's resolution: a RealSense's 640x480 crop around the person). Each conversion is convert.py as a
 user runs it (`--route pose --videos=false --demo.see_object=false`, the route's own path; without depth `--depth
-none`), kept under runs/bench/depth_pose/. Scored against the ground truth: the TCP of the trajectory to the person's
-hand (median and 90th percentile over frames, cm) and the palm's pixel error (median, px of the set's own size; in
-128-px pixels beside it). The synthetic estimator reads 128 px frames only (its training camera).
+none`), kept under runs/bench/depth_pose/ (the synthetic estimator's per its checkpoint's folder). Scored against
+the ground truth: the TCP of the trajectory to the person's hand (median and 90th percentile over frames, cm) and
+the palm's pixel error (median, px of the set's own size; in 128-px pixels beside it). The synthetic estimator
+reads 128 px frames only (its training camera).
 """
 
 from __future__ import annotations
@@ -95,8 +96,10 @@ def main() -> int:
             if est == "synthetic" and size != 128:
                 continue
             for depth in (False, True):
+                # (the synthetic estimator's conversions kept per checkpoint: its folder's name)
                 tag = f"{est}_{folder.name}_{'depth' if depth else 'rgb'}"
-                out = convert(folder, split, est, depth, ROOT / "runs/bench/depth_pose" / tag,
+                model = args.estimator_checkpoint.resolve().parent.name if est == "synthetic" else "mediapipe"
+                out = convert(folder, split, est, depth, ROOT / "runs/bench/depth_pose" / model / tag,
                               args.estimator_checkpoint)
                 rows.append({"set": name, "estimator": est, "depth": depth, **score(folder, out, size)})
                 r = rows[-1]

@@ -24,7 +24,7 @@ import torch
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from h2r.compute import configure, cpu_name
+from h2r.compute import configure, cpu_name, precision
 from h2r.datasets.format import write_json_atomic
 from h2r.pose.keypoint_net import KeypointNet, KeypointNetConfig
 from h2r.sim.skeleton import KEYPOINTS
@@ -39,16 +39,20 @@ def translation_step(mode: str, layout: str):
     return lambda: model.train_step(batch)
 
 
-def pose_step(layout: str):
+def pose_step(layout: str, width: int | None = None, prec: precision.Precision | None = None):
+    """One training step of the pose estimator (its defaults; `width` another first stage's channels), in fp32 or
+    `prec`'s autocast, on a synthetic batch."""
     cfg = KeypointNetConfig()
     fmt = torch.channels_last if layout == "channels-last" else torch.contiguous_format
     torch.manual_seed(0)
-    net = KeypointNet(len(KEYPOINTS), cfg.width).to(memory_format=fmt)
+    net = KeypointNet(len(KEYPOINTS), width or cfg.width).to(memory_format=fmt)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     x = torch.rand(cfg.batch + cfg.batch // 8, 3, cfg.input_size, cfg.input_size).contiguous(memory_format=fmt)
+    prec = prec or precision.resolve(False, "cpu")
 
     def step():
-        uv, depth, presence = net(x)
+        with precision.autocast(prec):
+            uv, depth, presence = net(x)
         loss = uv.abs().mean() + depth.abs().mean() + presence.abs().mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()

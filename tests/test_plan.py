@@ -46,6 +46,12 @@ def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cp
     # twice the judge's steps: twice its time
     assert {s["stage"]: s["seconds"] for s in est(judge=2 * steps["judge"])["stages"]}["judge"] == \
         pytest.approx(2 * base["judge"])
+    # an estimator of half the references' width: its stage alone shrinks, by the measured factor
+    half = {s["stage"]: s["seconds"] for s in plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, runs, demos,
+                                                            steps["judge"], steps["pose"], joint_run, 16)["stages"]}
+    assert 0.2 < plan.pose_width_factor(16) < 0.5
+    assert half["pose_estimator"] == pytest.approx(plan.pose_width_factor(16) * base["pose_estimator"])
+    assert all(half[k] == pytest.approx(v) for k, v in base.items() if k != "pose_estimator")
     # what is left: finished stages count nothing, and the whole shrinks with them
     left = same["seconds"]
     for stage in stages:
@@ -63,6 +69,7 @@ def test_j_e_alone_takes_a_share_of_the_full_run_and_swaps_the_judge_and_the_ren
     lanes = {run: {s.name: s.lane for s in plan.stages(run)} for run in plan.JOINT_RUNS}
     assert lanes["encoder"]["renderer"] == "joint" and lanes["encoder"]["judge"] == "pose"
     assert lanes["full"]["renderer"] == "pose" and lanes["full"]["judge"] == "joint"
+    assert lanes["encoder"]["joint_decoder"] == "pose" and lanes["full"]["joint_decoder"] == "joint"  # who reads J_D
     with pytest.raises(ValueError, match="expected one of encoder, full"):
         plan.stages("half")
 

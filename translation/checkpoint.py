@@ -130,6 +130,24 @@ class Checkpoint(dict):
         return (self.get("config") or {}).get("data", {}).get("robot") or None
 
 
+def check_decoder(decoder: Checkpoint, path: Path | str, crop_size: int, box: list | None) -> None:
+    """`decoder` (read from `path`) must be a pre-trained J_D (a `joint_decoder` run) at the joint model's crop size
+    and box (`box`: its preprocessing's workspace box, None for full frames)."""
+    if decoder.mode != "joint_decoder":
+        raise CheckpointError(f"{path}: model.joint_decoder must be a joint_decoder checkpoint, found a "
+                              f"'{decoder.mode}' one")
+    size = decoder.config["data"]["crop_size"]
+    if size != crop_size:
+        raise CheckpointError(f"{path}: J_D was trained at {size} px, this run uses data.crop_size={crop_size}")
+    theirs = decoder.preprocess.get("box")
+    if theirs != box:
+        def view(b):
+            return f"the box {b}" if b else "full frames"
+
+        raise CheckpointError(f"{path}: J_D was trained on {view(theirs)}, this run sees {view(box)} "
+                              f"(data.workspace_crop must match)")
+
+
 def check_joints(ckpt: Checkpoint, names: list[str], path: Path | str, where: str) -> None:
     """The checkpoint's robot joints must be `names` (from the data at `where`)."""
     found = ckpt.joint_names

@@ -33,13 +33,17 @@ class EncoderStage(JointCycleGAN):
         return {"J_E": self.optimizers["J_E"].param_groups[0]["lr"]}
 
     def untrained(self) -> list[str]:
-        return [name for name in self.nets if name not in ("J_E", "J_D")]
+        """Every network but J_E, and J_D where it was pre-trained (model.joint_decoder; else the join brings it)."""
+        kept = ("J_E", "J_D") if self.cfg.model.joint_decoder else ("J_E",)
+        return [name for name in self.nets if name not in kept]
 
     @torch.no_grad()
     def visuals(self, batch: dict) -> dict[str, torch.Tensor]:
-        """What J_E reads of a human frame and its reading rendered by J_D, beside a robot frame."""
+        """What J_E reads of a human frame and its reading rendered by J_D (where J_D is the pre-trained one),
+        beside a robot frame."""
         x, y = self.prepare_images(batch["human"]), self.prepare_images(batch["robot"])
         with self.autocast():
             view = self.encoder_view(batch)
-            j = self.nets["J_D"](self.nets["J_E"](view))
-        return {"human": x.float(), "J_E reads": view.float(), "J(x)": j.float(), "robot": y.float()}
+            j = self.nets["J_D"](self.nets["J_E"](view)) if self.cfg.model.joint_decoder else None
+        out = {"human": x.float(), "J_E reads": view.float(), "robot": y.float()}
+        return out if j is None else {**out, "J(x)": j.float()}

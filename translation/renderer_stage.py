@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch
 from h2r.translation import checkpoint as ckpt_io
 from h2r.translation import losses as L
 from h2r.translation.joint_model import JointCycleGAN
@@ -98,12 +99,15 @@ class RendererStage(JointCycleGAN):
         return [n for n in self.nets if n not in ("G", "J_D")] if self.cfg.model.renderer_alone else []
 
 
-def join(renderer: str | Path, joint_run: str | Path, out: str | Path) -> Path:
+def join(renderer: str | Path, joint_run: str | Path, out: str | Path, joint_decoder: str | Path | None = None) -> Path:
     """The route's model from a renderer stage trained alone (`renderer`, its finished checkpoint) and the finished
     joint run it belongs to: the stage's checkpoint with every network but G the joint run's, and model.renderer_of
     naming the joint run. It is the checkpoint the stage would have written had it started from the joint run (G's
-    training reads nothing of it). Refused, naming the file: a checkpoint that is not a renderer stage trained alone,
-    one not finished, a joint run of another model, data or robot."""
+    training reads nothing of it). A joint run of J_E alone trained without J_D (no model.joint_decoder) takes its
+    J_D from `joint_decoder`, the pre-trained J_D: the checkpoint it would have been with model.joint_decoder, since J_E
+    reads nothing of J_D. Refused, naming the file: a checkpoint that is not a renderer stage trained alone, one not
+    finished, a joint run of another model, data or robot; a joint run without J_D and no `joint_decoder`, or with
+    another J_D than `joint_decoder`'s."""
     r = ckpt_io.Checkpoint.read(renderer)
     cfg = typed_config.from_dict(TrainConfig, r.config, f"{renderer} (its config)")
     if r.mode != "joint" or not cfg.model.renderer_alone:
@@ -119,8 +123,28 @@ def join(renderer: str | Path, joint_run: str | Path, out: str | Path) -> Path:
     if j.step < int(j.config["optim"]["steps"]):
         raise ckpt_io.CheckpointError(f"{joint_run}: the joint run is at step {j.step} of "
                                       f"{j.config['optim']['steps']}; join takes a finished one")
-    payload = dict(r)
-    payload["networks"] = {name: r.network("G") if name == "G" else j.network(name) for name in r["networks"]}
-    payload["config"] = {**r["config"], "model": {**r["config"]["model"], "renderer_of": str(joint_run)}}
-    payload["untrained"] = [name for name in j.untrained if name != "G"]  # a joint run of J_E alone: F, D_X, D_Y
+    networks = {name: r.network("G") if name == "G" else j.network(name) for name in r["networks"]}
+    model = {**r["config"]["model"], "renderer_of": str(joint_run)}
+    if joint_decoder is not None or "J_D" in j.untrained:
+        d_net = decoder_network(joint_decoder, j, joint_run)
+        if "J_D" in j.untrained:
+            networks["J_D"], model["joint_decoder"] = d_net, str(joint_decoder)
+        elif any(not torch.equal(d_net[k], v) for k, v in j.network("J_D").items()):
+            raise ckpt_io.CheckpointError(f"{joint_run}: the joint run's J_D is not {joint_decoder}'s; leave "
+                                          f"--joint-decoder out to keep the joint run's own")
+    payload = {**r, "networks": networks, "config": {**r["config"], "model": model}}
+    # a joint run of J_E alone: F, D_X, D_Y (and J_D until it is put in here)
+    payload["untrained"] = [name for name in j.untrained if name not in ("G", "J_D")]
     return ckpt_io.save(Path(out), payload)
+
+
+def decoder_network(path: str | Path | None, joint_run: ckpt_io.Checkpoint, joint_path: str | Path) -> dict:
+    """J_D's weights from the pre-trained J_D at `path`, checked against the joint run it goes into."""
+    if path is None:
+        raise ckpt_io.CheckpointError(f"{joint_path}: the joint run trained J_E alone without J_D (no "
+                                      f"model.joint_decoder); give the pre-trained J_D (python -m translation join "
+                                      f"--joint-decoder runs/quick_joint_decoder/checkpoints/final.pt)")
+    d = ckpt_io.Checkpoint.read(path)
+    ckpt_io.check_decoder(d, path, int(joint_run.config["data"]["crop_size"]), joint_run.preprocess.get("box"))
+    ckpt_io.check_joints(d, joint_run.joint_names, path, f"the joint run {joint_path}")
+    return d.network("J_D")

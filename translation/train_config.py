@@ -88,6 +88,9 @@ class ModelConfig:
     # joint cycle, L_real or L_seq: configs/quick_joint.yaml), where the CycleGAN beside it changes nothing of J_E: its
     # J_E is the full run's up to rounding, at a third of the time. `make demo` trains it and joins the renderer
     # stage's G to it (the route reads J_E, J_D and G; the checkpoint lists F and the discriminators as untrained).
+    # J_E reads nothing of J_D, so J_E alone needs no model.joint_decoder: without one, J_D is listed as untrained
+    # too, and `python -m translation join --joint-decoder` puts the pre-trained J_D in (make demo trains J_D in the
+    # other lane, beside J_E).
     encoder_alone: bool = False
 
     @property
@@ -226,7 +229,8 @@ class TrainConfig:
                              f"({self.optim.steps})")
         if self.model.renderer_of:
             self.model.renderer = True
-        if self.model.mode == "joint" and not (self.model.joint_decoder or self.model.renderer):
+        if self.model.mode == "joint" and not (self.model.joint_decoder or self.model.renderer
+                                                or self.model.encoder_alone):
             raise ValueError("model.joint_decoder: joint mode needs the checkpoint of a joint_decoder run "
                              "(train one with configs/quick_joint_decoder.yaml)")
         if self.data.flip_robot and self.model.mode != "cyclegan":

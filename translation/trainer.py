@@ -96,29 +96,18 @@ class Trainer:
         if joint_run is not None:
             check_renderer_of(cfg, joint_run)
         # The renderer stage trained alone (model.renderer without renderer_of) reads no J_D: its G draws from the
-        # arm sketch, and its J_E and J_D are the joint run's once `python -m translation join` has put G there.
+        # arm sketch, and its J_E and J_D are the joint run's once `python -m translation join` has put G there. J_E
+        # alone (model.encoder_alone) reads none either, and loads one only where model.joint_decoder names it.
         decoder = ckpt_io.Checkpoint.read(cfg.model.joint_decoder) \
-            if mode == "joint" and not cfg.model.renderer else None
-        if decoder is not None and decoder.mode != "joint_decoder":
-            raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: model.joint_decoder must be a joint_decoder "
-                                          f"checkpoint, found a '{decoder.mode}' one")
+            if mode == "joint" and not cfg.model.renderer and cfg.model.joint_decoder else None
         self.data = TrainingData(cfg, self.ctx.rank)
         names = self.data.joint_names
         for other, path in ((resumed, resume), (decoder, cfg.model.joint_decoder), (joint_run, cfg.model.renderer_of)):
             if other is not None and mode != "cyclegan":
                 ckpt_io.check_joints(other, names, path, f"the robot dataset {cfg.data.robot}")
         if decoder is not None:
-            size = decoder.config["data"]["crop_size"]
-            if size != cfg.data.crop_size:
-                raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained at {size} px, this run "
-                                              f"uses data.crop_size={cfg.data.crop_size}")
-            theirs, ours = decoder.preprocess.get("box"), self.data.preprocess.to_dict().get("box")
-            if theirs != ours:
-                def view(box):
-                    return f"the box {box}" if box else "full frames"
-
-                raise envelope.CheckpointError(f"{cfg.model.joint_decoder}: J_D was trained on {view(theirs)}, this "
-                                               f"run sees {view(ours)} (data.workspace_crop must match)")
+            ckpt_io.check_decoder(decoder, cfg.model.joint_decoder, cfg.data.crop_size,
+                                  self.data.preprocess.to_dict().get("box"))
         extra = {"bank": self.data.bank, "bank_groups": self.data.bank_groups} if mode == "joint" else {}
         c = cfg.loss
         if ((mode == "joint" and (cfg.model.generator_composite or c.diff_arm_weight > 0))

@@ -81,3 +81,38 @@ def test_a_config_whose_j_e_has_another_teacher_is_refused(change, tiny_dataset,
                           loss={**LABELS_ONLY, **change.get("loss", {})})
     key, value = next(iter(next(iter(change.values())).items()))
     assert f"{key}={value}" in str(no.value)  # it names what is in the way
+
+
+def test_j_e_alone_trains_without_j_d_and_the_join_puts_the_pre_trained_one_in(tmp_path, tiny_dataset, tiny_demos,
+                                                                               tiny_decoder):
+    base = {"model": {"generator_condition": "sketch"}, "loss": LABELS_ONLY, "optim": {"steps": 2, "decay_steps": 1}}
+    with_jd = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={**base["model"],
+                                "joint_decoder": str(tiny_decoder)}, loss=LABELS_ONLY, optim=base["optim"])
+    without = tiny_train_config(tiny_dataset, tiny_demos, "joint", model={**base["model"], "encoder_alone": True},
+                                loss=LABELS_ONLY, optim=base["optim"])
+    a = ckpt_io.Checkpoint.read(train_reader(with_jd, tmp_path / "with", progress=False))
+    b = ckpt_io.Checkpoint.read(Trainer(without, tmp_path / "without").run())
+    for k, v in a.network("J_E").items():  # J_E reads nothing of J_D
+        assert torch.equal(b.network("J_E")[k], v), k
+    assert sorted(b.untrained) == ["D_X", "D_Y", "F", "G", "J_D"]
+    renderer_cfg = tiny_train_config(
+        tiny_dataset, tiny_demos, "joint", model={**base["model"], "renderer": True, "renderer_init": "fresh"},
+        loss={**LABELS_ONLY, "robot_pair_batch": 2}, optim=base["optim"])
+    renderer = Trainer(renderer_cfg, tmp_path / "renderer").run()
+    with pytest.raises(CheckpointError, match="without J_D.*--joint-decoder"):  # no J_D to be had: said, with the way
+        join(renderer, b.path, tmp_path / "no_jd.pt")
+    assert not (tmp_path / "no_jd.pt").exists()
+    with pytest.raises(CheckpointError, match="model.joint_decoder must be a joint_decoder checkpoint"):
+        join(renderer, b.path, tmp_path / "wrong.pt", joint_decoder=renderer)
+    joined = ckpt_io.Checkpoint.read(join(renderer, b.path, tmp_path / "model.pt", joint_decoder=tiny_decoder))
+    want = ckpt_io.Checkpoint.read(join(renderer, a.path, tmp_path / "model_with.pt"))  # J_D loaded at the start
+    for name in want["networks"]:
+        assert all(torch.equal(joined.network(name)[k], v) for k, v in want.network(name).items()), name
+    assert sorted(joined.untrained) == ["D_X", "D_Y", "F"]
+    assert joined.config["model"]["joint_decoder"] == str(tiny_decoder)
+    # a joint run with its own J_D takes no other one
+    other = ckpt_io.Checkpoint.read(tiny_decoder)
+    other["networks"]["J_D"] = {k: v + 1 for k, v in other.network("J_D").items()}
+    ckpt_io.save(tmp_path / "other_jd.pt", dict(other))
+    with pytest.raises(CheckpointError, match="the joint run's J_D is not"):
+        join(renderer, a.path, tmp_path / "mixed.pt", joint_decoder=tmp_path / "other_jd.pt")
