@@ -111,16 +111,17 @@ REFERENCE = {
                     "judge_frames": 45.0, "judge": 325.4, "join": 5.4, "joint_convert": 19.9, "report": 63.5,
                     "joint_run": round(924.8 * 61.3 / 42.3, 1)},
     },
-    # make demo from a fresh clone of 77706f8 on a CPU with AVX2 only (docs/results.md), its clock's stage times; the
-    # calibration is the fast end of what warm passes took on that machine (75-83 ms and 31-37 ms; its plan's start-up
-    # passes read 107.4 and 49.6): `calibrate` reads warm passes' fast end.
+    # make demo from a fresh clone of 2058772 on a CPU with AVX2 only (docs/results.md: 40:29), its clock's stage times
+    # and its plan's own start-up calibration. Its estimator (width 16, 2,000 steps) is given at the references' width
+    # 32 and 1,500 steps: 545.3 s / pose_width_factor(16) * 1,500 / 2,000. It ran J_E alone: the full joint run is
+    # J_E alone's time times their ratio in the fp32 reference.
     "fp32, AVX2 CPU": {
-        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 75.0, "scalar_ms": 31.0,
+        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 88.8, "scalar_ms": 46.1,
         "steps": DEMO_STEPS,
-        "seconds": {"robot_frames": 23.8, "human_frames": 84.1, "joint_decoder": 321.7, "joint_run": 2097.4,
-                    "judge_frames": 54.4, "judge": 438.9, "pose_frames": 497.2, "pose_estimator": 1191.5,
-                    "pose_convert": 26.1, "renderer": 1141.5, "join": 4.6, "joint_convert": 24.7, "report": 83.1},
-        "derived": {"joint_encoder": ("fp32", "joint_run")},  # J_E alone never ran there: its share of the full run
+        "seconds": {"robot_frames": 28.0, "human_frames": 91.7, "joint_decoder": 340.4, "joint_encoder": 578.1,
+                    "judge_frames": 68.9, "judge": 513.0, "pose_frames": 520.3, "pose_estimator": 1274.6,
+                    "pose_convert": 24.5, "renderer": 1058.3, "join": 7.8, "joint_convert": 31.9, "report": 99.5},
+        "derived": {"joint_run": ("fp32", "joint_encoder")},
     },
 }
 
