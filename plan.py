@@ -278,7 +278,7 @@ def measured(runs: Path) -> dict[str, float]:
 
 
 def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int, joint_run: str = "encoder",
-         pose_width: int = REFERENCE_POSE_WIDTH) -> dict:
+         pose_width: int = POSE_WIDTH) -> dict:
     net_ms, scalar_ms, prec, bf16 = calibrate()
     est = estimate(net_ms, scalar_ms, reference_kind(bf16), runs, demos, judge_steps, pose_steps, joint_run,
                    pose_width)

@@ -7,7 +7,7 @@ demos again (`render human-demos --demos 20 --random-frames 0 --seed 0`, its tes
 --demos 10`, every demo) at the built-in 128 px, and the test demos at 384 px (what MediaPipe reads of the person at
 a real RGB-D camera's resolution: a RealSense's 640x480 crop around the person). Each conversion is convert.py as a
 user runs it (`--route pose --videos=false --demo.see_object=false`, the route's own path; without depth `--depth
-none`), kept under runs/bench/depth_pose/ (the synthetic estimator's per its checkpoint's folder). Scored against
+none`), kept under runs/bench/depth_pose/ (the synthetic estimator's per checkpoint: `checkpoint_key`). Scored against
 the ground truth: the TCP of the trajectory to the person's hand (median and 90th percentile over frames, cm) and
 the palm's pixel error (median, px of the set's own size; in 128-px pixels beside it). The synthetic estimator
 reads 128 px frames only (its training camera).
@@ -16,6 +16,7 @@ reads 128 px frames only (its training camera).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import subprocess
 import sys
 from pathlib import Path
@@ -57,6 +58,14 @@ def convert(folder: Path, split: str, estimator: str, depth: bool, out: Path, ch
     return out
 
 
+def checkpoint_key(path: Path) -> str:
+    """The folder the synthetic estimator's conversions are kept in: its checkpoint's folder name and a digest of its
+    resolved path and modification time, so that another checkpoint, or the same one trained again, converts anew."""
+    p = path.resolve()
+    digest = hashlib.sha1(f"{p}:{p.stat().st_mtime_ns}".encode()).hexdigest()[:10]
+    return f"{p.parent.name}-{digest}"
+
+
 def score(folder: Path, out: Path, size: int) -> dict:
     tcp, px, from_depth = [], [], []
     with RobotStage(dataset_scene(folder)[0]) as stage:
@@ -96,9 +105,8 @@ def main() -> int:
             if est == "synthetic" and size != 128:
                 continue
             for depth in (False, True):
-                # (the synthetic estimator's conversions kept per checkpoint: its folder's name)
                 tag = f"{est}_{folder.name}_{'depth' if depth else 'rgb'}"
-                model = args.estimator_checkpoint.resolve().parent.name if est == "synthetic" else "mediapipe"
+                model = checkpoint_key(args.estimator_checkpoint) if est == "synthetic" else "mediapipe"
                 out = convert(folder, split, est, depth, ROOT / "runs/bench/depth_pose" / model / tag,
                               args.estimator_checkpoint)
                 rows.append({"set": name, "estimator": est, "depth": depth, **score(folder, out, size)})
