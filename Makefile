@@ -38,12 +38,12 @@ install: $(STAMP)
 # pairs (the renderer stage); the conversion of the held-out test demos into robot trajectories, and the artifact
 # report on them. A finished training run is kept (its final.pt is the target); delete runs/ to train again.
 #
-# After the robot frames and the demos (both cores), it runs in two lanes at once, one core each (H2R_THREADS=1, one
-# render worker): the joint run's J_E alone and the renderer stage's G beside the pose route (its frames, the
-# estimator, its conversion), the judge (its frames, its training) and J_D; then G and J_D joined into the joint
-# run, the joint route's conversion and the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of one two-thread
-# training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto). `python plan.py` says
-# what is left and about how long it takes here; each stage's time goes to $(RUNS)/stage_times.jsonl.
+# It runs in two lanes at once, one core each (H2R_THREADS=1, one render worker): lane 1 renders the robot frames,
+# the demos and the judge's frames, then trains; lane 2 starts at once with what reads none of them (the pose estimator's frames and its
+# training) and goes on once they are there; then G and J_D joined into the joint run, the joint route's conversion
+# and the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of one two-thread training on
+# 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto). `python plan.py` says what is left
+# and about how long it takes here; each stage's time goes to $(RUNS)/stage_times.jsonl.
 RUNS ?= runs
 RENDER_WORKERS ?= 2
 JUDGE_STEPS ?= 3000
@@ -59,13 +59,17 @@ LANE = H2R_THREADS=1 $(MAKE) --no-print-directory RENDER_WORKERS=1 RUNS=$(RUNS) 
 # stay as drawn (the route reads J_E, J_D and the renderer stage's G). JOINT_RUN=full trains the paper's CycleGAN +
 # joint branch beside it (F and the discriminators trained; 3x the stage, docs/results.md); in a fresh RUNS.
 JOINT_RUN ?= encoder
+# Lane 1 renders the frames (FRAMES: the robot's, the demos, the judge's) and goes on to its trainings; lane 2 starts
+# at once with the pose estimator's frames and its training (POSE_HEAD), which read none of them, and goes on once
+# the frames are there too.
+FRAMES = $(DEMO_DIR)/robot/dataset.json $(DEMO_DIR)/human/dataset.json $(DEMO_DIR)/judge/dataset.json
+POSE_HEAD = $(RUNS)/pose_estimator/estimator.pt
 demo: $(STAMP)
 	@$(PY) plan.py --runs $(RUNS) --demos $(DEMO_DIR) --judge-steps $(JUDGE_STEPS) --pose-steps $(POSE_STEPS) \
 		--pose-width $(POSE_WIDTH) --joint-run $(JOINT_RUN) --json $(RUNS)/plan.json
-	$(MAKE) --no-print-directory -j2 RENDER_WORKERS=1 DEMO_DIR=$(DEMO_DIR) $(DEMO_DIR)/robot/dataset.json \
-		$(DEMO_DIR)/human/dataset.json
-	$(LANE) demo-lane-joint & j=$$!; trap 'kill $$j 2>/dev/null' INT TERM; \
-		$(LANE) demo-lane-pose; pose=$$?; wait $$j; joint=$$?; test $$pose -eq 0 -a $$joint -eq 0
+	$(LANE) $(FRAMES) & f=$$!; $(LANE) $(POSE_HEAD) & h=$$!; trap 'kill $$f $$h $$j 2>/dev/null' INT TERM; \
+		wait $$f || { kill $$h 2>/dev/null; wait $$h; exit 1; }; $(LANE) demo-lane-joint & j=$$!; \
+		wait $$h && $(LANE) demo-lane-pose; pose=$$?; wait $$j; joint=$$?; test $$pose -eq 0 -a $$joint -eq 0
 	$(MAKE) --no-print-directory RUNS=$(RUNS) DEMO_DIR=$(DEMO_DIR) $(RUNS)/converted/index.json \
 		$(RUNS)/report/index.html
 	@echo "checkpoint: $(RUNS)/quick_renderer/checkpoints/final.pt  (TensorBoard: .venv/bin/tensorboard --logdir $(RUNS))"
@@ -73,23 +77,25 @@ demo: $(STAMP)
 	@echo "converted test demos, pose route (synthetic estimator, retargeting): $(RUNS)/converted_pose/"
 	@echo "artifact report (open in a browser): $(RUNS)/report/index.html"
 
-# make demo's two lanes, each in order (no -j inside a lane), balanced on both bf16 and fp32 CPUs (docs/results.md):
-# J_E alone is short, so the renderer stage follows it and the judge is in the pose lane; J_E alone reads nothing of
-# J_D, so it trains without it, J_D goes to the pose lane too, and the join puts it in. Beside the full run (which
-# reads J_D) the renderer stage and the judge swap.
+# make demo's two lanes after their heads, each in order (no -j inside a lane), balanced on fp32 and bf16 CPUs
+# (docs/results.md): J_D in lane 1, the judge in lane 2; J_E alone is short, so the renderer stage follows it in lane
+# 1, and goes to lane 2 beside the full run. J_E alone reads nothing of J_D, so it trains without it, and the join
+# puts it in; the full run reads J_D, so J_D comes first.
 JOINT_DECODER := $(RUNS)/quick_joint_decoder/checkpoints/final.pt
 ifeq ($(JOINT_RUN),full)
 JOINT_FLAGS := --model.joint_decoder=$(JOINT_DECODER)
 JOINT_NEEDS := $(JOINT_DECODER)
 JOINT_STAGE := joint_run
-demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/judge/judge.pt
-demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/quick_renderer_alone/checkpoints/final.pt
+demo-lane-joint: $(JOINT_DECODER) $(RUNS)/quick_joint/checkpoints/final.pt
+demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/quick_renderer_alone/checkpoints/final.pt \
+	$(RUNS)/judge/judge.pt
 else ifeq ($(JOINT_RUN),encoder)
 JOINT_FLAGS := --model.encoder_alone=true '--model.joint_decoder=""'
 JOINT_NEEDS :=
 JOINT_STAGE := joint_encoder
-demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/quick_renderer_alone/checkpoints/final.pt
-demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt $(JOINT_DECODER)
+demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/quick_renderer_alone/checkpoints/final.pt \
+	$(JOINT_DECODER)
+demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
 else
 $(error JOINT_RUN: expected encoder or full, found '$(JOINT_RUN)')
 endif

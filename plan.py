@@ -7,11 +7,12 @@
 precision (bf16 or fp32: their networks' speeds differ by more than a scale), times this CPU's speed against that
 one's: a fixed training workload (one forward and backward pass of the joint run's generator G, one thread, in the
 precision `auto` picks) for the training stages, a fixed scalar workload (plain Python arithmetic, as PyBullet's
-TinyRenderer is scalar code) for the render stages, each the fast end of a 12 s window (`calibrate`). The lanes run
-at once (one core each), so the whole is the start, the longer lane and the end. Finished stages (their outputs
-exist) count nothing. It is an estimate: a machine's speed drifts by up to 2x over hours. `make demo` records what
-each stage took in RUNS/stage_times.jsonl (compute/clock.py); this prints them beside the estimate when they are
-there, and each finished stage prints the pace against this plan and what is left at that pace.
+TinyRenderer is scalar code) for the render stages, each the fast end of a 12 s window (`calibrate`). The two lanes
+run at once, one core each (lane 1 starts with the frames every later stage reads; lane 2 with the pose estimator's
+frames and its training, which read none of them), so the whole is the longer lane and the end. Finished stages
+(their outputs exist) count nothing. It is an estimate: a machine's speed drifts by up to 2x over hours. `make demo`
+records what each stage took in RUNS/stage_times.jsonl (compute/clock.py); this prints them beside the estimate when
+they are there, and each finished stage prints the pace against this plan and what is left at that pace.
 """
 
 from __future__ import annotations
@@ -37,44 +38,50 @@ ROOT = Path(__file__).resolve().parent  # the configs and .venv are the checkout
 @dataclass(frozen=True)
 class Stage:
     name: str  # as make demo's clock records it
-    lane: str  # start (both cores), joint or pose (one core each, at once), end
+    # lane 1 (one core): frames (the robot frames, the demos and the judge's frames, which every other lane's stage
+    # but the pose head reads), then joint; lane 2 (the other core, at once): pose_head (reads none of the frames),
+    # then pose (once the frames are there too); then end, on both cores
+    lane: str
     scale: str  # what its time scales with: "net" (the training workload) or "scalar" (the render workload)
     done: str  # the output that says it is finished: {runs}/... or {demos}/...
     what: str
     steps: str = ""  # for a training stage: where its steps come from (a config, or --judge-steps / --pose-steps)
 
 
+LANES = ("frames", "joint", "pose_head", "pose", "end")
 JOINT_RUNS = ("encoder", "full")  # make demo's JOINT_RUN: J_E alone (model.encoder_alone), or the full joint run
 
 
 def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
-    """make demo's stages, in their lanes, for its JOINT_RUN. J_E alone takes a third of the full run's time and
-    reads nothing of J_D, so the renderer stage follows it in lane 1 and the judge and J_D go to lane 2; beside the
-    full run (which reads J_D) the renderer stage and the judge swap."""
+    """make demo's stages, in their lanes, for its JOINT_RUN: the frames (the robot's, the demos, the judge's) first
+    in lane 1, J_D in lane 1 and the judge in lane 2; J_E alone takes
+    a third of the full run's time, so the renderer stage follows it in lane 1, and goes to lane 2 beside the full
+    run."""
     if joint_run not in JOINT_RUNS:
         raise ValueError(f"joint run: expected one of {', '.join(JOINT_RUNS)}, found {joint_run!r}")
     full = joint_run == "full"
-    beside = "pose" if full else "joint"  # the renderer stage's lane; the judge's is the other
-    judge = "joint" if full else "pose"
+    beside = "pose" if full else "joint"  # the renderer stage's lane
+    judge = "pose"
     joint = Stage("joint_run", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt", "the joint run",
                   "configs/quick_joint.yaml") if full else \
         Stage("joint_encoder", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt",
               "the joint run's J_E alone (model.encoder_alone)", "configs/quick_joint.yaml")
     renderer = Stage("renderer", beside, "net", "{runs}/quick_renderer_alone/checkpoints/final.pt",
                      "the renderer stage (G alone)", "configs/quick_renderer.yaml")
-    judging = (Stage("judge_frames", judge, "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
-               Stage("judge", judge, "net", "{runs}/judge/judge.pt", "the judge", "judge"))
-    pose = (Stage("pose_frames", "pose", "scalar", "{demos}/pose_train/dataset.json",
+    judging = (Stage("judge", judge, "net", "{runs}/judge/judge.pt", "the judge", "judge"),)
+    pose = (Stage("pose_frames", "pose_head", "scalar", "{demos}/pose_train/dataset.json",
                   "the pose estimator's frames (17,435)"),
-            Stage("pose_estimator", "pose", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator", "pose"),
+            Stage("pose_estimator", "pose_head", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator",
+                  "pose"),
             Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"))
-    decoder = Stage("joint_decoder", "joint" if full else "pose", "net",
-                    "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D", "configs/quick_joint_decoder.yaml")
+    decoder = Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
+                    "configs/quick_joint_decoder.yaml")
     # in each lane's own order
-    lanes = (decoder, joint, *judging, *pose, renderer) if full else (joint, renderer, *pose, *judging, decoder)
+    lanes = (decoder, joint, *pose, renderer, *judging) if full else (joint, renderer, decoder, *pose, *judging)
     return (
-        Stage("robot_frames", "start", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
-        Stage("human_frames", "start", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
+        Stage("robot_frames", "frames", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
+        Stage("human_frames", "frames", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
+        Stage("judge_frames", "frames", "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
         *lanes,
         Stage("join", "end", "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
         Stage("joint_convert", "end", "net", "{runs}/converted/index.json", "the test demos, joint route"),
@@ -111,16 +118,16 @@ REFERENCE = {
                     "judge_frames": 45.0, "judge": 325.4, "join": 5.4, "joint_convert": 19.9, "report": 63.5,
                     "joint_run": round(924.8 * 61.3 / 42.3, 1)},
     },
-    # make demo from a fresh clone of 2058772 on a CPU with AVX2 only (docs/results.md: 40:29), its clock's stage times
-    # and its plan's own start-up calibration. Its estimator (width 16, 2,000 steps) is given at the references' width
-    # 32 and 1,500 steps: 545.3 s / pose_width_factor(16) * 1,500 / 2,000. It ran J_E alone: the full joint run is
-    # J_E alone's time times their ratio in the fp32 reference.
+    # make demo of e7bf547 on a CPU with AVX2 only (2026-12-25, in a checkout with its set-up done: 33:09), its clock's
+    # stage times and its plan's own start-up calibration. Its estimator (width 16, 2,000 steps) is given at the
+    # references' width 32 and 1,500 steps: 526.9 s / pose_width_factor(16) * 1,500 / 2,000. It ran J_E alone: the
+    # full joint run is J_E alone's time times their ratio in the fp32 reference.
     "fp32, AVX2 CPU": {
-        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 88.8, "scalar_ms": 46.1,
+        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 71.3, "scalar_ms": 39.0,
         "steps": DEMO_STEPS,
-        "seconds": {"robot_frames": 28.0, "human_frames": 91.7, "joint_decoder": 340.4, "joint_encoder": 578.1,
-                    "judge_frames": 68.9, "judge": 513.0, "pose_frames": 520.3, "pose_estimator": 1274.6,
-                    "pose_convert": 24.5, "renderer": 1058.3, "join": 7.8, "joint_convert": 31.9, "report": 99.5},
+        "seconds": {"robot_frames": 19.3, "human_frames": 69.0, "joint_decoder": 275.8, "joint_encoder": 491.7,
+                    "judge_frames": 57.0, "judge": 438.9, "pose_frames": 422.5, "pose_estimator": 1301.9,
+                    "pose_convert": 20.7, "renderer": 913.2, "join": 4.8, "joint_convert": 34.9, "report": 120.2},
         "derived": {"joint_run": ("fp32", "joint_encoder")},
     },
 }
@@ -227,9 +234,9 @@ def reference_seconds(kind: str, stage: str) -> float:
 
 
 # The pose estimator's stage against its network's width (its first stage's channels): (width / 32) to this power,
-# fitted to bench/estimator_size.py's step times (widths 16 / 24 / 32: 0.32 / 0.57 / 1 of a step, AMD EPYC with
+# fitted to bench/network_size.py's step times (widths 16 / 24 / 32: 0.31 / 0.60 / 1 of a step, AMD EPYC with
 # AVX2 only, fp32, 1 thread; bench/results/estimator_size_avx2.json). Every reference ran at width 32.
-POSE_WIDTH_EXPONENT = 1.64
+POSE_WIDTH_EXPONENT = 1.72
 REFERENCE_POSE_WIDTH = 32
 POSE_WIDTH = 16  # make demo's POSE_WIDTH
 
@@ -238,10 +245,30 @@ def pose_width_factor(width: int) -> float:
     return (width / REFERENCE_POSE_WIDTH) ** POSE_WIDTH_EXPONENT
 
 
+# The renderer stage against its G's size (model.g_ngf x model.g_blocks): (width / 32) to WIDTH_EXPONENT, times
+# (BLOCKS_OFFSET + blocks) / (BLOCKS_OFFSET + 6), fitted to bench/network_size.py --net renderer's step times (32x3 /
+# 24x6 / 24x4 / 16x6: 0.65 / 0.61 / 0.49 / 0.33 of 32x6's, AMD EPYC with AVX2 only, fp32, 1 thread;
+# bench/results/renderer_size_avx2.json). Every reference ran G at 32x6.
+RENDERER_WIDTH_EXPONENT = 1.66
+RENDERER_BLOCKS_OFFSET = 2.6
+REFERENCE_RENDERER_SIZE = (32, 6)
+
+
+def renderer_size_factor(width: int, blocks: int) -> float:
+    w, b = REFERENCE_RENDERER_SIZE
+    return (width / w) ** RENDERER_WIDTH_EXPONENT * (RENDERER_BLOCKS_OFFSET + blocks) / (RENDERER_BLOCKS_OFFSET + b)
+
+
+def renderer_size(config: str = "configs/quick_renderer.yaml") -> tuple[int, int]:
+    """The renderer stage's G, width x blocks, as its config gives it."""
+    m = typed_config.load(TrainConfig, ROOT / config, []).model
+    return m.g_ngf or m.ngf, m.g_blocks or m.n_blocks
+
+
 def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
              pose_steps: int, joint_run: str = "encoder", pose_width: int = REFERENCE_POSE_WIDTH) -> dict:
-    """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (start + the longer lane
-    + end), from the reference of this CPU kind (`reference_kind`), for make demo's JOINT_RUN and the estimator's
+    """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (the longer lane + end),
+    from the reference of this CPU kind (`reference_kind`), for make demo's JOINT_RUN and the estimator's
     POSE_WIDTH."""
     ref = REFERENCE[kind]
     rows = []
@@ -254,12 +281,16 @@ def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path
             seconds *= steps / ref["steps"][s.steps]
         if s.name == "pose_estimator":
             seconds *= pose_width_factor(pose_width)
+        if s.name == "renderer":
+            seconds *= renderer_size_factor(*renderer_size(s.steps))
         rows.append({"stage": s.name, "lane": s.lane, "what": s.what, "steps": steps, "done": done,
                        "seconds": 0.0 if done else seconds})
-    lanes = {lane: sum(x["seconds"] for x in rows if x["lane"] == lane) for lane in ("joint", "pose", "end")}
-    lanes["start"] = max(x["seconds"] for x in rows if x["lane"] == "start")  # at once, one core each
+    part = {lane: sum(x["seconds"] for x in rows if x["lane"] == lane) for lane in LANES}
+    # lane 2 goes on past its head once lane 1's frames are there too
+    lanes = {"joint": part["frames"] + part["joint"], "pose": max(part["frames"], part["pose_head"]) + part["pose"],
+             "end": part["end"]}
     return {"reference": ref["cpu"], "stages": rows, "lanes": lanes,
-            "seconds": lanes["start"] + max(lanes["joint"], lanes["pose"]) + lanes["end"]}
+            "seconds": max(lanes["joint"], lanes["pose"]) + lanes["end"]}
 
 
 def measured(runs: Path) -> dict[str, float]:
@@ -285,11 +316,10 @@ def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int, joint_run: 
     before = measured(runs)
     err = sys.stderr
     print(f"make demo on {compute.cpu_name()}, {compute.available_cores()} cores; {prec}", file=err)
-    titles = {"start": "first, one core each", "joint": "lane 1 (one core)", "pose": "lane 2 (one core, beside it)",
-              "end": "then"}
-    for lane in ("start", "joint", "pose", "end"):
+    titles = {"joint": "lane 1 (one core)", "pose": "lane 2 (the other core, at once)", "end": "then, both cores"}
+    for lane in ("joint", "pose", "end"):
         print(f"  {titles[lane]}: about {est['lanes'][lane] / 60:.1f} min", file=err)
-        for s in (x for x in est["stages"] if x["lane"] == lane):
+        for s in (x for x in est["stages"] if x["lane"].startswith(lane) or (lane, x["lane"]) == ("joint", "frames")):
             steps = f" ({s['steps']:,} steps)" if s["steps"] else ""
             mark = "finished, kept" if s["done"] else f"{s['seconds'] / 60:5.1f} min"
             last = f"   (last time here: {before[s['stage']] / 60:.1f} min)" if s["stage"] in before else ""

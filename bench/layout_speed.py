@@ -29,6 +29,7 @@ from h2r.datasets.format import write_json_atomic
 from h2r.pose.keypoint_net import KeypointNet, KeypointNetConfig
 from h2r.sim.skeleton import KEYPOINTS
 
+from bench.machine import interleaved
 from bench.train_speed import build
 
 LAYOUTS = {"NCHW": "fp32", "channels-last": "fp32 channels-last"}  # bench/train_speed.py's settings
@@ -61,15 +62,7 @@ def pose_step(layout: str, width: int | None = None, prec: precision.Precision |
 
 
 def compare(name: str, make, steps: int) -> dict:
-    fns = {layout: make(layout) for layout in LAYOUTS}
-    times = {layout: [] for layout in LAYOUTS}
-    for i in range(steps + 2):  # two warm-up steps each (oneDNN builds its kernels)
-        for layout in (list(LAYOUTS) if i % 2 == 0 else list(LAYOUTS)[::-1]):
-            t = time.perf_counter()
-            fns[layout]()
-            if i >= 2:
-                times[layout].append(time.perf_counter() - t)
-    med = {k: sorted(v)[len(v) // 2] for k, v in times.items()}
+    med = interleaved({layout: make(layout) for layout in LAYOUTS}, steps, progress=False)
     return {"network": name, "nchw_s": med["NCHW"], "channels_last_s": med["channels-last"],
             "cl_over_nchw": med["channels-last"] / med["NCHW"]}
 

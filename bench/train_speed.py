@@ -47,7 +47,7 @@ from h2r.datasets.transforms import Preprocess
 from h2r.sim.camera import Camera, workspace_crop
 from h2r.sim.config import RenderConfig
 from h2r.translation.losses import l_real
-from h2r.translation.models import MODELS
+from h2r.translation.models import model_class
 from h2r.translation.train_config import TrainConfig
 
 from bench.machine import cpu_name
@@ -69,11 +69,12 @@ PROFILED = {("reference", "cyclegan"), ("quick", "joint")}
 RUN_STEPS = 2000  # a quick config's run (make demo), for the compile-included figure
 
 
-def build(family: str, mode: str, precision: str):
+def build(family: str, mode: str, precision: str, config: str = "", overrides: tuple[str, ...] = ()):
+    """The model of `family` (quick: configs/quick_{config or mode}.yaml, with `overrides`) and a synthetic batch."""
     flags = [f"--runtime.{k}={v}" for k, v in PRECISIONS[precision].items()]
     flags += ["--model.joint_decoder=unused (random weights)"] if mode == "joint" else []
     if family == "quick":
-        cfg = typed_config.load(TrainConfig, ROOT / f"configs/quick_{mode}.yaml", flags)
+        cfg = typed_config.load(TrainConfig, ROOT / f"configs/quick_{config or mode}.yaml", [*flags, *overrides])
     else:
         cfg = typed_config.load(TrainConfig, None, ["--data.load_size=128", "--data.crop_size=128",
                                                     f"--model.mode={mode}", *flags])
@@ -81,7 +82,7 @@ def build(family: str, mode: str, precision: str):
     size, b = cfg.data.crop_size, cfg.optim.batch_size
     extra = {"bank": torch.rand(1200, 6), "bank_groups": torch.arange(1200) // 40,
              "background": torch.rand(3, size, size) * 2 - 1} if mode == "joint" else {}
-    model = MODELS[mode](cfg, 6, torch.device("cpu"), **extra)
+    model = model_class(cfg)(cfg, 6, torch.device("cpu"), **extra)
     if mode == "joint" and cfg.model.generator_condition == "sketch":  # the default scene's camera and robot base
         scene = RenderConfig()
         base = np.eye(4)
@@ -94,6 +95,9 @@ def build(family: str, mode: str, precision: str):
         batch["human_enc"], batch["human_next_enc"] = batch["human"].clone(), batch["human_next"].clone()
         n = cfg.loss.robot_label_batch
         batch["label_robot"], batch["label_joints"] = torch.rand(n, 3, size, size) * 2 - 1, torch.rand(n, 6)
+        if cfg.loss.robot_pair_batch:  # the renderer stage's robot frames, each drawn from its own joints
+            n = cfg.loss.robot_pair_batch
+            batch["pair_robot"], batch["pair_joints"] = torch.rand(n, 3, size, size) * 2 - 1, torch.rand(n, 6)
     return model, batch, cfg
 
 

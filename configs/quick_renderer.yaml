@@ -13,6 +13,11 @@ model:
   renderer: true
   renderer_of: ""  # trained alone; give a joint run's final.pt to start from it instead (renderer_init: joint_run)
   renderer_init: fresh  # G drawn anew: level with starting from the joint run's G (docs/results.md)
+  # G at 24 filters and 4 residual blocks (the joint run's: 32 and 6), half its step (bench/network_size.py --net
+  # renderer): G(x)'s IoU 0.563 / 0.562 and the judge on G(x) 3.7 / 4.3 cm on the test / seed-1 demos against 0.564 /
+  # 0.566 and 4.1 / 4.2 at 32 x 6; 16 x 6 (0.35 of the step) 0.565 / 0.568 and 4.3 / 4.4 (docs/results.md).
+  g_ngf: 24
+  g_blocks: 4
 loss:
   robot_pair_batch: 8  # robot frames a step, each beside the step's human frame
 optim:

@@ -25,9 +25,10 @@ def finish(stage: plan.Stage, runs: Path, demos: Path) -> None:
 
 @pytest.mark.parametrize("joint_run", plan.JOINT_RUNS)
 @pytest.mark.parametrize("kind", list(plan.REFERENCE))
-def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(tmp_path, kind, joint_run):
+def test_the_estimate_is_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(tmp_path, kind, joint_run):
     ref, stages = plan.REFERENCE[kind], plan.stages(joint_run)
     secs = {s.name: plan.reference_seconds(kind, s.name) for s in stages}  # every stage has its reference time
+    secs["renderer"] *= plan.renderer_size_factor(*plan.renderer_size())  # make demo's G, against the references'
     runs, demos = tmp_path / "runs", tmp_path / "demos"
     steps = ref["steps"]
 
@@ -36,8 +37,11 @@ def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cp
 
     same = est()
     lane = {k: sum(secs[s.name] * plan._steps(s.steps, steps["judge"], steps["pose"]) / steps[s.steps]
-                   if s.steps else secs[s.name] for s in stages if s.lane == k) for k in ("joint", "pose", "end")}
-    want = max(secs["robot_frames"], secs["human_frames"]) + max(lane["joint"], lane["pose"]) + lane["end"]
+                   if s.steps else secs[s.name] for s in stages if s.lane == k) for k in plan.LANES}
+    # lane 1 renders the frames, then trains; lane 2 goes past its head (the estimator's frames and training) once
+    # those frames are there too
+    assert lane["frames"] == pytest.approx(secs["robot_frames"] + secs["human_frames"] + secs["judge_frames"])
+    want = max(lane["frames"] + lane["joint"], max(lane["frames"], lane["pose_head"]) + lane["pose"]) + lane["end"]
     assert same["seconds"] == pytest.approx(want)
     # a CPU twice as slow at the networks: the training stages take twice as long, the renders as long
     by, base = ({s["stage"]: s["seconds"] for s in e["stages"]} for e in (est(net_ms=2 * ref["net_ms"]), same))
@@ -62,16 +66,40 @@ def test_the_estimate_is_the_start_the_longer_lane_and_the_end_scaled_by_this_cp
     assert left == 0
 
 
-def test_j_e_alone_takes_a_share_of_the_full_run_and_swaps_the_judge_and_the_renderer_stage():
+def test_j_e_alone_takes_a_share_of_the_full_run_and_moves_the_renderer_stage():
     for kind in plan.REFERENCE:
         share = plan.reference_seconds(kind, "joint_encoder") / plan.reference_seconds(kind, "joint_run")
         assert 0.1 < share < 0.6, kind
     lanes = {run: {s.name: s.lane for s in plan.stages(run)} for run in plan.JOINT_RUNS}
-    assert lanes["encoder"]["renderer"] == "joint" and lanes["encoder"]["judge"] == "pose"
-    assert lanes["full"]["renderer"] == "pose" and lanes["full"]["judge"] == "joint"
-    assert lanes["encoder"]["joint_decoder"] == "pose" and lanes["full"]["joint_decoder"] == "joint"  # who reads J_D
+    assert lanes["encoder"]["renderer"] == "joint" and lanes["full"]["renderer"] == "pose"
+    assert all(lanes[run]["judge"] == "pose" and lanes[run]["joint_decoder"] == "joint" for run in plan.JOINT_RUNS)
+    for run in plan.JOINT_RUNS:  # what reads none of the frames starts at once beside them
+        assert {k for k, v in lanes[run].items() if v == "pose_head"} == {"pose_frames", "pose_estimator"}
+        assert {k for k, v in lanes[run].items() if v == "frames"} == {"robot_frames", "human_frames", "judge_frames"}
     with pytest.raises(ValueError, match="expected one of encoder, full"):
         plan.stages("half")
+
+
+def test_the_renderer_stage_scales_with_its_gs_size(tmp_path, monkeypatch):
+    """The references ran G at 32x6; a smaller G (model.g_ngf, model.g_blocks) shrinks that stage alone, by the
+    measured factor; make demo's config is read for its size."""
+    assert plan.renderer_size_factor(*plan.REFERENCE_RENDERER_SIZE) == pytest.approx(1.0)
+    assert 0.25 < plan.renderer_size_factor(16, 6) < plan.renderer_size_factor(24, 4) < plan.renderer_size_factor(
+        32, 3) < 1
+    kind = "fp32, AVX2 CPU"
+    ref = plan.REFERENCE[kind]
+
+    def est():
+        return {s["stage"]: s["seconds"] for s in plan.estimate(ref["net_ms"], ref["scalar_ms"], kind, tmp_path,
+                                                                 tmp_path, 3000, 2000)["stages"]}
+    monkeypatch.setattr(plan, "renderer_size", lambda config: plan.REFERENCE_RENDERER_SIZE)
+    full = est()
+    monkeypatch.setattr(plan, "renderer_size", lambda config: (16, 6))
+    small = est()
+    assert small["renderer"] == pytest.approx(plan.renderer_size_factor(16, 6) * full["renderer"])
+    assert all(small[k] == pytest.approx(v) for k, v in full.items() if k != "renderer")
+    monkeypatch.undo()
+    assert plan.renderer_size("configs/quick_joint.yaml") == (32, 6)  # the joint run's own G: ngf x n_blocks
 
 
 def test_the_reference_is_the_nearest_cpu_kind(monkeypatch):
@@ -90,8 +118,7 @@ def test_make_demos_plan_names_the_cpu_the_precision_the_lanes_and_what_is_left(
     assert "lane 1" in r.stderr and "lane 2" in r.stderr and "from nothing" in r.stderr
     out = json.loads((tmp_path / "plan.json").read_text())
     assert 0 < out["seconds"] < 6 * 3600 and out["net_ms"] > 0 and out["scalar_ms"] > 0
-    assert out["seconds"] == pytest.approx(out["lanes"]["start"] + max(out["lanes"]["joint"], out["lanes"]["pose"])
-                                           + out["lanes"]["end"])
+    assert out["seconds"] == pytest.approx(max(out["lanes"]["joint"], out["lanes"]["pose"]) + out["lanes"]["end"])
     report = next(s for s in plan.stages() if s.name == "report")
     finish(report, tmp_path / "runs", tmp_path / "demos")
     (tmp_path / "runs" / "stage_times.jsonl").write_text(json.dumps({"stage": "joint_encoder", "seconds": 600.0,

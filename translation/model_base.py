@@ -54,11 +54,14 @@ def build_generator(cfg: TrainConfig, robot_side: bool = False) -> ResnetGenerat
     """A generator of the config; `robot_side`: joint mode's G (human -> robot), with its levers when the config
     turns one on (`GroundedGenerator`), else the reference generator."""
     m = cfg.model
-    if robot_side and m.mode == "joint" and (m.generator_condition != "none" or m.generator_composite):
-        return GroundedGenerator(cfg.data.crop_size, m.ngf, m.n_blocks, m.norm, m.dropout,
-                                 conditioned=m.generator_condition == "joints", composite=m.generator_composite,
-                                 sketch=m.generator_condition == "sketch")
-    return ResnetGenerator(ngf=m.ngf, n_blocks=m.n_blocks, norm=m.norm, dropout=m.dropout)
+    ngf, blocks = m.ngf, m.n_blocks
+    if robot_side and m.mode == "joint":
+        ngf, blocks = m.g_ngf or ngf, m.g_blocks or blocks
+        if m.generator_condition != "none" or m.generator_composite:
+            return GroundedGenerator(cfg.data.crop_size, ngf, blocks, m.norm, m.dropout,
+                                     conditioned=m.generator_condition == "joints", composite=m.generator_composite,
+                                     sketch=m.generator_condition == "sketch")
+    return ResnetGenerator(ngf=ngf, n_blocks=blocks, norm=m.norm, dropout=m.dropout)
 
 
 def build_discriminator(cfg: TrainConfig) -> PatchDiscriminator:

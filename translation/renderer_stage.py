@@ -17,7 +17,8 @@ from h2r import typed_config
 
 # What a renderer stage may change of its joint run's config: the stage's own keys. All else of `model` and `data`
 # (the networks, J_E's input, the robot data and its crop) must be the joint run's, for its J_E to read as it learnt.
-RENDERER_KEYS = ("joint_decoder", "renderer", "renderer_of", "renderer_init", "encoder_alone")
+# The model keys a renderer stage may hold otherwise than its joint run: G's size too, for a fresh G.
+RENDERER_KEYS = ("joint_decoder", "renderer", "renderer_of", "renderer_init", "encoder_alone", "g_ngf", "g_blocks")
 
 
 def check_renderer_of(cfg: TrainConfig, joint_run: ckpt_io.Checkpoint, path: str | Path | None = None) -> None:
@@ -34,6 +35,13 @@ def check_renderer_of(cfg: TrainConfig, joint_run: ckpt_io.Checkpoint, path: str
                                       f"never trained (a run of J_E alone, model.encoder_alone); give "
                                       f"model.renderer_init: fresh")
     ours = typed_config.to_dict(cfg)
+    if cfg.model.renderer_init == "joint_run":
+        size = [f"model.{k} (this run {ours['model'][k]!r}, the joint run {theirs_model.get(k, 0)!r})"
+                for k in ("g_ngf", "g_blocks") if theirs_model.get(k, 0) != ours["model"][k]]
+        if size:
+            raise envelope.CheckpointError(f"{path}: model.renderer_init: joint_run starts G from the joint run's G, "
+                                          f"so G's size must be its own, but {'; '.join(size)}; give "
+                                          f"model.renderer_init: fresh")
     differ = [f"{section}.{k} (this run {ours[section][k]!r}, the joint run {theirs.get(k)!r})"
               for section in ("model", "data") for theirs in [joint_run.config[section]]
               for k in ours[section] if k not in RENDERER_KEYS and theirs.get(k, ours[section][k]) != ours[section][k]]

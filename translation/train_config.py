@@ -37,6 +37,10 @@ class ModelConfig:
     mode: Literal["cyclegan", "joint_decoder", "joint"] = "cyclegan"  # the reference; configs/ pick the mode
     ngf: int = 64  # generator filters in the first layer
     n_blocks: int = 9  # residual blocks in each generator (the reference's resnet_9blocks)
+    # joint mode's G (human -> robot) alone, where 0 keeps ngf / n_blocks: its first layer's filters and its residual
+    # blocks. configs/quick_renderer.yaml draws the renderer stage's fresh G smaller than F (docs/results.md).
+    g_ngf: int = 0
+    g_blocks: int = 0
     ndf: int = 64  # discriminator filters in the first layer
     n_layers_d: int = 3  # PatchGAN layers: 3 gives 70x70 patches
     norm: Literal["instance", "batch", "none"] = "instance"
@@ -240,6 +244,11 @@ class TrainConfig:
                              f"and model.encoder_input: silhouette, found {self.model.mode} and "
                              f"{self.model.encoder_input}")
         m = self.model
+        for name in ("g_ngf", "g_blocks"):
+            if getattr(m, name) < 0 or (getattr(m, name) and m.mode != "joint"):
+                raise ValueError(f"model.{name} sizes joint mode's G (0: model.{name[2:].replace('blocks', 'n_blocks')}"
+                                 f"): it needs 0 or more and model.mode: joint, found {getattr(m, name)} and "
+                                 f"{m.mode}")
         if self.loss.decoder_arm_weight and self.model.mode != "joint_decoder":
             raise ValueError(f"loss.decoder_arm_weight weighs J_D's pre-training (model.mode: joint_decoder), found "
                              f"model.mode: {self.model.mode}")

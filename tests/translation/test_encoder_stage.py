@@ -116,3 +116,31 @@ def test_j_e_alone_trains_without_j_d_and_the_join_puts_the_pre_trained_one_in(t
     ckpt_io.save(tmp_path / "other_jd.pt", dict(other))
     with pytest.raises(CheckpointError, match="the joint run's J_D is not"):
         join(renderer, a.path, tmp_path / "mixed.pt", joint_decoder=tmp_path / "other_jd.pt")
+
+
+def test_a_renderer_stage_of_another_g_size_joins_and_draws(tmp_path, tiny_dataset, tiny_demos, tiny_decoder,
+                                                            tiny_joint):
+    """model.g_ngf / g_blocks size G alone (F keeps ngf / n_blocks): a fresh G of another size joins the joint run,
+    and the route's model draws with it; starting G from the joint run's own G needs its size, so it is refused."""
+    base = {"model": {"joint_decoder": str(tiny_decoder), "generator_condition": "sketch"}, "loss": LABELS_ONLY,
+            "optim": {"steps": 2, "decay_steps": 1}}
+    alone = train_reader(tiny_train_config(tiny_dataset, tiny_demos, "joint", **base), tmp_path / "alone",
+                         progress=False)
+    sized = {**base["model"], "g_ngf": 8, "g_blocks": 2}
+    renderer = Trainer(tiny_train_config(tiny_dataset, tiny_demos, "joint",
+                                         model={**sized, "renderer": True, "renderer_init": "fresh"},
+                                         loss={**LABELS_ONLY, "robot_pair_batch": 2}, optim=base["optim"]),
+                       tmp_path / "renderer").run()
+    joined = ckpt_io.Checkpoint.read(join(renderer, alone, tmp_path / "model.pt"))
+    g, f = joined.network("G"), joined.network("F")
+    assert sum(v.numel() for v in g.values()) > 2 * sum(v.numel() for v in f.values())  # G of its own size
+    frame = next(open_sequences(tiny_demos, split="test")[0].frames())
+    out = Translator.load(tmp_path / "model.pt", device="cpu").infer([frame], images=True)
+    assert out["G"].shape[0] == 1 and torch.isfinite(torch.as_tensor(out["G"], dtype=torch.float32)).all()
+    g_of_the_joint_run = tiny_train_config(tiny_dataset, tiny_demos, "joint",
+                                           model={**sized, "renderer_of": str(tiny_joint)},
+                                           loss={**LABELS_ONLY, "robot_pair_batch": 2}, optim=base["optim"])
+    with pytest.raises(CheckpointError, match=r"G's size must be its own.*model.g_ngf \(this run 8, the joint run 0\)"):
+        Trainer(g_of_the_joint_run, tmp_path / "from_its_g")
+    with pytest.raises(ValueError, match="model.g_blocks sizes joint mode's G"):
+        tiny_train_config(tiny_dataset, mode="cyclegan", model={"g_blocks": 2})
