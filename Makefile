@@ -39,11 +39,12 @@ install: $(STAMP)
 # report on them. A finished training run is kept (its final.pt is the target); delete runs/ to train again.
 #
 # It runs in two lanes at once, one core each (H2R_THREADS=1, one render worker): lane 1 renders the robot frames,
-# the demos and the judge's frames, then trains; lane 2 starts at once with what reads none of them (the pose estimator's frames and its
-# training) and goes on once they are there; then G and J_D joined into the joint run, the joint route's conversion
-# and the report on every core. Two one-thread trainings at once do 1.2-1.5x the work of one two-thread training on
-# 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto). `python plan.py` says what is left
-# and about how long it takes here; each stage's time goes to $(RUNS)/stage_times.jsonl.
+# the demos and the judge's frames, then trains; lane 2 starts at once with what reads none of them (the pose
+# estimator's frames and its training) and goes on once they are there; then G and J_D joined into the joint run,
+# the joint route's conversion and the report on every core. Two one-thread trainings at once do 1.2-1.5x the work
+# of one two-thread training on 2 cores (docs/results.md). Precision is the device's own (runtime.bf16: auto).
+# `python plan.py` says what is left and about how long it takes here; each stage's time goes to
+# $(RUNS)/stage_times.jsonl.
 RUNS ?= runs
 RENDER_WORKERS ?= 2
 JUDGE_STEPS ?= 3000

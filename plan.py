@@ -48,27 +48,26 @@ class Stage:
     steps: str = ""  # for a training stage: where its steps come from (a config, or --judge-steps / --pose-steps)
 
 
-LANES = ("frames", "joint", "pose_head", "pose", "end")
+# each part of a lane, and the lane it runs in
+LANES = {"frames": "joint", "joint": "joint", "pose_head": "pose", "pose": "pose", "end": "end"}
 JOINT_RUNS = ("encoder", "full")  # make demo's JOINT_RUN: J_E alone (model.encoder_alone), or the full joint run
 
 
 def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
     """make demo's stages, in their lanes, for its JOINT_RUN: the frames (the robot's, the demos, the judge's) first
-    in lane 1, J_D in lane 1 and the judge in lane 2; J_E alone takes
-    a third of the full run's time, so the renderer stage follows it in lane 1, and goes to lane 2 beside the full
-    run."""
+    in lane 1, J_D in lane 1 and the judge in lane 2; J_E alone takes a third of the full run's time, so the renderer
+    stage follows it in lane 1, and goes to lane 2 beside the full run."""
     if joint_run not in JOINT_RUNS:
         raise ValueError(f"joint run: expected one of {', '.join(JOINT_RUNS)}, found {joint_run!r}")
     full = joint_run == "full"
     beside = "pose" if full else "joint"  # the renderer stage's lane
-    judge = "pose"
     joint = Stage("joint_run", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt", "the joint run",
                   "configs/quick_joint.yaml") if full else \
         Stage("joint_encoder", "joint", "net", "{runs}/quick_joint/checkpoints/final.pt",
               "the joint run's J_E alone (model.encoder_alone)", "configs/quick_joint.yaml")
     renderer = Stage("renderer", beside, "net", "{runs}/quick_renderer_alone/checkpoints/final.pt",
                      "the renderer stage (G alone)", "configs/quick_renderer.yaml")
-    judging = (Stage("judge", judge, "net", "{runs}/judge/judge.pt", "the judge", "judge"),)
+    judge = Stage("judge", "pose", "net", "{runs}/judge/judge.pt", "the judge", "judge")
     pose = (Stage("pose_frames", "pose_head", "scalar", "{demos}/pose_train/dataset.json",
                   "the pose estimator's frames (17,435)"),
             Stage("pose_estimator", "pose_head", "net", "{runs}/pose_estimator/estimator.pt", "the pose estimator",
@@ -77,7 +76,7 @@ def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
     decoder = Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
                     "configs/quick_joint_decoder.yaml")
     # in each lane's own order
-    lanes = (decoder, joint, *pose, renderer, *judging) if full else (joint, renderer, decoder, *pose, *judging)
+    lanes = (decoder, joint, *pose, renderer, judge) if full else (joint, renderer, decoder, *pose, judge)
     return (
         Stage("robot_frames", "frames", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
         Stage("human_frames", "frames", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
@@ -261,8 +260,7 @@ def renderer_size_factor(width: int, blocks: int) -> float:
 
 def renderer_size(config: str = "configs/quick_renderer.yaml") -> tuple[int, int]:
     """The renderer stage's G, width x blocks, as its config gives it."""
-    m = typed_config.load(TrainConfig, ROOT / config, []).model
-    return m.g_ngf or m.ngf, m.g_blocks or m.n_blocks
+    return typed_config.load(TrainConfig, ROOT / config, []).model.g_size
 
 
 def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
@@ -319,7 +317,7 @@ def plan(runs: Path, demos: Path, judge_steps: int, pose_steps: int, joint_run: 
     titles = {"joint": "lane 1 (one core)", "pose": "lane 2 (the other core, at once)", "end": "then, both cores"}
     for lane in ("joint", "pose", "end"):
         print(f"  {titles[lane]}: about {est['lanes'][lane] / 60:.1f} min", file=err)
-        for s in (x for x in est["stages"] if x["lane"].startswith(lane) or (lane, x["lane"]) == ("joint", "frames")):
+        for s in (x for x in est["stages"] if LANES[x["lane"]] == lane):
             steps = f" ({s['steps']:,} steps)" if s["steps"] else ""
             mark = "finished, kept" if s["done"] else f"{s['seconds'] / 60:5.1f} min"
             last = f"   (last time here: {before[s['stage']] / 60:.1f} min)" if s["stage"] in before else ""

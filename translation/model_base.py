@@ -56,7 +56,7 @@ def build_generator(cfg: TrainConfig, robot_side: bool = False) -> ResnetGenerat
     m = cfg.model
     ngf, blocks = m.ngf, m.n_blocks
     if robot_side and m.mode == "joint":
-        ngf, blocks = m.g_ngf or ngf, m.g_blocks or blocks
+        ngf, blocks = m.g_size
         if m.generator_condition != "none" or m.generator_composite:
             return GroundedGenerator(cfg.data.crop_size, ngf, blocks, m.norm, m.dropout,
                                      conditioned=m.generator_condition == "joints", composite=m.generator_composite,

@@ -98,6 +98,11 @@ class ModelConfig:
     encoder_alone: bool = False
 
     @property
+    def g_size(self) -> tuple[int, int]:
+        """Joint mode's G (human -> robot): its first layer's filters and its residual blocks."""
+        return self.g_ngf or self.ngf, self.g_blocks or self.n_blocks
+
+    @property
     def renderer_alone(self) -> bool:
         """The renderer stage trained without its joint run (model.renderer, no renderer_of): G alone."""
         return self.renderer and not self.renderer_of
@@ -244,11 +249,10 @@ class TrainConfig:
                              f"and model.encoder_input: silhouette, found {self.model.mode} and "
                              f"{self.model.encoder_input}")
         m = self.model
-        for name in ("g_ngf", "g_blocks"):
+        for name, default in (("g_ngf", "ngf"), ("g_blocks", "n_blocks")):
             if getattr(m, name) < 0 or (getattr(m, name) and m.mode != "joint"):
-                raise ValueError(f"model.{name} sizes joint mode's G (0: model.{name[2:].replace('blocks', 'n_blocks')}"
-                                 f"): it needs 0 or more and model.mode: joint, found {getattr(m, name)} and "
-                                 f"{m.mode}")
+                raise ValueError(f"model.{name} sizes joint mode's G (0: model.{default}): it needs 0 or more and "
+                                 f"model.mode: joint, found {getattr(m, name)} and {m.mode}")
         if self.loss.decoder_arm_weight and self.model.mode != "joint_decoder":
             raise ValueError(f"loss.decoder_arm_weight weighs J_D's pre-training (model.mode: joint_decoder), found "
                              f"model.mode: {self.model.mode}")
