@@ -177,6 +177,13 @@ class HumanBody:
         for name, v in zip(self.joint_names, self.q, strict=True):
             p.resetJointState(self.body, self.joint_index[name], float(v), physicsClientId=self.client)
 
+    def _set_reach(self, qa: np.ndarray) -> None:
+        """REACH_JOINTS to `qa`; the other joints keep their state (set_pose's result, at a quarter of its calls)."""
+        self.q = self.q.copy()  # a new array, as set_pose makes: a caller may hold the last one
+        self.q[self._reach] = qa
+        for j, v in zip(self._reach, self.q[self._reach].tolist(), strict=True):
+            p.resetJointState(self.body, self.joint_index[self.joint_names[j]], v, physicsClientId=self.client)
+
     def point(self, link: str, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
         """World position of a point fixed in a link (offset at scale 1, in the link's frame)."""
         idx = self.link_index[link]
@@ -203,13 +210,16 @@ class HumanBody:
         A revolute joint turning about unit axis a through o moves the point x at a x (x - o); the URDF axis is
         given in the child link's frame, whose origin is the joint."""
         x = self.hand()
-        cols = []
-        for j in self._reach:
+        cols = np.empty((3, len(self._reach)))
+        for k, j in enumerate(self._reach):
             s = p.getLinkState(self.body, self.joint_index[self.joint_names[j]], computeForwardKinematics=True,
                                physicsClientId=self.client)
             R = np.array(p.getMatrixFromQuaternion(s[5])).reshape(3, 3)
-            cols.append(np.cross(R @ self._axes[j], x - np.asarray(s[4])))
-        return np.stack(cols, axis=1)
+            a, d = (R @ self._axes[j]).tolist(), (x - np.asarray(s[4])).tolist()
+            # a x d, written out: np.cross's own products and differences (the same floats), without its overhead
+            # on 3-vectors (a third of the reach's time)
+            cols[:, k] = (a[1] * d[2] - a[2] * d[1], a[2] * d[0] - a[0] * d[2], a[0] * d[1] - a[1] * d[0])
+        return cols
 
     def reach(self, target, iterations: int = 60, tol: float = 1e-4, posture: np.ndarray | None = None,
               posture_gain: float = 0.05) -> float:
@@ -234,9 +244,7 @@ class HumanBody:
             null = (np.eye(len(qa)) - J_pinv @ J) @ (posture_gain * (rest - qa))
             step = step + null
             scale = min(1.0, 0.25 / (np.max(np.abs(step)) + 1e-12))  # at most 0.25 rad per iteration
-            q = self.q.copy()
-            q[self._reach] = np.clip(qa + scale * step, lo, hi)
-            self.set_pose(q)
+            self._set_reach(np.clip(qa + scale * step, lo, hi))
             err = target - self.hand()
         return float(np.linalg.norm(err))
 
