@@ -50,8 +50,11 @@ loss:
   lambda_real: 0.0
   lambda_seq: 0.0
 optim:
-  steps: 2000
-  decay_steps: 1000
+  # 1,500 steps (decay over the last 750): J_E alone's trajectory 9.9 / 9.2 cm from the hand on the test / seed-1
+  # demos (p90 20.1 / 19.1) against 9.8 / 9.8 (21.4 / 20.7) at 2,000, physics replay 7 of 14 either way, in 0.75 of
+  # its time (docs/results.md; one seed). The bench rows of docs/results.md before 2026-12-25 trained 2,000.
+  steps: 1500
+  decay_steps: 750
   batch_size: 1
   encoder_lr: 0.001  # J_E's own Adam: a reader's learning rate, not the GAN's (17 cm against 21 cm at 2e-4)
 log:
