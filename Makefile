@@ -81,7 +81,8 @@ demo: $(STAMP)
 # make demo's two lanes after their heads, each in order (no -j inside a lane), balanced on fp32 and bf16 CPUs
 # (docs/results.md): J_D in lane 1, the judge in lane 2; J_E alone is short, so the renderer stage follows it in lane
 # 1, and goes to lane 2 beside the full run. J_E alone reads nothing of J_D, so it trains without it, and the join
-# puts it in; the full run reads J_D, so J_D comes first.
+# puts it in; the full run reads J_D, so J_D comes first. With J_E alone the join and the joint route's conversion end
+# lane 1 (they read its trainings alone), beside the judge.
 JOINT_DECODER := $(RUNS)/quick_joint_decoder/checkpoints/final.pt
 ifeq ($(JOINT_RUN),full)
 JOINT_FLAGS := --model.joint_decoder=$(JOINT_DECODER)
@@ -95,7 +96,7 @@ JOINT_FLAGS := --model.encoder_alone=true '--model.joint_decoder=""'
 JOINT_NEEDS :=
 JOINT_STAGE := joint_encoder
 demo-lane-joint: $(RUNS)/quick_joint/checkpoints/final.pt $(RUNS)/quick_renderer_alone/checkpoints/final.pt \
-	$(JOINT_DECODER)
+	$(JOINT_DECODER) $(RUNS)/quick_renderer/checkpoints/final.pt $(RUNS)/converted/index.json
 demo-lane-pose: $(RUNS)/converted_pose/index.json $(RUNS)/judge/judge.pt
 else
 $(error JOINT_RUN: expected encoder or full, found '$(JOINT_RUN)')

@@ -75,15 +75,19 @@ def stages(joint_run: str = "encoder") -> tuple[Stage, ...]:
             Stage("pose_convert", "pose", "net", "{runs}/converted_pose/index.json", "the test demos, pose route"))
     decoder = Stage("joint_decoder", "joint", "net", "{runs}/quick_joint_decoder/checkpoints/final.pt", "J_D",
                     "configs/quick_joint_decoder.yaml")
+    # the join and the joint route's conversion read lane 1's trainings alone: with J_E alone they end lane 1, beside
+    # the judge; with the full run the renderer stage is lane 2's, so they wait for both lanes
+    after = "end" if full else "joint"
+    route = (Stage("join", after, "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
+             Stage("joint_convert", after, "net", "{runs}/converted/index.json", "the test demos, joint route"))
     # in each lane's own order
-    lanes = (decoder, joint, *pose, renderer, judge) if full else (joint, renderer, decoder, *pose, judge)
+    lanes = (decoder, joint, *pose, renderer, judge, *route) if full else \
+        (joint, renderer, decoder, *route, *pose, judge)
     return (
         Stage("robot_frames", "frames", "scalar", "{demos}/robot/dataset.json", "the robot frames (1,200)"),
         Stage("human_frames", "frames", "scalar", "{demos}/human/dataset.json", "the human demos (20 + 500 frames)"),
         Stage("judge_frames", "frames", "scalar", "{demos}/judge/dataset.json", "the judge's frames (4,000)"),
         *lanes,
-        Stage("join", "end", "net", "{runs}/quick_renderer/checkpoints/final.pt", "join (G into the joint run)"),
-        Stage("joint_convert", "end", "net", "{runs}/converted/index.json", "the test demos, joint route"),
         Stage("report", "end", "net", "{runs}/report/index.html", "the report (every route, MediaPipe too)"),
     )
 

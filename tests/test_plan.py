@@ -73,6 +73,12 @@ def test_j_e_alone_takes_a_share_of_the_full_run_and_moves_the_renderer_stage():
     lanes = {run: {s.name: s.lane for s in plan.stages(run)} for run in plan.JOINT_RUNS}
     assert lanes["encoder"]["renderer"] == "joint" and lanes["full"]["renderer"] == "pose"
     assert all(lanes[run]["judge"] == "pose" and lanes[run]["joint_decoder"] == "joint" for run in plan.JOINT_RUNS)
+    # the join and the joint route's conversion read lane 1's trainings alone: they end lane 1 where the renderer
+    # stage is lane 1's, and wait for both lanes where it is lane 2's
+    assert lanes["encoder"]["join"] == lanes["encoder"]["joint_convert"] == "joint"
+    assert lanes["full"]["join"] == lanes["full"]["joint_convert"] == "end"
+    assert {k for run in plan.JOINT_RUNS for k, v in lanes[run].items() if v == "end"} == \
+        {"join", "joint_convert", "report"}
     for run in plan.JOINT_RUNS:  # what reads none of the frames starts at once beside them
         assert {k for k, v in lanes[run].items() if v == "pose_head"} == {"pose_frames", "pose_estimator"}
         assert {k for k, v in lanes[run].items() if v == "frames"} == {"robot_frames", "human_frames", "judge_frames"}
