@@ -174,15 +174,20 @@ class HumanBody:
 
     def set_pose(self, q: np.ndarray) -> None:
         self.q = np.asarray(q, float).copy()
-        for name, v in zip(self.joint_names, self.q, strict=True):
-            p.resetJointState(self.body, self.joint_index[name], float(v), physicsClientId=self.client)
+        self._reset(range(len(self.joint_names)))
 
     def _set_reach(self, qa: np.ndarray) -> None:
         """REACH_JOINTS to `qa`; the other joints keep their state (set_pose's result, at a quarter of its calls)."""
-        self.q = self.q.copy()  # a new array, as set_pose makes: a caller may hold the last one
-        self.q[self._reach] = qa
-        for j, v in zip(self._reach, self.q[self._reach].tolist(), strict=True):
-            p.resetJointState(self.body, self.joint_index[self.joint_names[j]], v, physicsClientId=self.client)
+        q = self.q.copy()  # a new array, as set_pose makes: a caller may hold the last one
+        q[self._reach] = qa
+        self.q = q
+        self._reset(self._reach)
+
+    def _reset(self, joints) -> None:
+        """PyBullet's joints (indices into joint_names) to self.q."""
+        for j in joints:
+            p.resetJointState(self.body, self.joint_index[self.joint_names[j]], float(self.q[j]),
+                              physicsClientId=self.client)
 
     def point(self, link: str, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
         """World position of a point fixed in a link (offset at scale 1, in the link's frame)."""
