@@ -167,7 +167,6 @@ class DemoScene:
         self.client = self.robot.client
         self.human: HumanBody | None = None
         self._height = None
-        self._robot_pose = p.getBasePositionAndOrientation(self.robot.robot, physicsClientId=self.client)
 
     def person(self, appearance: Appearance) -> HumanBody:
         """The person with this appearance (reloaded when the body height changes)."""
@@ -183,11 +182,14 @@ class DemoScene:
         return self.human
 
     def show_robot(self, visible: bool) -> None:
-        """Robot and pedestal in place (reference renders) or far below the floor (human frames)."""
+        """Robot and pedestal in place (IK collision checks, reference renders), or the robot out of the client and
+        the pedestal far below the floor (human frames: the same pixels as a robot moved away, without its mesh's
+        cost, `RobotScene.unload_robot`). A robot loaded again has its joints at zero: its users set them."""
         c, scene = self.client, self.robot.scene
-        pos, orn = self._robot_pose
-        away = (pos[0], pos[1], pos[2] - 50)
-        p.resetBasePositionAndOrientation(self.robot.robot, pos if visible else away, orn, physicsClientId=c)
+        if visible and self.robot.robot is None:
+            self.robot.load_robot()
+        elif not visible:
+            self.robot.unload_robot()
         if scene.pedestal is not None:
             ped = self.cfg.robot.base_position[2] / 2
             p.resetBasePositionAndOrientation(scene.pedestal, (0, 0, ped if visible else ped - 50), (0, 0, 0, 1),

@@ -32,13 +32,8 @@ class RobotScene:
     def _load(self, urdf) -> None:
         c = self.client
         self.scene = TableScene(c, self.cfg.scene, pedestal_height=self.cfg.robot.base_position[2])
-        orn = p.getQuaternionFromEuler([0, 0, self.cfg.robot.base_yaw])
-        try:
-            self.robot = p.loadURDF(str(urdf), basePosition=self.cfg.robot.base_position, baseOrientation=orn,
-                                    useFixedBase=True,
-                                    physicsClientId=c)
-        except p.error as exc:
-            raise RobotAssetError(f"PyBullet could not load {urdf}: {exc}") from exc
+        self._urdf = urdf
+        self.load_robot()
         n_joints = p.getNumJoints(self.robot, physicsClientId=c)
         info = [p.getJointInfo(self.robot, j, physicsClientId=c) for j in range(n_joints)]
         by_joint = {i[1].decode(): i[0] for i in info}
@@ -60,6 +55,24 @@ class RobotScene:
         self.tcp = self.links["tcp"]
         self.finger_ids = [by_joint[n] for n in GRIPPER_JOINTS]
         self._self_pairs = self._collision_pairs()
+
+    def load_robot(self) -> None:
+        """Load the robot's body at its base pose (joints at zero, the gripper open): at the start, and again after
+        `unload_robot`. Its link and joint indices are the URDF's, so only its unique id can change."""
+        orn = p.getQuaternionFromEuler([0, 0, self.cfg.robot.base_yaw])
+        try:
+            self.robot = p.loadURDF(str(self._urdf), basePosition=self.cfg.robot.base_position,
+                                    baseOrientation=orn, useFixedBase=True, physicsClientId=self.client)
+        except p.error as exc:
+            raise RobotAssetError(f"PyBullet could not load {self._urdf}: {exc}") from exc
+
+    def unload_robot(self) -> None:
+        """Take the robot's body out of the client, for frames without it: TinyRenderer processes every loaded
+        body's triangles wherever it stands, so a robot moved out of view still costs its mesh in every frame (about
+        a third of a 128 px frame of the person). `load_robot` brings it back; until then `robot` is None."""
+        if self.robot is not None:
+            p.removeBody(self.robot, physicsClientId=self.client)
+            self.robot = None
 
     # -- state -----------------------------------------------------------------------------------------------
     def set_joints(self, q: np.ndarray) -> None:

@@ -122,3 +122,49 @@ def test_split_is_by_demo(tiny_demos):
     assert {d["name"]: d["split"] for d in manifest["demos"]} == {"demo_00000": "train", "demo_00001": "test"}
     default = [split_of(i, RenderConfig()) for i in range(20)]
     assert default.count("test") == 4 and default[4] == default[9] == "test"  # 20%, fixed by demo index
+
+
+def test_the_person_frames_without_the_robot_body_are_those_with_it_moved_away():
+    """DemoScene.show_robot(False) takes the robot's body out of the client (its mesh costs TinyRenderer time
+    wherever it stands): the person's frames are the pixels of the robot moved out of view, and the robot loaded
+    again renders and collides as the first one did."""
+    import pybullet as p
+    from h2r.render.human_demos import DemoScene, episode_settings
+    from h2r.sim.human import random_appearance
+    from h2r.sim.scene import render_image
+
+    cfg = tiny_human_config()
+    scene = DemoScene(cfg)
+    try:
+        rng = np.random.default_rng(3)
+        settings = episode_settings(cfg, rng, 0)
+        cam, light = settings["camera"], settings["light"]
+        robot = scene.robot
+        q = robot.joint_space.sample(rng)
+        body = scene.person(random_appearance(rng, tuple(cfg.human.height_range), True))
+        body.hide()
+        first, first_mask = robot.render(cam, light)
+        first_hits = robot.collisions(q, 0.5)
+        body.show()
+        pos, orn = p.getBasePositionAndOrientation(robot.robot, physicsClientId=scene.client)
+        p.resetBasePositionAndOrientation(robot.robot, (pos[0], pos[1], pos[2] - 50), orn,
+                                          physicsClientId=scene.client)
+        scene.show_robot(False)  # the pedestal away as well; the robot's body out of the client
+        assert robot.robot is None
+        without, seg_without = render_image(scene.client, cam, light)
+        scene.robot.load_robot()
+        p.resetBasePositionAndOrientation(robot.robot, (pos[0], pos[1], pos[2] - 50), orn,
+                                          physicsClientId=scene.client)
+        moved, seg = render_image(scene.client, cam, light)
+        assert (seg == body.body).sum() > 20
+        assert (moved == without).all() and (seg == seg_without).all()
+        scene.show_robot(False)
+        scene.show_robot(True)
+        robot.set_joints(np.zeros(len(q)))
+        body.hide()
+        again, again_mask = robot.render(cam, light)
+        assert first_mask.sum() > 20
+        assert (again == first).all() and (again_mask == first_mask).all()
+        assert robot.collisions(q, 0.5) == first_hits
+    finally:
+        scene.close()
