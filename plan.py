@@ -267,6 +267,15 @@ def renderer_size(config: str = "configs/quick_renderer.yaml") -> tuple[int, int
     return typed_config.load(TrainConfig, ROOT / config, []).model.g_size
 
 
+# The person's frames cost less than when every reference rendered them, the same frames bit for bit: the
+# demonstrator's reach written out (a50658d) and the robot's body out of the client for them (039bb1a,
+# `RobotScene.unload_robot`). Each stage's command now over then: a tenth of make demo's sets (the estimator's 15
+# demos + 800 frames; 4 demos + 100 frames with their reference renders), 19d62d2's code and the new alternately in
+# one run, medians of three (46.5 / 35.8 s and 16.5 / 14.2 s; AMD EPYC with AVX2 only, 2026-12-25). Their start-up
+# is in both, so a whole stage gains a little more.
+PERSON_FRAMES_SINCE_REFERENCES = {"pose_frames": 0.77, "human_frames": 0.86}
+
+
 def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
              pose_steps: int, joint_run: str = "encoder", pose_width: int = REFERENCE_POSE_WIDTH) -> dict:
     """Each stage's estimated seconds here (0 where finished), the lanes' and the whole's (the longer lane + end),
@@ -281,6 +290,7 @@ def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path
         steps = _steps(s.steps, judge_steps, pose_steps)
         if steps is not None:
             seconds *= steps / ref["steps"][s.steps]
+        seconds *= PERSON_FRAMES_SINCE_REFERENCES.get(s.name, 1.0)
         if s.name == "pose_estimator":
             seconds *= pose_width_factor(pose_width)
         if s.name == "renderer":

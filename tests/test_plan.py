@@ -29,6 +29,9 @@ def test_the_estimate_is_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(t
     ref, stages = plan.REFERENCE[kind], plan.stages(joint_run)
     secs = {s.name: plan.reference_seconds(kind, s.name) for s in stages}  # every stage has its reference time
     secs["renderer"] *= plan.renderer_size_factor(*plan.renderer_size())  # make demo's G, against the references'
+    for name, factor in plan.PERSON_FRAMES_SINCE_REFERENCES.items():  # the person's frames, cheaper since then
+        assert 0.5 < factor < 1
+        secs[name] *= factor
     runs, demos = tmp_path / "runs", tmp_path / "demos"
     steps = ref["steps"]
 
