@@ -121,16 +121,17 @@ REFERENCE = {
                     "judge_frames": 45.0, "judge": 325.4, "join": 5.4, "joint_convert": 19.9, "report": 63.5,
                     "joint_run": round(924.8 * 61.3 / 42.3, 1)},
     },
-    # make demo of e7bf547 on a CPU with AVX2 only (2026-12-25, in a checkout with its set-up done: 33:09), its clock's
-    # stage times and its plan's own start-up calibration. Its estimator (width 16, 2,000 steps) is given at the
-    # references' width 32 and 1,500 steps: 526.9 s / pose_width_factor(16) * 1,500 / 2,000. It ran J_E alone: the
-    # full joint run is J_E alone's time times their ratio in the fp32 reference.
+    # make demo from a fresh clone of dd48200 on a CPU with AVX2 only (2026-12-25, 25:58), its clock's stage times and
+    # its plan's own start-up calibration, given at the references' steps and sizes: J_E alone 408.0 s at 1,500
+    # steps (x 2,000 / 1,500), the renderer stage 500.5 s at G 24 x 4 (/ renderer_size_factor(24, 4)), the estimator
+    # 505.0 s at width 16 and 2,000 steps (/ pose_width_factor(16) x 1,500 / 2,000). Its person's frames are today's
+    # renders. It ran J_E alone: the full joint run is J_E alone's time times their ratio in the fp32 reference.
     "fp32, AVX2 CPU": {
-        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 71.3, "scalar_ms": 39.0,
-        "steps": DEMO_STEPS,
-        "seconds": {"robot_frames": 19.3, "human_frames": 69.0, "joint_decoder": 275.8, "joint_encoder": 491.7,
-                    "judge_frames": 57.0, "judge": 438.9, "pose_frames": 422.5, "pose_estimator": 1301.9,
-                    "pose_convert": 20.7, "renderer": 913.2, "join": 4.8, "joint_convert": 34.9, "report": 120.2},
+        "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 78.0, "scalar_ms": 41.7,
+        "steps": DEMO_STEPS, "person_frames": "dd48200: the reach and the robot's unload in",
+        "seconds": {"robot_frames": 21.2, "human_frames": 61.1, "joint_decoder": 283.1, "joint_encoder": 544.0,
+                    "judge_frames": 55.6, "judge": 465.9, "pose_frames": 368.2, "pose_estimator": 1247.7,
+                    "pose_convert": 23.8, "renderer": 1051.4, "join": 5.0, "joint_convert": 26.2, "report": 60.9},
         "derived": {"joint_run": ("fp32", "joint_encoder")},
     },
 }
@@ -267,13 +268,19 @@ def renderer_size(config: str = "configs/quick_renderer.yaml") -> tuple[int, int
     return typed_config.load(TrainConfig, ROOT / config, []).model.g_size
 
 
-# The person's frames cost less than when every reference rendered them, the same frames bit for bit: the
+# The person's frames cost less than when the references without "person_frames" rendered them, the same frames bit
+# for bit: the
 # demonstrator's reach written out (a50658d) and the robot's body out of the client for them (039bb1a,
 # `RobotScene.unload_robot`). Each stage's command now over then: a tenth of make demo's sets (the estimator's 15
 # demos + 800 frames; 4 demos + 100 frames with their reference renders), 19d62d2's code and the new alternately in
 # one run, medians of three (46.5 / 35.8 s and 16.5 / 14.2 s; AMD EPYC with AVX2 only, 2026-12-25). Their start-up
 # is in both, so a whole stage gains a little more.
 PERSON_FRAMES_SINCE_REFERENCES = {"pose_frames": 0.77, "human_frames": 0.86}
+
+
+def person_frames_factor(kind: str, stage: str) -> float:
+    """What `stage` takes now against what it took in the reference of `kind` for the person's frames' renders."""
+    return 1.0 if "person_frames" in REFERENCE[kind] else PERSON_FRAMES_SINCE_REFERENCES.get(stage, 1.0)
 
 
 def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path, judge_steps: int,
@@ -290,7 +297,7 @@ def estimate(net_ms: float, scalar_ms: float, kind: str, runs: Path, demos: Path
         steps = _steps(s.steps, judge_steps, pose_steps)
         if steps is not None:
             seconds *= steps / ref["steps"][s.steps]
-        seconds *= PERSON_FRAMES_SINCE_REFERENCES.get(s.name, 1.0)
+        seconds *= person_frames_factor(kind, s.name)
         if s.name == "pose_estimator":
             seconds *= pose_width_factor(pose_width)
         if s.name == "renderer":

@@ -31,7 +31,8 @@ def test_the_estimate_is_the_longer_lane_and_the_end_scaled_by_this_cpus_speed(t
     secs["renderer"] *= plan.renderer_size_factor(*plan.renderer_size())  # make demo's G, against the references'
     for name, factor in plan.PERSON_FRAMES_SINCE_REFERENCES.items():  # the person's frames, cheaper since then
         assert 0.5 < factor < 1
-        secs[name] *= factor
+        secs[name] *= plan.person_frames_factor(kind, name)  # in the references rendered before
+        assert plan.person_frames_factor(kind, name) == (1.0 if "person_frames" in ref else factor)
     runs, demos = tmp_path / "runs", tmp_path / "demos"
     steps = ref["steps"]
 
