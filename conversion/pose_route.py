@@ -16,7 +16,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from h2r.conversion.route import RouteOutput
+from h2r.conversion.route import RouteOutput, arm_tip
 from h2r.datasets.depth import DEPTH_AGREE, DEPTH_SURFACE, DepthError, depth_at
 from h2r.pose.estimators import Landmarks, load_estimator
 from h2r.pose.mapping import (
@@ -34,6 +34,11 @@ from h2r.sim.skeleton import KEYPOINTS
 EDGES = [("head", "torso"), ("torso", "left_shoulder"), ("torso", "right_shoulder"),
          ("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"), ("left_wrist", "left_hand"),
          ("right_shoulder", "right_elbow"), ("right_elbow", "right_wrist"), ("right_wrist", "right_hand")]
+
+
+# (hand, elbow) keypoint indices of the left and the right arm; the right hand is the one the route follows
+ARMS = tuple((KEYPOINTS.index(f"{side}_hand"), KEYPOINTS.index(f"{side}_elbow")) for side in ("left", "right"))
+RIGHT_HAND = KEYPOINTS.index("right_hand")
 
 
 @dataclass
@@ -130,7 +135,9 @@ class PoseRoute:
         there, `datasets.depth.depth_at`, back through the camera), where the sequence has depth and the camera is
         placed in the robot's frame. A keypoint with no depth there (a hole), or whose depth lies more than
         `DEPTH_AGREE` from the estimator's own (the keypoint is hidden: the depth is of what is in front of it, or
-        behind), keeps the estimator's point. Returns the landmarks and what was done (trajectory.json `depth`)."""
+        behind), keeps the estimator's point. Where the estimator gives the person's pixels (MediaPipe), each hand is
+        then the arm's tip in the depth there (`conversion.route.arm_tip`). Returns the landmarks and what was done
+        (trajectory.json `depth`)."""
         if seq.depth_source is None or self.mapping == "body" or self.calib is None or not self.calib.posed:
             return lm, {"used": False, "why": "no depth frames" if seq.depth_source is None else
                         "the body mapping places no point in the room" if self.mapping == "body" else
@@ -144,6 +151,7 @@ class PoseRoute:
         calib = self.calib.for_image(first.shape[1], first.shape[0])
         world = np.array(lm.world, float)
         used = np.zeros(world.shape[:2], bool)
+        tips = np.zeros((n, 2), bool)  # per frame: the left and the right hand from the arm's tip
         for i in np.flatnonzero(lm.found):
             z = depth_at(depth[i], lm.uv[i])
             own = calib.depth(world[i])
@@ -151,10 +159,18 @@ class PoseRoute:
             if ok.any():
                 world[i, ok] = calib.backproject(lm.uv[i, ok], z[ok] + DEPTH_SURFACE)
                 used[i] = ok
-        lifted = Landmarks(lm.uv, world, lm.score, lm.found, lm.estimator, lm.body)
-        hand = used[:, KEYPOINTS.index("right_hand")][lm.found]
-        return lifted, {"used": True, "source": str(seq.depth_source),
-                        "right_hand_frames_from_depth": float(hand.mean()) if hand.size else 0.0}
+            if lm.person is not None:
+                for side, (hand, elbow) in enumerate(ARMS):
+                    tip = arm_tip(world[i, hand], world[i, elbow], depth[i], lm.person[i], calib)
+                    if tip is not None:
+                        world[i, hand], tips[i, side] = tip, True
+        lifted = Landmarks(lm.uv, world, lm.score, lm.found, lm.estimator, lm.body, lm.person)
+        hand = used[:, RIGHT_HAND][lm.found]
+        note = {"used": True, "source": str(seq.depth_source),
+                "right_hand_frames_from_depth": float(hand.mean()) if hand.size else 0.0}
+        if lm.person is not None:
+            note["right_hand_frames_from_arm_tip"] = float(tips[lm.found, 1].mean()) if lm.found.any() else 0.0
+        return lifted, note
 
     def joints(self, seq, images: bool = False, progress: bool = False) -> RouteOutput:
         """The route on `seq` (the pose route draws no robot images: `images` asks for nothing more)."""

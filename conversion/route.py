@@ -81,27 +81,60 @@ RAY_WINDOW = 5
 HAND_RADIUS = 0.10
 
 
-def hand_on_surface(point: np.ndarray, depth: np.ndarray, person: np.ndarray, calib) -> np.ndarray | None:
-    """The hand near `point` (world [3]) on the person's surface: the person's pixels (`person` [H, W] bool) with a
-    depth (`depth` [H, W] metres, NaN holes) back through `calib` (plus DEPTH_SURFACE), the one nearest `point`, and
-    the centroid of those within HAND_RADIUS of it. None where the person shows no surface within 3 HAND_RADIUS."""
+# metres: the hand as the arm's tip in the person's depth (`arm_tip`, the pose route with depth and a person mask):
+# the person's surface within ARM_TIP_RADIUS of the estimated hand, and of it the part within ARM_TIP_LENGTH of its
+# farthest point along the forearm (elbow to hand). Chosen on the train split of the seed-0 depth demos, never the
+# test demos or the seed-1 set (bench/arm_tip_probe.py: MediaPipe's hand 18.3 cm from the truth, median; 0.15 / 0.20 /
+# 0.25 m by 0.04-0.10 m gave 4.6-9.3 cm, 0.25 by 0.10 the least).
+ARM_TIP_RADIUS = 0.25
+ARM_TIP_LENGTH = 0.10
+
+
+def surface_points(point: np.ndarray, radius: float, depth: np.ndarray, person: np.ndarray, calib) -> np.ndarray:
+    """The person's surface around `point` (world [3]): the person's pixels (`person` [H, W] bool) with a depth
+    (`depth` [H, W] metres, NaN holes) within the window `radius` spans at the point's depth, back through `calib`
+    (plus DEPTH_SURFACE: a depth camera sees the near surface). World points [M, 3], M possibly 0."""
     h, w = depth.shape
     u, v = calib.project(point)
     z = float(calib.depth(point))
-    r = int(np.ceil(3 * HAND_RADIUS * calib.K[0, 0] / max(z, 0.1))) + 1  # pixels 3 radii span at that depth
+    r = int(np.ceil(radius * calib.K[0, 0] / max(z, 0.1))) + 1
     y0, y1, x0, x1 = max(0, int(v) - r), min(h, int(v) + r + 1), max(0, int(u) - r), min(w, int(u) + r + 1)
     if y0 >= y1 or x0 >= x1:
-        return None
+        return np.zeros((0, 3))
     d, m = depth[y0:y1, x0:x1], person[y0:y1, x0:x1]
     ys, xs = np.nonzero(m & np.isfinite(d))
-    if not len(ys):
+    return calib.backproject(np.stack([xs + x0 + 0.5, ys + y0 + 0.5], -1), d[ys, xs] + DEPTH_SURFACE)
+
+
+def hand_on_surface(point: np.ndarray, depth: np.ndarray, person: np.ndarray, calib) -> np.ndarray | None:
+    """The hand near `point` (world [3]) on the person's surface (`surface_points`): the surface point nearest
+    `point`, and the centroid of those within HAND_RADIUS of it. None where the person shows no surface within 3
+    HAND_RADIUS."""
+    pts = surface_points(point, 3 * HAND_RADIUS, depth, person, calib)
+    if not len(pts):
         return None
-    pts = calib.backproject(np.stack([xs + x0 + 0.5, ys + y0 + 0.5], -1), d[ys, xs] + DEPTH_SURFACE)
     dist = np.linalg.norm(pts - point, axis=1)
     if dist.min() > 3 * HAND_RADIUS:
         return None
     near = pts[np.argmin(dist)]
     return pts[np.linalg.norm(pts - near, axis=1) < HAND_RADIUS].mean(0)
+
+
+def arm_tip(hand: np.ndarray, elbow: np.ndarray, depth: np.ndarray, person: np.ndarray, calib) -> np.ndarray | None:
+    """The hand as the tip of the arm on the person's surface: of the surface points (`surface_points`) within
+    ARM_TIP_RADIUS of the estimated `hand` (world [3]), those within ARM_TIP_LENGTH of the farthest along the forearm
+    (`elbow` to `hand`), their centroid. For an estimator whose hand lands on the forearm or beside the arm, as
+    MediaPipe's does on the rendered person. None where fewer than 3 points lie near or the forearm has no length."""
+    axis = hand - elbow
+    length = float(np.linalg.norm(axis))
+    if not np.isfinite(length) or length < 1e-3:
+        return None
+    pts = surface_points(hand, ARM_TIP_RADIUS, depth, person, calib)
+    pts = pts[np.linalg.norm(pts - hand, axis=1) < ARM_TIP_RADIUS] if len(pts) else pts
+    if len(pts) < 3:
+        return None
+    along = pts @ (axis / length)
+    return pts[along > along.max() - ARM_TIP_LENGTH].mean(0)
 
 
 def along_ray(q: np.ndarray, depth: np.ndarray, camera, stage,

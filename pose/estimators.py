@@ -50,15 +50,19 @@ class Landmarks:
     # [N, K, 3] metres in the estimator's own body-centred frame (MediaPipe's world landmarks: origin at the hips,
     # camera-aligned axes), known without any camera; None where the estimator gives none
     body: np.ndarray | None = None
+    # [N, H, W] bool at the frames' size: the person's pixels (MediaPipe's segmentation); None where the estimator
+    # gives none
+    person: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.found)
 
     @classmethod
     def concat(cls, parts: list[Landmarks]) -> Landmarks:
-        body = np.concatenate([p.body for p in parts]) if all(p.body is not None for p in parts) else None
+        body, person = (np.concatenate([getattr(p, k) for p in parts]) if all(getattr(p, k) is not None for p in parts)
+                        else None for k in ("body", "person"))
         return cls(*(np.concatenate([getattr(p, k) for p in parts]) for k in ("uv", "world", "score", "found")),
-                   parts[0].estimator, body)
+                   parts[0].estimator, body, person)
 
 
 def _square(frame: np.ndarray) -> tuple[np.ndarray, int, int]:
@@ -156,11 +160,11 @@ class MediaPipeEstimator:
     def estimate(self, frames: Iterable[np.ndarray], calib, batch: int = 64) -> Landmarks:
         """The keypoints of every frame. `calib` None (`--mapping body`, no camera file): the world keypoints are
         unknown (NaN) and `body`, MediaPipe's own metric hip-centred landmarks, is what there is."""
-        uv, world, score, found, body = [], [], [], [], []
+        uv, world, score, found, body, person = [], [], [], [], [], []
         c, n = None, 0
         with self._pose.Pose(static_image_mode=False, model_complexity=self.complexity,
                              min_detection_confidence=self.min_confidence,
-                             min_tracking_confidence=self.min_confidence) as pose:
+                             min_tracking_confidence=self.min_confidence, enable_segmentation=True) as pose:
             for f in frames:
                 h, w = f.shape[:2]
                 n += 1
@@ -169,6 +173,9 @@ class MediaPipeEstimator:
                 s = max(1.0, self.min_side / min(h, w))
                 img = cv2.resize(f, (round(w * s), round(h * s)), interpolation=cv2.INTER_CUBIC) if s > 1 else f
                 r = pose.process(np.ascontiguousarray(img))
+                seg = r.segmentation_mask  # float [h, w] of the image it read, where it found a person
+                person.append(np.zeros((h, w), bool) if seg is None else
+                              cv2.resize(seg, (w, h), interpolation=cv2.INTER_AREA if s > 1 else cv2.INTER_LINEAR) > 0.5)
                 if r.pose_landmarks is None or r.pose_world_landmarks is None:
                     uv.append(np.full((len(KEYPOINTS), 2), np.nan))
                     world.append(np.full((len(KEYPOINTS), 3), np.nan))
@@ -192,7 +199,7 @@ class MediaPipeEstimator:
         if n == 0:
             raise EstimatorError("expected frames to estimate the pose on, found none")
         return Landmarks(np.stack(uv), np.stack(world), np.asarray(score), np.asarray(found), self.name,
-                         np.stack(body))
+                         np.stack(body), np.stack(person))
 
 
 def _mp_keypoints(img_lm: np.ndarray, world_lm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -136,3 +136,30 @@ def test_convert_moves_the_joint_route_along_the_ray_to_a_users_depth(tmp_path, 
     went = np.abs(z - own) > 0.05
     assert went.mean() > 0.9
     np.testing.assert_allclose(z[went], (own + 0.1 + DEPTH_SURFACE)[went], atol=2e-3)
+
+
+def test_the_arms_tip_brings_a_hand_estimated_on_the_forearm_to_the_hand(demo, tiny_depth_demos):
+    """A hand estimated 8 cm back along the forearm (the true elbow to the true hand: where MediaPipe's lands on the
+    rendered person) and 3 cm sideways: the arm's tip in the demo's own depth and person masks
+    (conversion.route.arm_tip) comes much nearer the hand; with nobody in the mask there is no tip."""
+    from h2r.conversion.route import arm_tip
+    from h2r.sim.skeleton import KEYPOINTS
+
+    _, hand, depth, camera = demo
+    seq = open_sequences(tiny_depth_demos, split="test", random_frames=False)[0]
+    truth = load_truth(tiny_depth_demos, seq.name)
+    person = fmt.unpack_masks(fmt.read_npz(sequence_dir(tiny_depth_demos, seq.name) / fmt.MASKS, "masks",
+                                           ("bits", "shape")))
+    calib = camera.for_image(depth.shape[2], depth.shape[1])
+    elbow = truth["keypoints_3d"][:, KEYPOINTS.index("right_elbow")]
+    axis = (hand - elbow) / np.linalg.norm(hand - elbow, axis=1, keepdims=True)
+    guess = hand - 0.08 * axis + 0.03 * np.cross(axis, [0.0, 0.0, 1.0])
+    before, after = [], []
+    for i in range(len(hand)):
+        tip = arm_tip(guess[i], elbow[i], depth[i], person[i], calib)
+        assert tip is not None
+        before.append(np.linalg.norm(guess[i] - hand[i]))
+        after.append(np.linalg.norm(tip - hand[i]))
+        assert arm_tip(guess[i], elbow[i], depth[i], np.zeros_like(person[i]), calib) is None
+    assert np.median(after) < 0.6 * np.median(before), (np.median(before), np.median(after))
+    assert arm_tip(hand[0], hand[0], depth[0], person[0], calib) is None  # a forearm of no length

@@ -80,3 +80,19 @@ def test_an_intrinsics_only_calibration_serves_the_body_mapping_and_is_refused_f
     assert convert.main(["--route", "pose", "--estimator", "mediapipe", "--mapping", "retarget", "--camera",
                          str(intrinsics), "--input", str(folder), "--out", str(tmp_path / "o2"), "--quiet"]) == 2
     assert "holds the camera's intrinsics (K) but not where it is" in capsys.readouterr().err
+
+
+def test_mediapipe_gives_the_persons_pixels_on_a_real_photograph():
+    """MediaPipe's segmentation (what the pose route takes each hand as the arm's tip in, with depth): a mask at the
+    frame's size that holds the person's landmarks and not the whole frame."""
+    import numpy as np
+    from h2r.pose.estimators import load_estimator
+
+    frame = cv2.imread(str(PEOPLE / "messi5.jpg"))[:, :, ::-1]
+    lm = load_estimator("mediapipe").estimate([frame, frame], None)
+    assert lm.found.all() and lm.person.shape == (2, *frame.shape[:2]) and lm.person.dtype == bool
+    mask = lm.person[0]
+    assert 0.02 < mask.mean() < 0.6
+    u, v = np.round(lm.uv[0]).astype(int).T
+    inside = mask[np.clip(v, 0, mask.shape[0] - 1), np.clip(u, 0, mask.shape[1] - 1)]
+    assert inside.mean() >= 0.7, inside
