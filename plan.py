@@ -124,8 +124,9 @@ REFERENCE = {
     # make demo from a fresh clone of dd48200 on a CPU with AVX2 only (2026-12-25, 25:58), its clock's stage times and
     # its plan's own start-up calibration, given at the references' steps and sizes: J_E alone 408.0 s at 1,500
     # steps (x 2,000 / 1,500), the renderer stage 500.5 s at G 24 x 4 (/ renderer_size_factor(24, 4)), the estimator
-    # 505.0 s at width 16 and 2,000 steps (/ pose_width_factor(16) x 1,500 / 2,000). Its person's frames are today's
-    # renders. It ran J_E alone: the full joint run is J_E alone's time times their ratio in the fp32 reference.
+    # 505.0 s at width 16 and 2,000 steps (/ pose_width_factor(16) x 1,500 / 2,000). It rendered the person's frames
+    # with both of PERSON_FRAMES_SINCE_REFERENCES's changes in ("person_frames"). It ran J_E alone: the full joint run
+    # is J_E alone's time times their ratio in the fp32 reference.
     "fp32, AVX2 CPU": {
         "cpu": "AMD EPYC with AVX2 only (no AVX-512), 2 cores", "net_ms": 78.0, "scalar_ms": 41.7,
         "steps": DEMO_STEPS, "person_frames": "dd48200: the reach and the robot's unload in",
@@ -269,8 +270,7 @@ def renderer_size(config: str = "configs/quick_renderer.yaml") -> tuple[int, int
 
 
 # The person's frames cost less than when the references without "person_frames" rendered them, the same frames bit
-# for bit: the
-# demonstrator's reach written out (a50658d) and the robot's body out of the client for them (039bb1a,
+# for bit: the demonstrator's reach written out (a50658d) and the robot's body out of the client for them (039bb1a,
 # `RobotScene.unload_robot`). Each stage's command now over then: a tenth of make demo's sets (the estimator's 15
 # demos + 800 frames; 4 demos + 100 frames with their reference renders), 19d62d2's code and the new alternately in
 # one run, medians of three (46.5 / 35.8 s and 16.5 / 14.2 s; AMD EPYC with AVX2 only, 2026-12-25). Their start-up

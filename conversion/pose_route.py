@@ -89,10 +89,11 @@ class PoseRoute:
 
     # -- inference -------------------------------------------------------------------------------------------
     def landmarks(self, seq) -> Landmarks:
+        """The estimator's landmarks of `seq`, with the person's pixels where the depth lift will read them."""
         if self.mapping == "body" and self.estimator.name == "mediapipe":
             # body-centred keypoints need no camera pose; a lens's distortion is taken out first
             return self.estimator.estimate(self._undistorted(seq.frames()), None)
-        return self.estimator.estimate(seq.frames(), self.calib)
+        return self.estimator.estimate(seq.frames(), self.calib, person=seq.depth_source is not None)
 
     def _undistorted(self, frames):
         """The frames as an ideal pinhole camera would film them, where the camera file gives a distortion."""

@@ -130,7 +130,7 @@ def arm_tip(hand: np.ndarray, elbow: np.ndarray, depth: np.ndarray, person: np.n
     if not np.isfinite(length) or length < 1e-3:
         return None
     pts = surface_points(hand, ARM_TIP_RADIUS, depth, person, calib)
-    pts = pts[np.linalg.norm(pts - hand, axis=1) < ARM_TIP_RADIUS] if len(pts) else pts
+    pts = pts[np.linalg.norm(pts - hand, axis=1) < ARM_TIP_RADIUS]
     if len(pts) < 3:
         return None
     along = pts @ (axis / length)

@@ -2,6 +2,7 @@
 
     est = load_estimator("synthetic", "runs/pose_estimator/estimator.pt")   # or load_estimator("mediapipe")
     lm = est.estimate(frames, calib)       # uint8 RGB frames [H, W, 3]; calib: datasets.camera_file.Calibration
+                                           # (person=True: the person's pixels too, where the estimator has them)
     lm.uv, lm.world, lm.found              # [N, K, 2] pixels, [N, K, 3] metres (world), [N] bool
 
 Keypoints are sim/skeleton.py's KEYPOINTS (head, torso, shoulders, elbows, wrists, and the palms: `*_hand` is the
@@ -97,7 +98,8 @@ class SyntheticEstimator:
                                  f"{cam['source']}; {calib.source} is another camera (or not square frames). Use "
                                  "--estimator mediapipe for other videos")
 
-    def estimate(self, frames: Iterable[np.ndarray], calib, batch: int = 64) -> Landmarks:
+    def estimate(self, frames: Iterable[np.ndarray], calib, batch: int = 64, person: bool = False) -> Landmarks:
+        """`person`: the person's pixels too, where the estimator has them (this one has none)."""
         parts, buf, checked = [], [], False
 
         def run(chunk: list[np.ndarray]) -> Landmarks:
@@ -157,14 +159,16 @@ class MediaPipeEstimator:
         self._pose = mp_pose
         self.min_side, self.complexity, self.min_confidence = min_side, model_complexity, min_confidence
 
-    def estimate(self, frames: Iterable[np.ndarray], calib, batch: int = 64) -> Landmarks:
+    def estimate(self, frames: Iterable[np.ndarray], calib, batch: int = 64, person: bool = False) -> Landmarks:
         """The keypoints of every frame. `calib` None (`--mapping body`, no camera file): the world keypoints are
-        unknown (NaN) and `body`, MediaPipe's own metric hip-centred landmarks, is what there is."""
-        uv, world, score, found, body, person = [], [], [], [], [], []
+        unknown (NaN) and `body`, MediaPipe's own metric hip-centred landmarks, is what there is. `person`: also the
+        person's pixels (MediaPipe's segmentation, `Landmarks.person`), which only the depth lift reads: a mask per
+        frame at the frame's size, so asked for only there."""
+        uv, world, score, found, body, masks = [], [], [], [], [], []
         c, n = None, 0
         with self._pose.Pose(static_image_mode=False, model_complexity=self.complexity,
                              min_detection_confidence=self.min_confidence,
-                             min_tracking_confidence=self.min_confidence, enable_segmentation=True) as pose:
+                             min_tracking_confidence=self.min_confidence, enable_segmentation=person) as pose:
             for f in frames:
                 h, w = f.shape[:2]
                 n += 1
@@ -173,9 +177,11 @@ class MediaPipeEstimator:
                 s = max(1.0, self.min_side / min(h, w))
                 img = cv2.resize(f, (round(w * s), round(h * s)), interpolation=cv2.INTER_CUBIC) if s > 1 else f
                 r = pose.process(np.ascontiguousarray(img))
-                seg = r.segmentation_mask  # float [h, w] of the image it read, where it found a person
-                person.append(np.zeros((h, w), bool) if seg is None else
-                              cv2.resize(seg, (w, h), interpolation=cv2.INTER_AREA if s > 1 else cv2.INTER_LINEAR) > 0.5)
+                if person:
+                    seg = r.segmentation_mask  # float [h, w] of the image it read, where it found a person
+                    masks.append(np.zeros((h, w), bool) if seg is None else
+                                 cv2.resize(seg, (w, h), interpolation=cv2.INTER_AREA if s > 1 else cv2.INTER_LINEAR)
+                                 > 0.5)
                 if r.pose_landmarks is None or r.pose_world_landmarks is None:
                     uv.append(np.full((len(KEYPOINTS), 2), np.nan))
                     world.append(np.full((len(KEYPOINTS), 3), np.nan))
@@ -199,7 +205,7 @@ class MediaPipeEstimator:
         if n == 0:
             raise EstimatorError("expected frames to estimate the pose on, found none")
         return Landmarks(np.stack(uv), np.stack(world), np.asarray(score), np.asarray(found), self.name,
-                         np.stack(body), np.stack(person))
+                         np.stack(body), np.stack(masks) if person else None)
 
 
 def _mp_keypoints(img_lm: np.ndarray, world_lm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

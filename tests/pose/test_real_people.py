@@ -89,7 +89,9 @@ def test_mediapipe_gives_the_persons_pixels_on_a_real_photograph():
     from h2r.pose.estimators import load_estimator
 
     frame = cv2.imread(str(PEOPLE / "messi5.jpg"))[:, :, ::-1]
-    lm = load_estimator("mediapipe").estimate([frame, frame], None)
+    est = load_estimator("mediapipe")
+    assert est.estimate([frame], None).person is None  # asked for by the depth lift only
+    lm = est.estimate([frame, frame], None, person=True)
     assert lm.found.all() and lm.person.shape == (2, *frame.shape[:2]) and lm.person.dtype == bool
     mask = lm.person[0]
     assert 0.02 < mask.mean() < 0.6
