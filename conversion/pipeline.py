@@ -24,11 +24,9 @@ from h2r.conversion.replay import physics_replay, replay_task
 from h2r.conversion.route import Route, RouteOutput
 from h2r.datasets import format as fmt
 from h2r.datasets.images import write_png
-from h2r.datasets.sequences import Sequence
+from h2r.datasets.sequences import DEFAULT_FPS, Sequence
 from h2r.datasets.video import check_fps, write_video
 from h2r.sim.stage import RobotStage
-
-DEFAULT_FPS = 15.0  # a folder of frames has no frame rate of its own; the renderer's
 
 
 @dataclass
@@ -67,6 +65,7 @@ def convert_sequence(route: Route, seq: Sequence, out: Path, opts: ConvertOption
     # the clock first: a header's impossible rate is refused before any frame is decoded
     fps = float(opts.fps) if opts.fps else check_fps(seq.fps or DEFAULT_FPS, f"{seq.source} (its header; give "
                                                                             "--fps=N for its real rate)")
+    seq.fps = fps  # the route reads the rate too (the pose route's hand speed)
     t0 = time.perf_counter()
     want_joints = not opts.images_only
     if want_joints:

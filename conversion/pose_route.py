@@ -18,12 +18,14 @@ import cv2
 import numpy as np
 from h2r.conversion.route import RouteOutput, arm_tip
 from h2r.datasets.depth import DEPTH_AGREE, DEPTH_SURFACE, DepthError, depth_at
+from h2r.datasets.sequences import DEFAULT_FPS
 from h2r.pose.estimators import Landmarks, load_estimator
 from h2r.pose.mapping import (
     CycleAEMapping,
     body_targets,
     builtin_cycleae,
     fill_missing,
+    implausible_track,
     reach_into,
     retarget,
     task_workspace,
@@ -165,20 +167,26 @@ class PoseRoute:
                     tip = arm_tip(world[i, hand], world[i, elbow], depth[i], lm.person[i], calib)
                     if tip is not None:
                         world[i, hand], tips[i, side] = tip, True
-        lifted = Landmarks(lm.uv, world, lm.score, lm.found, lm.estimator, lm.body, lm.person)
         hand = used[:, RIGHT_HAND][lm.found]
         note = {"used": True, "source": str(seq.depth_source),
                 "right_hand_frames_from_depth": float(hand.mean()) if hand.size else 0.0}
         if lm.person is not None:
             note["right_hand_frames_from_arm_tip"] = float(tips[lm.found, 1].mean()) if lm.found.any() else 0.0
-        return lifted, note
+        # in the room, a hand that leaps away and back is the estimator's: those frames are filled as if missed
+        off = implausible_track(world[:, RIGHT_HAND], lm.found, seq.fps or DEFAULT_FPS)
+        note["right_hand_frames_implausible"] = int(off.sum())
+        return Landmarks(lm.uv, world, lm.score, lm.found & ~off, lm.estimator, lm.body, lm.person), note
 
     def joints(self, seq, images: bool = False, progress: bool = False) -> RouteOutput:
         """The route on `seq` (the pose route draws no robot images: `images` asks for nothing more)."""
-        lm, depth_note = self.lift(self.landmarks(seq), seq)
+        seen = self.landmarks(seq)
+        lm, depth_note = self.lift(seen, seq)
         q, flags = self.joints_from(lm, str(seq.source))
+        if depth_note["used"]:  # frames the lift set aside: filled as the missed ones are, but flagged apart
+            flags["implausible_hand"] = seen.found & ~lm.found
+            flags["no_person"] = flags["no_person"] & ~flags["implausible_hand"]
         meta = {"depth": depth_note, "landmarks": {"keypoints": list(KEYPOINTS), "estimator": lm.estimator,
-                              "found": lm.found.tolist(), "score": np.round(lm.score, 4).tolist(),
+                              "found": seen.found.tolist(), "score": np.round(lm.score, 4).tolist(),
                               "uv": np.round(lm.uv, 2).tolist(), "world": np.round(lm.world, 4).tolist()}}
         return RouteOutput(q, flags, {"landmarks": lm, "meta": meta})
 

@@ -32,12 +32,13 @@ from scipy.signal import savgol_filter
 
 TWO_PI = 2 * np.pi
 
-# Per-frame flags, in the order they are reported. `no_person` and `unreachable` are the pose route's
-# (conversion/pose_route.py): no person found in the frame (filled by interpolation), and a hand target the IK could
-# not reach. `scene_mismatch` is a silhouette J_E's: most of what it reads stands out of its empty scene
-# (conversion/inference.py), so the scene is likely not the camera's (convert.py --background).
-FLAGS = ("no_person", "scene_mismatch", "unreachable", "unwrapped", "clamped", "over_velocity", "over_acceleration",
-         "table_collision", "floor_collision", "pedestal_collision", "self_collision")
+# Per-frame flags, in the order they are reported. `no_person`, `implausible_hand` and `unreachable` are the pose
+# route's (conversion/pose_route.py): no person found in the frame, a hand in the depth frames that leaps away from
+# its track and back (both filled by interpolation), and a hand target the IK could not reach. `scene_mismatch` is a
+# silhouette J_E's: most of what it reads stands out of its empty scene (conversion/inference.py), so the scene is
+# likely not the camera's (convert.py --background).
+FLAGS = ("no_person", "implausible_hand", "scene_mismatch", "unreachable", "unwrapped", "clamped", "over_velocity",
+         "over_acceleration", "table_collision", "floor_collision", "pedestal_collision", "self_collision")
 
 
 @dataclass

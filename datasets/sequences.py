@@ -27,6 +27,7 @@ from PIL import Image, UnidentifiedImageError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff")
 _IGNORED = (".ds_store", "thumbs.db")
+DEFAULT_FPS = 15.0  # a folder of frames has no frame rate of its own; the renderer's
 
 
 class Sequence:

@@ -93,10 +93,15 @@ def test_the_pose_route_lifts_its_keypoints_with_a_demos_depth(depth_demos, tiny
         assert convert.main(["--route", "pose", "--estimator", "synthetic", "--estimator-checkpoint",
                              str(tiny_estimator), "--input", str(depth_demos), "--out", str(out), "--videos=false",
                              "--quiet", *extra]) == 0
-        return json.loads(next(out.glob("*/trajectory.json")).read_text())["depth"]
-    used = run()
+        return json.loads(next(out.glob("*/trajectory.json")).read_text())
+    with_depth = run()
+    used = with_depth["depth"]
     assert used["used"] and used["source"].endswith("depth") and used["right_hand_frames_from_depth"] > 0.5
-    assert run("--depth", "none") == {"used": False, "why": "no depth frames"}
+    # the frames whose hand leaves its track are flagged apart from those without a person
+    assert with_depth["flag_counts"]["implausible_hand"] == used["right_hand_frames_implausible"]
+    without = run("--depth", "none")
+    assert without["depth"] == {"used": False, "why": "no depth frames"}
+    assert "implausible_hand" not in without["flag_counts"]
 
 
 def test_a_camera_file_says_its_depth_scale(tmp_path):

@@ -7,7 +7,7 @@ from h2r.datasets import camera_file as calibration
 from h2r.datasets.human_demos import load_truth, read_manifest
 from h2r.datasets.sequences import open_sequences
 from h2r.pose.estimators import EstimatorError, Landmarks, SyntheticEstimator, _depth_above_stand, _mp_keypoints
-from h2r.pose.mapping import CycleAEMapping, fill_missing, retarget
+from h2r.pose.mapping import CycleAEMapping, fill_missing, implausible_track, retarget
 from h2r.pose_mapping.pairs import human_features
 from h2r.robot.ur_ik import tcp_position
 from h2r.sim.skeleton import KEYPOINTS
@@ -72,6 +72,23 @@ def test_frames_without_a_person_are_interpolated_and_flagged(demo):
     lm.found[:] = False
     with pytest.raises(EstimatorError, match="found no person in any"):
         fill_missing(lm, "video.mp4")
+
+
+def test_a_hand_that_leaps_away_and_back_is_set_aside(demo):
+    _, truth = demo
+    hand = truth["hand_position"]  # the demo's true hand at 15 fps: a track a hand can follow
+    found = np.ones(len(hand), bool)
+    found[[2, 9]] = False
+    assert not implausible_track(hand, found, 15.0).any()
+    leaped = hand.copy()
+    leaped[20:26] += [0.0, 0.6, 0.0]  # six frames on the other arm, 60 cm away, then back
+    leaped[9] += 5.0  # a frame the estimator missed is no frame of the track, wherever its point lies
+    off = implausible_track(leaped, found, 15.0)
+    assert np.flatnonzero(off).tolist() == list(range(20, 26))
+    # the same leap, slow enough for a hand (60 cm in 2 s), is the track
+    slow = hand.copy()
+    slow[:, 1] += np.clip((np.arange(len(hand)) - 20) / 30, 0, 1) * 0.6
+    assert not implausible_track(slow, found, 15.0).any()
 
 
 def test_the_cycleae_representation_and_its_checkpoint(demo, tmp_path):
