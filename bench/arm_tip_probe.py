@@ -31,7 +31,7 @@ from h2r.datasets.human_demos import load_truth
 from h2r.datasets.sequences import open_sequences
 from h2r.sim.skeleton import KEYPOINTS
 
-from bench.depth_pose import SETS, render
+from bench.depth_pose import SETS, probe_set
 from bench.machine import cpu_name
 
 RADII = (0.15, 0.20, 0.25)
@@ -44,10 +44,7 @@ def main() -> int:
     p.add_argument("--set", default="train", choices=["train", *SETS])
     p.add_argument("--out", type=Path, default=ROOT / "bench/results/arm_tip_probe.json")
     args = p.parse_args()
-    folder, split, render_args = SETS["test" if args.set == "train" else args.set]
-    folder = ROOT / folder
-    split = "train" if args.set == "train" else split
-    render(folder, render_args)
+    folder, split = probe_set(args.set)
     built = build(RouteSpec(route="pose", estimator="mediapipe"), folder, quiet=True)
     pose = built.route
     errors: dict[str, list[np.ndarray]] = {"lifted": []}

@@ -87,7 +87,7 @@ def main() -> int:
            "g_step_s": step_s, "g_step_gflop_s": rate, "sgemm_2048_gflop_s": gemm, "ratio": rate / gemm}
     write_json_atomic(args.out, row)
     print(f"fp32, {args.threads} threads, {row['cpu']}")
-    print("| the reference G's step (128 px) | its convolutions | GFLOP/s | sgemm 2048, GFLOP/s | of the sgemm's rate |")
+    print("| the reference G's step (128 px) | its convolutions | GFLOP/s | sgemm 2048, GFLOP/s | of its rate |")
     print("|---|---|---|---|---|")
     print(f"| {step_s:.3f} s | {macs / 1e9:.2f} GMAC forward, x3 | {rate:.0f} | {gemm:.0f} | {rate / gemm:.0%} |")
     print(args.out)

@@ -49,6 +49,14 @@ def render(folder: Path, args: list[str]) -> None:
                         "--reference=false", "--depth=true", "--workers", "2", "--quiet", *args], check=True, cwd=ROOT)
 
 
+def probe_set(name: str, sets: dict = SETS) -> tuple[Path, str]:
+    """A probe's demos (`--set`): "train", the train split of the "test" set's folder (what the route's values are
+    chosen on), or one of `sets` as it is scored; rendered when missing. Returns (folder, split)."""
+    folder, split, render_args = sets["test" if name == "train" else name]
+    render(ROOT / folder, render_args)
+    return ROOT / folder, "train" if name == "train" else split
+
+
 def convert(folder: Path, split: str, estimator: str, depth: bool, out: Path, checkpoint: Path) -> Path:
     if not (out / "index.json").is_file():
         extra = ["--estimator-checkpoint", str(checkpoint)] if estimator == "synthetic" else []

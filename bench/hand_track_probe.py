@@ -8,7 +8,8 @@ within HAND_SLACK + HAND_SPEED x (time since the one before) and fills the rest 
 train split of bench/depth_pose.py's seed-0 depth demos (every demo not in its "test" split) with `convert.py --route
 pose --estimator mediapipe --demo.see_object=false`, as a user runs it, for a grid of the two values and without the
 check, and scores the trajectory's TCP against the demos' true hand (median and p90 over frames, cm): the grid the
-route's values were chosen on. `--set test` / `"seed 1"` score the same grid elsewhere.
+route's values were chosen on. `--set test` / `"seed 1"` score the same grid elsewhere, `"seed 5"` on a third set that
+no figure elsewhere reads (20 demos rendered with `--seed 5`, every demo).
 """
 
 from __future__ import annotations
@@ -21,16 +22,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from h2r import convert
 from h2r.datasets import format as fmt
 from h2r.datasets.human_demos import read_manifest
 from h2r.pose import mapping
 
-from bench.depth_pose import SETS, render, score
+from bench.depth_pose import SETS, probe_set, score
 from bench.machine import cpu_name
+from h2r import convert
 
 SPEEDS = (1.0, 1.5, 2.0)  # m/s
 SLACKS = (0.03, 0.05, 0.08)  # m
+SETS = {**SETS, "seed 5": ("data/bench/depth_seed5", "all", ["--demos", "20", "--seed", "5", "--size", "128"])}
 
 
 def main() -> int:
@@ -38,10 +40,7 @@ def main() -> int:
     p.add_argument("--set", default="train", choices=["train", *SETS])
     p.add_argument("--out", type=Path, default=ROOT / "bench/results/hand_track_probe.json")
     args = p.parse_args()
-    folder, split, render_args = SETS["test" if args.set == "train" else args.set]
-    folder = ROOT / folder
-    split = "train" if args.set == "train" else split
-    render(folder, render_args)
+    folder, split = probe_set(args.set, SETS)
     size = int(read_manifest(folder)["image_size"][0])
     chosen = mapping.HAND_SPEED, mapping.HAND_SLACK
     rows = []

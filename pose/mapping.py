@@ -44,7 +44,7 @@ MAPPINGS = ("retarget", "cycleae", "body")
 BODY_PERCENTILES = (2.0, 98.0)
 HAND = KEYPOINTS.index("right_hand")
 # `implausible_track`: the fastest a demonstrating hand moves (m/s), what an estimate may be off by in any frame (m),
-# and how far back (s) a point may join the track.
+# and how many found frames back (in seconds of them) a point may join the track.
 HAND_SPEED, HAND_SLACK, HAND_WINDOW = 1.5, 0.03, 1.0
 CAE_MODE = "cycleae"
 
@@ -68,16 +68,18 @@ def fill_missing(lm: Landmarks, source: str, key: str = "world") -> tuple[np.nda
     return world, ~found
 
 
-def implausible_track(points: np.ndarray, found: np.ndarray, fps: float, speed: float = None,
-                      slack: float = None, window: float = None) -> np.ndarray:
+def implausible_track(points: np.ndarray, found: np.ndarray, fps: float, speed: float | None = None,
+                      slack: float | None = None, window: float | None = None) -> np.ndarray:
     """The frames [N] bool whose point (`points` [N, 3], metres, in one fixed frame) a hand could not have reached
     from the rest of the track: of the `found` frames, the largest set in which each point lies within `slack` +
-    `speed` x (time between them) of the one before it (looked for up to `window` s back) is kept; the other found
-    frames are returned. A longest chain, not a smoothing: it keeps every point a moving hand can join and drops
-    runs that jump away and back (an estimator that puts the right hand on the left arm for a few frames)."""
+    `speed` x (time between them) of the one before it is kept, and the other found frames are returned. A point may
+    follow any of the found frames of the `window` s of found frames before it (across a gap of missed frames too,
+    where the time allows more). A longest chain, not a smoothing: it keeps every point a moving hand can join and
+    drops runs that leap away and back (an estimator that puts the right hand on the left arm for a few frames).
+    Defaults: HAND_SPEED, HAND_SLACK, HAND_WINDOW."""
     speed = HAND_SPEED if speed is None else speed
     slack = HAND_SLACK if slack is None else slack
-    window = HAND_WINDOW if window is None else window
+    back = max(1, round((HAND_WINDOW if window is None else window) * fps))
     f = np.flatnonzero(found)
     out = np.zeros(len(found), bool)
     if len(f) < 2:
@@ -85,7 +87,7 @@ def implausible_track(points: np.ndarray, found: np.ndarray, fps: float, speed: 
     p, t = np.asarray(points, float)[f], f / float(fps)
     best, prev = np.ones(len(f), int), np.full(len(f), -1)
     for j in range(1, len(f)):
-        i = np.arange(np.searchsorted(t, t[j] - window), j)
+        i = np.arange(max(0, j - back), j)
         near = i[np.linalg.norm(p[i] - p[j], axis=1) <= slack + speed * (t[j] - t[i])]
         if len(near):
             k = near[np.argmax(best[near])]

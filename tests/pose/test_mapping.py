@@ -85,6 +85,10 @@ def test_a_hand_that_leaps_away_and_back_is_set_aside(demo):
     leaped[9] += 5.0  # a frame the estimator missed is no frame of the track, wherever its point lies
     off = implausible_track(leaped, found, 15.0)
     assert np.flatnonzero(off).tolist() == list(range(20, 26))
+    # after a gap of missed frames longer than the window, the track goes on from before the gap
+    gap = found.copy()
+    gap[30:52] = False
+    assert np.flatnonzero(implausible_track(leaped, gap, 15.0)).tolist() == list(range(20, 26))
     # the same leap, slow enough for a hand (60 cm in 2 s), is the track
     slow = hand.copy()
     slow[:, 1] += np.clip((np.arange(len(hand)) - 20) / 30, 0, 1) * 0.6
