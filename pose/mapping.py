@@ -68,18 +68,14 @@ def fill_missing(lm: Landmarks, source: str, key: str = "world") -> tuple[np.nda
     return world, ~found
 
 
-def implausible_track(points: np.ndarray, found: np.ndarray, fps: float, speed: float | None = None,
-                      slack: float | None = None, window: float | None = None) -> np.ndarray:
+def implausible_track(points: np.ndarray, found: np.ndarray, fps: float) -> np.ndarray:
     """The frames [N] bool whose point (`points` [N, 3], metres, in one fixed frame) a hand could not have reached
-    from the rest of the track: of the `found` frames, the largest set in which each point lies within `slack` +
-    `speed` x (time between them) of the one before it is kept, and the other found frames are returned. A point may
-    follow any of the found frames of the `window` s of found frames before it (across a gap of missed frames too,
-    where the time allows more). A longest chain, not a smoothing: it keeps every point a moving hand can join and
-    drops runs that leap away and back (an estimator that puts the right hand on the left arm for a few frames).
-    Defaults: HAND_SPEED, HAND_SLACK, HAND_WINDOW."""
-    speed = HAND_SPEED if speed is None else speed
-    slack = HAND_SLACK if slack is None else slack
-    back = max(1, round((HAND_WINDOW if window is None else window) * fps))
+    from the rest of the track: of the `found` frames, the largest set in which each point lies within HAND_SLACK +
+    HAND_SPEED x (time between them) of the one before it is kept, and the other found frames are returned. A point
+    may follow any of the found frames of the HAND_WINDOW s of found frames before it (across a gap of missed frames
+    too, where the time allows more). A longest chain, not a smoothing: it keeps every point a moving hand can join
+    and drops runs that leap away and back (an estimator that puts the right hand on the left arm for a few frames)."""
+    back = max(1, round(HAND_WINDOW * fps))
     f = np.flatnonzero(found)
     out = np.zeros(len(found), bool)
     if len(f) < 2:
@@ -88,7 +84,7 @@ def implausible_track(points: np.ndarray, found: np.ndarray, fps: float, speed: 
     best, prev = np.ones(len(f), int), np.full(len(f), -1)
     for j in range(1, len(f)):
         i = np.arange(max(0, j - back), j)
-        near = i[np.linalg.norm(p[i] - p[j], axis=1) <= slack + speed * (t[j] - t[i])]
+        near = i[np.linalg.norm(p[i] - p[j], axis=1) <= HAND_SLACK + HAND_SPEED * (t[j] - t[i])]
         if len(near):
             k = near[np.argmax(best[near])]
             best[j], prev[j] = best[k] + 1, k
